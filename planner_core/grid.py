@@ -1,0 +1,141 @@
+"""The occupancy grid: what is blocked, what is unknown, what costs more, and where it is.
+
+Cells are addressed ``(x, y)``: ``x`` the column from the left, ``y`` the row from the top,
+both 0-based. Arrays are indexed ``[row, col]`` = ``[y, x]``.
+"""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import PlanningError
+
+
+@dataclass(frozen=True)
+class SearchGrid:
+    """The arrays a kernel searches: the grid padded by one blocked cell on every side.
+
+    ``blocked`` is flat ``uint8`` of ``(height + 2) * (width + 2)``; ``cost`` is the flat
+    ``float64`` per-cell step multiplier (≥ 1) of the same size, or an empty array when
+    every step costs its length. Cell ``(x, y)`` is at index ``(y + 1) * stride + x + 1``.
+    """
+
+    blocked: np.ndarray
+    cost: np.ndarray
+    width: int
+    height: int
+
+    @property
+    def stride(self) -> int:
+        return self.width + 2
+
+    def index(self, x: int, y: int) -> int:
+        return (y + 1) * (self.width + 2) + x + 1
+
+    def min_cost(self) -> float:
+        """The smallest step multiplier, which keeps scaled heuristics admissible."""
+        return float(self.cost.min()) if self.cost.size else 1.0
+
+
+class Grid:
+    """A 2-D occupancy grid.
+
+    Parameters
+    ----------
+    blocked : 2-D bool array ``[row, col]``, True = obstacle.
+    unknown : optional 2-D bool array, True = unknown space (ROS ``-1``); planned as blocked
+        unless a request says ``allow_unknown``.
+    cost : optional 2-D float array of step-cost multipliers ≥ 1 (1 = free space). A step
+        between two cells costs its length times the mean of their multipliers.
+    resolution : metres per cell, or None when the map has no scale.
+    origin : world pose ``(x, y)`` in metres of the lower-left corner of the map (ROS).
+    """
+
+    def __init__(self, blocked, *, unknown=None, cost=None, resolution: float | None = None,
+                 origin: tuple[float, float] = (0.0, 0.0)):
+        blocked = np.asarray(blocked)
+        if blocked.ndim != 2 or blocked.shape[0] == 0 or blocked.shape[1] == 0:
+            raise PlanningError("INVALID_MAP", "a map must be a non-empty 2-D array",
+                                {"shape": list(blocked.shape)})
+        self.blocked = np.ascontiguousarray(blocked, dtype=bool)
+        self.unknown = None if unknown is None else self._layer(unknown, bool, "unknown")
+        self.cost = None
+        if cost is not None:
+            c = self._layer(cost, np.float64, "cost")
+            if not np.all(np.isfinite(c)) or c.min() < 1.0:
+                raise PlanningError("INVALID_MAP", "cost multipliers must be finite and >= 1",
+                                    {"min": float(np.nanmin(c))})
+            self.cost = c
+        if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
+            raise PlanningError("INVALID_MAP", "resolution must be a positive number of m/cell",
+                                {"resolution": resolution})
+        self.resolution = None if resolution is None else float(resolution)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self._cache: dict[tuple, SearchGrid] = {}
+        self._lock = threading.Lock()
+
+    def _layer(self, a, dtype, name: str) -> np.ndarray:
+        a = np.asarray(a, dtype=dtype)
+        if a.shape != self.blocked.shape:
+            raise PlanningError("INVALID_MAP", f"{name} layer shape differs from the map",
+                                {"map": list(self.blocked.shape), name: list(a.shape)})
+        return np.ascontiguousarray(a)
+
+    @property
+    def height(self) -> int:
+        return self.blocked.shape[0]
+
+    @property
+    def width(self) -> int:
+        return self.blocked.shape[1]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.blocked.shape
+
+    def contains(self, x: int, y: int) -> bool:
+        return 0 <= x < self.width and 0 <= y < self.height
+
+    def impassable(self, allow_unknown: bool = False) -> np.ndarray:
+        """Bool ``[row, col]`` mask of the cells no path may enter."""
+        if self.unknown is None or allow_unknown:
+            return self.blocked
+        return self.blocked | self.unknown
+
+    def search_grid(self, allow_unknown: bool = False, unknown_cost: float = 1.0) -> SearchGrid:
+        """The padded kernel arrays for these options, built once per grid and option set."""
+        key = (bool(allow_unknown), float(unknown_cost) if allow_unknown else 1.0)
+        with self._lock:
+            sg = self._cache.get(key)
+            if sg is None:
+                sg = self._build_search_grid(*key)
+                self._cache[key] = sg
+            return sg
+
+    def _build_search_grid(self, allow_unknown: bool, unknown_cost: float) -> SearchGrid:
+        h, w = self.shape
+        padded = np.ones((h + 2, w + 2), dtype=np.uint8)
+        padded[1:-1, 1:-1] = self.impassable(allow_unknown)
+        cost = self.cost
+        if allow_unknown and self.unknown is not None and unknown_cost != 1.0:
+            cost = np.ones(self.shape) if cost is None else cost.copy()
+            cost[self.unknown] = np.maximum(cost[self.unknown], unknown_cost)
+        if cost is None:
+            flat_cost = np.empty(0, dtype=np.float64)
+        else:
+            pc = np.ones((h + 2, w + 2), dtype=np.float64)
+            pc[1:-1, 1:-1] = cost
+            flat_cost = pc.ravel()
+        return SearchGrid(padded.ravel(), flat_cost, w, h)
+
+    def cell_to_world(self, x: float, y: float) -> tuple[float, float]:
+        """World coordinates (m) of a cell centre, ROS map_server convention (y up)."""
+        if self.resolution is None:
+            raise ValueError("the map has no resolution")
+        r = self.resolution
+        return (self.origin[0] + (x + 0.5) * r, self.origin[1] + (self.height - 1 - y + 0.5) * r)
+
+    def __repr__(self) -> str:
+        return f"Grid({self.width}x{self.height}, blocked={int(self.blocked.sum())})"

@@ -1,0 +1,159 @@
+"""``plan()``: validate a query, run the catalogue's kernel, smooth, measure."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .algorithms import ALGORITHMS, Algorithm
+from .errors import PlanningError
+from .grid import Grid, SearchGrid
+from .metrics import Metrics, path_length, turns_ge
+from .options import PlanOptions, parse_options
+from .search import moves
+from .smoothing import redundant_point_deletion
+
+Point = tuple[int, int]
+_NO_LIMIT = np.iinfo(np.int64).max
+
+
+@dataclass
+class PlanResult:
+    """A found path.
+
+    ``path`` are the final waypoints ``(x, y)``; ``grid_path`` the cell-by-cell path before
+    smoothing; ``optimal`` says whether the grid path is guaranteed minimum-length for the
+    options used, ``suboptimality_bound`` the proven length ratio (None when unproven).
+    """
+
+    algorithm: str
+    options: PlanOptions
+    start: Point
+    goal: Point
+    path: list[Point]
+    grid_path: list[Point]
+    metrics: Metrics
+    optimal: bool
+    suboptimality_bound: float | None
+    _closed: Callable[[], np.ndarray] = field(repr=False, default=None)
+
+    @property
+    def expanded_mask(self) -> np.ndarray:
+        """Bool ``[row, col]`` mask of the cells the search expanded."""
+        return self._closed()
+
+
+def get_algorithm(algorithm: str) -> Algorithm:
+    spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
+    if spec is None:
+        raise PlanningError("INVALID_PLANNER", f"unknown algorithm {algorithm!r}",
+                            {"algorithm": str(algorithm)[:100], "available": list(ALGORITHMS)})
+    return spec
+
+
+def resolve_options(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
+    """The algorithm's preset overridden by ``options``, checked against what it can honour."""
+    for name, value in spec.fixed.items():
+        if name in options and options[name] != value:
+            raise PlanningError(
+                "INVALID_REQUEST", f"{spec.id} cannot use {name}={options[name]!r}",
+                {"option": name, "value": options[name], "algorithm": spec.id,
+                 "required": value})
+    opts = parse_options(options, spec.base_options())
+    if spec.needs_admissible and opts.heuristic_ratio() > 1.0:
+        raise PlanningError(
+            "INVALID_REQUEST",
+            f"{spec.id} is optimal only with an admissible heuristic; "
+            f"{opts.heuristic_name} overestimates on a {opts.connectivity}-connected grid",
+            {"option": "heuristic", "value": opts.heuristic_name, "algorithm": spec.id})
+    return opts
+
+
+def check_point(grid: Grid, point: Any, which: str, impassable: np.ndarray) -> Point:
+    """``point`` as an ``(x, y)`` cell, or the START_/GOAL_ error that says what is wrong."""
+    try:
+        x, y = point
+    except (TypeError, ValueError):
+        raise PlanningError("INVALID_REQUEST", f"{which} must be a pair (x, y)",
+                            {which: repr(point)[:100]}) from None
+    for v in (x, y):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or (
+                isinstance(v, float) and (not math.isfinite(v) or v != int(v))):
+            raise PlanningError("INVALID_REQUEST", f"{which} coordinates must be whole numbers",
+                                {which: [repr(x)[:40], repr(y)[:40]]})
+    x, y = int(x), int(y)
+    tag = which.upper()
+    if not grid.contains(x, y):
+        raise PlanningError(f"{tag}_OUTSIDE_MAP", f"{which} ({x}, {y}) is outside the "
+                            f"{grid.width}x{grid.height} map",
+                            {which: {"x": x, "y": y}, "width": grid.width, "height": grid.height})
+    if impassable[y, x]:
+        raise PlanningError(f"{tag}_OCCUPIED", f"{which} ({x}, {y}) is inside an obstacle",
+                            {which: {"x": x, "y": y}})
+    return x, y
+
+
+def _cells(sg: SearchGrid, flat: np.ndarray) -> list[Point]:
+    s = sg.stride
+    xs = (flat % s - 1).tolist()
+    ys = (flat // s - 1).tolist()
+    return list(zip(xs, ys))
+
+
+def _unpad(sg: SearchGrid, mask: np.ndarray) -> np.ndarray:
+    return mask.reshape(sg.height + 2, sg.width + 2)[1:-1, 1:-1]
+
+
+def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar",
+         **options: Any) -> PlanResult:
+    """Plan a path on ``grid`` from ``start`` to ``goal`` (cells ``(x, y)``).
+
+    ``options`` are those of :class:`planner_core.options.PlanOptions`. Raises
+    :class:`PlanningError` (with ``.code`` and ``.details``) when no path can be given.
+    """
+    t0 = time.perf_counter()
+    spec = get_algorithm(algorithm)
+    opts = resolve_options(spec, options)
+    impassable = grid.impassable(opts.allow_unknown)
+    start = check_point(grid, start, "start", impassable)
+    goal = check_point(grid, goal, "goal", impassable)
+    sg = grid.search_grid(opts.allow_unknown, opts.unknown_cost)
+    deadline = 0.0 if opts.timeout_ms is None else t0 + opts.timeout_ms / 1000.0
+    limit = _NO_LIMIT if opts.max_expansions is None else opts.max_expansions
+    s, g = sg.index(*start), sg.index(*goal)
+    if s == g:
+        status, expanded, flat, closed = moves.FOUND, 0, np.array([s], np.int64), None
+    else:
+        status, expanded, flat, closed = spec.run(sg, s, g, opts, limit, deadline)
+    if status != moves.FOUND:
+        elapsed = (time.perf_counter() - t0) * 1000.0
+        details = {"expanded_nodes": int(expanded), "planning_time_ms": round(elapsed, 3),
+                   "algorithm": spec.id}
+        if status == moves.NO_PATH:
+            raise PlanningError("NO_VALID_PATH", f"no path from {start} to {goal}", details)
+        reason = "max_expansions" if status == moves.EXPANSION_LIMIT else "timeout_ms"
+        details.update(reason=reason, max_expansions=opts.max_expansions,
+                       timeout_ms=opts.timeout_ms)
+        raise PlanningError("TIMEOUT", f"planning budget spent ({reason})", details)
+    final = flat
+    if opts.smoothing == "redundant_point_deletion":
+        final = redundant_point_deletion(sg, flat, opts.corner_cutting)
+    grid_path = _cells(sg, flat)
+    path = grid_path if final is flat else _cells(sg, final)
+    elapsed = (time.perf_counter() - t0) * 1000.0
+    length = path_length(path)
+    metrics = Metrics(
+        planning_time_ms=elapsed, length=length, grid_path_length=path_length(grid_path),
+        expanded_nodes=int(expanded), waypoints=len(path), turns_ge_45=turns_ge(path),
+        length_m=None if grid.resolution is None else length * grid.resolution)
+    if closed is None:
+        def mask():
+            return np.zeros(grid.shape, bool)
+    else:
+        def mask():
+            return _unpad(sg, closed()).copy()
+    return PlanResult(spec.id, opts, start, goal, path, grid_path, metrics,
+                      spec.optimal(opts), spec.suboptimality_bound(opts), mask)

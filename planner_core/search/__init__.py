@@ -1,0 +1,1 @@
+"""Compiled search kernels (numba, nogil). They import nothing outside this package."""

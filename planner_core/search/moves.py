@@ -1,0 +1,108 @@
+"""Grid moves, heuristics and the clock shared by the kernels.
+
+Kernels work on the padded flat grid of :class:`planner_core.grid.SearchGrid`: index
+``i = (y + 1) * stride + x + 1``, with a ring of blocked cells so no move leaves the array.
+Directions 0-3 are straight (E, S, W, N), 4-7 diagonal (SE, SW, NW, NE).
+"""
+import math
+import time
+
+import numpy as np
+from numba import njit, objmode
+
+SQRT2 = math.sqrt(2.0)
+DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], np.int64)
+DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], np.int64)
+
+# heuristic ids (planner_core.algorithms maps names to these)
+H_ZERO, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN, H_CHEBYSHEV, H_MEAN_EM = 0, 1, 2, 3, 4, 5
+
+# kernel status codes
+FOUND, NO_PATH, EXPANSION_LIMIT, TIMED_OUT = 0, 1, 2, 3
+
+
+@njit(inline="always")
+def offsets(stride):
+    """Flat-index offset of each of the 8 directions."""
+    off = np.empty(8, np.int64)
+    for d in range(8):
+        off[d] = DX[d] + DY[d] * stride
+    return off
+
+
+@njit(inline="always")
+def can_step(blocked, u, d, off, stride, corner_cutting):
+    """True when the move from cell ``u`` in direction ``d`` is legal.
+
+    The target must be free; a diagonal move without corner cutting also needs both
+    orthogonal neighbours free (the MovingAI rule).
+    """
+    v = u + off[d]
+    if blocked[v]:
+        return False
+    if d >= 4 and not corner_cutting:
+        if blocked[u + DX[d]] or blocked[u + DY[d] * stride]:
+            return False
+    return True
+
+
+@njit(inline="always")
+def step_cost(cost, u, v, d):
+    """Cost of the step ``u -> v`` in direction ``d``: length × mean multiplier."""
+    length = 1.0 if d < 4 else SQRT2
+    if cost.shape[0] == 0:
+        return length
+    return length * 0.5 * (cost[u] + cost[v])
+
+
+@njit(inline="always")
+def heuristic(kind, ax, ay, bx, by):
+    """Distance estimate (cells) between ``(ax, ay)`` and ``(bx, by)``."""
+    dx = abs(ax - bx)
+    dy = abs(ay - by)
+    if kind == H_OCTILE:
+        return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)
+    if kind == H_EUCLIDEAN:
+        return math.sqrt(dx * dx + dy * dy)
+    if kind == H_MANHATTAN:
+        return float(dx + dy)
+    if kind == H_CHEBYSHEV:
+        return float(max(dx, dy))
+    if kind == H_MEAN_EM:
+        return 0.5 * (math.sqrt(dx * dx + dy * dy) + dx + dy)
+    return 0.0
+
+
+@njit(inline="always")
+def adaptive_weight(ax, ay, gx, gy, span):
+    """The paper's ω(n) = ln(1 + e^(d/D)); d = Euclidean distance to the goal, D = span."""
+    d = math.sqrt((ax - gx) ** 2 + (ay - gy) ** 2)
+    return math.log(1.0 + math.exp(d / span))
+
+
+@njit(cache=True)
+def now():
+    """Monotonic clock in seconds (``time.perf_counter``), callable from kernels."""
+    with objmode(t="float64"):
+        t = time.perf_counter()
+    return t
+
+
+@njit(cache=True)
+def trace_back(pdir, off, start, goal):
+    """Flat indices from ``start`` to ``goal`` following parent directions.
+
+    ``pdir[v]`` is the direction of the step that reached ``v``.
+    """
+    n = 1
+    v = goal
+    while v != start:
+        v -= off[pdir[v]]
+        n += 1
+    out = np.empty(n, np.int64)
+    v = goal
+    for i in range(n - 1, -1, -1):
+        out[i] = v
+        if i:
+            v -= off[pdir[v]]
+    return out

@@ -1,0 +1,61 @@
+"""Path post-processing: the paper's redundant point deletion (section 3.3).
+
+Walk the grid path keeping an anchor; the point after the anchor is dropped when it is
+collinear with its neighbours or when the segment from the anchor to the point after it has
+line of sight (:mod:`planner_core.search.line_of_sight`, as strict as the movement model).
+Passes repeat until one drops nothing.
+"""
+import numpy as np
+from numba import njit
+
+from .search.line_of_sight import line_of_sight
+
+SMOOTHING = ("none", "redundant_point_deletion")
+
+
+@njit(cache=True, nogil=True)
+def _collinear(a, b, c, stride):
+    ax, ay = a % stride, a // stride
+    bx, by = b % stride, b // stride
+    cx, cy = c % stride, c // stride
+    return (bx - ax) * (cy - ay) == (by - ay) * (cx - ax)
+
+
+@njit(cache=True, nogil=True)
+def _delete_redundant(blocked, stride, path, corner_cutting):
+    pts = path.copy()
+    n = pts.shape[0]
+    changed = True
+    while changed and n > 2:
+        changed = False
+        out = np.empty(n, np.int64)
+        out[0] = pts[0]
+        m = 1
+        anchor = pts[0]
+        for i in range(1, n - 1):
+            nxt = pts[i + 1]
+            if _collinear(anchor, pts[i], nxt, stride) or line_of_sight(
+                    blocked, stride, anchor, nxt, corner_cutting):
+                changed = True
+            else:
+                out[m] = pts[i]
+                m += 1
+                anchor = pts[i]
+        out[m] = pts[n - 1]
+        pts = out[:m + 1].copy()
+        n = m + 1
+    return pts
+
+
+def redundant_point_deletion(sg, path, corner_cutting: bool) -> np.ndarray:
+    """Waypoints (flat indices of ``sg``) left of ``path`` after redundant point deletion."""
+    if len(path) <= 2:
+        return np.asarray(path, np.int64)
+    return _delete_redundant(sg.blocked, sg.stride, np.asarray(path, np.int64),
+                             bool(corner_cutting))
+
+
+def visible(sg, a: tuple[int, int], b: tuple[int, int], corner_cutting: bool) -> bool:
+    """Line of sight between the centres of cells ``a`` and ``b`` (``(x, y)``) on ``sg``."""
+    return bool(line_of_sight(sg.blocked, sg.stride, sg.index(*a), sg.index(*b),
+                              bool(corner_cutting)))
