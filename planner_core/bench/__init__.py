@@ -1,0 +1,22 @@
+"""Benchmark runners behind ``planner bench paper|peers|service``.
+
+They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
+peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+DEFAULT_MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "movingai"
+
+
+def run_bench(args) -> int:
+    movingai = Path(args.movingai) if args.movingai else DEFAULT_MOVINGAI
+    out = Path(args.out)
+    if args.suite == "peers":
+        from .peers import run
+    elif args.suite == "paper":
+        from .paper import run
+    else:
+        from .service import run
+    return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick)

@@ -1,0 +1,104 @@
+"""The ``planner`` command: ``plan``, ``bench``, ``serve``, ``maps``."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .errors import PlanningError
+
+
+def _point(text: str) -> tuple[int, int]:
+    try:
+        x, y = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from None
+    return x, y
+
+
+def _json_object(text: str) -> dict:
+    try:
+        v = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise argparse.ArgumentTypeError(f"not JSON: {e}") from None
+    if not isinstance(v, dict):
+        raise argparse.ArgumentTypeError("options must be a JSON object")
+    return v
+
+
+def cmd_plan(args) -> int:
+    from .formats import load_map_file
+    from .planning import plan
+    try:
+        grid = load_map_file(args.mapfile)
+        res = plan(grid, args.start, args.goal, args.algorithm, **args.options)
+    except PlanningError as e:
+        err = {"error": {"code": e.code, "message": e.message, "details": e.details}}
+        print(json.dumps(err) if args.json else f"error {e.code}: {e.message}", file=sys.stderr)
+        return 2
+    if args.overlay:
+        from .render import render_overlay
+        with open(args.overlay, "wb") as f:
+            f.write(render_overlay(grid, [res]))
+    m = res.metrics
+    if args.json:
+        print(json.dumps({"status": "ok", "algorithm": res.algorithm,
+                          "path": [{"x": x, "y": y} for x, y in res.path],
+                          "metrics": m.as_dict(), "optimal": res.optimal}))
+    else:
+        print(f"{res.algorithm}: length {m.length:.3f} cells (grid path {m.grid_path_length:.3f}), "
+              f"{m.waypoints} waypoints, {m.turns_ge_45} turns >= 45 deg, "
+              f"{m.expanded_nodes} expanded, {m.planning_time_ms:.2f} ms")
+        print(" ".join(f"{x},{y}" for x, y in res.path))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+    return run_bench(args)
+
+
+def cmd_serve(args) -> int:
+    from app.serve import serve
+    return serve(host=args.host, port=args.port, workers=args.workers)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="planner", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    pl = sub.add_parser("plan", help="plan one path on a map file (.map, .png, .pgm, .yaml)")
+    pl.add_argument("mapfile")
+    pl.add_argument("--start", type=_point, required=True, help="X,Y (column,row)")
+    pl.add_argument("--goal", type=_point, required=True, help="X,Y (column,row)")
+    pl.add_argument("--algorithm", default="adaptive_astar")
+    pl.add_argument("--options", type=_json_object, default={},
+                    help='JSON object, e.g. \'{"connectivity": 4}\'')
+    pl.add_argument("--json", action="store_true", help="print the result as JSON")
+    pl.add_argument("--overlay", help="write the overlay PNG here")
+    pl.set_defaults(func=cmd_plan)
+
+    b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
+    b.add_argument("suite", choices=["paper", "peers", "service"])
+    b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
+    b.add_argument("--movingai", default=None,
+                   help="MovingAI maps directory (default ../shared/movingai)")
+    b.add_argument("--queries", type=int, default=None, help="queries per map")
+    b.add_argument("--quick", action="store_true", help="a small setting (CI)")
+    b.set_defaults(func=cmd_bench)
+
+    s = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
+    s.add_argument("--host", default=None)
+    s.add_argument("--port", type=int, default=None)
+    s.add_argument("--workers", type=int, default=None)
+    s.set_defaults(func=cmd_serve)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""PNG / PGM occupancy images with ROS map_server ``trinary`` semantics.
+
+A pixel's lightness ``v`` in [0, 1] is the mean of its colour channels; its occupancy is
+``p = 1 - v`` (or ``v`` with ``negate``). ``p > occupied_thresh`` is an obstacle,
+``p < free_thresh`` free, anything between unknown; a fully transparent pixel is unknown.
+Only the PNG and PNM decoders are tried, and the size is checked from the header before
+any pixel is decoded.
+"""
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+from PIL import Image
+
+from ..errors import PlanningError
+from ..grid import Grid
+from .limits import DEFAULT_MAX_CELLS, check_size
+
+DECODERS = ["PNG", "PPM"]  # Pillow's PPM plugin reads PGM (P2/P5) too
+
+
+def _threshold(name: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+            math.isfinite(v) and 0.0 <= v <= 1.0):
+        raise PlanningError("INVALID_MAP", f"{name} must be a number in [0, 1]",
+                            {name: repr(v)[:40]})
+    return float(v)
+
+
+def lightness(im: Image.Image) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per-pixel lightness in [0, 1] and, when the image has alpha, the alpha mask (bool,
+    True = opaque)."""
+    alpha = None
+    if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+        a = np.asarray(im, dtype=np.float64)
+        return a / (65535.0 if a.max(initial=0) > 255 else 255.0), None
+    if "A" in im.getbands() or "transparency" in im.info:
+        rgba = np.asarray(im.convert("RGBA"), dtype=np.float64)
+        alpha = rgba[..., 3] > 0
+        return rgba[..., :3].mean(axis=2) / 255.0, alpha
+    if im.mode in ("1", "L"):
+        return np.asarray(im.convert("L"), dtype=np.float64) / 255.0, None
+    return np.asarray(im.convert("RGB"), dtype=np.float64).mean(axis=2) / 255.0, None
+
+
+def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 0.65,
+                 free_thresh: float = 0.196, resolution: float | None = None,
+                 origin: tuple[float, float] = (0.0, 0.0),
+                 max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
+    """Decode PNG or PGM bytes into a Grid (unknown cells kept as unknown)."""
+    occ = _threshold("occupied_thresh", occupied_thresh)
+    free = _threshold("free_thresh", free_thresh)
+    if free > occ:
+        raise PlanningError("INVALID_MAP", "free_thresh must not exceed occupied_thresh",
+                            {"free_thresh": free, "occupied_thresh": occ})
+    try:
+        im = Image.open(io.BytesIO(data), formats=DECODERS)
+        check_size(im.width, im.height, max_cells)
+        im.load()
+        v, opaque = lightness(im)
+    except PlanningError:
+        raise
+    except Image.DecompressionBombError as e:
+        raise PlanningError("MAP_TOO_LARGE", f"image too large: {e}", {}) from None
+    except Exception as e:  # Pillow raises many types for broken files
+        raise PlanningError("INVALID_MAP", f"cannot decode image: {type(e).__name__}: "
+                            f"{str(e)[:200]}", {}) from None
+    p = v if negate else 1.0 - v
+    blocked = p > occ
+    unknown = ~blocked & ~(p < free)
+    if opaque is not None:
+        unknown |= ~opaque
+        blocked &= opaque
+    return Grid(blocked, unknown=unknown if unknown.any() else None,
+                resolution=resolution, origin=origin)
+
+
+def encode_png(grid: Grid) -> bytes:
+    """The map as a grayscale PNG, map_saver style: 0 occupied, 254 free, 205 unknown."""
+    img = np.full(grid.shape, 254, np.uint8)
+    if grid.unknown is not None:
+        img[grid.unknown] = 205
+    img[grid.blocked] = 0
+    buf = io.BytesIO()
+    Image.fromarray(img, "L").save(buf, format="PNG", optimize=False)
+    return buf.getvalue()

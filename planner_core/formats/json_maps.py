@@ -1,0 +1,118 @@
+"""The JSON ``MapInput`` encodings of the REST API (design §4).
+
+``{"format": "rows" | "cells" | "occupancy_grid" | "png_base64" | "movingai", ...}``, each
+optionally with ``resolution`` (m/cell) and ``origin`` ``{"x", "y"}`` (m, lower-left corner).
+"""
+from __future__ import annotations
+
+import base64
+import binascii
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import PlanningError
+from ..grid import Grid
+from .image import decode_image
+from .limits import DEFAULT_MAX_CELLS, check_size
+from .movingai import parse_movingai, rows_to_blocked
+
+FORMATS = ("rows", "cells", "occupancy_grid", "png_base64", "movingai")
+
+
+def _bad(msg: str, **details) -> PlanningError:
+    return PlanningError("INVALID_MAP", msg, details)
+
+
+def _frame(m: dict) -> tuple[float | None, tuple[float, float]]:
+    res = m.get("resolution")
+    if res is not None and (isinstance(res, bool) or not isinstance(res, (int, float))
+                            or not math.isfinite(res) or res <= 0):
+        raise _bad("resolution must be a positive number (m/cell)", resolution=repr(res)[:40])
+    origin = m.get("origin") or {"x": 0.0, "y": 0.0}
+    try:
+        ox, oy = float(origin["x"]), float(origin["y"])
+        if not (math.isfinite(ox) and math.isfinite(oy)):
+            raise ValueError
+    except (TypeError, KeyError, ValueError):
+        raise _bad("origin must be {'x': metres, 'y': metres}", origin=repr(origin)[:80]) from None
+    return (None if res is None else float(res)), (ox, oy)
+
+
+def _cells(cells: Any, max_cells: int) -> np.ndarray:
+    if not isinstance(cells, list) or not cells or not all(isinstance(r, list) for r in cells):
+        raise _bad("cells must be a non-empty list of rows")
+    width = len(cells[0])
+    check_size(width, len(cells), max_cells)
+    for i, r in enumerate(cells):
+        if len(r) != width:
+            raise _bad(f"row {i} has {len(r)} cells, row 0 has {width}", row=i)
+    try:
+        a = np.array(cells, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise _bad("cells must hold only 0 (free) and 1 (blocked)") from None
+    if not np.isin(a, (0.0, 1.0)).all():
+        raise _bad("cells must hold only 0 (free) and 1 (blocked)")
+    return a == 1.0
+
+
+def _occupancy(m: dict, max_cells: int, res, origin) -> Grid:
+    w, h, data = m.get("width"), m.get("height"), m.get("data")
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (w, h)):
+        raise _bad("occupancy_grid needs integer width and height")
+    check_size(w, h, max_cells)
+    if not isinstance(data, list) or len(data) != w * h:
+        raise _bad(f"occupancy_grid data must hold width*height = {w * h} values",
+                   found=len(data) if isinstance(data, list) else None)
+    try:
+        a = np.array(data, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise _bad("occupancy_grid data must be integers in -1..100") from None
+    if a.ndim != 1 or not np.isin(a, np.arange(-1, 101)).all():
+        raise _bad("occupancy_grid data must be integers in -1..100")
+    occ = float(m.get("occupied_thresh", 0.65)) * 100.0
+    # nav_msgs/OccupancyGrid rows run from the bottom of the map upwards
+    a = np.flipud(a.reshape(h, w))
+    unknown = a < 0
+    return Grid(a >= occ, unknown=unknown if unknown.any() else None, resolution=res,
+                origin=origin)
+
+
+def grid_from_input(m: Any, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
+    """Build a Grid from a MapInput dict."""
+    if not isinstance(m, dict):
+        raise _bad("map must be an object with a 'format'")
+    fmt = m.get("format")
+    res, origin = _frame(m)
+    if fmt == "rows":
+        rows = m.get("rows")
+        if not isinstance(rows, list) or not all(isinstance(r, str) for r in rows):
+            raise _bad("rows must be a list of strings")
+        return Grid(rows_to_blocked(rows, max_cells), resolution=res, origin=origin)
+    if fmt == "cells":
+        return Grid(_cells(m.get("cells"), max_cells), resolution=res, origin=origin)
+    if fmt == "occupancy_grid":
+        return _occupancy(m, max_cells, res, origin)
+    if fmt == "png_base64":
+        data = m.get("data")
+        if not isinstance(data, str):
+            raise _bad("png_base64 needs a base64 string 'data'")
+        if len(data) * 3 // 4 > max_cells * 8 + 1024:
+            raise PlanningError("MAP_TOO_LARGE", "encoded image too large",
+                                {"bytes": len(data) * 3 // 4})
+        try:
+            raw = base64.b64decode(data, validate=True)
+        except (binascii.Error, ValueError):
+            raise _bad("png_base64 data is not valid base64") from None
+        opts = {k: m[k] for k in ("negate", "occupied_thresh", "free_thresh") if k in m}
+        if "negate" in opts and not isinstance(opts["negate"], bool):
+            raise _bad("negate must be true or false")
+        return decode_image(raw, resolution=res, origin=origin, max_cells=max_cells, **opts)
+    if fmt == "movingai":
+        text = m.get("text")
+        if not isinstance(text, str):
+            raise _bad("movingai needs the map 'text'")
+        g = parse_movingai(text, max_cells)
+        return Grid(g.blocked, resolution=res, origin=origin)
+    raise _bad(f"unknown map format {str(fmt)[:40]!r}", allowed=list(FORMATS))

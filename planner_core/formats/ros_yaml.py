@@ -1,0 +1,42 @@
+"""ROS map_server YAML (``image``, ``resolution``, ``origin: [x, y, yaw]``, ``negate``,
+``occupied_thresh``, ``free_thresh``, ``mode``). Read from files only: the image path is
+resolved next to the YAML file, never taken from a network request."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from ..errors import PlanningError
+from ..grid import Grid
+from .image import decode_image
+from .limits import DEFAULT_MAX_CELLS
+
+
+def load_ros_yaml(path: str | Path, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
+    """Load a ROS map YAML and its image."""
+    path = Path(path)
+    try:
+        meta = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise PlanningError("INVALID_MAP", f"cannot read map YAML {path.name}: {e}",
+                            {"path": str(path)}) from None
+    if not isinstance(meta, dict) or "image" not in meta or "resolution" not in meta:
+        raise PlanningError("INVALID_MAP", "map YAML needs 'image' and 'resolution'",
+                            {"path": str(path)})
+    mode = meta.get("mode", "trinary")
+    if mode != "trinary":
+        raise PlanningError("INVALID_MAP", f"map YAML mode {mode!r} is not supported "
+                            "(trinary only)", {"mode": str(mode)})
+    origin = meta.get("origin", [0.0, 0.0, 0.0])
+    try:
+        ox, oy = float(origin[0]), float(origin[1])
+        image = (path.parent / str(meta["image"])).read_bytes()
+    except (TypeError, ValueError, IndexError, OSError) as e:
+        raise PlanningError("INVALID_MAP", f"bad map YAML {path.name}: {e}",
+                            {"path": str(path)}) from None
+    return decode_image(image, negate=bool(meta.get("negate", 0)),
+                        occupied_thresh=meta.get("occupied_thresh", 0.65),
+                        free_thresh=meta.get("free_thresh", 0.196),
+                        resolution=float(meta["resolution"]), origin=(ox, oy),
+                        max_cells=max_cells)
