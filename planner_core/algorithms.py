@@ -16,17 +16,21 @@ PAPER = ("Cao, Guo, Zhang, Lu, Jiang. An Adaptive A* Algorithm for Mobile Robots
          "Path Planning. Electronics 2026, 15, 2807")
 
 
-def _run_best_first(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float):
+def _run_best_first(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
+                    want_closed: bool):
     return best_first(sg, start, goal, n_dirs=o.connectivity,
                       corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
                       weight=1.0 if o.adaptive else float(o.weight), adaptive=o.adaptive,
-                      max_expansions=max_expansions, deadline=deadline)
+                      max_expansions=max_expansions, deadline=deadline,
+                      want_closed=want_closed)
 
 
-def _run_bidirectional(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float):
+def _run_bidirectional(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
+                       want_closed: bool):
     return bidirectional(sg, start, goal, n_dirs=o.connectivity,
                          corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
-                         max_expansions=max_expansions, deadline=deadline)
+                         max_expansions=max_expansions, deadline=deadline,
+                         want_closed=want_closed)
 
 
 @dataclass(frozen=True)

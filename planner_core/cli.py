@@ -31,7 +31,8 @@ def cmd_plan(args) -> int:
     from .planning import plan
     try:
         grid = load_map_file(args.mapfile)
-        res = plan(grid, args.start, args.goal, args.algorithm, **args.options)
+        res = plan(grid, args.start, args.goal, args.algorithm,
+                   record_expanded=bool(args.overlay), **args.options)
     except PlanningError as e:
         err = {"error": {"code": e.code, "message": e.message, "details": e.details}}
         print(json.dumps(err) if args.json else f"error {e.code}: {e.message}", file=sys.stderr)

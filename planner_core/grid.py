@@ -6,11 +6,15 @@ both 0-based. Arrays are indexed ``[row, col]`` = ``[y, x]``.
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import PlanningError
+
+
+#: (dx, dy) of move directions 0-7, as in planner_core.search.moves
+DIRECTIONS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1))
 
 
 @dataclass(frozen=True)
@@ -26,6 +30,30 @@ class SearchGrid:
     cost: np.ndarray
     width: int
     height: int
+    _moves: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
+        """Flat ``uint8`` legal-move mask: bit ``d`` of cell ``i`` is set when the step from
+        ``i`` in direction ``d`` is legal (target free; for a diagonal without corner
+        cutting, both orthogonal neighbours free too). Built once per movement model."""
+        key = (connectivity, bool(corner_cutting))
+        m = self._moves.get(key)
+        if m is None:
+            m = self._moves[key] = self._build_moves(*key)
+        return m
+
+    def _build_moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
+        h, w = self.height + 2, self.width + 2
+        free = self.blocked.reshape(h, w) == 0
+        mask = np.zeros((h, w), np.uint8)
+        inner = (slice(1, -1), slice(1, -1))
+        for d, (dx, dy) in enumerate(DIRECTIONS[:connectivity]):
+            ok = free[1 + dy:h - 1 + dy, 1 + dx:w - 1 + dx].copy()
+            if dx and dy and not corner_cutting:
+                ok &= free[1:-1, 1 + dx:w - 1 + dx] & free[1 + dy:h - 1 + dy, 1:-1]
+            mask[inner] |= ok.astype(np.uint8) << d
+        mask[~free] = 0
+        return mask.ravel()
 
     @property
     def stride(self) -> int:

@@ -5,6 +5,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass
@@ -28,21 +29,41 @@ class Metrics:
         return asdict(self)
 
 
+@njit(cache=True)
+def _stats(xy, degrees):
+    n = xy.shape[0]
+    length = 0.0
+    turns = 0
+    limit = math.radians(degrees) - 1e-9
+    prev = 0.0
+    for i in range(1, n):
+        dx = xy[i, 0] - xy[i - 1, 0]
+        dy = xy[i, 1] - xy[i - 1, 1]
+        length += math.sqrt(dx * dx + dy * dy)
+        heading = math.atan2(dy, dx)
+        if i >= 2:
+            change = abs(heading - prev)
+            if change > math.pi:
+                change = 2.0 * math.pi - change
+            if change >= limit:
+                turns += 1
+        prev = heading
+    return length, turns
+
+
+def path_stats(points, degrees: float = 45.0) -> tuple[float, int]:
+    """``(length, turns)`` of a polyline ``points`` [(x, y), ...]: the sum of its segment
+    lengths (cells) and the number of interior points where the heading changes by at
+    least ``degrees``."""
+    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    return _stats(xy, float(degrees))
+
+
 def path_length(points) -> float:
     """Sum of the Euclidean lengths (cells) of the segments of ``points`` [(x, y), ...]."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(p) < 2:
-        return 0.0
-    return float(np.sqrt((np.diff(p, axis=0) ** 2).sum(axis=1)).sum())
+    return path_stats(points)[0]
 
 
 def turns_ge(points, degrees: float = 45.0) -> int:
     """Interior points where the heading changes by at least ``degrees``."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(p) < 3:
-        return 0
-    seg = np.diff(p, axis=0)
-    heading = np.arctan2(seg[:, 1], seg[:, 0])
-    change = np.abs(np.diff(heading))
-    change = np.minimum(change, 2 * math.pi - change)
-    return int((change >= math.radians(degrees) - 1e-9).sum())
+    return path_stats(points, degrees)[1]

@@ -121,6 +121,8 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
     if not isinstance(raw, dict):
         raise PlanningError("INVALID_REQUEST", "options must be an object",
                             {"value": _jsonable(raw)})
+    if not raw:
+        return base
     unknown = sorted(set(raw) - set(OPTION_NAMES))
     if unknown:
         raise PlanningError("INVALID_REQUEST", f"unknown option(s): {', '.join(unknown)}",

@@ -4,14 +4,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from .algorithms import ALGORITHMS, Algorithm
 from .errors import PlanningError
 from .grid import Grid, SearchGrid
-from .metrics import Metrics, path_length, turns_ge
+from .metrics import Metrics, path_stats
 from .options import PlanOptions, parse_options
 from .search import moves
 from .smoothing import redundant_point_deletion
@@ -38,12 +38,8 @@ class PlanResult:
     metrics: Metrics
     optimal: bool
     suboptimality_bound: float | None
-    _closed: Callable[[], np.ndarray] = field(repr=False, default=None)
-
-    @property
-    def expanded_mask(self) -> np.ndarray:
-        """Bool ``[row, col]`` mask of the cells the search expanded."""
-        return self._closed()
+    #: bool ``[row, col]`` mask of the cells the search closed, when asked for
+    expanded_mask: np.ndarray | None = field(repr=False, default=None)
 
 
 def get_algorithm(algorithm: str) -> Algorithm:
@@ -107,12 +103,14 @@ def _unpad(sg: SearchGrid, mask: np.ndarray) -> np.ndarray:
     return mask.reshape(sg.height + 2, sg.width + 2)[1:-1, 1:-1]
 
 
-def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar",
-         **options: Any) -> PlanResult:
+def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar", *,
+         record_expanded: bool = False, **options: Any) -> PlanResult:
     """Plan a path on ``grid`` from ``start`` to ``goal`` (cells ``(x, y)``).
 
-    ``options`` are those of :class:`planner_core.options.PlanOptions`. Raises
-    :class:`PlanningError` (with ``.code`` and ``.details``) when no path can be given.
+    ``options`` are those of :class:`planner_core.options.PlanOptions`; with
+    ``record_expanded`` the result carries the mask of expanded cells (for overlays).
+    Raises :class:`PlanningError` (with ``.code`` and ``.details``) when no path can be
+    given.
     """
     t0 = time.perf_counter()
     spec = get_algorithm(algorithm)
@@ -127,7 +125,8 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     if s == g:
         status, expanded, flat, closed = moves.FOUND, 0, np.array([s], np.int64), None
     else:
-        status, expanded, flat, closed = spec.run(sg, s, g, opts, limit, deadline)
+        status, expanded, flat, closed = spec.run(sg, s, g, opts, limit, deadline,
+                                                  record_expanded)
     if status != moves.FOUND:
         elapsed = (time.perf_counter() - t0) * 1000.0
         details = {"expanded_nodes": int(expanded), "planning_time_ms": round(elapsed, 3),
@@ -143,17 +142,15 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
         final = redundant_point_deletion(sg, flat, opts.corner_cutting)
     grid_path = _cells(sg, flat)
     path = grid_path if final is flat else _cells(sg, final)
+    length, turns = path_stats(path)
+    grid_length = length if path is grid_path else path_stats(grid_path)[0]
     elapsed = (time.perf_counter() - t0) * 1000.0
-    length = path_length(path)
     metrics = Metrics(
-        planning_time_ms=elapsed, length=length, grid_path_length=path_length(grid_path),
-        expanded_nodes=int(expanded), waypoints=len(path), turns_ge_45=turns_ge(path),
+        planning_time_ms=elapsed, length=length, grid_path_length=grid_length,
+        expanded_nodes=int(expanded), waypoints=len(path), turns_ge_45=turns,
         length_m=None if grid.resolution is None else length * grid.resolution)
-    if closed is None:
-        def mask():
-            return np.zeros(grid.shape, bool)
-    else:
-        def mask():
-            return _unpad(sg, closed()).copy()
+    mask = None
+    if record_expanded:
+        mask = np.zeros(grid.shape, bool) if closed is None else _unpad(sg, closed).copy()
     return PlanResult(spec.id, opts, start, goal, path, grid_path, metrics,
                       spec.optimal(opts), spec.suboptimality_bound(opts), mask)

@@ -3,75 +3,105 @@
 One kernel, parameterised: f(n) = g(n) + w(n)·s·h(n), with ``h`` one of the heuristics of
 :mod:`.moves`, ``s`` the smallest cell-cost multiplier (so scaled heuristics stay
 admissible) and ``w`` either a constant or the adaptive ω(n) = ln(1 + e^(d/D)).
+
+The open list is a binary heap plus a LIFO stack for neighbours whose f equals that of the
+node being expanded (within 1e-9): they are next in line anyway, so they skip the heap.
+The heap is still consulted first whenever its top is smaller (inconsistent heuristics).
 """
 import numpy as np
 from numba import njit
 
-from .heap import heap_pop, heap_push, new_heap
-from .moves import (EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, adaptive_weight,
-                    can_step, heuristic, now, offsets, step_cost, trace_back)
+from .heap import EPS, grow, heap_pop, heap_push
+from .moves import (DX, DY, EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, adaptive_weight,
+                    heuristic, now, offsets, step_cost, trace_back)
+from .workspace import POOL
 
 
 @njit(cache=True, nogil=True)
-def _search(blocked, cost, stride, start, goal, n_dirs, corner_cutting, hkind, weight,
-            adaptive, hscale, max_expansions, deadline, g, state, pdir, keys, ties, nodes):
+def _search(moves, cost, stride, start, goal, hkind, weight,
+            adaptive, hscale, max_expansions, deadline, g, mark, pdir, gen,
+            keys, nodes, stack):
+    opened = np.uint32(gen)
+    closed = np.uint32(gen + 1)
     off = offsets(stride)
     gx, gy = goal % stride, goal // stride
     sx, sy = start % stride, start // stride
     span = np.sqrt((sx - gx) ** 2 + (sy - gy) ** 2)
     g[start] = 0.0
-    state[start] = 1
-    size = 0
-    keys, ties, nodes, size = heap_push(keys, ties, nodes, size, 0.0, 0.0, start)
+    mark[start] = opened
+    size = heap_push(keys, nodes, 0, 0.0, start)
+    top = 0
+    stack_f = 0.0
     expanded = 0
-    while size > 0:
-        u, _, size = heap_pop(keys, ties, nodes, size)
-        if state[u] == 2:
+    status = NO_PATH
+    while size > 0 or top > 0:
+        if top > 0 and (size == 0 or stack_f <= keys[0] + EPS):
+            top -= 1
+            u = stack[top]
+            fu = stack_f
+        else:
+            u, fu, size = heap_pop(keys, nodes, size)
+        if mark[u] == closed:
             continue
-        state[u] = 2
+        mark[u] = closed
         if u == goal:
-            return FOUND, expanded
+            status = FOUND
+            break
         expanded += 1
         if expanded >= max_expansions:
-            return EXPANSION_LIMIT, expanded
+            status = EXPANSION_LIMIT
+            break
         if deadline > 0.0 and (expanded & 1023) == 0 and now() > deadline:
-            return TIMED_OUT, expanded
+            status = TIMED_OUT
+            break
         gu = g[u]
-        for d in range(n_dirs):
-            if not can_step(blocked, u, d, off, stride, corner_cutting):
+        ux, uy = u % stride, u // stride
+        mu_ = moves[u]
+        for d in range(8):
+            if not (mu_ >> d) & 1:
                 continue
             v = u + off[d]
-            if state[v] == 2:
+            mv = mark[v]
+            if mv == closed:
                 continue
             ng = gu + step_cost(cost, u, v, d)
-            if state[v] == 0 or ng < g[v] - 1e-12:
+            if mv != opened or ng < g[v] - 1e-12:
                 g[v] = ng
                 pdir[v] = d
-                state[v] = 1
-                vx, vy = v % stride, v // stride
+                mark[v] = opened
+                vx, vy = ux + DX[d], uy + DY[d]
                 w = adaptive_weight(vx, vy, gx, gy, span) if adaptive else weight
                 f = ng + w * hscale * heuristic(hkind, vx, vy, gx, gy)
-                keys, ties, nodes, size = heap_push(keys, ties, nodes, size, f, ng, v)
-    return NO_PATH, expanded
+                if abs(f - fu) <= EPS and (top == 0 or abs(f - stack_f) <= EPS):
+                    if top == stack.shape[0]:
+                        bigger = np.empty(2 * top, np.int64)
+                        bigger[:top] = stack
+                        stack = bigger
+                    stack[top] = v
+                    top += 1
+                    stack_f = fu
+                else:
+                    if size == keys.shape[0]:
+                        keys, nodes = grow(keys, nodes)
+                    size = heap_push(keys, nodes, size, f, v)
+    return status, expanded, keys, nodes, stack
 
 
 def best_first(sg, start, goal, *, n_dirs, corner_cutting, hkind, weight, adaptive,
-               max_expansions, deadline):
+               max_expansions, deadline, want_closed=False):
     """Search ``sg`` (a SearchGrid) from flat index ``start`` to ``goal``.
 
     Returns ``(status, expanded, path, closed)``: a status of :mod:`.moves`, the number of
-    expanded nodes, the flat indices of the path (None unless FOUND) and a function giving
-    the bool mask of closed cells (padded, flat; computed only when asked for).
-    ``deadline`` is a ``time.perf_counter()`` value, or 0.
+    expanded nodes, the flat indices of the path (None unless FOUND) and, with
+    ``want_closed``, the bool mask of closed cells (padded, flat), else None.
+    ``deadline`` is a ``time.perf_counter()`` value, or 0 for none.
     """
-    n = sg.blocked.shape[0]
-    g = np.empty(n, np.float64)
-    state = np.zeros(n, np.uint8)      # 0 unseen, 1 open, 2 closed; calloc'd lazily
-    pdir = np.empty(n, np.uint8)
-    status, expanded = _search(sg.blocked, sg.cost, sg.stride, start, goal, n_dirs,
-                               corner_cutting, hkind, weight, adaptive, sg.min_cost(),
-                               max_expansions, deadline, g, state, pdir, *new_heap())
-    path = None
-    if status == FOUND:
-        path = trace_back(pdir, offsets(sg.stride), start, goal)
-    return status, expanded, path, lambda: state == 2
+    with POOL.take(sg.blocked.shape[0]) as ws:
+        gen = ws.next_generation()
+        status, expanded, *grown = _search(
+            sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, start, goal, hkind,
+            weight, adaptive, sg.min_cost(), max_expansions, deadline, ws.g, ws.mark,
+            ws.pdir, gen, *ws.heap, ws.stack)
+        ws.heap, ws.stack = tuple(grown[:2]), grown[2]
+        path = trace_back(ws.pdir, offsets(sg.stride), start, goal) if status == FOUND else None
+        return status, expanded, path, ws.closed() if want_closed else None

@@ -6,39 +6,42 @@ side, the best meeting cost μ is updated. The search stops when the smallest ke
 side about to expand is ≥ μ: any shorter path would have to run through a node of that
 side's open list, whose key is a lower bound on its length (the "symmetric" stopping rule
 of Goldberg & Harrelson). Stopping at the first meeting, as some papers do, is not optimal.
+Steps are symmetric (a step's cost is its length times the mean multiplier of its two
+cells), so the backward search uses the same moves.
 """
 import numpy as np
 from numba import njit
 
-from .heap import heap_pop, heap_push, new_heap
-from .moves import (EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, can_step, heuristic, now,
-                    offsets, step_cost, trace_back)
+from .heap import grow, heap_pop, heap_push
+from .moves import (EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, heuristic, now, offsets,
+                    step_cost, trace_back)
+from .workspace import POOL
 
 
 @njit(cache=True, nogil=True)
-def _search(blocked, cost, stride, start, goal, n_dirs, corner_cutting, hkind, hscale,
-            max_expansions, deadline, gf, sf, pf, gb, sb, pb,
-            kf, tf, nf, kb, tb, nb):
+def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, deadline,
+            gf, mf, pf, genf, gb, mb, pb, genb, kf, nf, kb, nb):
     off = offsets(stride)
     xs = np.array([start % stride, goal % stride])
     ys = np.array([start // stride, goal // stride])
+    of, cf = np.uint32(genf), np.uint32(genf + 1)
+    ob, cb = np.uint32(genb), np.uint32(genb + 1)
     gf[start] = 0.0
-    sf[start] = 1
+    mf[start] = of
     gb[goal] = 0.0
-    sb[goal] = 1
-    size_f = 0
-    size_b = 0
-    kf, tf, nf, size_f = heap_push(kf, tf, nf, size_f, 0.0, 0.0, start)
-    kb, tb, nb, size_b = heap_push(kb, tb, nb, size_b, 0.0, 0.0, goal)
+    mb[goal] = ob
+    size_f = heap_push(kf, nf, 0, 0.0, start)
+    size_b = heap_push(kb, nb, 0, 0.0, goal)
     mu = np.inf
     meet = -1
     expanded = 0
+    status = NO_PATH
     while True:
         # drop stale tops, then pick the side with the smaller open list
-        while size_f > 0 and sf[nf[0]] == 2:
-            _, _, size_f = heap_pop(kf, tf, nf, size_f)
-        while size_b > 0 and sb[nb[0]] == 2:
-            _, _, size_b = heap_pop(kb, tb, nb, size_b)
+        while size_f > 0 and mf[nf[0]] == cf:
+            _, _, size_f = heap_pop(kf, nf, size_f)
+        while size_b > 0 and mb[nb[0]] == cb:
+            _, _, size_b = heap_pop(kb, nb, size_b)
         if size_f == 0 or size_b == 0:
             break
         forward = size_f <= size_b
@@ -46,63 +49,73 @@ def _search(blocked, cost, stride, start, goal, n_dirs, corner_cutting, hkind, h
         if top >= mu - 1e-12:
             break
         if forward:
-            u, _, size_f = heap_pop(kf, tf, nf, size_f)
-            g, s, p, go, so = gf, sf, pf, gb, sb
+            u, _, size_f = heap_pop(kf, nf, size_f)
+            g, m, p, go, mo = gf, mf, pf, gb, mb
+            opened, closed, other_open, other_closed = of, cf, ob, cb
             tx, ty = xs[1], ys[1]
         else:
-            u, _, size_b = heap_pop(kb, tb, nb, size_b)
-            g, s, p, go, so = gb, sb, pb, gf, sf
+            u, _, size_b = heap_pop(kb, nb, size_b)
+            g, m, p, go, mo = gb, mb, pb, gf, mf
+            opened, closed, other_open, other_closed = ob, cb, of, cf
             tx, ty = xs[0], ys[0]
-        s[u] = 2
+        m[u] = closed
         expanded += 1
         if expanded >= max_expansions:
-            return EXPANSION_LIMIT, expanded, -1
+            status = EXPANSION_LIMIT
+            break
         if deadline > 0.0 and (expanded & 1023) == 0 and now() > deadline:
-            return TIMED_OUT, expanded, -1
+            status = TIMED_OUT
+            break
         gu = g[u]
-        for d in range(n_dirs):
-            if not can_step(blocked, u, d, off, stride, corner_cutting):
+        mu_ = moves[u]
+        for d in range(8):
+            if not (mu_ >> d) & 1:
                 continue
             v = u + off[d]
-            if s[v] == 2:
+            mv = m[v]
+            if mv == closed:
                 continue
             ng = gu + step_cost(cost, u, v, d)
-            if s[v] == 0 or ng < g[v] - 1e-12:
+            if mv != opened or ng < g[v] - 1e-12:
                 g[v] = ng
                 p[v] = d
-                s[v] = 1
+                m[v] = opened
                 f = ng + hscale * heuristic(hkind, v % stride, v // stride, tx, ty)
                 if forward:
-                    kf, tf, nf, size_f = heap_push(kf, tf, nf, size_f, f, ng, v)
+                    if size_f == kf.shape[0]:
+                        kf, nf = grow(kf, nf)
+                    size_f = heap_push(kf, nf, size_f, f, v)
                 else:
-                    kb, tb, nb, size_b = heap_push(kb, tb, nb, size_b, f, ng, v)
-                if so[v] != 0 and ng + go[v] < mu:
+                    if size_b == kb.shape[0]:
+                        kb, nb = grow(kb, nb)
+                    size_b = heap_push(kb, nb, size_b, f, v)
+                mo_v = mo[v]
+                if (mo_v == other_open or mo_v == other_closed) and ng + go[v] < mu:
                     mu = ng + go[v]
                     meet = v
-    if meet < 0:
-        return NO_PATH, expanded, -1
-    return FOUND, expanded, meet
+    if status == NO_PATH and meet >= 0:
+        status = FOUND
+    return status, expanded, meet, kf, nf, kb, nb
 
 
 def bidirectional(sg, start, goal, *, n_dirs, corner_cutting, hkind, max_expansions,
-                  deadline):
-    """Optimal bidirectional A* on ``sg``; same return shape as ``best_first``."""
+                  deadline, want_closed=False):
+    """Optimal bidirectional A* on ``sg``; same arguments and return shape as
+    ``best_first`` (no weight: the stopping rule needs admissible keys)."""
     n = sg.blocked.shape[0]
-    arrays = []
-    for _ in range(2):
-        arrays += [np.empty(n, np.float64), np.zeros(n, np.uint8), np.empty(n, np.uint8)]
-    gf, sf, pf, gb, sb, pb = arrays
-    if start == goal:
-        return FOUND, 0, np.array([start], np.int64), lambda: np.zeros(n, bool)
-    status, expanded, meet = _search(sg.blocked, sg.cost, sg.stride, start, goal, n_dirs,
-                                     corner_cutting, hkind, sg.min_cost(), max_expansions,
-                                     deadline, gf, sf, pf, gb, sb, pb,
-                                     *new_heap(), *new_heap())
-    path = None
-    if status == FOUND:
-        off = offsets(sg.stride)
-        head = trace_back(pf, off, start, meet)
-        # the backward search's parents lead from the meeting node to the goal
-        tail = trace_back(pb, off, goal, meet)[::-1]
-        path = np.concatenate([head, tail[1:]])
-    return status, expanded, path, lambda: (sf == 2) | (sb == 2)
+    with POOL.take(n) as fw, POOL.take(n) as bw:
+        status, expanded, meet, *heaps = _search(
+            sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, start, goal, hkind,
+            sg.min_cost(), max_expansions, deadline, fw.g, fw.mark, fw.pdir,
+            fw.next_generation(), bw.g, bw.mark, bw.pdir, bw.next_generation(),
+            *fw.heap, *bw.heap)
+        fw.heap, bw.heap = tuple(heaps[:2]), tuple(heaps[2:])
+        path = None
+        if status == FOUND:
+            off = offsets(sg.stride)
+            head = trace_back(fw.pdir, off, start, meet)
+            # the backward search's parents lead from the meeting node to the goal
+            tail = trace_back(bw.pdir, off, goal, meet)[::-1]
+            path = np.concatenate([head, tail[1:]])
+        closed = (fw.closed() | bw.closed()) if want_closed else None
+        return status, expanded, path, closed

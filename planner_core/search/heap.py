@@ -1,85 +1,73 @@
-"""A binary min-heap on parallel arrays, for numba kernels.
+"""A binary min-heap on parallel arrays ``(keys float64, nodes int64)``, for numba kernels.
 
-Entries are ``(key, tie, node)``; the smallest key comes first and, among keys equal
-within ``1e-9``, the largest ``tie`` (kernels pass g, so deeper nodes win ties). Stale
-entries are left in place (lazy deletion): kernels skip nodes already closed when popped.
-The arrays grow by doubling, so memory follows the frontier, not the map.
+Stale entries are left in place (lazy deletion): kernels skip nodes already closed when
+popped. Ties are not ordered here: the kernels keep equal-key successors on a LIFO stack,
+which is what makes deeper nodes win ties. The arrays grow by doubling, so memory follows
+the frontier, not the map.
 """
 import numpy as np
 from numba import njit
 
+#: keys closer than this count as equal (the kernels' tie stack)
 EPS = 1e-9
 
 
 def new_heap(capacity: int = 1024):
-    """Empty heap arrays ``(keys float64, ties float64, nodes int64)``."""
-    return (np.empty(capacity, np.float64), np.empty(capacity, np.float64),
-            np.empty(capacity, np.int64))
-
-
-@njit(inline="always")
-def _before(k1, t1, k2, t2):
-    return k1 < k2 - EPS or (k1 <= k2 + EPS and t1 > t2)
+    """Empty heap arrays ``(keys, nodes)``."""
+    return np.empty(capacity, np.float64), np.empty(capacity, np.int64)
 
 
 @njit(cache=True)
-def _grow(keys, ties, nodes):
-    n = keys.shape[0] * 2
-    k2 = np.empty(n, np.float64)
-    t2 = np.empty(n, np.float64)
-    n2 = np.empty(n, np.int64)
-    k2[:keys.shape[0]] = keys
-    t2[:keys.shape[0]] = ties
-    n2[:keys.shape[0]] = nodes
-    return k2, t2, n2
+def grow(keys, nodes):
+    """The heap arrays at twice the capacity."""
+    n = keys.shape[0]
+    k2 = np.empty(2 * n, np.float64)
+    n2 = np.empty(2 * n, np.int64)
+    k2[:n] = keys
+    n2[:n] = nodes
+    return k2, n2
 
 
-@njit(inline="always")
-def heap_push(keys, ties, nodes, size, key, tie, node):
-    """Push one entry; returns the (possibly regrown) arrays and the new size."""
-    if size == keys.shape[0]:
-        keys, ties, nodes = _grow(keys, ties, nodes)
+@njit(cache=True)
+def heap_push(keys, nodes, size, key, node):
+    """Push one entry and return the new size; the caller grows full arrays first
+    (``if size == keys.shape[0]: keys, nodes = grow(keys, nodes)``)."""
     i = size
     while i > 0:
         p = (i - 1) >> 1
-        if _before(key, tie, keys[p], ties[p]):
+        if key < keys[p]:
             keys[i] = keys[p]
-            ties[i] = ties[p]
             nodes[i] = nodes[p]
             i = p
         else:
             break
     keys[i] = key
-    ties[i] = tie
     nodes[i] = node
-    return keys, ties, nodes, size + 1
+    return size + 1
 
 
-@njit(inline="always")
-def heap_pop(keys, ties, nodes, size):
+@njit(cache=True)
+def heap_pop(keys, nodes, size):
     """Remove the first entry; returns ``(node, key, new_size)``. ``size`` must be > 0."""
     node = nodes[0]
     key = keys[0]
     size -= 1
     if size > 0:
         lk = keys[size]
-        lt = ties[size]
         ln = nodes[size]
         i = 0
         while True:
             c = 2 * i + 1
             if c >= size:
                 break
-            if c + 1 < size and _before(keys[c + 1], ties[c + 1], keys[c], ties[c]):
+            if c + 1 < size and keys[c + 1] < keys[c]:
                 c += 1
-            if _before(keys[c], ties[c], lk, lt):
+            if keys[c] < lk:
                 keys[i] = keys[c]
-                ties[i] = ties[c]
                 nodes[i] = nodes[c]
                 i = c
             else:
                 break
         keys[i] = lk
-        ties[i] = lt
         nodes[i] = ln
     return node, key, size

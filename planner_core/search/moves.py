@@ -2,7 +2,9 @@
 
 Kernels work on the padded flat grid of :class:`planner_core.grid.SearchGrid`: index
 ``i = (y + 1) * stride + x + 1``, with a ring of blocked cells so no move leaves the array.
-Directions 0-3 are straight (E, S, W, N), 4-7 diagonal (SE, SW, NW, NE).
+Directions 0-3 are straight (E, S, W, N), 4-7 diagonal (SE, SW, NW, NE). Which steps are
+legal comes from the grid's legal-move mask (``SearchGrid.moves``): bit ``d`` of
+``moves[i]`` is set when the step from ``i`` in direction ``d`` is allowed.
 """
 import math
 import time
@@ -21,7 +23,7 @@ H_ZERO, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN, H_CHEBYSHEV, H_MEAN_EM = 0, 1, 2, 3,
 FOUND, NO_PATH, EXPANSION_LIMIT, TIMED_OUT = 0, 1, 2, 3
 
 
-@njit(inline="always")
+@njit(cache=True)
 def offsets(stride):
     """Flat-index offset of each of the 8 directions."""
     off = np.empty(8, np.int64)
@@ -30,23 +32,7 @@ def offsets(stride):
     return off
 
 
-@njit(inline="always")
-def can_step(blocked, u, d, off, stride, corner_cutting):
-    """True when the move from cell ``u`` in direction ``d`` is legal.
-
-    The target must be free; a diagonal move without corner cutting also needs both
-    orthogonal neighbours free (the MovingAI rule).
-    """
-    v = u + off[d]
-    if blocked[v]:
-        return False
-    if d >= 4 and not corner_cutting:
-        if blocked[u + DX[d]] or blocked[u + DY[d] * stride]:
-            return False
-    return True
-
-
-@njit(inline="always")
+@njit(cache=True)
 def step_cost(cost, u, v, d):
     """Cost of the step ``u -> v`` in direction ``d``: length × mean multiplier."""
     length = 1.0 if d < 4 else SQRT2
@@ -55,7 +41,7 @@ def step_cost(cost, u, v, d):
     return length * 0.5 * (cost[u] + cost[v])
 
 
-@njit(inline="always")
+@njit(cache=True)
 def heuristic(kind, ax, ay, bx, by):
     """Distance estimate (cells) between ``(ax, ay)`` and ``(bx, by)``."""
     dx = abs(ax - bx)
@@ -73,7 +59,7 @@ def heuristic(kind, ax, ay, bx, by):
     return 0.0
 
 
-@njit(inline="always")
+@njit(cache=True)
 def adaptive_weight(ax, ay, gx, gy, span):
     """The paper's ω(n) = ln(1 + e^(d/D)); d = Euclidean distance to the goal, D = span."""
     d = math.sqrt((ax - gx) ** 2 + (ay - gy) ** 2)

@@ -1,0 +1,90 @@
+"""Reusable search state, so a query allocates and clears nothing.
+
+A workspace holds, for a grid of ``n`` padded cells, ``g`` (float64), ``mark`` (uint32) and
+``pdir`` (uint8) — 13 bytes a cell — plus the heap and tie-stack arrays, which grow with the
+frontier. A cell's state is read from ``mark`` against the search's generation ``gen``:
+``mark == gen`` open, ``mark == gen + 1`` closed, anything else unseen; each search takes a
+new pair of generations, so nothing is cleared between searches. Workspaces are handed out
+to one search at a time from a bounded pool: state never lives on the grid, and concurrent
+searches never share one.
+"""
+from __future__ import annotations
+
+import threading
+from contextlib import contextmanager
+
+import numpy as np
+
+from .heap import new_heap
+
+POOL_BYTES = 1 << 30   # keep at most this much idle workspace memory
+_GEN_LIMIT = np.iinfo(np.uint32).max - 2
+
+
+class Workspace:
+    __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes")
+
+    def __init__(self, n: int):
+        self.n = n
+        self.g = np.empty(n, np.float64)
+        self.mark = np.zeros(n, np.uint32)
+        self.pdir = np.empty(n, np.uint8)
+        self.heap = new_heap()
+        self.stack = np.empty(256, np.int64)
+        self.gen = 1
+        self.pooled_bytes = 0
+
+    @property
+    def nbytes(self) -> int:
+        return (self.g.nbytes + self.mark.nbytes + self.pdir.nbytes + self.stack.nbytes
+                + sum(a.nbytes for a in self.heap))
+
+    def next_generation(self) -> int:
+        """A fresh generation for one search (``gen`` open, ``gen + 1`` closed)."""
+        self.gen += 2
+        if self.gen >= _GEN_LIMIT:
+            self.mark[:] = 0
+            self.gen = 1
+        return self.gen
+
+    def closed(self) -> np.ndarray:
+        """Bool mask of the cells closed by the last search."""
+        return self.mark == self.gen + 1
+
+
+class _Pool:
+    """Idle workspaces by size, holding at most ``limit`` bytes in all."""
+
+    def __init__(self, limit: int = POOL_BYTES):
+        self.limit = limit
+        self.idle: dict[int, list[Workspace]] = {}
+        self.held = 0
+        self.lock = threading.Lock()
+
+    @contextmanager
+    def take(self, n: int):
+        """A workspace for ``n`` cells, returned to the pool afterwards if there is room."""
+        with self.lock:
+            free = self.idle.get(n)
+            ws = free.pop() if free else None
+            if ws is not None:
+                self.held -= ws.pooled_bytes
+        if ws is None:
+            ws = Workspace(n)
+        try:
+            yield ws
+        finally:
+            size = ws.nbytes
+            with self.lock:
+                if self.held + size <= self.limit:
+                    ws.pooled_bytes = size
+                    self.idle.setdefault(n, []).append(ws)
+                    self.held += size
+
+    def clear(self) -> None:
+        with self.lock:
+            self.idle.clear()
+            self.held = 0
+
+
+POOL = _Pool()
