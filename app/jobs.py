@@ -1,0 +1,150 @@
+"""Requests to plans: resolve the map, apply the service's limits, plan, shape the answer.
+Everything here is synchronous and runs on a planner thread."""
+from __future__ import annotations
+
+import base64
+from dataclasses import dataclass, field
+from typing import Any
+
+from planner_core import Grid, PlanningError, plan
+from planner_core.algorithms import PAPER_ALGORITHMS
+from planner_core.formats import decode_map_bytes
+from planner_core.formats.json_maps import grid_from_input
+from planner_core.planning import PlanResult
+from planner_core.render import render_overlay
+
+from .errors import ApiError
+from .map_store import MapStore
+from .metrics import ServiceMetrics
+from .settings import Settings
+
+
+@dataclass
+class MapSource:
+    """Where a request's map comes from: inline JSON, an uploaded file (bytes with image
+    options), or a map id."""
+    inline: dict | None = None
+    map_id: str | None = None
+    upload: bytes | None = None
+    filename: str = ""
+    upload_options: dict = field(default_factory=dict)
+
+
+def resolve_map(src: MapSource, store: MapStore, settings: Settings) -> Grid:
+    if src.upload is not None:
+        opts = dict(src.upload_options)
+        res = opts.pop("resolution", None)
+        grid = decode_map_bytes(src.upload, src.filename, max_cells=settings.max_cells, **opts)
+        if res is None:
+            return grid
+        return Grid(grid.blocked, unknown=grid.unknown, resolution=res)
+    if (src.inline is None) == (src.map_id is None):
+        raise ApiError("INVALID_REQUEST", "give exactly one of 'map' and 'map_id'",
+                       {"map": src.inline is not None, "map_id": src.map_id is not None})
+    if src.map_id is not None:
+        return store.grid(src.map_id)
+    return grid_from_input(src.inline, max_cells=settings.max_cells)
+
+
+def budgeted(options: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    """Options with the service's planning budget applied (default and maximum)."""
+    if not isinstance(options, dict):
+        raise ApiError("INVALID_REQUEST", "options must be an object", {})
+    t = options.get("timeout_ms")
+    if t is None:
+        return {**options, "timeout_ms": settings.default_timeout_ms}
+    if isinstance(t, (int, float)) and not isinstance(t, bool) and t > settings.max_timeout_ms:
+        raise ApiError("INVALID_REQUEST", f"timeout_ms may be at most {settings.max_timeout_ms:g}",
+                       {"option": "timeout_ms", "value": t, "max": settings.max_timeout_ms})
+    return options
+
+
+def points(path) -> list[dict]:
+    return [{"x": int(x), "y": int(y)} for x, y in path]
+
+
+def result_json(res: PlanResult, grid: Grid) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "status": "ok", "algorithm": res.algorithm, "path": points(res.path),
+        "grid_path": points(res.grid_path), "metrics": res.metrics.as_dict(),
+        "optimal": res.optimal, "suboptimality_bound": res.suboptimality_bound,
+        "options": res.options.as_dict()}
+    if grid.resolution is not None:
+        out["world_path"] = [dict(zip("xy", grid.cell_to_world(x, y))) for x, y in res.path]
+    return out
+
+
+def error_json(e: PlanningError | ApiError, algorithm: str | None = None) -> dict[str, Any]:
+    row = {"status": "error",
+           "error": {"code": e.code, "message": e.message, "details": e.details}}
+    if algorithm is not None:
+        row["algorithm"] = algorithm
+    return row
+
+
+def b64(data: bytes) -> str:
+    return base64.b64encode(data).decode("ascii")
+
+
+class Jobs:
+    def __init__(self, store: MapStore, settings: Settings, metrics: ServiceMetrics):
+        self.store, self.settings, self.metrics = store, settings, metrics
+
+    def resolve(self, src: MapSource) -> Grid:
+        return resolve_map(src, self.store, self.settings)
+
+    def store_map(self, src: MapSource, name: str | None) -> tuple[dict, bool]:
+        return self.store.put(self.resolve(src), name)
+
+    def _plan(self, grid: Grid, start, goal, algorithm: str, options: dict,
+              record_expanded: bool = False) -> PlanResult:
+        try:
+            res = plan(grid, start, goal, algorithm, record_expanded=record_expanded,
+                       **budgeted(options, self.settings))
+        except PlanningError as e:
+            self.metrics.plan_failed(algorithm, e.code)
+            raise
+        self.metrics.plan_done(res)
+        return res
+
+    def plan(self, src: MapSource, start, goal, algorithm: str, options: dict,
+             render: bool) -> tuple[dict, bytes | None]:
+        """One plan: the JSON answer and, when rendering, the overlay PNG."""
+        grid = self.resolve(src)
+        res = self._plan(grid, start, goal, algorithm, options, record_expanded=render)
+        body = result_json(res, grid)
+        if src.map_id:
+            body["map_id"] = src.map_id
+        png = render_overlay(grid, [res]) if render else None
+        if png is not None:
+            body["overlay_png"] = b64(png)
+        return body, png
+
+    def compare(self, src: MapSource, start, goal, algorithms: list[str] | None,
+                options: dict, render: bool) -> dict:
+        grid = self.resolve(src)
+        rows, shown, titles = [], [], []
+        for algo in algorithms or list(PAPER_ALGORITHMS):
+            try:
+                res = self._plan(grid, start, goal, algo, options, record_expanded=render)
+            except PlanningError as e:
+                rows.append(error_json(e, algo))
+                shown.append(None)
+                titles.append(f"{str(algo)[:30]}: {e.code}")
+                continue
+            rows.append(result_json(res, grid))
+            shown.append(res)
+            titles.append(f"{algo}: {res.metrics.length:.2f} cells, "
+                          f"{res.metrics.expanded_nodes} expanded")
+        body: dict[str, Any] = {"results": rows}
+        if render:
+            body["overlay_png"] = b64(render_overlay(grid, shown, titles))
+        return body
+
+    def batch_query(self, grid: Grid, algorithm: str, options: dict, q: dict) -> dict:
+        try:
+            res = self._plan(grid, (q["start"]["x"], q["start"]["y"]),
+                             (q["goal"]["x"], q["goal"]["y"]), algorithm, options)
+            return result_json(res, grid)
+        except PlanningError as e:
+            return error_json(e)

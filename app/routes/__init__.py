@@ -1,0 +1,1 @@
+"""One router per resource: plan (plan, compare, batch), maps, meta (catalogue, health)."""

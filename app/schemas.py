@@ -1,0 +1,188 @@
+"""Request and response models of the REST API (they drive the OpenAPI docs at /docs).
+
+Map contents are checked again, semantically, by ``planner_core.formats.json_maps``:
+the models give the shapes, the library the meaning (rectangular rows, value ranges).
+"""
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Point(Strict):
+    """A cell: ``x`` column from the left, ``y`` row from the top, 0-based."""
+    x: int
+    y: int
+
+
+class WorldPoint(BaseModel):
+    """A world position in metres (ROS map frame: y up)."""
+    x: float
+    y: float
+
+
+class Origin(Strict):
+    """World pose (m) of the lower-left corner of the map."""
+    x: float
+    y: float
+
+
+class _MapBase(Strict):
+    resolution: float | None = Field(None, gt=0, description="metres per cell")
+    origin: Origin | None = None
+
+
+class RowsMap(_MapBase):
+    format: Literal["rows"]
+    rows: list[str] = Field(..., description="MovingAI characters: . G S free, @ O T W blocked")
+
+
+class CellsMap(_MapBase):
+    format: Literal["cells"]
+    cells: list[list[int]] = Field(..., description="0 free, 1 blocked; cells[y][x]")
+
+
+class OccupancyGridMap(_MapBase):
+    format: Literal["occupancy_grid"]
+    width: int
+    height: int
+    data: list[int] = Field(..., description="nav_msgs/OccupancyGrid: row-major from the "
+                            "bottom row, 0..100, -1 unknown")
+    occupied_thresh: float = Field(0.65, ge=0, le=1)
+
+
+class PngMap(_MapBase):
+    format: Literal["png_base64"]
+    data: str = Field(..., description="base64 PNG or PGM")
+    negate: bool = False
+    occupied_thresh: float = Field(0.65, ge=0, le=1)
+    free_thresh: float = Field(0.196, ge=0, le=1)
+
+
+class MovingAIMap(_MapBase):
+    format: Literal["movingai"]
+    text: str
+
+
+MapInput = Annotated[Union[RowsMap, CellsMap, OccupancyGridMap, PngMap, MovingAIMap],
+                     Field(discriminator="format")]
+
+EXAMPLE_MAP = {"format": "rows", "rows": ["..........", "...@@@....", "...@......",
+                                          "...@..@@..", "......@..."]}
+
+
+class _MapRef(Strict):
+    map: MapInput | None = Field(None, description="an inline map (give this or map_id)")
+    map_id: str | None = Field(None, description="a stored or bundled map (GET /v1/maps)")
+
+
+class PlanRequest(_MapRef):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4},
+        "algorithm": "adaptive_astar", "options": {}, "render": False}]})
+    start: Point
+    goal: Point
+    algorithm: str = "adaptive_astar"
+    options: dict[str, Any] = Field(default_factory=dict,
+                                    description="planning options (see GET /v1/algorithms)")
+    render: bool = Field(False, description="add overlay_png (base64) to the answer")
+
+
+class CompareRequest(_MapRef):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4},
+        "algorithms": ["astar", "dijkstra", "adaptive_astar"]}]})
+    start: Point
+    goal: Point
+    algorithms: list[str] | None = Field(None, max_length=32,
+                                         description="default: the paper's rows")
+    options: dict[str, Any] = Field(default_factory=dict)
+    render: bool = False
+
+
+class Query(Strict):
+    start: Point
+    goal: Point
+
+
+class BatchRequest(_MapRef):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "algorithm": "astar",
+        "queries": [{"start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}},
+                    {"start": {"x": 9, "y": 0}, "goal": {"x": 0, "y": 4}}]}]})
+    algorithm: str = "adaptive_astar"
+    options: dict[str, Any] = Field(default_factory=dict)
+    queries: list[Query] = Field(..., min_length=1)
+
+
+class MapUpload(Strict):
+    """POST /v1/maps with JSON: the map and an optional name."""
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "name": "demo"}]})
+    map: MapInput
+    name: str | None = Field(None, max_length=200)
+
+
+class Metrics(BaseModel):
+    planning_time_ms: float
+    length: float = Field(..., description="final path, cells")
+    length_m: float | None = Field(None, description="final path, metres (maps with resolution)")
+    grid_path_length: float = Field(..., description="cell path before smoothing, cells")
+    expanded_nodes: int
+    waypoints: int
+    turns_ge_45: int
+
+
+class ErrorInfo(BaseModel):
+    code: str
+    message: str
+    details: dict[str, Any] = {}
+
+
+class ErrorBody(BaseModel):
+    error: ErrorInfo
+
+
+class PlanResponse(BaseModel):
+    status: Literal["ok"] = "ok"
+    algorithm: str
+    path: list[Point]
+    world_path: list[WorldPoint] | None = None
+    grid_path: list[Point]
+    metrics: Metrics
+    optimal: bool = Field(..., description="grid path guaranteed minimum-length")
+    suboptimality_bound: float | None = None
+    options: dict[str, Any]
+    map_id: str | None = None
+    overlay_png: str | None = None
+
+
+class RowResult(BaseModel):
+    algorithm: str | None = None
+    status: Literal["ok", "error"]
+    path: list[Point] | None = None
+    world_path: list[WorldPoint] | None = None
+    metrics: Metrics | None = None
+    optimal: bool | None = None
+    error: ErrorInfo | None = None
+
+
+class ResultsResponse(BaseModel):
+    results: list[RowResult]
+    overlay_png: str | None = None
+
+
+class MapInfo(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    map_id: str
+    name: str | None = None
+    bundled: bool
+    width: int
+    height: int
+    resolution: float | None = None
+    origin: Origin | None = None
