@@ -6,6 +6,8 @@ import base64
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from planner_core import Grid, PlanningError, plan
 from planner_core.algorithms import PAPER_ALGORITHMS
 from planner_core.formats import decode_map_bytes
@@ -74,6 +76,12 @@ def result_json(res: PlanResult, grid: Grid) -> dict[str, Any]:
     return out
 
 
+def expanded_json(mask) -> dict[str, Any]:
+    h, w = mask.shape
+    return {"encoding": "bitmask-base64", "width": w, "height": h, "count": int(mask.sum()),
+            "data": b64(np.packbits(mask.ravel()).tobytes())}
+
+
 def error_json(e: PlanningError | ApiError, algorithm: str | None = None) -> dict[str, Any]:
     row = {"status": "error",
            "error": {"code": e.code, "message": e.message, "details": e.details}}
@@ -108,11 +116,14 @@ class Jobs:
         return res
 
     def plan(self, src: MapSource, start, goal, algorithm: str, options: dict,
-             render: bool) -> tuple[dict, bytes | None]:
+             render: bool, include_expanded: bool = False) -> tuple[dict, bytes | None]:
         """One plan: the JSON answer and, when rendering, the overlay PNG."""
         grid = self.resolve(src)
-        res = self._plan(grid, start, goal, algorithm, options, record_expanded=render)
+        res = self._plan(grid, start, goal, algorithm, options,
+                         record_expanded=render or include_expanded)
         body = result_json(res, grid)
+        if include_expanded:
+            body["expanded"] = expanded_json(res.expanded_mask)
         if src.map_id:
             body["map_id"] = src.map_id
         png = render_overlay(grid, [res]) if render else None
@@ -121,18 +132,21 @@ class Jobs:
         return body, png
 
     def compare(self, src: MapSource, start, goal, algorithms: list[str] | None,
-                options: dict, render: bool) -> dict:
+                options: dict, render: bool, include_expanded: bool = False) -> dict:
         grid = self.resolve(src)
         rows, shown, titles = [], [], []
         for algo in algorithms or list(PAPER_ALGORITHMS):
             try:
-                res = self._plan(grid, start, goal, algo, options, record_expanded=render)
+                res = self._plan(grid, start, goal, algo, options,
+                                 record_expanded=render or include_expanded)
             except PlanningError as e:
                 rows.append(error_json(e, algo))
                 shown.append(None)
                 titles.append(f"{str(algo)[:30]}: {e.code}")
                 continue
             rows.append(result_json(res, grid))
+            if include_expanded:
+                rows[-1]["expanded"] = expanded_json(res.expanded_mask)
             shown.append(res)
             titles.append(f"{algo}: {res.metrics.length:.2f} cells, "
                           f"{res.metrics.expanded_nodes} expanded")

@@ -91,6 +91,7 @@ class PlanRequest(_MapRef):
     options: dict[str, Any] = Field(default_factory=dict,
                                     description="planning options (see GET /v1/algorithms)")
     render: bool = Field(False, description="add overlay_png (base64) to the answer")
+    include_expanded: bool = Field(False, description="add the expanded cells as a bitmask")
 
 
 class CompareRequest(_MapRef):
@@ -103,6 +104,7 @@ class CompareRequest(_MapRef):
                                          description="default: the paper's rows")
     options: dict[str, Any] = Field(default_factory=dict)
     render: bool = False
+    include_expanded: bool = Field(False, description="add each row's expanded cells")
 
 
 class Query(Strict):
@@ -148,6 +150,16 @@ class ErrorBody(BaseModel):
     error: ErrorInfo
 
 
+class ExpandedMask(BaseModel):
+    """Expanded cells: row-major bits (numpy packbits, most significant bit first),
+    base64; bit ``y * width + x`` is cell (x, y)."""
+    encoding: Literal["bitmask-base64"] = "bitmask-base64"
+    width: int
+    height: int
+    count: int
+    data: str
+
+
 class PlanResponse(BaseModel):
     status: Literal["ok"] = "ok"
     algorithm: str
@@ -160,6 +172,7 @@ class PlanResponse(BaseModel):
     options: dict[str, Any]
     map_id: str | None = None
     overlay_png: str | None = None
+    expanded: ExpandedMask | None = None
 
 
 class RowResult(BaseModel):
@@ -169,6 +182,7 @@ class RowResult(BaseModel):
     world_path: list[WorldPoint] | None = None
     metrics: Metrics | None = None
     optimal: bool | None = None
+    expanded: ExpandedMask | None = None
     error: ErrorInfo | None = None
 
 

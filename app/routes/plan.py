@@ -66,12 +66,13 @@ async def plan(request: Request):
             src = await upload_source(upload, fields)
             args = (form_point(fields, "start"), form_point(fields, "goal"),
                     fields.get("algorithm", "adaptive_astar"), form_json(fields, "options", {}),
-                    form_bool(fields, "render") or want_png)
+                    form_bool(fields, "render") or want_png,
+                    form_bool(fields, "include_expanded"))
         else:
             req = await json_body(request, PlanRequest)
             src = _source(req)
             args = (_xy(req.start), _xy(req.goal), req.algorithm, req.options,
-                    req.render or want_png)
+                    req.render or want_png, req.include_expanded)
         body, png = await svc.pool.run(svc.jobs.plan, src, *args)
     if want_png:
         return Response(png, media_type="image/png")
@@ -87,7 +88,8 @@ async def compare(request: Request):
     req = await json_body(request, CompareRequest)
     async with svc.pool.admit():
         body = await svc.pool.run(svc.jobs.compare, _source(req), _xy(req.start),
-                                  _xy(req.goal), req.algorithms, req.options, req.render)
+                                  _xy(req.goal), req.algorithms, req.options, req.render,
+                                  req.include_expanded)
     return JSONResponse(body)
 
 

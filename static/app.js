@@ -1,0 +1,445 @@
+// The planner page: plain JS over the public /v1 API. The map lives here as one byte per
+// cell (0 free, 1 blocked, 2 unknown) and is drawn on a canvas at one pixel per cell,
+// scaled up, so large maps stay responsive.
+"use strict";
+
+const FREE = 0, BLOCKED = 1, UNKNOWN = 2;
+const COLOURS = { free: [255, 255, 255], blocked: [38, 38, 46], unknown: [176, 176, 188],
+                  expanded: [205, 225, 250] };
+const PALETTE = ["#1457c8", "#c8328f", "#008c82", "#9a5a10", "#6e3cbe", "#be7800", "#3c783c",
+                 "#787878"];
+const MESSAGES = {
+  START_OUTSIDE_MAP: "The start is outside the map.",
+  GOAL_OUTSIDE_MAP: "The goal is outside the map.",
+  START_OCCUPIED: "The start is inside an obstacle.",
+  GOAL_OCCUPIED: "The goal is inside an obstacle.",
+  NO_VALID_PATH: "There is no path between the start and the goal.",
+  TIMEOUT: "Planning ran out of its budget before finding a path.",
+  MAP_TOO_LARGE: "The map is too large for this service.",
+  PAYLOAD_TOO_LARGE: "The request is too large for this service.",
+  UNAUTHORIZED: "Storing maps needs an API key on this server.",
+  OVERLOADED: "The planner is busy; try again in a moment.",
+  UNKNOWN_MAP: "This map is not stored on the server (any more).",
+};
+
+const $ = (id) => document.getElementById(id);
+const canvas = $("canvas");
+const ctx = canvas.getContext("2d");
+const state = {
+  w: 0, h: 0, cells: null, mapId: null, edited: false,
+  start: { x: 0, y: 0 }, goal: { x: 0, y: 0 },
+  algorithms: [], paper: [], results: [], expanded: null, lastResponse: null, lastKind: null,
+  drag: null,
+};
+
+// ---------------------------------------------------------------- messages
+function say(text, kind = "") {
+  const m = $("message");
+  m.textContent = text;
+  m.className = kind;
+}
+
+function errorText(err) {
+  if (!err) return "Unknown error.";
+  const base = MESSAGES[err.code] || err.message || err.code;
+  return err.code && MESSAGES[err.code] ? `${base} (${err.code})` : `${base}`;
+}
+
+async function api(path, options = {}) {
+  let r;
+  try {
+    r = await fetch(path, options);
+  } catch (e) {
+    throw { code: "NETWORK", message: "Cannot reach the planner service." };
+  }
+  const type = r.headers.get("content-type") || "";
+  if (!r.ok) {
+    if (type.includes("json")) throw (await r.json()).error;
+    throw { code: `HTTP_${r.status}`, message: `The server answered ${r.status}.` };
+  }
+  if (type.includes("json")) return r.json();
+  return r.blob();
+}
+
+// ---------------------------------------------------------------- the map
+function setGrid(w, h, cells, mapId = null) {
+  Object.assign(state, { w, h, cells, mapId, edited: false, results: [], expanded: null });
+  const s = Math.max(1, Math.min(24, Math.floor(720 / Math.max(w, h))));
+  canvas.width = w * s;
+  canvas.height = h * s;
+  clampMarkers();
+  showMetrics([]);
+  draw();
+}
+
+function clampMarkers() {
+  for (const k of ["start", "goal"]) {
+    state[k].x = Math.min(Math.max(0, state[k].x), state.w - 1);
+    state[k].y = Math.min(Math.max(0, state[k].y), state.h - 1);
+  }
+}
+
+async function loadMapImage(mapId) {
+  const blob = await api(`/v1/maps/${encodeURIComponent(mapId)}/image`);
+  const bmp = await createImageBitmap(blob);
+  const off = document.createElement("canvas");
+  off.width = bmp.width;
+  off.height = bmp.height;
+  const octx = off.getContext("2d");
+  octx.drawImage(bmp, 0, 0);
+  const px = octx.getImageData(0, 0, bmp.width, bmp.height).data;
+  const cells = new Uint8Array(bmp.width * bmp.height);
+  for (let i = 0; i < cells.length; i++) {
+    const v = px[4 * i];           // map_saver encoding: 0 occupied, 205 unknown, 254 free
+    cells[i] = v < 100 ? BLOCKED : v < 230 ? UNKNOWN : FREE;
+  }
+  setGrid(bmp.width, bmp.height, cells, mapId);
+}
+
+async function chooseMap(meta) {
+  say(`Loading ${meta.name || meta.map_id}…`);
+  try {
+    if (meta.start) state.start = { ...meta.start };
+    if (meta.goal) state.goal = { ...meta.goal };
+    await loadMapImage(meta.map_id);
+    if (!meta.start) {
+      state.start = firstFree(0);
+      state.goal = firstFree(state.w * state.h - 1, -1);
+      draw();
+    }
+    say(`${meta.name || meta.map_id}: ${meta.width}×${meta.height}. Set start and goal, then Plan.`);
+  } catch (e) {
+    say(errorText(e), "error");
+  }
+}
+
+function firstFree(from, step = 1) {
+  for (let i = from; i >= 0 && i < state.cells.length; i += step) {
+    if (state.cells[i] === FREE) return { x: i % state.w, y: Math.floor(i / state.w) };
+  }
+  return { x: 0, y: 0 };
+}
+
+function mapPayload() {
+  if (state.mapId && !state.edited) return { map_id: state.mapId };
+  const off = document.createElement("canvas");
+  off.width = state.w;
+  off.height = state.h;
+  const octx = off.getContext("2d");
+  const img = octx.createImageData(state.w, state.h);
+  for (let i = 0; i < state.cells.length; i++) {
+    const v = state.cells[i] === BLOCKED ? 0 : state.cells[i] === UNKNOWN ? 205 : 254;
+    img.data.set([v, v, v, 255], 4 * i);
+  }
+  octx.putImageData(img, 0, 0);
+  return { map: { format: "png_base64", data: off.toDataURL("image/png").split(",")[1] } };
+}
+
+// ---------------------------------------------------------------- drawing
+function decodeMask(m) {
+  const bytes = atob(m.data);
+  const out = new Uint8Array(m.width * m.height);
+  for (let i = 0; i < out.length; i++) {
+    out[i] = (bytes.charCodeAt(i >> 3) >> (7 - (i & 7))) & 1;
+  }
+  return out;
+}
+
+function draw() {
+  if (!state.cells) return;
+  const { w, h } = state;
+  const img = new ImageData(w, h);
+  const showExp = $("show-expanded").checked && state.expanded;
+  for (let i = 0; i < state.cells.length; i++) {
+    const c = state.cells[i];
+    let rgb = c === BLOCKED ? COLOURS.blocked : c === UNKNOWN ? COLOURS.unknown : COLOURS.free;
+    if (c === FREE && showExp && state.expanded[i]) rgb = COLOURS.expanded;
+    img.data.set([rgb[0], rgb[1], rgb[2], 255], 4 * i);
+  }
+  const off = document.createElement("canvas");
+  off.width = w;
+  off.height = h;
+  off.getContext("2d").putImageData(img, 0, 0);
+  ctx.imageSmoothingEnabled = false;
+  ctx.drawImage(off, 0, 0, canvas.width, canvas.height);
+  const s = canvas.width / w;
+  if (s >= 8) {
+    ctx.strokeStyle = "rgba(0,0,0,0.07)";
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    for (let x = 0; x <= w; x++) { ctx.moveTo(x * s + 0.5, 0); ctx.lineTo(x * s + 0.5, h * s); }
+    for (let y = 0; y <= h; y++) { ctx.moveTo(0, y * s + 0.5); ctx.lineTo(w * s, y * s + 0.5); }
+    ctx.stroke();
+  }
+  const legend = [];
+  state.results.forEach((r, k) => {
+    if (r.status !== "ok") return;
+    const colour = PALETTE[k % PALETTE.length];
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = Math.max(2, s / 3);
+    ctx.lineJoin = "round";
+    ctx.beginPath();
+    r.path.forEach((p, i) => {
+      const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
+      if (i === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
+    });
+    ctx.stroke();
+    legend.push(`<span><i style="background:${colour}"></i>${r.algorithm}</span>`);
+  });
+  for (const [k, colour] of [["start", "#1ea03c"], ["goal", "#d22828"]]) {
+    const p = state[k];
+    ctx.fillStyle = colour;
+    ctx.strokeStyle = "#fff";
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.arc((p.x + 0.5) * s, (p.y + 0.5) * s, Math.max(4, s * 0.45), 0, 2 * Math.PI);
+    ctx.fill();
+    ctx.stroke();
+  }
+  $("legend").innerHTML = legend.join("");
+}
+
+// ---------------------------------------------------------------- mouse
+function cellAt(ev) {
+  const r = canvas.getBoundingClientRect();
+  const x = Math.floor(((ev.clientX - r.left) / r.width) * state.w);
+  const y = Math.floor(((ev.clientY - r.top) / r.height) * state.h);
+  return x >= 0 && y >= 0 && x < state.w && y < state.h ? { x, y } : null;
+}
+
+function tool() {
+  return document.querySelector("input[name=tool]:checked").value;
+}
+
+function apply(c) {
+  const t = state.drag || tool();
+  if (t === "start" || t === "goal") {
+    state[t] = c;
+  } else {
+    const v = t === "draw" ? BLOCKED : FREE;
+    const i = c.y * state.w + c.x;
+    if (state.cells[i] === v) return;
+    state.cells[i] = v;
+    state.edited = true;
+  }
+  state.results = [];
+  state.expanded = null;
+  draw();
+}
+
+canvas.addEventListener("mousedown", (ev) => {
+  const c = cellAt(ev);
+  if (!c || !state.cells) return;
+  for (const k of ["start", "goal"]) {
+    if (state[k].x === c.x && state[k].y === c.y) state.drag = k;
+  }
+  state.drag = state.drag || tool();
+  apply(c);
+});
+canvas.addEventListener("mousemove", (ev) => {
+  if (!state.drag) return;
+  const c = cellAt(ev);
+  if (c) apply(c);
+});
+window.addEventListener("mouseup", () => { state.drag = null; });
+
+// ---------------------------------------------------------------- planning
+function options() {
+  const o = { connectivity: Number($("opt-connectivity").value) };
+  if (o.connectivity === 8) o.corner_cutting = $("opt-corner").checked;
+  const h = $("opt-heuristic").value;
+  if (h) o.heuristic = h;
+  const w = $("opt-weight").value.trim();
+  if (w) o.weight = w === "adaptive" ? "adaptive" : Number(w);
+  const sm = $("opt-smoothing").value;
+  if (sm) o.smoothing = sm;
+  const inf = Number($("opt-inflation").value);
+  if (inf > 0) o.inflation_radius = inf;
+  return o;
+}
+
+function body(extra) {
+  return JSON.stringify({ ...mapPayload(), start: state.start, goal: state.goal,
+                          options: options(), ...extra });
+}
+
+const post = (path, b, headers = {}) => api(path, {
+  method: "POST", headers: { "Content-Type": "application/json", ...headers }, body: b });
+
+async function runPlan() {
+  if (!state.cells) return;
+  const algorithm = $("algorithm").value;
+  say(`Planning with ${algorithm}…`);
+  try {
+    const res = await post("/v1/plan", body({ algorithm, include_expanded: true }));
+    state.results = [res];
+    state.expanded = res.expanded ? decodeMask(res.expanded) : null;
+    state.lastResponse = res;
+    state.lastKind = "plan";
+    showMetrics([res]);
+    say(`Found a path of ${res.metrics.length.toFixed(2)} cells in ` +
+        `${res.metrics.planning_time_ms.toFixed(2)} ms.`, "ok");
+  } catch (e) {
+    state.results = [];
+    state.expanded = null;
+    showMetrics([]);
+    say(errorText(e), "error");
+  }
+  enableDownloads();
+  draw();
+}
+
+async function runCompare() {
+  if (!state.cells) return;
+  const algorithms = [...document.querySelectorAll("#compare-list input:checked")]
+    .map((el) => el.value);
+  say(`Comparing ${algorithms.length} algorithms…`);
+  try {
+    const res = await post("/v1/compare", body({ algorithms }));
+    state.results = res.results;
+    state.expanded = null;
+    state.lastResponse = res;
+    state.lastKind = "compare";
+    showMetrics(res.results);
+    const failed = res.results.filter((r) => r.status !== "ok");
+    say(failed.length ? `${failed.length} of ${res.results.length} failed: ` +
+        failed.map((r) => `${r.algorithm}: ${errorText(r.error)}`).join("; ")
+        : `Compared ${res.results.length} algorithms.`, failed.length ? "error" : "ok");
+  } catch (e) {
+    state.results = [];
+    showMetrics([]);
+    say(errorText(e), "error");
+  }
+  enableDownloads();
+  draw();
+}
+
+const COLUMNS = [
+  ["planning_time_ms", "time (ms)", 3], ["length", "length (cells)", 2],
+  ["grid_path_length", "grid length", 2], ["expanded_nodes", "expanded", 0],
+  ["turns_ge_45", "turns ≥45°", 0], ["waypoints", "waypoints", 0],
+];
+
+function showMetrics(rows) {
+  const t = $("metrics");
+  if (!rows.length) { t.innerHTML = ""; return; }
+  const ok = rows.filter((r) => r.status === "ok");
+  const best = {};
+  for (const [k] of COLUMNS) best[k] = Math.min(...ok.map((r) => r.metrics[k]));
+  let html = "<tr><th>algorithm</th>" + COLUMNS.map((c) => `<th>${c[1]}</th>`).join("") +
+             "<th>optimal</th></tr>";
+  rows.forEach((r, k) => {
+    const swatch = `<i style="display:inline-block;width:.8em;height:.8em;margin-right:.4em;` +
+                   `background:${PALETTE[k % PALETTE.length]}"></i>`;
+    if (r.status !== "ok") {
+      html += `<tr data-algorithm="${r.algorithm}"><td>${swatch}${r.algorithm}</td>` +
+              `<td class="err" colspan="${COLUMNS.length + 1}">${errorText(r.error)}</td></tr>`;
+      return;
+    }
+    html += `<tr data-algorithm="${r.algorithm}"><td>${swatch}${r.algorithm}</td>`;
+    for (const [key, , digits] of COLUMNS) {
+      const v = r.metrics[key];
+      const cls = ok.length > 1 && Math.abs(v - best[key]) < 1e-9 ? ' class="best"' : "";
+      html += `<td data-metric="${key}"${cls}>${v.toFixed(digits)}</td>`;
+    }
+    html += `<td>${r.optimal ? "yes" : "no"}</td></tr>`;
+  });
+  t.innerHTML = html;
+}
+
+// ---------------------------------------------------------------- downloads
+function enableDownloads() {
+  $("dl-json").disabled = $("dl-png").disabled = !state.lastResponse;
+}
+
+function save(blob, name) {
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+}
+
+$("dl-json").addEventListener("click", () => {
+  save(new Blob([JSON.stringify(state.lastResponse, null, 1)], { type: "application/json" }),
+       `${state.lastKind}.json`);
+});
+$("dl-png").addEventListener("click", async () => {
+  try {
+    if (state.lastKind === "compare") {
+      const algorithms = state.results.map((r) => r.algorithm);
+      const res = await post("/v1/compare", body({ algorithms, render: true }));
+      const bin = Uint8Array.from(atob(res.overlay_png), (ch) => ch.charCodeAt(0));
+      save(new Blob([bin], { type: "image/png" }), "compare.png");
+    } else {
+      const png = await post("/v1/plan", body({ algorithm: $("algorithm").value }),
+                             { Accept: "image/png" });
+      save(png, "plan.png");
+    }
+  } catch (e) {
+    say(errorText(e), "error");
+  }
+});
+
+// ---------------------------------------------------------------- setup
+async function uploadMap(file) {
+  const form = new FormData();
+  form.append("map", file, file.name);
+  say(`Uploading ${file.name}…`);
+  try {
+    const meta = await api("/v1/maps", { method: "POST", body: form });
+    await chooseMap({ ...meta, name: file.name });
+  } catch (e) {
+    say(errorText(e), "error");
+  }
+}
+
+function newGrid() {
+  const w = Math.max(2, Math.min(1024, Number($("new-w").value) || 40));
+  const h = Math.max(2, Math.min(1024, Number($("new-h").value) || 30));
+  state.start = { x: 0, y: 0 };
+  state.goal = { x: w - 1, y: h - 1 };
+  setGrid(w, h, new Uint8Array(w * h));
+  state.edited = true;
+  say(`Empty ${w}×${h} grid: draw obstacles with the mouse.`);
+}
+
+function describeAlgorithm() {
+  const a = state.algorithms.find((x) => x.id === $("algorithm").value);
+  $("algo-desc").textContent = a ? `${a.description} ${a.optimal ? "Optimal." : "Not optimal."}` : "";
+}
+
+async function init() {
+  try {
+    const cat = await api("/v1/algorithms");
+    state.algorithms = cat.algorithms;
+    state.paper = cat.paper_algorithms;
+    $("algorithm").innerHTML = cat.algorithms
+      .map((a) => `<option value="${a.id}">${a.name}</option>`).join("");
+    $("opt-heuristic").innerHTML += cat.options.heuristics
+      .map((h) => `<option value="${h}">${h}</option>`).join("");
+    $("opt-smoothing").innerHTML += cat.options.smoothing
+      .map((s) => `<option value="${s}">${s}</option>`).join("");
+    $("compare-list").innerHTML = cat.algorithms.map((a) =>
+      `<label><input type="checkbox" value="${a.id}" ${cat.paper_algorithms.includes(a.id) ?
+        "checked" : ""}> ${a.name}</label>`).join("");
+    describeAlgorithm();
+    const { maps } = await api("/v1/maps");
+    const select = $("map-select");
+    select.innerHTML = maps.map((m) =>
+      `<option value="${m.map_id}">${m.name || m.map_id} (${m.width}×${m.height})</option>`).join("");
+    select.onchange = () => chooseMap(maps.find((m) => m.map_id === select.value));
+    if (maps.length) await chooseMap(maps[0]); else newGrid();
+  } catch (e) {
+    say(errorText(e), "error");
+    newGrid();
+  }
+}
+
+$("algorithm").addEventListener("change", describeAlgorithm);
+$("plan").addEventListener("click", runPlan);
+$("compare").addEventListener("click", runCompare);
+$("new-grid").addEventListener("click", newGrid);
+$("map-file").addEventListener("change", (ev) => ev.target.files[0] && uploadMap(ev.target.files[0]));
+$("show-expanded").addEventListener("change", draw);
+init();
