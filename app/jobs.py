@@ -73,6 +73,9 @@ def result_json(res: PlanResult, grid: Grid) -> dict[str, Any]:
         "options": res.options.as_dict()}
     if grid.resolution is not None:
         out["world_path"] = [dict(zip("xy", grid.cell_to_world(x, y))) for x, y in res.path]
+    if res.requested_goal is not None:
+        out["goal"] = {"x": res.goal[0], "y": res.goal[1]}
+        out["requested_goal"] = {"x": res.requested_goal[0], "y": res.requested_goal[1]}
     return out
 
 

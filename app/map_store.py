@@ -1,15 +1,17 @@
 """Stored maps: a data directory written atomically, plus read-only bundled maps.
 
-A stored map is two files named by its content-derived id, ``<id>.png`` (the map,
-map_saver encoding) and ``<id>.json`` (its metadata), each written to a temporary file,
-fsynced and renamed into place; the JSON is written last and is what makes a map exist, so a
-crash at any point leaves either the whole map or none of it. Ids are checked against a
+A stored map is two or three files named by its content-derived id, ``<id>.png`` (the
+map, map_saver encoding), ``<id>.cost.npy`` (its cost layer, if any) and ``<id>.json`` (its
+metadata), each written to a temporary file, fsynced and renamed into place; the JSON is
+written last and is what makes a map exist, so a crash at any point leaves either the whole
+map or none of it. Ids are checked against a
 strict pattern before any path is built from them. Parsed grids are kept in a small LRU
 cache, so planning on a stored map does not decode it again.
 """
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import re
@@ -38,6 +40,8 @@ def map_id(grid: Grid) -> str:
     h.update(np.packbits(grid.blocked).tobytes())
     if grid.unknown is not None:
         h.update(b"u" + np.packbits(grid.unknown).tobytes())
+    if grid.cost is not None:
+        h.update(b"c" + grid.cost.astype(np.float64).tobytes())
     h.update(repr((grid.resolution, grid.origin)).encode())
     return "m" + h.hexdigest()[:24]
 
@@ -64,7 +68,8 @@ def describe(grid: Grid) -> dict[str, Any]:
     return {"width": grid.width, "height": grid.height, "resolution": grid.resolution,
             "origin": {"x": grid.origin[0], "y": grid.origin[1]},
             "blocked_cells": int(grid.blocked.sum()),
-            "unknown_cells": 0 if grid.unknown is None else int(grid.unknown.sum())}
+            "unknown_cells": 0 if grid.unknown is None else int(grid.unknown.sum()),
+            "cost_layer": grid.cost is not None}
 
 
 class MapStore:
@@ -118,14 +123,18 @@ class MapStore:
         """Remove temporary files and PNGs whose metadata never landed (a crash mid-write)."""
         for p in self.dir.glob(".tmp-*"):
             p.unlink(missing_ok=True)
-        for p in self.dir.glob("m*.png"):
-            if STORED_ID.match(p.stem) and not p.with_suffix(".json").exists():
+        for p in list(self.dir.glob("m*.png")) + list(self.dir.glob("m*.cost.npy")):
+            mid = p.name.split(".")[0]
+            if STORED_ID.match(mid) and not (self.dir / f"{mid}.json").exists():
                 p.unlink(missing_ok=True)
 
     def _paths(self, mid: str) -> tuple[Path, Path]:
         if not STORED_ID.match(mid):
             raise self._unknown(mid)
         return self.dir / f"{mid}.png", self.dir / f"{mid}.json"
+
+    def _cost_path(self, mid: str) -> Path:
+        return self.dir / f"{mid}.cost.npy"
 
     @staticmethod
     def _unknown(mid: str) -> ApiError:
@@ -141,6 +150,10 @@ class MapStore:
         meta = {"map_id": mid, "name": (name or mid)[:200], "bundled": False,
                 "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **describe(grid)}
         _atomic_write(png, encode_png(grid))
+        if grid.cost is not None:
+            buf = io.BytesIO()
+            np.save(buf, grid.cost.astype(np.float64), allow_pickle=False)
+            _atomic_write(self._cost_path(mid), buf.getvalue())
         _atomic_write(meta_path, json.dumps(meta).encode())
         self._remember(mid, grid)
         return meta, True
@@ -153,6 +166,7 @@ class MapStore:
             raise self._unknown(mid)
         meta_path.unlink(missing_ok=True)   # the map stops existing here
         png.unlink(missing_ok=True)
+        self._cost_path(mid).unlink(missing_ok=True)
         with self._lock:
             self._cache.pop(mid, None)
 
@@ -198,6 +212,10 @@ class MapStore:
             o = meta.get("origin") or {"x": 0.0, "y": 0.0}
             g = decode_image(data, resolution=meta.get("resolution"), origin=(o["x"], o["y"]),
                              max_cells=max(self.max_cells, meta["width"] * meta["height"]))
+            if meta.get("cost_layer"):
+                cost = np.load(self._cost_path(mid), allow_pickle=False)
+                g = Grid(g.blocked, unknown=g.unknown, cost=cost, resolution=g.resolution,
+                         origin=g.origin)
         self._remember(mid, g)
         return g
 

@@ -45,6 +45,8 @@ class RowsMap(_MapBase):
 class CellsMap(_MapBase):
     format: Literal["cells"]
     cells: list[list[int]] = Field(..., description="0 free, 1 blocked; cells[y][x]")
+    costs: list[list[float]] | None = Field(None, description="step multipliers >= 1, "
+                                            "same shape as cells (a cost layer)")
 
 
 class OccupancyGridMap(_MapBase):
@@ -54,6 +56,8 @@ class OccupancyGridMap(_MapBase):
     data: list[int] = Field(..., description="nav_msgs/OccupancyGrid: row-major from the "
                             "bottom row, 0..100, -1 unknown")
     occupied_thresh: float = Field(0.65, ge=0, le=1)
+    cost_scale: float = Field(2.0, ge=0, le=1000, description="values 1..99 below the "
+                              "occupied threshold cost 1 + cost_scale * value / 100")
 
 
 class PngMap(_MapBase):
@@ -62,6 +66,9 @@ class PngMap(_MapBase):
     negate: bool = False
     occupied_thresh: float = Field(0.65, ge=0, le=1)
     free_thresh: float = Field(0.196, ge=0, le=1)
+    mode: Literal["trinary", "scale"] = Field("trinary", description="map_server mode; "
+                                              "scale turns grey levels into a cost layer")
+    cost_scale: float = Field(2.0, ge=0, le=1000)
 
 
 class MovingAIMap(_MapBase):
@@ -173,6 +180,9 @@ class PlanResponse(BaseModel):
     map_id: str | None = None
     overlay_png: str | None = None
     expanded: ExpandedMask | None = None
+    goal: Point | None = Field(None, description="the goal planned to, when goal_tolerance "
+                               "replaced a blocked or unreachable one")
+    requested_goal: Point | None = None
 
 
 class RowResult(BaseModel):

@@ -9,12 +9,45 @@ import threading
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
+from .clearance import inflate
 from .errors import PlanningError
+
+
+@njit(cache=True, nogil=True)
+def _label(moves, stride):
+    n = moves.shape[0]
+    label = np.zeros(n, np.int64)
+    queue = np.empty(n, np.int64)
+    off = np.empty(8, np.int64)
+    for d in range(8):
+        off[d] = DIRECTIONS_NB[d, 0] + DIRECTIONS_NB[d, 1] * stride
+    current = 0
+    for s in range(n):
+        if label[s] or moves[s] == 0:
+            continue
+        current += 1
+        label[s] = current
+        head, tail = 0, 1
+        queue[0] = s
+        while head < tail:
+            u = queue[head]
+            head += 1
+            m = moves[u]
+            for d in range(8):
+                if (m >> d) & 1:
+                    v = u + off[d]
+                    if label[v] == 0:
+                        label[v] = current
+                        queue[tail] = v
+                        tail += 1
+    return label
 
 
 #: (dx, dy) of move directions 0-7, as in planner_core.search.moves
 DIRECTIONS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1))
+DIRECTIONS_NB = np.array(DIRECTIONS, np.int64)
 
 
 @dataclass(frozen=True)
@@ -30,6 +63,10 @@ class SearchGrid:
     cost: np.ndarray
     width: int
     height: int
+    #: robot clearance (cells) the blocked array is inflated by, and the padded obstacles
+    #: before inflation (exact segment clearance is checked against these)
+    radius: float = 0.0
+    obstacles: np.ndarray | None = None
     _moves: dict = field(default_factory=dict, repr=False, compare=False)
 
     def moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
@@ -41,6 +78,16 @@ class SearchGrid:
         if m is None:
             m = self._moves[key] = self._build_moves(*key)
         return m
+
+    def components(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
+        """Flat ``int64`` labels of the connected free regions under a movement model
+        (0 = blocked): two cells have the same label exactly when a path joins them."""
+        key = ("components", connectivity, bool(corner_cutting))
+        c = self._moves.get(key)
+        if c is None:
+            c = self._moves[key] = _label(self.moves(connectivity, corner_cutting),
+                                          self.stride)
+        return c
 
     def _build_moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
         h, w = self.height + 2, self.width + 2
@@ -132,9 +179,12 @@ class Grid:
             return self.blocked
         return self.blocked | self.unknown
 
-    def search_grid(self, allow_unknown: bool = False, unknown_cost: float = 1.0) -> SearchGrid:
-        """The padded kernel arrays for these options, built once per grid and option set."""
-        key = (bool(allow_unknown), float(unknown_cost) if allow_unknown else 1.0)
+    def search_grid(self, allow_unknown: bool = False, unknown_cost: float = 1.0,
+                    inflation_radius: float = 0.0) -> SearchGrid:
+        """The padded kernel arrays for these options (unknown space, robot clearance in
+        cells), built once per grid and option set."""
+        key = (bool(allow_unknown), float(unknown_cost) if allow_unknown else 1.0,
+               float(inflation_radius))
         with self._lock:
             sg = self._cache.get(key)
             if sg is None:
@@ -142,10 +192,17 @@ class Grid:
                 self._cache[key] = sg
             return sg
 
-    def _build_search_grid(self, allow_unknown: bool, unknown_cost: float) -> SearchGrid:
+    def _build_search_grid(self, allow_unknown: bool, unknown_cost: float,
+                           radius: float) -> SearchGrid:
         h, w = self.shape
         padded = np.ones((h + 2, w + 2), dtype=np.uint8)
-        padded[1:-1, 1:-1] = self.impassable(allow_unknown)
+        obstacles = self.impassable(allow_unknown)
+        padded[1:-1, 1:-1] = inflate(obstacles, radius)
+        raw = None
+        if radius > 0:
+            raw = np.zeros((h + 2, w + 2), dtype=np.uint8)
+            raw[1:-1, 1:-1] = obstacles
+            raw = raw.ravel()
         cost = self.cost
         if allow_unknown and self.unknown is not None and unknown_cost != 1.0:
             cost = np.ones(self.shape) if cost is None else cost.copy()
@@ -156,7 +213,9 @@ class Grid:
             pc = np.ones((h + 2, w + 2), dtype=np.float64)
             pc[1:-1, 1:-1] = cost
             flat_cost = pc.ravel()
-        return SearchGrid(padded.ravel(), flat_cost, w, h)
+        blocked = padded.ravel()
+        return SearchGrid(blocked, flat_cost, w, h, float(radius),
+                          blocked if raw is None else raw)
 
     def cell_to_world(self, x: float, y: float) -> tuple[float, float]:
         """World coordinates (m) of a cell centre, ROS map_server convention (y up)."""

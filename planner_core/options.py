@@ -39,6 +39,11 @@ class PlanOptions:
     smoothing : ``"none"`` or ``"redundant_point_deletion"``.
     allow_unknown : plan through unknown cells (else they are obstacles).
     unknown_cost : step multiplier (≥ 1) for unknown cells when they are allowed.
+    inflation_radius : robot clearance in cells: no path cell, and no point of a smoothed
+        or any-angle segment, comes closer than this to an obstacle.
+    robot_radius_m : the same clearance in metres (maps with a resolution).
+    goal_tolerance : cells; when the goal is blocked or unreachable, plan to the nearest
+        reachable free cell within this distance of it instead.
     max_expansions : stop with TIMEOUT after this many expanded nodes (None = no limit).
     timeout_ms : stop with TIMEOUT after this much planning time in ms (None = no limit).
     """
@@ -50,6 +55,9 @@ class PlanOptions:
     smoothing: str = "none"
     allow_unknown: bool = False
     unknown_cost: float = 1.0
+    inflation_radius: float = 0.0
+    robot_radius_m: float | None = None
+    goal_tolerance: float = 0.0
     max_expansions: int | None = None
     timeout_ms: float | None = None
 
@@ -147,6 +155,10 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
             out[name] = v
         elif name == "unknown_cost":
             out[name] = _number(name, v, minimum=1.0)
+        elif name in ("inflation_radius", "goal_tolerance"):
+            out[name] = _number(name, v, minimum=0.0)
+        elif name == "robot_radius_m":
+            out[name] = None if v is None else _number(name, v, minimum=0.0)
         elif name == "max_expansions":
             out[name] = None if v is None else _number(name, v, minimum=1, integer=True)
         elif name == "timeout_ms":
@@ -154,4 +166,10 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
     opts = replace(base, **out)
     if opts.connectivity == 4 and opts.corner_cutting:
         raise _bad("corner_cutting", True, "needs connectivity 8")
+    if opts.robot_radius_m is not None and opts.inflation_radius:
+        raise _bad("robot_radius_m", opts.robot_radius_m,
+                   "give either robot_radius_m or inflation_radius, not both")
+    if opts.inflation_radius > 1024 or opts.goal_tolerance > 1024:
+        raise _bad("inflation_radius" if opts.inflation_radius > 1024 else "goal_tolerance",
+                   max(opts.inflation_radius, opts.goal_tolerance), "must be at most 1024 cells")
     return opts

@@ -10,6 +10,7 @@ import numpy as np
 
 from .algorithms import ALGORITHMS, Algorithm
 from .errors import PlanningError
+from .clearance import clearance
 from .grid import Grid, SearchGrid
 from .metrics import Metrics, path_stats
 from .options import PlanOptions, parse_options
@@ -40,6 +41,8 @@ class PlanResult:
     suboptimality_bound: float | None
     #: bool ``[row, col]`` mask of the cells the search closed, when asked for
     expanded_mask: np.ndarray | None = field(repr=False, default=None)
+    #: the goal asked for, when goal_tolerance replaced it by ``goal``
+    requested_goal: Point | None = None
 
 
 def get_algorithm(algorithm: str) -> Algorithm:
@@ -68,8 +71,9 @@ def resolve_options(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
     return opts
 
 
-def check_point(grid: Grid, point: Any, which: str, impassable: np.ndarray) -> Point:
-    """``point`` as an ``(x, y)`` cell, or the START_/GOAL_ error that says what is wrong."""
+def check_point(grid: Grid, point: Any, which: str) -> Point:
+    """``point`` as an ``(x, y)`` cell inside the map, or the error that says what is
+    wrong with it."""
     try:
         x, y = point
     except (TypeError, ValueError):
@@ -81,15 +85,55 @@ def check_point(grid: Grid, point: Any, which: str, impassable: np.ndarray) -> P
             raise PlanningError("INVALID_REQUEST", f"{which} coordinates must be whole numbers",
                                 {which: [repr(x)[:40], repr(y)[:40]]})
     x, y = int(x), int(y)
-    tag = which.upper()
     if not grid.contains(x, y):
-        raise PlanningError(f"{tag}_OUTSIDE_MAP", f"{which} ({x}, {y}) is outside the "
-                            f"{grid.width}x{grid.height} map",
+        raise PlanningError(f"{which.upper()}_OUTSIDE_MAP", f"{which} ({x}, {y}) is outside "
+                            f"the {grid.width}x{grid.height} map",
                             {which: {"x": x, "y": y}, "width": grid.width, "height": grid.height})
-    if impassable[y, x]:
-        raise PlanningError(f"{tag}_OCCUPIED", f"{which} ({x}, {y}) is inside an obstacle",
-                            {which: {"x": x, "y": y}})
     return x, y
+
+
+def occupied_error(grid: Grid, sg: SearchGrid, p: Point, which: str,
+                   allow_unknown: bool) -> PlanningError:
+    """START_/GOAL_OCCUPIED for a cell the search may not enter, saying why."""
+    x, y = p
+    details: dict[str, Any] = {which: {"x": x, "y": y}}
+    if grid.impassable(allow_unknown)[y, x]:
+        unknown = grid.unknown is not None and grid.unknown[y, x] and not grid.blocked[y, x]
+        reason = "unknown space" if unknown else "an obstacle"
+        return PlanningError(f"{which.upper()}_OCCUPIED", f"{which} ({x}, {y}) is inside "
+                             f"{reason}", details)
+    details.update(clearance=clearance(grid.impassable(allow_unknown), x, y, sg.radius),
+                   inflation_radius=sg.radius)
+    return PlanningError(f"{which.upper()}_OCCUPIED", f"{which} ({x}, {y}) is closer than the "
+                         f"robot clearance ({sg.radius:g} cells) to an obstacle", details)
+
+
+def substitute_goal(sg: SearchGrid, start: Point, goal: Point, o: PlanOptions) -> Point | None:
+    """The nearest free cell within ``o.goal_tolerance`` of ``goal`` that a path from
+    ``start`` reaches (ties: smallest y, then x), or None."""
+    labels = sg.components(o.connectivity, o.corner_cutting)
+    want = labels[sg.index(*start)]
+    r = int(math.floor(o.goal_tolerance))
+    gx, gy = goal
+    ys, xs = np.mgrid[max(0, gy - r):min(sg.height, gy + r + 1),
+                      max(0, gx - r):min(sg.width, gx + r + 1)]
+    xs, ys = xs.ravel(), ys.ravel()
+    d = np.hypot(xs - gx, ys - gy)
+    ok = (d <= o.goal_tolerance) & (labels[(ys + 1) * sg.stride + xs + 1] == want)
+    if not ok.any():
+        return None
+    i = np.lexsort((xs[ok], ys[ok], d[ok]))[0]
+    return int(xs[ok][i]), int(ys[ok][i])
+
+
+def clearance_cells(grid: Grid, o: PlanOptions) -> float:
+    """The robot clearance in cells, from ``inflation_radius`` or ``robot_radius_m``."""
+    if o.robot_radius_m is None:
+        return o.inflation_radius
+    if grid.resolution is None:
+        raise PlanningError("INVALID_REQUEST", "robot_radius_m needs a map with a resolution",
+                            {"option": "robot_radius_m"})
+    return o.robot_radius_m / grid.resolution
 
 
 def _cells(sg: SearchGrid, flat: np.ndarray) -> list[Point]:
@@ -115,10 +159,17 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     t0 = time.perf_counter()
     spec = get_algorithm(algorithm)
     opts = resolve_options(spec, options)
-    impassable = grid.impassable(opts.allow_unknown)
-    start = check_point(grid, start, "start", impassable)
-    goal = check_point(grid, goal, "goal", impassable)
-    sg = grid.search_grid(opts.allow_unknown, opts.unknown_cost)
+    start = check_point(grid, start, "start")
+    requested = goal = check_point(grid, goal, "goal")
+    sg = grid.search_grid(opts.allow_unknown, opts.unknown_cost, clearance_cells(grid, opts))
+    if sg.blocked[sg.index(*start)]:
+        raise occupied_error(grid, sg, start, "start", opts.allow_unknown)
+    if opts.goal_tolerance > 0:
+        labels = sg.components(opts.connectivity, opts.corner_cutting)
+        if sg.blocked[sg.index(*goal)] or labels[sg.index(*goal)] != labels[sg.index(*start)]:
+            goal = substitute_goal(sg, start, goal, opts) or goal
+    if sg.blocked[sg.index(*goal)]:
+        raise occupied_error(grid, sg, goal, "goal", opts.allow_unknown)
     deadline = 0.0 if opts.timeout_ms is None else t0 + opts.timeout_ms / 1000.0
     limit = _NO_LIMIT if opts.max_expansions is None else opts.max_expansions
     s, g = sg.index(*start), sg.index(*goal)
@@ -153,4 +204,5 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     if record_expanded:
         mask = np.zeros(grid.shape, bool) if closed is None else _unpad(sg, closed).copy()
     return PlanResult(spec.id, opts, start, goal, path, grid_path, metrics,
-                      spec.optimal(opts), spec.suboptimality_bound(opts), mask)
+                      spec.optimal(opts), spec.suboptimality_bound(opts), mask,
+                      None if goal == requested else requested)

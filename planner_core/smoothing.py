@@ -8,7 +8,7 @@ Passes repeat until one drops nothing.
 import numpy as np
 from numba import njit
 
-from .search.line_of_sight import line_of_sight
+from .search.line_of_sight import line_of_sight, segment_clear_of
 
 SMOOTHING = ("none", "redundant_point_deletion")
 
@@ -22,7 +22,16 @@ def _collinear(a, b, c, stride):
 
 
 @njit(cache=True, nogil=True)
-def _delete_redundant(blocked, stride, path, corner_cutting):
+def visible_kernel(blocked, obstacles, radius, stride, a, b, corner_cutting):
+    """Line of sight on the (inflated) grid and, with a clearance radius, no point of the
+    segment closer than ``radius`` to an obstacle."""
+    if not line_of_sight(blocked, stride, a, b, corner_cutting):
+        return False
+    return radius <= 0.0 or segment_clear_of(obstacles, stride, a, b, radius)
+
+
+@njit(cache=True, nogil=True)
+def _delete_redundant(blocked, obstacles, radius, stride, path, corner_cutting):
     pts = path.copy()
     n = pts.shape[0]
     changed = True
@@ -34,8 +43,8 @@ def _delete_redundant(blocked, stride, path, corner_cutting):
         anchor = pts[0]
         for i in range(1, n - 1):
             nxt = pts[i + 1]
-            if _collinear(anchor, pts[i], nxt, stride) or line_of_sight(
-                    blocked, stride, anchor, nxt, corner_cutting):
+            if _collinear(anchor, pts[i], nxt, stride) or visible_kernel(
+                    blocked, obstacles, radius, stride, anchor, nxt, corner_cutting):
                 changed = True
             else:
                 out[m] = pts[i]
@@ -51,11 +60,12 @@ def redundant_point_deletion(sg, path, corner_cutting: bool) -> np.ndarray:
     """Waypoints (flat indices of ``sg``) left of ``path`` after redundant point deletion."""
     if len(path) <= 2:
         return np.asarray(path, np.int64)
-    return _delete_redundant(sg.blocked, sg.stride, np.asarray(path, np.int64),
-                             bool(corner_cutting))
+    return _delete_redundant(sg.blocked, sg.obstacles, sg.radius, sg.stride,
+                             np.asarray(path, np.int64), bool(corner_cutting))
 
 
 def visible(sg, a: tuple[int, int], b: tuple[int, int], corner_cutting: bool) -> bool:
-    """Line of sight between the centres of cells ``a`` and ``b`` (``(x, y)``) on ``sg``."""
-    return bool(line_of_sight(sg.blocked, sg.stride, sg.index(*a), sg.index(*b),
-                              bool(corner_cutting)))
+    """Line of sight between the centres of cells ``a`` and ``b`` (``(x, y)``) on ``sg``,
+    honouring its robot clearance."""
+    return bool(visible_kernel(sg.blocked, sg.obstacles, sg.radius, sg.stride,
+                               sg.index(*a), sg.index(*b), bool(corner_cutting)))

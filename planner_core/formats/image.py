@@ -2,7 +2,9 @@
 
 A pixel's lightness ``v`` in [0, 1] is the mean of its colour channels; its occupancy is
 ``p = 1 - v`` (or ``v`` with ``negate``). ``p > occupied_thresh`` is an obstacle,
-``p < free_thresh`` free, anything between unknown; a fully transparent pixel is unknown.
+``p < free_thresh`` free, anything between unknown (``mode="trinary"``) or free with the
+step multiplier ``1 + cost_scale · p`` (``mode="scale"``, a cost layer); a fully
+transparent pixel is unknown.
 Only the PNG and PNM decoders are tried, and the size is checked from the header before
 any pixel is decoded.
 """
@@ -19,6 +21,9 @@ from ..grid import Grid
 from .limits import DEFAULT_MAX_CELLS, check_size
 
 DECODERS = ["PNG", "PPM"]  # Pillow's PPM plugin reads PGM (P2/P5) too
+MODES = ("trinary", "scale")
+#: step multiplier per unit of occupancy in scale mode (Nav2's cost_travel_multiplier)
+DEFAULT_COST_SCALE = 2.0
 
 
 def _threshold(name: str, v) -> float:
@@ -46,10 +51,14 @@ def lightness(im: Image.Image) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 0.65,
-                 free_thresh: float = 0.196, resolution: float | None = None,
+                 free_thresh: float = 0.196, mode: str = "trinary",
+                 cost_scale: float = DEFAULT_COST_SCALE, resolution: float | None = None,
                  origin: tuple[float, float] = (0.0, 0.0),
                  max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
     """Decode PNG or PGM bytes into a Grid (unknown cells kept as unknown)."""
+    if mode not in MODES:
+        raise PlanningError("INVALID_MAP", f"image mode must be one of {', '.join(MODES)}",
+                            {"mode": str(mode)[:40]})
     occ = _threshold("occupied_thresh", occupied_thresh)
     free = _threshold("free_thresh", free_thresh)
     if free > occ:
@@ -69,11 +78,20 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
                             f"{str(e)[:200]}", {}) from None
     p = v if negate else 1.0 - v
     blocked = p > occ
-    unknown = ~blocked & ~(p < free)
+    between = ~blocked & ~(p < free)
+    cost = None
+    if mode == "scale":
+        unknown = np.zeros_like(blocked)
+        if cost_scale > 0 and between.any():
+            cost = np.where(between, 1.0 + cost_scale * p, 1.0)
+    else:
+        unknown = between
     if opaque is not None:
         unknown |= ~opaque
         blocked &= opaque
-    return Grid(blocked, unknown=unknown if unknown.any() else None,
+        if cost is not None:
+            cost[~opaque] = 1.0
+    return Grid(blocked, unknown=unknown if unknown.any() else None, cost=cost,
                 resolution=resolution, origin=origin)
 
 

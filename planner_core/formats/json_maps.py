@@ -2,6 +2,12 @@
 
 ``{"format": "rows" | "cells" | "occupancy_grid" | "png_base64" | "movingai", ...}``, each
 optionally with ``resolution`` (m/cell) and ``origin`` ``{"x", "y"}`` (m, lower-left corner).
+
+Cost layers (step multipliers ≥ 1, Nav2 style): ``cells`` may carry ``costs`` (same shape);
+``occupancy_grid`` values between 1 and the occupied threshold become
+``1 + cost_scale · value / 100`` (``cost_scale`` defaults to 2, Nav2's travel-cost
+multiplier; 0 makes them plain free space); ``png_base64`` with ``mode: "scale"`` does the
+same with the pixel's occupancy.
 """
 from __future__ import annotations
 
@@ -14,7 +20,7 @@ import numpy as np
 
 from ..errors import PlanningError
 from ..grid import Grid
-from .image import decode_image
+from .image import DEFAULT_COST_SCALE, decode_image
 from .limits import DEFAULT_MAX_CELLS, check_size
 from .movingai import parse_movingai, rows_to_blocked
 
@@ -57,6 +63,29 @@ def _cells(cells: Any, max_cells: int) -> np.ndarray:
     return a == 1.0
 
 
+def _cost_scale(m: dict) -> float:
+    s = m.get("cost_scale", DEFAULT_COST_SCALE)
+    if isinstance(s, bool) or not isinstance(s, (int, float)) or not (0 <= s <= 1000):
+        raise _bad("cost_scale must be a number in [0, 1000]", cost_scale=repr(s)[:40])
+    return float(s)
+
+
+def _costs(m: dict, shape, max_cells: int) -> np.ndarray | None:
+    costs = m.get("costs")
+    if costs is None:
+        return None
+    if not isinstance(costs, list) or len(costs) != shape[0] or not all(
+            isinstance(r, list) and len(r) == shape[1] for r in costs):
+        raise _bad(f"costs must be {shape[0]} rows of {shape[1]} numbers, like cells")
+    try:
+        c = np.array(costs, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise _bad("costs must be numbers >= 1") from None
+    if not np.isfinite(c).all() or c.min() < 1:
+        raise _bad("costs must be finite numbers >= 1")
+    return c
+
+
 def _occupancy(m: dict, max_cells: int, res, origin) -> Grid:
     w, h, data = m.get("width"), m.get("height"), m.get("data")
     if not all(isinstance(v, int) and not isinstance(v, bool) for v in (w, h)):
@@ -75,8 +104,14 @@ def _occupancy(m: dict, max_cells: int, res, origin) -> Grid:
     # nav_msgs/OccupancyGrid rows run from the bottom of the map upwards
     a = np.flipud(a.reshape(h, w))
     unknown = a < 0
-    return Grid(a >= occ, unknown=unknown if unknown.any() else None, resolution=res,
-                origin=origin)
+    blocked = a >= occ
+    scale = _cost_scale(m)
+    graded = ~blocked & (a > 0)
+    cost = None
+    if scale > 0 and graded.any():
+        cost = np.where(graded, 1.0 + scale * a / 100.0, 1.0)
+    return Grid(blocked, unknown=unknown if unknown.any() else None, cost=cost,
+                resolution=res, origin=origin)
 
 
 def grid_from_input(m: Any, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
@@ -91,7 +126,9 @@ def grid_from_input(m: Any, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
             raise _bad("rows must be a list of strings")
         return Grid(rows_to_blocked(rows, max_cells), resolution=res, origin=origin)
     if fmt == "cells":
-        return Grid(_cells(m.get("cells"), max_cells), resolution=res, origin=origin)
+        blocked = _cells(m.get("cells"), max_cells)
+        return Grid(blocked, cost=_costs(m, blocked.shape, max_cells), resolution=res,
+                    origin=origin)
     if fmt == "occupancy_grid":
         return _occupancy(m, max_cells, res, origin)
     if fmt == "png_base64":
@@ -105,9 +142,10 @@ def grid_from_input(m: Any, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
             raw = base64.b64decode(data, validate=True)
         except (binascii.Error, ValueError):
             raise _bad("png_base64 data is not valid base64") from None
-        opts = {k: m[k] for k in ("negate", "occupied_thresh", "free_thresh") if k in m}
+        opts = {k: m[k] for k in ("negate", "occupied_thresh", "free_thresh", "mode") if k in m}
         if "negate" in opts and not isinstance(opts["negate"], bool):
             raise _bad("negate must be true or false")
+        opts["cost_scale"] = _cost_scale(m)
         return decode_image(raw, resolution=res, origin=origin, max_cells=max_cells, **opts)
     if fmt == "movingai":
         text = m.get("text")

@@ -25,9 +25,6 @@ def load_ros_yaml(path: str | Path, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
         raise PlanningError("INVALID_MAP", "map YAML needs 'image' and 'resolution'",
                             {"path": str(path)})
     mode = meta.get("mode", "trinary")
-    if mode != "trinary":
-        raise PlanningError("INVALID_MAP", f"map YAML mode {mode!r} is not supported "
-                            "(trinary only)", {"mode": str(mode)})
     origin = meta.get("origin", [0.0, 0.0, 0.0])
     try:
         ox, oy = float(origin[0]), float(origin[1])
@@ -37,6 +34,6 @@ def load_ros_yaml(path: str | Path, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
                             {"path": str(path)}) from None
     return decode_image(image, negate=bool(meta.get("negate", 0)),
                         occupied_thresh=meta.get("occupied_thresh", 0.65),
-                        free_thresh=meta.get("free_thresh", 0.196),
+                        free_thresh=meta.get("free_thresh", 0.196), mode=mode,
                         resolution=float(meta["resolution"]), origin=(ox, oy),
                         max_cells=max_cells)
