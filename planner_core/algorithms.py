@@ -8,9 +8,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from .options import ADAPTIVE_WEIGHT_MAX, HEURISTICS, PlanOptions
+from .errors import PlanningError
+from .options import HEURISTICS, PlanOptions
 from .search.best_first import best_first
 from .search.bidirectional import bidirectional
+from .search.jps import jps
+from .search.theta_star import theta_star
 
 PAPER = ("Cao, Guo, Zhang, Lu, Jiang. An Adaptive A* Algorithm for Mobile Robots Global "
          "Path Planning. Electronics 2026, 15, 2807")
@@ -33,6 +36,42 @@ def _run_bidirectional(sg, start, goal, o: PlanOptions, max_expansions: int, dea
                          want_closed=want_closed)
 
 
+def _run_jps(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
+             want_closed: bool):
+    return jps(sg, start, goal, max_expansions=max_expansions, deadline=deadline,
+               want_closed=want_closed)
+
+
+def _run_theta(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
+               want_closed: bool):
+    return theta_star(sg, start, goal, n_dirs=o.connectivity, corner_cutting=o.corner_cutting,
+                      max_expansions=max_expansions, deadline=deadline,
+                      want_closed=want_closed)
+
+
+def _cannot(algorithm: str, option: str, value: Any, reason: str) -> PlanningError:
+    return PlanningError("INVALID_REQUEST", f"{algorithm} cannot plan with {option}={value!r}: "
+                         f"{reason}", {"algorithm": algorithm, "option": option,
+                                       "value": value, "reason": reason})
+
+
+def _check_jps(o: PlanOptions, uniform_cost: bool) -> None:
+    if o.connectivity != 8:
+        raise _cannot("jps", "connectivity", o.connectivity, "JPS needs 8-connected moves")
+    if o.corner_cutting:
+        raise _cannot("jps", "corner_cutting", True,
+                      "these jump rules are for the no-corner-cutting model; use astar")
+    if not uniform_cost:
+        raise _cannot("jps", "cost layer", "present",
+                      "JPS needs uniform step costs; use astar")
+
+
+def _check_theta(o: PlanOptions, uniform_cost: bool) -> None:
+    if not uniform_cost:
+        raise _cannot("theta_star", "cost layer", "present",
+                      "Theta* measures segments by length only; use astar")
+
+
 @dataclass(frozen=True)
 class Algorithm:
     """One catalogue entry.
@@ -52,13 +91,16 @@ class Algorithm:
     fixed: dict[str, Any] = field(default_factory=dict)
     needs_admissible: bool = False
     any_angle: bool = False
+    #: raises when the options or the map's costs are a combination it cannot honour
+    check: Callable[[PlanOptions, bool], None] | None = None
 
     def base_options(self) -> PlanOptions:
         return PlanOptions(**{**self.defaults, **self.fixed})
 
     def optimal(self, o: PlanOptions) -> bool:
         """True when the grid path is guaranteed minimum-length for options ``o``."""
-        return not o.adaptive and o.weight == 1.0 and o.heuristic_ratio() <= 1.0
+        return (not self.any_angle and not o.adaptive and o.weight == 1.0
+                and o.heuristic_ratio() <= 1.0)
 
     def suboptimality_bound(self, o: PlanOptions) -> float | None:
         """Proven bound on grid length / optimal length, or None when none is proven.
@@ -68,6 +110,8 @@ class Algorithm:
         """
         if o.heuristic_ratio() > 1.0 or o.adaptive:
             return None
+        if self.any_angle:
+            return 1.0   # never longer than the grid-optimal path
         return float(o.weight)
 
     def as_dict(self) -> dict[str, Any]:
@@ -114,6 +158,21 @@ _ENTRIES = [
         "optimal length with an admissible heuristic.",
         "Pohl. Heuristic search viewed as path finding in a graph. Artif. Intell. 1, 1970",
         _run_best_first, defaults={"weight": 1.5}),
+    Algorithm(
+        "jps", "Jump Point Search",
+        "Optimal like A*, much faster on uniform-cost 8-connected grids: it jumps along "
+        "straight and diagonal lines and expands only jump points (the expanded-node count "
+        "counts those). Rules for the no-corner-cutting model; no cost layers.",
+        "Harabor, Grastien. Online Graph Pruning for Pathfinding on Grid Maps. AAAI 2011",
+        _run_jps, fixed={"heuristic": "octile", "weight": 1.0}, check=_check_jps),
+    Algorithm(
+        "theta_star", "Theta*",
+        "Any-angle paths: A* whose nodes may link to their grandparent when the segment has "
+        "line of sight (as strict as smoothing, with robot clearance). Never longer than the "
+        "grid-optimal path; waypoints are the segment ends. No cost layers.",
+        "Nash, Daniel, Koenig, Felner. Theta*: Any-Angle Path Planning on Grids. AAAI 2007",
+        _run_theta, fixed={"heuristic": "euclidean", "weight": 1.0}, any_angle=True,
+        check=_check_theta),
 ]
 
 #: id -> Algorithm, in the order the API lists them

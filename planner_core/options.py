@@ -24,8 +24,6 @@ HEURISTICS = {
     "mean_euclid_manhattan": moves.H_MEAN_EM,
 }
 
-#: ln(1 + e): the adaptive weight at the start, its largest value
-ADAPTIVE_WEIGHT_MAX = math.log(1.0 + math.e)
 
 
 @dataclass(frozen=True)

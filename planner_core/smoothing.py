@@ -8,7 +8,7 @@ Passes repeat until one drops nothing.
 import numpy as np
 from numba import njit
 
-from .search.line_of_sight import line_of_sight, segment_clear_of
+from .search.line_of_sight import visible_kernel
 
 SMOOTHING = ("none", "redundant_point_deletion")
 
@@ -19,15 +19,6 @@ def _collinear(a, b, c, stride):
     bx, by = b % stride, b // stride
     cx, cy = c % stride, c // stride
     return (bx - ax) * (cy - ay) == (by - ay) * (cx - ax)
-
-
-@njit(cache=True, nogil=True)
-def visible_kernel(blocked, obstacles, radius, stride, a, b, corner_cutting):
-    """Line of sight on the (inflated) grid and, with a clearance radius, no point of the
-    segment closer than ``radius`` to an obstacle."""
-    if not line_of_sight(blocked, stride, a, b, corner_cutting):
-        return False
-    return radius <= 0.0 or segment_clear_of(obstacles, stride, a, b, radius)
 
 
 @njit(cache=True, nogil=True)

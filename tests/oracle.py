@@ -86,3 +86,34 @@ def _meets_open_square(P, D, cx, cy) -> bool:
             t1, t2 = t2, t1
         lo, hi = max(lo, t1), min(hi, t2)
     return lo < hi
+
+
+def clearance_brute(blocked, px, py) -> float:
+    """Exact distance from the point (px, py) (cell units, cell (x, y) spans [x, x+1]) to the
+    nearest blocked cell's square, over every blocked cell."""
+    ys, xs = np.nonzero(blocked)
+    if len(xs) == 0:
+        return math.inf
+    dx = np.maximum(0, np.maximum(xs - px, px - (xs + 1)))
+    dy = np.maximum(0, np.maximum(ys - py, py - (ys + 1)))
+    return float(np.sqrt(dx * dx + dy * dy).min())
+
+
+def segment_clearance_brute(blocked, a, b, samples_per_cell=40) -> float:
+    """Smallest clearance over points sampled densely along the segment between the
+    centres of cells a and b (an upper bound of the true minimum, tight to ~1/40 cell)."""
+    (ax, ay), (bx, by) = a, b
+    n = max(2, int(math.hypot(bx - ax, by - ay) * samples_per_cell))
+    return min(clearance_brute(blocked, ax + 0.5 + (bx - ax) * t, ay + 0.5 + (by - ay) * t)
+               for t in np.linspace(0, 1, n + 1))
+
+
+def inflate_brute(blocked, radius):
+    """Cells whose centre is closer than radius to a blocked square, by brute force."""
+    h, w = blocked.shape
+    out = blocked.copy()
+    for y in range(h):
+        for x in range(w):
+            if not out[y, x] and clearance_brute(blocked, x + 0.5, y + 0.5) < radius:
+                out[y, x] = True
+    return out

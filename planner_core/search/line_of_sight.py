@@ -112,3 +112,13 @@ def segment_clear_of(obstacles, stride, a, b, radius):
                     px, py, qx, qy, float(cx), float(cy), cx + 1.0, cy + 1.0) < r2:
                 return False
     return True
+
+
+@njit(cache=True, nogil=True)
+def visible_kernel(blocked, obstacles, radius, stride, a, b, corner_cutting):
+    """The one segment test of smoothing and any-angle search: line of sight on the
+    (inflated) grid and, with a clearance radius, no point of the segment closer than
+    ``radius`` to an obstacle."""
+    if not line_of_sight(blocked, stride, a, b, corner_cutting):
+        return False
+    return radius <= 0.0 or segment_clear_of(obstacles, stride, a, b, radius)

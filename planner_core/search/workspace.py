@@ -2,7 +2,8 @@
 
 A workspace holds, for a grid of ``n`` padded cells, ``g`` (float64), ``mark`` (uint32) and
 ``pdir`` (uint8) — 13 bytes a cell — plus the heap and tie-stack arrays, which grow with the
-frontier. A cell's state is read from ``mark`` against the search's generation ``gen``:
+frontier; kernels whose parents are not neighbours (JPS, Theta*) also use ``parent``
+(int32, 4 bytes a cell, allocated on first use). A cell's state is read from ``mark`` against the search's generation ``gen``:
 ``mark == gen`` open, ``mark == gen + 1`` closed, anything else unseen; each search takes a
 new pair of generations, so nothing is cleared between searches. Workspaces are handed out
 to one search at a time from a bounded pool: state never lives on the grid, and concurrent
@@ -22,7 +23,7 @@ _GEN_LIMIT = np.iinfo(np.uint32).max - 2
 
 
 class Workspace:
-    __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes")
+    __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes", "_parent")
 
     def __init__(self, n: int):
         self.n = n
@@ -33,11 +34,20 @@ class Workspace:
         self.stack = np.empty(256, np.int64)
         self.gen = 1
         self.pooled_bytes = 0
+        self._parent = None
+
+    @property
+    def parent(self) -> np.ndarray:
+        """Flat int32 parent index per cell (valid where ``mark`` is of this search)."""
+        if self._parent is None:
+            self._parent = np.empty(self.n, np.int32)
+        return self._parent
 
     @property
     def nbytes(self) -> int:
         return (self.g.nbytes + self.mark.nbytes + self.pdir.nbytes + self.stack.nbytes
-                + sum(a.nbytes for a in self.heap))
+                + sum(a.nbytes for a in self.heap)
+                + (0 if self._parent is None else self._parent.nbytes))
 
     def next_generation(self) -> int:
         """A fresh generation for one search (``gen`` open, ``gen + 1`` closed)."""
