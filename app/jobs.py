@@ -3,6 +3,7 @@ Everything here is synchronous and runs on a planner thread."""
 from __future__ import annotations
 
 import base64
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -10,6 +11,7 @@ import numpy as np
 
 from planner_core import Grid, PlanningError, plan
 from planner_core.algorithms import PAPER_ALGORITHMS
+from planner_core.cost_matrix import prepare as prepare_costs
 from planner_core.formats import decode_map_bytes
 from planner_core.formats.json_maps import grid_from_input
 from planner_core.planning import PlanResult
@@ -156,6 +158,20 @@ class Jobs:
         body: dict[str, Any] = {"results": rows}
         if render:
             body["overlay_png"] = b64(render_overlay(grid, shown, titles))
+        return body
+
+    def cost_prepare(self, src: MapSource, sources, targets, options: dict):
+        grid = self.resolve(src)
+        return grid, *prepare_costs(grid, sources, targets, budgeted(options, self.settings))
+
+    def cost_matrix_json(self, grid: Grid, srcs, tgts, rows: list, t0: float) -> dict:
+        costs = [r[0] for r in rows]
+        body = {"costs": costs, "sources": points(srcs), "targets": points(tgts),
+                "expanded_nodes": sum(r[1] for r in rows),
+                "planning_time_ms": (time.perf_counter() - t0) * 1000.0}
+        if grid.resolution is not None and grid.cost is None:
+            body["costs_m"] = [[None if c is None else c * grid.resolution for c in r]
+                               for r in costs]
         return body
 
     def batch_query(self, grid: Grid, algorithm: str, options: dict, q: dict) -> dict:

@@ -129,6 +129,30 @@ class BatchRequest(_MapRef):
     queries: list[Query] = Field(..., min_length=1)
 
 
+class CostRequest(_MapRef):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "sources": [{"x": 0, "y": 0}, {"x": 9, "y": 0}],
+        "targets": [{"x": 9, "y": 4}, {"x": 0, "y": 4}, {"x": 5, "y": 2}]}]})
+    sources: list[Point] = Field(..., min_length=1, description="e.g. robots")
+    targets: list[Point] = Field(..., min_length=1, description="e.g. tasks")
+    options: dict[str, Any] = Field(default_factory=dict, description="connectivity, "
+                                    "corner_cutting, allow_unknown, unknown_cost, "
+                                    "inflation_radius, robot_radius_m, max_expansions, "
+                                    "timeout_ms")
+
+
+class CostResponse(BaseModel):
+    costs: list[list[float | None]] = Field(..., description="costs[i][j]: optimal path cost "
+                                            "(cells) from sources[i] to targets[j]; null if "
+                                            "unreachable")
+    costs_m: list[list[float | None]] | None = Field(None, description="the same in metres "
+                                                     "(maps with a resolution, no cost layer)")
+    sources: list[Point]
+    targets: list[Point]
+    expanded_nodes: int
+    planning_time_ms: float
+
+
 class MapUpload(Strict):
     """POST /v1/maps with JSON: the map and an optional name."""
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{

@@ -8,29 +8,41 @@ import time
 
 import numpy as np
 
-from planner_core import ALGORITHMS, Grid, plan
+from planner_core import ALGORITHMS, Grid, PlanningError, plan
+from planner_core.cost_matrix import cost_matrix
 from planner_core.render import render_overlay
 
 log = logging.getLogger("planner")
 
+MODELS = ({}, {"connectivity": 4}, {"corner_cutting": True},
+          {"inflation_radius": 1.0, "goal_tolerance": 1.0})
+
 
 def warm_up(ready: threading.Event | None = None) -> float:
-    """Plan once with every algorithm and movement model; returns the seconds it took."""
+    """Plan once with every algorithm, movement model and map kind; returns the seconds it
+    took. Sets ``ready`` at the end even if something failed (logged): the service works
+    without a warm cache, only its first requests are slower."""
     t0 = time.perf_counter()
-    blocked = np.zeros((12, 12), bool)
-    blocked[3:9, 6] = True
-    grid = Grid(blocked, cost=np.ones((12, 12)))
-    plain = Grid(blocked)
-    for algo in ALGORITHMS:
-        for g in (plain, grid):
-            for opts in ({}, {"connectivity": 4}, {"corner_cutting": True}):
-                if algo == "bidirectional_astar" and opts.get("connectivity") != 4:
-                    opts = {**opts, "heuristic": "octile"}
-                plan(g, (0, 0), (11, 11), algo, timeout_ms=60_000,
-                     smoothing="redundant_point_deletion", **opts)
-    render_overlay(plain, [plan(plain, (0, 0), (11, 11), "astar", record_expanded=True)])
-    dt = time.perf_counter() - t0
-    log.info("kernels warm in %.1f s", dt)
-    if ready is not None:
-        ready.set()
-    return dt
+    try:
+        blocked = np.zeros((12, 12), bool)
+        blocked[3:9, 6] = True
+        grids = (Grid(blocked), Grid(blocked, cost=np.full((12, 12), 1.5)))
+        for algo in ALGORITHMS:
+            for g in grids:
+                for opts in MODELS:
+                    try:
+                        plan(g, (0, 0), (11, 11), algo, timeout_ms=60_000,
+                             smoothing="redundant_point_deletion", **opts)
+                    except PlanningError as e:
+                        if e.code != "INVALID_REQUEST":   # a combination it refuses
+                            raise
+        cost_matrix(grids[0], [(0, 0)], [(11, 11)], timeout_ms=60_000)
+        render_overlay(grids[0], [plan(grids[0], (0, 0), (11, 11), "astar",
+                                       record_expanded=True)])
+        log.info("kernels warm in %.1f s", time.perf_counter() - t0)
+    except Exception:
+        log.exception("kernel warm-up failed; serving anyway")
+    finally:
+        if ready is not None:
+            ready.set()
+    return time.perf_counter() - t0

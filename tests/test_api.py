@@ -324,3 +324,25 @@ def test_openapi_documents_every_route(c):
               "/v1/maps/{map_id}", "/v1/maps/{map_id}/image", "/healthz", "/readyz"):
         assert p in spec["paths"], p
     assert "multipart/form-data" in spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]
+
+
+def test_cost_matrix_endpoint(c):
+    sources = [{"x": 0, "y": 0}, {"x": 9, "y": 0}]
+    targets = [{"x": 9, "y": 4}, {"x": 0, "y": 4}, {"x": 5, "y": 2}]
+    r = c.post("/v1/costs", json={"map": {"format": "rows", "rows": ROWS, "resolution": 0.5},
+                                  "sources": sources, "targets": targets})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    for i, s in enumerate(sources):
+        dist = distances(BLOCKED, (s["x"], s["y"]))
+        for j, t in enumerate(targets):
+            assert body["costs"][i][j] == pytest.approx(dist[t["y"], t["x"]])
+            assert body["costs_m"][i][j] == pytest.approx(dist[t["y"], t["x"]] * 0.5)
+    e = assert_error(c.post("/v1/costs", json={"map": {"format": "rows", "rows": ROWS},
+                                               "sources": sources,
+                                               "targets": [{"x": 3, "y": 1}]}), 422,
+                     "GOAL_OCCUPIED")
+    assert e["details"]["index"] == 0 and e["details"]["list"] == "targets"
+    assert_error(c.post("/v1/costs", json={"map": {"format": "rows", "rows": ROWS},
+                                           "sources": [], "targets": targets}), 422,
+                 "INVALID_REQUEST")

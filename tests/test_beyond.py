@@ -265,3 +265,25 @@ def test_goal_tolerance_picks_nearest_reachable_free_cell():
     assert err(plan, g, (0, 0), (9, 5), "astar", goal_tolerance=1).code == "NO_VALID_PATH"
     # a free, reachable goal is kept as it is
     assert plan(g, (0, 0), (2, 2), "astar", goal_tolerance=3).requested_goal is None
+
+
+# ------------------------------------------------------------------------------ cost matrix
+def test_cost_matrix_against_oracle():
+    from planner_core.cost_matrix import cost_matrix
+    rng = np.random.default_rng(23)
+    blocked = rand_grid(rng, 30, 40, 0.25)
+    cost = random_costs(rng, blocked.shape)
+    for grid, c in ((Grid(blocked), None), (Grid(blocked, cost=cost), cost)):
+        sources = free_cells(blocked, rng, 5)
+        targets = free_cells(blocked, rng, 7) + [sources[0]]
+        m = cost_matrix(grid, sources, targets)
+        for i, s in enumerate(sources):
+            dist = distances(blocked, s, cost=c)
+            for j, t in enumerate(targets):
+                want = dist[t[1], t[0]]
+                assert (m.costs[i][j] is None) == math.isinf(want)
+                if m.costs[i][j] is not None:
+                    assert m.costs[i][j] == pytest.approx(want)
+    e = err(cost_matrix, Grid(blocked), [(0, 0), (99, 0)], [(1, 1)])
+    assert e.code == "START_OUTSIDE_MAP" and e.details["index"] == 1
+    assert err(cost_matrix, Grid(blocked), [(0, 0)], [(1, 1)], heuristic="octile").code == "INVALID_REQUEST"

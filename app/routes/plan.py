@@ -1,15 +1,19 @@
 """POST /v1/plan, /v1/compare, /v1/plan/batch."""
 from __future__ import annotations
 
+import time
+
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse, Response
+
+from planner_core.cost_matrix import row as cost_row
 
 from ..deps import (form_bool, form_fields, form_json, form_point, is_multipart, json_body,
                     state, upload_source)
 from ..errors import ApiError
 from ..jobs import MapSource
-from ..schemas import (BatchRequest, CompareRequest, ErrorBody, PlanRequest, PlanResponse,
-                       ResultsResponse)
+from ..schemas import (BatchRequest, CompareRequest, CostRequest, CostResponse, ErrorBody,
+                       PlanRequest, PlanResponse, ResultsResponse)
 
 router = APIRouter(prefix="/v1", tags=["planning"])
 
@@ -109,3 +113,24 @@ async def batch(request: Request):
         results = await svc.pool.map(
             lambda q: svc.jobs.batch_query(grid, req.algorithm, req.options, q), qs)
     return JSONResponse({"results": results})
+
+
+@router.post("/costs", response_model=CostResponse, responses=ERRORS,
+             openapi_extra=_body(CostRequest), summary="Cost matrix: sources x targets")
+async def costs(request: Request):
+    """Optimal path cost from every source to every target (one search per source,
+    stopping when all targets are settled): what task allocation needs, in one call."""
+    svc = state(request)
+    req = await json_body(request, CostRequest)
+    limit = svc.settings.max_batch_queries
+    if len(req.sources) > limit or len(req.targets) > limit:
+        raise ApiError("INVALID_REQUEST", f"at most {limit} sources and {limit} targets",
+                       {"sources": len(req.sources), "targets": len(req.targets), "max": limit})
+    t0 = time.perf_counter()
+    async with svc.pool.admit():
+        grid, opts, sg, srcs, tgts = await svc.pool.run(
+            svc.jobs.cost_prepare, _source(req), [_xy(p) for p in req.sources],
+            [_xy(p) for p in req.targets], req.options)
+        deadline = 0.0 if opts.timeout_ms is None else t0 + opts.timeout_ms / 1000.0
+        rows = await svc.pool.map(lambda s: cost_row(grid, sg, opts, s, tgts, deadline), srcs)
+    return JSONResponse(svc.jobs.cost_matrix_json(grid, srcs, tgts, rows, t0))

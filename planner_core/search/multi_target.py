@@ -1,0 +1,70 @@
+"""One-to-many Dijkstra: distances from one source to a set of targets, stopping as soon
+as every reachable target is settled (the row of a cost matrix)."""
+import numpy as np
+from numba import njit
+
+from .heap import grow, heap_pop, heap_push
+from .moves import EXPANSION_LIMIT, FOUND, TIMED_OUT, now, offsets, step_cost
+from .workspace import POOL
+
+
+@njit(cache=True, nogil=True)
+def _search(moves, cost, stride, source, targets, max_expansions, deadline, g, mark, gen,
+            keys, nodes):
+    """``targets`` sorted and unique; returns (status, expanded, distances per target)."""
+    opened = np.uint32(gen)
+    closed = np.uint32(gen + 1)
+    off = offsets(stride)
+    out = np.full(targets.shape[0], np.inf)
+    left = targets.shape[0]
+    g[source] = 0.0
+    mark[source] = opened
+    size = heap_push(keys, nodes, 0, 0.0, source)
+    expanded = 0
+    status = FOUND
+    while size > 0 and left > 0:
+        u, _, size = heap_pop(keys, nodes, size)
+        if mark[u] == closed:
+            continue
+        mark[u] = closed
+        i = np.searchsorted(targets, u)
+        if i < targets.shape[0] and targets[i] == u:
+            out[i] = g[u]
+            left -= 1
+        expanded += 1
+        if expanded >= max_expansions:
+            status = EXPANSION_LIMIT
+            break
+        if deadline > 0.0 and (expanded & 1023) == 0 and now() > deadline:
+            status = TIMED_OUT
+            break
+        gu = g[u]
+        m = moves[u]
+        for d in range(8):
+            if not (m >> d) & 1:
+                continue
+            v = u + off[d]
+            mv = mark[v]
+            if mv == closed:
+                continue
+            ng = gu + step_cost(cost, u, v, d)
+            if mv != opened or ng < g[v] - 1e-12:
+                g[v] = ng
+                mark[v] = opened
+                if size == keys.shape[0]:
+                    keys, nodes = grow(keys, nodes)
+                size = heap_push(keys, nodes, size, ng, v)
+    return status, expanded, out, keys, nodes
+
+
+def distances_to(sg, source, targets, *, n_dirs, corner_cutting, max_expansions, deadline):
+    """``(status, expanded, distances)``: the shortest path cost from flat ``source`` to
+    each flat index of ``targets`` (inf where unreachable)."""
+    targets = np.asarray(targets, np.int64)
+    uniq, inverse = np.unique(targets, return_inverse=True)
+    with POOL.take(sg.blocked.shape[0]) as ws:
+        status, expanded, dist, *heap = _search(
+            sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, source, uniq,
+            max_expansions, deadline, ws.g, ws.mark, ws.next_generation(), *ws.heap)
+        ws.heap = tuple(heap)
+    return status, expanded, dist[inverse]
