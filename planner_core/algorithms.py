@@ -6,6 +6,7 @@ API, CLI, page and benchmarks read this table.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Callable
 
 from .errors import PlanningError
@@ -97,6 +98,11 @@ class Algorithm:
     def base_options(self) -> PlanOptions:
         return PlanOptions(**{**self.defaults, **self.fixed})
 
+    def promise(self, o: PlanOptions) -> tuple[bool, float | None]:
+        """``(optimal, suboptimality_bound)`` for options ``o`` (cached: options are
+        immutable)."""
+        return _promise(self.id, o)
+
     def optimal(self, o: PlanOptions) -> bool:
         """True when the grid path is guaranteed minimum-length for options ``o``."""
         return (not self.any_angle and not o.adaptive and o.weight == 1.0
@@ -177,6 +183,12 @@ _ENTRIES = [
 
 #: id -> Algorithm, in the order the API lists them
 ALGORITHMS: dict[str, Algorithm] = {a.id: a for a in _ENTRIES}
+
+@lru_cache(maxsize=1024)
+def _promise(algorithm: str, o: PlanOptions) -> tuple[bool, float | None]:
+    spec = ALGORITHMS[algorithm]
+    return spec.optimal(o), spec.suboptimality_bound(o)
+
 
 #: the rows of the paper's comparison tables that we can run
 PAPER_ALGORITHMS = ("astar", "dijkstra", "bidirectional_astar", "adaptive_astar")

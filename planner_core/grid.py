@@ -45,6 +45,14 @@ def _label(moves, stride):
     return label
 
 
+def _pack_bits(lines: np.ndarray) -> np.ndarray:
+    n, m = lines.shape
+    words = (m + 63) // 64
+    full = np.ones((n, words * 64), bool)
+    full[:, :m] = lines
+    return np.packbits(full, axis=1, bitorder="little").view("<u8").copy()
+
+
 #: (dx, dy) of move directions 0-7, as in planner_core.search.moves
 DIRECTIONS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1))
 DIRECTIONS_NB = np.array(DIRECTIONS, np.int64)
@@ -88,6 +96,16 @@ class SearchGrid:
             c = self._moves[key] = _label(self.moves(connectivity, corner_cutting),
                                           self.stride)
         return c
+
+    def bitsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """The blocked cells as bits, ``uint64 [line, word]``: rows (bit x of row y) and
+        columns (bit y of column x), padded with blocked bits to whole words; for
+        block-based jump scans."""
+        b = self._moves.get("bitsets")
+        if b is None:
+            grid = self.blocked.reshape(self.height + 2, self.width + 2).astype(bool)
+            b = self._moves["bitsets"] = (_pack_bits(grid), _pack_bits(grid.T))
+        return b
 
     def _build_moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
         h, w = self.height + 2, self.width + 2
@@ -185,12 +203,13 @@ class Grid:
         cells), built once per grid and option set."""
         key = (bool(allow_unknown), float(unknown_cost) if allow_unknown else 1.0,
                float(inflation_radius))
-        with self._lock:
-            sg = self._cache.get(key)
-            if sg is None:
-                sg = self._build_search_grid(*key)
-                self._cache[key] = sg
-            return sg
+        sg = self._cache.get(key)   # dict reads are atomic; build under the lock
+        if sg is None:
+            with self._lock:
+                sg = self._cache.get(key)
+                if sg is None:
+                    sg = self._cache[key] = self._build_search_grid(*key)
+        return sg
 
     def _build_search_grid(self, allow_unknown: bool, unknown_cost: float,
                            radius: float) -> SearchGrid:

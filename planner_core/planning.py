@@ -79,6 +79,8 @@ def check_point(grid: Grid, point: Any, which: str) -> Point:
     except (TypeError, ValueError):
         raise PlanningError("INVALID_REQUEST", f"{which} must be a pair (x, y)",
                             {which: repr(point)[:100]}) from None
+    if type(x) is int and type(y) is int and grid.contains(x, y):
+        return x, y
     for v in (x, y):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or (
                 isinstance(v, float) and (not math.isfinite(v) or v != int(v))):
@@ -136,11 +138,13 @@ def clearance_cells(grid: Grid, o: PlanOptions) -> float:
     return o.robot_radius_m / grid.resolution
 
 
-def _cells(sg: SearchGrid, flat: np.ndarray) -> list[Point]:
-    s = sg.stride
-    xs = (flat % s - 1).tolist()
-    ys = (flat // s - 1).tolist()
-    return list(zip(xs, ys))
+def _xy(sg: SearchGrid, flat: np.ndarray) -> np.ndarray:
+    """``(n, 2)`` cell coordinates of padded flat indices."""
+    return np.stack((flat % sg.stride - 1, flat // sg.stride - 1), axis=1)
+
+
+def _points(xy: np.ndarray) -> list[Point]:
+    return list(zip(xy[:, 0].tolist(), xy[:, 1].tolist()))
 
 
 def _unpad(sg: SearchGrid, mask: np.ndarray) -> np.ndarray:
@@ -193,10 +197,12 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     final = flat
     if opts.smoothing == "redundant_point_deletion":
         final = redundant_point_deletion(sg, flat, opts.corner_cutting)
-    grid_path = _cells(sg, flat)
-    path = grid_path if final is flat else _cells(sg, final)
-    length, turns = path_stats(path)
-    grid_length = length if path is grid_path else path_stats(grid_path)[0]
+    grid_xy = _xy(sg, flat)
+    final_xy = grid_xy if final is flat else _xy(sg, final)
+    length, turns = path_stats(final_xy)
+    grid_length = length if final is flat else path_stats(grid_xy)[0]
+    grid_path = _points(grid_xy)
+    path = grid_path if final is flat else _points(final_xy)
     elapsed = (time.perf_counter() - t0) * 1000.0
     metrics = Metrics(
         planning_time_ms=elapsed, length=length, grid_path_length=grid_length,
@@ -205,6 +211,6 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     mask = None
     if record_expanded:
         mask = np.zeros(grid.shape, bool) if closed is None else _unpad(sg, closed).copy()
-    return PlanResult(spec.id, opts, start, goal, path, grid_path, metrics,
-                      spec.optimal(opts), spec.suboptimality_bound(opts), mask,
-                      None if goal == requested else requested)
+    optimal, bound = spec.promise(opts)
+    return PlanResult(spec.id, opts, start, goal, path, grid_path, metrics, optimal, bound,
+                      mask, None if goal == requested else requested)

@@ -25,7 +25,6 @@ class Ours:
         self.algorithm, self.options = algorithm, options
         self.label = label or algorithm
         self.rule = CUT if options.get("corner_cutting") else NO_CUT
-        self.optimal = algorithm in ("astar", "dijkstra", "bidirectional_astar", "jps")
 
     def prepare(self, grid):
         self.grid = grid
@@ -33,11 +32,12 @@ class Ours:
 
     def query(self, s, g):
         r = plan(self.grid, s, g, self.algorithm, **self.options)
+        # any-angle paths are judged by their waypoints' length (never above the oracle)
         return r.grid_path, r.metrics.expanded_nodes
 
 
 class Tcod:
-    label, rule, optimal = "tcod.path.AStar (C)", CUT, True
+    label, rule = "tcod.path.AStar (C)", CUT
 
     def prepare(self, grid):
         import tcod.path
@@ -49,7 +49,7 @@ class Tcod:
 
 
 class PyAstar2d:
-    label, rule, optimal = "pyastar2d (C++)", CUT_UNIT, True
+    label, rule = "pyastar2d (C++)", CUT_UNIT
 
     def prepare(self, grid):
         self.weights = np.where(grid.blocked, np.inf, 1.0).astype(np.float32)
@@ -61,7 +61,7 @@ class PyAstar2d:
 
 
 class PythonPathfinding:
-    label, rule, optimal = "python-pathfinding (pure Python)", NO_CUT, True
+    label, rule = "python-pathfinding (pure Python)", NO_CUT
     max_queries = 3  # about a second or more per query on these maps
 
     def prepare(self, grid):
@@ -84,8 +84,9 @@ def rule_length(path, rule: str) -> float:
 
 
 def planners():
-    return [Ours("astar"), Ours("dijkstra"), Ours("bidirectional_astar"),
-            Ours("adaptive_astar"), Ours("astar", "astar (corner cutting)", corner_cutting=True),
+    return [Ours("astar"), Ours("jps"), Ours("dijkstra"), Ours("bidirectional_astar"),
+            Ours("adaptive_astar"), Ours("theta_star"),
+            Ours("astar", "astar (corner cutting)", corner_cutting=True),
             Tcod(), PyAstar2d(), PythonPathfinding()]
 
 
@@ -95,8 +96,10 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool) -> int:
     maps = MAPS[:2] if quick else MAPS
     results = {"machine": machine(), "queries_per_map": n, "repeats": repeats, "maps": {}}
     lines = [f"### Peers: {n} queries per map, median of {repeats} runs per query (ms)", ""]
+    qs_lengths = {}
     for name in maps:
         qs = movingai_queries(movingai / f"{name}.map", n, seed=1)
+        qs_lengths[name] = qs.optimal[NO_CUT]
         ps = planners()
         times = {p.label: [] for p in ps}
         rows = {}
@@ -150,9 +153,19 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool) -> int:
     summary = []
     for name in maps:
         r = results["maps"][name]["rows"]
-        summary.append([name, r["astar"]["median_ratio_vs_tcod"],
-                        r["astar (corner cutting)"]["median_ratio_vs_tcod"]])
-    lines += ["#### Target: optimal A* (no corner cutting) ≤ 0.5× tcod per query", "",
-              markdown_table(["map", "astar / tcod", "astar (corner cutting) / tcod"], summary)]
+        a, t = r["astar"], r["theta_star"]
+        opt_len = np.array(qs_lengths[name])
+        shortening = -t["mean_excess_cells"] / float(opt_len.mean()) * 100.0
+        summary.append([name, a["median_ratio_vs_tcod"], r["jps"]["median_ratio_vs_tcod"],
+                        r["astar (corner cutting)"]["median_ratio_vs_tcod"],
+                        f"{a['optimal_lengths']}/{a['queries']}",
+                        f"{r['jps']['optimal_lengths']}/{r['jps']['queries']}", shortening])
+        results["maps"][name]["theta_star_shortening_pct"] = shortening
+    lines += ["#### Targets: optimal A* (no corner cutting) ≤ 0.5× tcod, JPS ≤ 0.1× tcod "
+              "(median of per-query time ratios)", "",
+              markdown_table(["map", "astar / tcod", "jps / tcod",
+                              "astar (corner cutting) / tcod", "astar oracle-length",
+                              "jps oracle-length", "Theta* shorter than grid-optimal (%)"],
+                             summary)]
     write(out, "peers", results, "\n".join(lines))
     return 0

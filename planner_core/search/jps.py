@@ -9,9 +9,14 @@ diagonal around that corner is illegal, so the cell beside can only be reached t
 points joined by a parent link are always on one straight or diagonal line, so the cost
 between them is their octile distance and the path expands back to cells exactly. The
 result is optimal (same length as A*), with far fewer heap operations.
+
+Straight scans are block-based (Harabor & Grastien 2014): the grid is kept as row and
+column bitsets (``SearchGrid.bitsets``), and the next wall or forced neighbour is found 64
+cells at a time with shifts and a count of trailing or leading zeros.
 """
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
 from .heap import grow, heap_pop, heap_push
 from .moves import EXPANSION_LIMIT, FOUND, NO_PATH, SQRT2, TIMED_OUT, now
@@ -25,24 +30,83 @@ def _octile(a, b, stride):
     return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)
 
 
-@njit(cache=True)
-def _jump_straight(blocked, stride, cur, step, side, goal):
-    """Scan from ``cur`` along ``step`` (±1 or ±stride); ``side`` is the perpendicular
-    offset. Returns the first jump point, or -1 at a wall."""
-    while True:
-        nxt = cur + step
-        if blocked[nxt]:
-            return -1
-        cur = nxt
-        if cur == goal:
-            return cur
-        if (not blocked[cur + side] and blocked[cur + side - step]) or (
-                not blocked[cur - side] and blocked[cur - side - step]):
-            return cur
+ONE = np.uint64(1)
+TOP = np.uint64(63)
+ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
 @njit(cache=True)
-def _jump(blocked, stride, cur, dx, dy, goal):
+def _first_after(bits, r, s1, s2, x):
+    """Smallest p > x where line ``r`` is blocked, or a side line (``s1``, ``s2``) is free
+    at p and blocked at p - 1 (a forced neighbour when moving towards larger p)."""
+    nw = bits.shape[1]
+    p = x + 1
+    w = p >> 6
+    mask = ALL << np.uint64(p & 63)
+    while w < nw:
+        a1 = bits[s1, w]
+        a2 = bits[s2, w]
+        c1 = bits[s1, w - 1] >> TOP if w > 0 else ONE
+        c2 = bits[s2, w - 1] >> TOP if w > 0 else ONE
+        ev = (bits[r, w] | (~a1 & ((a1 << ONE) | c1)) | (~a2 & ((a2 << ONE) | c2))) & mask
+        if ev != 0:
+            return (w << 6) + int(trailing_zeros(ev))
+        w += 1
+        mask = ALL
+    return nw << 6
+
+
+@njit(cache=True)
+def _first_before(bits, r, s1, s2, x):
+    """Largest p < x where line ``r`` is blocked, or a side line is free at p and blocked
+    at p + 1 (a forced neighbour when moving towards smaller p)."""
+    nw = bits.shape[1]
+    p = x - 1
+    w = p >> 6
+    keep = ALL >> np.uint64(63 - (p & 63))
+    while w >= 0:
+        a1 = bits[s1, w]
+        a2 = bits[s2, w]
+        c1 = bits[s1, w + 1] << TOP if w + 1 < nw else ONE << TOP
+        c2 = bits[s2, w + 1] << TOP if w + 1 < nw else ONE << TOP
+        ev = (bits[r, w] | (~a1 & ((a1 >> ONE) | c1)) | (~a2 & ((a2 >> ONE) | c2))) & keep
+        if ev != 0:
+            return (w << 6) + 63 - int(leading_zeros(ev))
+        w -= 1
+        keep = ALL
+    return -1
+
+
+@njit(cache=True)
+def _jump_straight(blocked, rows, cols, stride, cur, dx, dy, goal):
+    """Scan from ``cur`` along (dx, 0) or (0, dy); the first jump point, or -1 at a wall."""
+    x, y = cur % stride, cur // stride
+    gx, gy = goal % stride, goal // stride
+    if dx > 0:
+        p = _first_after(rows, y, y - 1, y + 1, x)
+        if gy == y and x < gx <= p:
+            return goal
+        q = y * stride + p
+    elif dx < 0:
+        p = _first_before(rows, y, y - 1, y + 1, x)
+        if gy == y and p <= gx < x:
+            return goal
+        q = y * stride + p
+    elif dy > 0:
+        p = _first_after(cols, x, x - 1, x + 1, y)
+        if gx == x and y < gy <= p:
+            return goal
+        q = p * stride + x
+    else:
+        p = _first_before(cols, x, x - 1, x + 1, y)
+        if gx == x and p <= gy < y:
+            return goal
+        q = p * stride + x
+    return -1 if blocked[q] else q
+
+
+@njit(cache=True)
+def _jump(blocked, rows, cols, stride, cur, dx, dy, goal):
     """Jump from ``cur`` in direction (dx, dy); -1 when nothing is found."""
     if dx != 0 and dy != 0:
         sy = dy * stride
@@ -52,12 +116,10 @@ def _jump(blocked, stride, cur, dx, dy, goal):
             cur = cur + dx + sy
             if cur == goal:
                 return cur
-            if (_jump_straight(blocked, stride, cur, dx, stride, goal) >= 0
-                    or _jump_straight(blocked, stride, cur, sy, 1, goal) >= 0):
+            if (_jump_straight(blocked, rows, cols, stride, cur, dx, 0, goal) >= 0
+                    or _jump_straight(blocked, rows, cols, stride, cur, 0, dy, goal) >= 0):
                 return cur
-    if dx != 0:
-        return _jump_straight(blocked, stride, cur, dx, stride, goal)
-    return _jump_straight(blocked, stride, cur, dy * stride, 1, goal)
+    return _jump_straight(blocked, rows, cols, stride, cur, dx, dy, goal)
 
 
 @njit(cache=True)
@@ -91,38 +153,41 @@ def _successor_dirs(blocked, stride, u, parent, out):
             out[n, 0], out[n, 1] = dx, dy
             n += 1
         return n
-    # straight: onwards, plus both sides and the diagonals past them (forced or not: the
-    # pruning stays conservative, the jumps decide)
+    # straight: onwards, plus each side that is forced (free beside, blocked behind the
+    # side), with the diagonal past it
     if dx != 0:
         ahead = not blocked[u + dx]
+        if ahead:
+            out[n, 0], out[n, 1] = dx, 0
+            n += 1
         for s in (-1, 1):
-            if not blocked[u + s * stride]:
+            side = u + s * stride
+            if not blocked[side] and blocked[side - dx]:
                 out[n, 0], out[n, 1] = 0, s
                 n += 1
                 if ahead:
                     out[n, 0], out[n, 1] = dx, s
                     n += 1
-        if ahead:
-            out[n, 0], out[n, 1] = dx, 0
-            n += 1
         return n
-    ahead = not blocked[u + dy * stride]
+    sy = dy * stride
+    ahead = not blocked[u + sy]
+    if ahead:
+        out[n, 0], out[n, 1] = 0, dy
+        n += 1
     for s in (-1, 1):
-        if not blocked[u + s]:
+        side = u + s
+        if not blocked[side] and blocked[side - sy]:
             out[n, 0], out[n, 1] = s, 0
             n += 1
             if ahead:
                 out[n, 0], out[n, 1] = s, dy
                 n += 1
-    if ahead:
-        out[n, 0], out[n, 1] = 0, dy
-        n += 1
     return n
 
 
 @njit(cache=True, nogil=True)
-def _search(blocked, stride, start, goal, max_expansions, deadline, g, mark, parent, gen,
-            keys, nodes):
+def _search(blocked, rows, cols, stride, start, goal, max_expansions, deadline, g, mark,
+            parent, gen, keys, nodes):
     opened = np.uint32(gen)
     closed = np.uint32(gen + 1)
     dirs = np.empty((8, 2), np.int64)
@@ -150,7 +215,7 @@ def _search(blocked, stride, start, goal, max_expansions, deadline, g, mark, par
         k = _successor_dirs(blocked, stride, u, parent[u], dirs)
         gu = g[u]
         for i in range(k):
-            jp = _jump(blocked, stride, u, dirs[i, 0], dirs[i, 1], goal)
+            jp = _jump(blocked, rows, cols, stride, u, dirs[i, 0], dirs[i, 1], goal)
             if jp < 0 or mark[jp] == closed:
                 continue
             ng = gu + _octile(u, jp, stride)
@@ -196,8 +261,10 @@ def jps(sg, start, goal, *, max_expansions, deadline, want_closed=False):
     with POOL.take(sg.blocked.shape[0]) as ws:
         gen = ws.next_generation()
         parent = ws.parent
-        status, expanded, *heap = _search(sg.blocked, sg.stride, start, goal, max_expansions,
-                                          deadline, ws.g, ws.mark, parent, gen, *ws.heap)
+        rows, cols = sg.bitsets()
+        status, expanded, *heap = _search(sg.blocked, rows, cols, sg.stride, start, goal,
+                                          max_expansions, deadline, ws.g, ws.mark, parent,
+                                          gen, *ws.heap)
         ws.heap = tuple(heap)
         path = _expand_path(parent, sg.stride, start, goal) if status == FOUND else None
         return status, expanded, path, ws.closed() if want_closed else None
