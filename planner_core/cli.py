@@ -86,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MovingAI maps directory (default ../shared/movingai)")
     b.add_argument("--queries", type=int, default=None, help="queries per map")
     b.add_argument("--quick", action="store_true", help="a small setting (CI)")
+    b.add_argument("--figures", default=None,
+                   help="paper: directory for the figures (default OUT/figures)")
     b.set_defaults(func=cmd_bench)
 
     s = sub.add_parser("serve", help="run the HTTP service (uvicorn)")

@@ -13,10 +13,12 @@ DEFAULT_MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "movi
 def run_bench(args) -> int:
     movingai = Path(args.movingai) if args.movingai else DEFAULT_MOVINGAI
     out = Path(args.out)
+    if args.suite == "paper":
+        from .paper import run
+        return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
+                   figures_dir=Path(args.figures) if args.figures else None)
     if args.suite == "peers":
         from .peers import run
-    elif args.suite == "paper":
-        from .paper import run
     else:
         from .service import run
     return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick)
