@@ -88,7 +88,7 @@ def form_json(fields: dict[str, str], name: str, default: Any) -> Any:
         return default
     try:
         return json.loads(fields[name])
-    except ValueError:
+    except (ValueError, RecursionError):
         raise ApiError("INVALID_REQUEST", f"form field {name!r} must be JSON", {}) from None
 
 

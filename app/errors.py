@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -39,8 +40,25 @@ class ApiError(Exception):
         self.headers = headers
 
 
+def json_safe(v: Any, depth: int = 0) -> Any:
+    """``v`` with non-finite floats as strings and anything exotic as a short repr, so an
+    error body always serialises (details echo what the client sent)."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else str(v)
+    if v is None or isinstance(v, (str, int, bool)):
+        return v
+    if depth > 8:
+        return repr(v)[:100]
+    if isinstance(v, dict):
+        return {str(k)[:100]: json_safe(x, depth + 1) for k, x in list(v.items())[:50]}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x, depth + 1) for x in list(v)[:50]]
+    return repr(v)[:200]
+
+
 def error_body(code: str, message: str, details: dict[str, Any] | None = None) -> dict:
-    return {"error": {"code": code, "message": message, "details": details or {}}}
+    return {"error": {"code": code, "message": str(message)[:1000],
+                      "details": json_safe(details or {})}}
 
 
 def error_response(code: str, message: str, details: dict[str, Any] | None = None,

@@ -17,7 +17,7 @@ from planner_core.formats.json_maps import grid_from_input
 from planner_core.planning import PlanResult
 from planner_core.render import render_overlay
 
-from .errors import ApiError
+from .errors import ApiError, error_body
 from .map_store import MapStore
 from .metrics import ServiceMetrics
 from .settings import Settings
@@ -88,8 +88,7 @@ def expanded_json(mask) -> dict[str, Any]:
 
 
 def error_json(e: PlanningError | ApiError, algorithm: str | None = None) -> dict[str, Any]:
-    row = {"status": "error",
-           "error": {"code": e.code, "message": e.message, "details": e.details}}
+    row = {"status": "error", **error_body(e.code, e.message, e.details)}
     if algorithm is not None:
         row["algorithm"] = algorithm
     return row

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
 from PIL import Image
 
@@ -19,6 +20,7 @@ from .middleware import BodyLimit, RequestMetrics
 from .planner_pool import PlannerPool
 from .routes import maps, meta, plan
 from .routes.meta import STATIC
+from .schemas import BatchRequest, CompareRequest, CostRequest, MapUpload, PlanRequest
 from .settings import Settings
 from .warmup import warm_up
 
@@ -34,6 +36,26 @@ class Service:
     metrics: ServiceMetrics
     jobs: Jobs
     ready: threading.Event
+
+
+REQUEST_MODELS = (PlanRequest, CompareRequest, BatchRequest, CostRequest, MapUpload)
+
+
+def install_openapi(app: FastAPI) -> None:
+    """The routes read their bodies themselves (JSON or multipart), so FastAPI does not see
+    the request models: add their schemas to the spec's components."""
+    def openapi():
+        if app.openapi_schema is None:
+            spec = get_openapi(title=app.title, version=app.version,
+                               description=app.description, routes=app.routes)
+            comps = spec.setdefault("components", {}).setdefault("schemas", {})
+            for model in REQUEST_MODELS:
+                schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+                comps.update(schema.pop("$defs", {}))
+                comps[model.__name__] = schema
+            app.openapi_schema = spec
+        return app.openapi_schema
+    app.openapi = openapi
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -56,6 +78,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         yield
 
     app = FastAPI(title="Grid path-planning service", version="0.1.0", lifespan=lifespan,
+                  redirect_slashes=False,
                   description="Adaptive A* (Cao et al. 2026) and the classic grid planners "
                   "for mobile robots. Errors are always {\"error\": {\"code\", \"message\", "
                   "\"details\"}}.")
@@ -63,6 +86,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     for r in (plan.router, maps.router, meta.router):
         app.include_router(r)
+    install_openapi(app)
     if STATIC.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC), name="static")
     if settings.cors_origins:

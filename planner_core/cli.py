@@ -19,7 +19,7 @@ def _point(text: str) -> tuple[int, int]:
 def _json_object(text: str) -> dict:
     try:
         v = json.loads(text)
-    except json.JSONDecodeError as e:
+    except (ValueError, RecursionError) as e:
         raise argparse.ArgumentTypeError(f"not JSON: {e}") from None
     if not isinstance(v, dict):
         raise argparse.ArgumentTypeError("options must be a JSON object")

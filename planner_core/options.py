@@ -88,6 +88,8 @@ class PlanOptions:
 
 
 OPTION_NAMES = tuple(f.name for f in fields(PlanOptions))
+#: largest max_expansions accepted (more than any grid has cells)
+MAX_EXPANSIONS = 10 ** 12
 
 
 def _bad(option: str, value: Any, reason: str) -> PlanningError:
@@ -159,6 +161,8 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
             out[name] = None if v is None else _number(name, v, minimum=0.0)
         elif name == "max_expansions":
             out[name] = None if v is None else _number(name, v, minimum=1, integer=True)
+            if out[name] is not None and out[name] > MAX_EXPANSIONS:
+                raise _bad(name, v, f"must be at most {MAX_EXPANSIONS:g}")
         elif name == "timeout_ms":
             out[name] = None if v is None else _number(name, v, minimum=0, strict=True)
     opts = replace(base, **out)

@@ -324,6 +324,10 @@ def test_openapi_documents_every_route(c):
               "/v1/maps/{map_id}", "/v1/maps/{map_id}/image", "/healthz", "/readyz"):
         assert p in spec["paths"], p
     assert "multipart/form-data" in spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]
+    import re
+    refs = set(re.findall(r"#/components/schemas/([A-Za-z0-9_]+)", json.dumps(spec)))
+    assert refs <= set(spec["components"]["schemas"]), refs - set(spec["components"]["schemas"])
+    assert "/v1/costs" in spec["paths"]
 
 
 def test_cost_matrix_endpoint(c):
