@@ -70,9 +70,10 @@ def points(path) -> list[dict]:
 def result_json(res: PlanResult, grid: Grid) -> dict[str, Any]:
     out: dict[str, Any] = {
         "status": "ok", "algorithm": res.algorithm, "path": points(res.path),
-        "grid_path": points(res.grid_path), "metrics": res.metrics.as_dict(),
-        "optimal": res.optimal, "suboptimality_bound": res.suboptimality_bound,
-        "options": res.options.as_dict()}
+        "metrics": res.metrics.as_dict(), "optimal": res.optimal,
+        "suboptimality_bound": res.suboptimality_bound, "options": res.options.as_dict()}
+    if res.grid_path is not res.path:
+        out["grid_path"] = points(res.grid_path)
     if grid.resolution is not None:
         out["world_path"] = [dict(zip("xy", grid.cell_to_world(x, y))) for x, y in res.path]
     if res.requested_goal is not None:
@@ -98,9 +99,28 @@ def b64(data: bytes) -> str:
     return base64.b64encode(data).decode("ascii")
 
 
+#: maps up to this many cells are planned on the event loop: a thread hand-off costs more
+#: than such a plan, which stays under a few ms whatever the algorithm
+INLINE_CELLS = 64 * 64
+
+
 class Jobs:
     def __init__(self, store: MapStore, settings: Settings, metrics: ServiceMetrics):
         self.store, self.settings, self.metrics = store, settings, metrics
+
+    def is_small(self, src: MapSource) -> bool:
+        """True when the map is known, without decoding anything, to be small enough to
+        plan inline."""
+        if src.map_id is not None:
+            g = self.store.cached(src.map_id)
+            return g is not None and g.width * g.height <= INLINE_CELLS
+        m = src.inline
+        if m is None:
+            return False
+        rows = m.get("rows") or m.get("cells")
+        if m.get("format") in ("rows", "cells") and isinstance(rows, list) and rows:
+            return len(rows) * len(rows[0]) <= INLINE_CELLS
+        return False
 
     def resolve(self, src: MapSource) -> Grid:
         return resolve_map(src, self.store, self.settings)

@@ -191,6 +191,11 @@ class MapStore:
                     continue
         return out
 
+    def cached(self, mid: str) -> Grid | None:
+        """The parsed map if it is in memory already, else None (no I/O)."""
+        with self._lock:
+            return self._cache.get(mid) if isinstance(mid, str) else None
+
     def grid(self, mid: str) -> Grid:
         """The parsed map (cached)."""
         if not isinstance(mid, str):

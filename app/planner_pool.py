@@ -40,8 +40,11 @@ class PlannerPool:
             with self._lock:
                 self.admitted -= 1
 
-    async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run ``fn(*args)`` on a planner thread."""
+    async def run(self, fn: Callable[..., Any], *args: Any, inline: bool = False) -> Any:
+        """Run ``fn(*args)`` on a planner thread, or right here when ``inline`` (for work
+        known to take well under a millisecond or two)."""
+        if inline:
+            return fn(*args)
         return await anyio.to_thread.run_sync(fn, *args, limiter=self.limiter)
 
     async def map(self, fn: Callable[[Any], Any], items: list) -> list:

@@ -196,7 +196,9 @@ class PlanResponse(BaseModel):
     algorithm: str
     path: list[Point]
     world_path: list[WorldPoint] | None = None
-    grid_path: list[Point]
+    grid_path: list[Point] | None = Field(None, description="the cell path before smoothing, "
+                                          "present when smoothing or any-angle planning "
+                                          "changed it")
     metrics: Metrics
     optimal: bool = Field(..., description="grid path guaranteed minimum-length")
     suboptimality_bound: float | None = None

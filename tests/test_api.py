@@ -45,7 +45,8 @@ def test_plan_every_format(c, mapinput):
     assert r.status_code == 200, r.text
     body = r.json()
     assert body["status"] == "ok" and body["optimal"] is True
-    path = [(p["x"], p["y"]) for p in body["grid_path"]]
+    assert "grid_path" not in body        # only sent when smoothing changed the path
+    path = [(p["x"], p["y"]) for p in body["path"]]
     length = check_path(BLOCKED, path, (0, 0), (9, 4))
     assert length == pytest.approx(optimal_length())
     m = body["metrics"]
@@ -69,6 +70,9 @@ def test_default_algorithm_is_the_papers(c):
     body = plan(c).json()
     assert body["algorithm"] == "adaptive_astar"
     assert body["options"]["smoothing"] == "redundant_point_deletion"
+    cells = [(p["x"], p["y"]) for p in body["grid_path"]]
+    assert check_path(BLOCKED, cells, (0, 0), (9, 4)) == pytest.approx(
+        body["metrics"]["grid_path_length"])
     assert body["metrics"]["length"] <= body["metrics"]["grid_path_length"] + 1e-9
 
 

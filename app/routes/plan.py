@@ -77,7 +77,8 @@ async def plan(request: Request):
             src = _source(req)
             args = (_xy(req.start), _xy(req.goal), req.algorithm, req.options,
                     req.render or want_png, req.include_expanded)
-        body, png = await svc.pool.run(svc.jobs.plan, src, *args)
+        body, png = await svc.pool.run(svc.jobs.plan, src, *args,
+                                       inline=not args[4] and svc.jobs.is_small(src))
     if want_png:
         return Response(png, media_type="image/png")
     return JSONResponse(body)

@@ -68,6 +68,11 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
         im = Image.open(io.BytesIO(data), formats=DECODERS)
         check_size(im.width, im.height, max_cells)
         im.load()
+        if im.mode == "L" and "transparency" not in im.info:
+            # 8-bit grey: classify the 256 levels once with the formula below, then look up
+            levels = _classify((np.arange(256) / 255.0).reshape(1, 256), None, negate, occ,
+                               free, mode, cost_scale, None, (0.0, 0.0))
+            return _lookup(levels, np.asarray(im), resolution, origin)
         v, opaque = lightness(im)
     except PlanningError:
         raise
@@ -76,6 +81,11 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
     except Exception as e:  # Pillow raises many types for broken files
         raise PlanningError("INVALID_MAP", f"cannot decode image: {type(e).__name__}: "
                             f"{str(e)[:200]}", {}) from None
+    return _classify(v, opaque, negate, occ, free, mode, cost_scale, resolution, origin)
+
+
+def _classify(v, opaque, negate, occ, free, mode, cost_scale, resolution, origin) -> Grid:
+    """The Grid of lightness values ``v`` (any shape) under the map_server rules."""
     p = v if negate else 1.0 - v
     blocked = p > occ
     between = ~blocked & ~(p < free)
@@ -92,6 +102,16 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
         if cost is not None:
             cost[~opaque] = 1.0
     return Grid(blocked, unknown=unknown if unknown.any() else None, cost=cost,
+                resolution=resolution, origin=origin)
+
+
+def _lookup(levels: Grid, img: np.ndarray, resolution, origin) -> Grid:
+    """Apply a per-level classification (a 1x256 Grid) to an 8-bit image."""
+    blocked = levels.blocked[0][img]
+    unknown = None if levels.unknown is None else levels.unknown[0][img]
+    cost = None if levels.cost is None else levels.cost[0][img]
+    return Grid(blocked, unknown=unknown if unknown is not None and unknown.any() else None,
+                cost=cost if cost is not None and (cost != 1.0).any() else None,
                 resolution=resolution, origin=origin)
 
 
