@@ -62,8 +62,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
     # Pillow's decompression-bomb guard at the service's map limit (errors, not warnings)
     Image.MAX_IMAGE_PIXELS = settings.max_cells
-    store = MapStore(settings.data_dir, [settings.maps_dir], settings.map_cache_cells,
-                     settings.max_cells)
+    store = MapStore(settings.data_dir, [settings.maps_dir, *settings.extra_maps_dirs],
+                     settings.map_cache_cells, settings.max_cells)
     metrics = ServiceMetrics()
     svc = Service(settings, store, PlannerPool(settings.planner_concurrency,
                                                settings.queue_limit),

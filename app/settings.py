@@ -22,6 +22,9 @@ class Settings(BaseSettings):
     data_dir: Path = Path("data")
     #: read-only bundled maps (PNG + JSON metadata)
     maps_dir: Path = REPO_MAPS
+    #: more read-only map folders (JSON list): PNG + JSON metadata, or MovingAI .map files,
+    #: e.g. '["../shared/movingai"]'
+    extra_maps_dirs: list[Path] = []
     #: when set, POST/DELETE /v1/maps need it in X-API-Key
     api_key: str | None = None
     #: largest map, in cells (default 4096²)

@@ -354,3 +354,14 @@ def test_cost_matrix_endpoint(c):
     assert_error(c.post("/v1/costs", json={"map": {"format": "rows", "rows": ROWS},
                                            "sources": [], "targets": targets}), 422,
                  "INVALID_REQUEST")
+
+
+def test_extra_map_dirs_list_movingai_maps(tmp_path, movingai_dir):
+    with client(tmp_path, extra_maps_dirs=[movingai_dir]) as c:
+        ids = {m["map_id"] for m in c.get("/v1/maps").json()["maps"]}
+        assert {"movingai-den520d", "paper-maze-60"} <= ids
+        from conftest import read_scen
+        (sx, sy), (gx, gy), optimal = read_scen(movingai_dir / "random-32-32-10-random-1.scen")[-1]
+        r = plan(c, map=None, map_id="movingai-random-32-32-10", start={"x": sx, "y": sy},
+                 goal={"x": gx, "y": gy}, algorithm="jps")
+        assert r.json()["metrics"]["length"] == pytest.approx(optimal, abs=1e-4)

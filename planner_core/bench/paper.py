@@ -268,7 +268,8 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
               "paper_claims": PAPER_CLAIMS, "claims": {}, "stats": {},
               "shortest_smoothest": {}}
     md = ["## Paper reproduction (`planner bench paper`)", "",
-          f"Times: median of {repeats} runs after a warm-up (ms). Lengths in metres "
+          f"Times: median of {repeats} runs after a warm-up (ms; random pairs: median of "
+          f"{min(3, repeats)}). Lengths in metres "
           "(1 m cells). Note: " + UNAVAILABLE + ", so only its headline claims are set "
           "beside ours (last table).", ""]
     # warm-up: compile every kernel once before anything is timed
@@ -319,7 +320,7 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
     all_rows = COMPARISON
     for mid, pm in many.items():
         pairs = random_pairs(pm.grid, n_random, seed=11)
-        runner.repeats = 1
+        runner.repeats = min(3, repeats)   # per pair: median of 3, so one pause is no outlier
         res = runner.table("random_pairs", mid, pm.grid, pairs, all_rows, f"pairs {mid}")
         runner.repeats = repeats
         table, data = _stats_table(res)

@@ -13,6 +13,7 @@ from tqdm import tqdm
 from ..errors import PlanningError
 from ..metrics import path_length
 from ..planning import plan
+from .memory import measure as measure_memory
 from .queries import CUT, CUT_UNIT, NO_CUT, movingai_queries
 from .report import machine, markdown_table, median, write
 
@@ -167,5 +168,14 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool) -> int:
                               "astar (corner cutting) / tcod", "astar oracle-length",
                               "jps oracle-length", "Theta* shorter than grid-optimal (%)"],
                              summary)]
+    size = 1024 if quick else 4096
+    mem = [measure_memory(size, a) for a in ("dijkstra", "astar", "jps", "theta_star")]
+    results["memory"] = mem
+    lines += ["", f"#### Peak memory of one search, {size}×{size} random map (20% blocked), "
+              "corner to corner (rise of peak RSS in a fresh process; target ≤ 32 B/cell)", "",
+              markdown_table(["algorithm", "peak MB", "bytes per cell", "seconds", "expanded",
+                              "length"],
+                             [[m["algorithm"], m["peak_bytes"] / 2 ** 20, m["bytes_per_cell"],
+                               m["seconds"], m["expanded_nodes"], m["length"]] for m in mem])]
     write(out, "peers", results, "\n".join(lines))
     return 0

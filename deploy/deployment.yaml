@@ -1,0 +1,52 @@
+# Stateless replicas of the planning service. Stored maps are per replica (an emptyDir);
+# clients re-post a map when a replica answers UNKNOWN_MAP (ids are content-derived, so the
+# same map gets the same id everywhere). For a shared store, mount a ReadWriteMany volume
+# at /data instead (see docs/DEPLOY.md).
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: gridplanner
+  labels: {app: gridplanner}
+spec:
+  replicas: 2
+  selector:
+    matchLabels: {app: gridplanner}
+  template:
+    metadata:
+      labels: {app: gridplanner}
+    spec:
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+      terminationGracePeriodSeconds: 40      # > uvicorn's 30 s graceful drain
+      containers:
+        - name: planner
+          image: gridplanner:0.1.0
+          ports:
+            - {name: http, containerPort: 8000}
+          env:
+            - {name: PLANNER_PLANNER_CONCURRENCY, value: "2"}   # = the CPU limit
+            - {name: PLANNER_QUEUE_LIMIT, value: "32"}
+            - {name: PLANNER_MAX_TIMEOUT_MS, value: "30000"}
+            - name: PLANNER_API_KEY
+              valueFrom: {secretKeyRef: {name: gridplanner, key: api-key, optional: true}}
+          resources:
+            requests: {cpu: "2", memory: 1Gi}
+            limits: {cpu: "2", memory: 2Gi}
+          readinessProbe:
+            httpGet: {path: /readyz, port: http}
+            periodSeconds: 5
+            failureThreshold: 2
+          livenessProbe:
+            httpGet: {path: /healthz, port: http}
+            initialDelaySeconds: 20
+            periodSeconds: 10
+            failureThreshold: 3
+          volumeMounts:
+            - {name: data, mountPath: /data}
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: false     # numba may write its cache next to the code
+      volumes:
+        - name: data
+          emptyDir: {}
