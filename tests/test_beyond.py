@@ -9,21 +9,12 @@ import pytest
 from PIL import Image
 
 from conftest import read_scen
+from gridutil import free_cells, random_grid
 from oracle import (check_path, clearance_brute, distances, inflate_brute, segment_clear,
                     segment_clearance_brute)
 from planner_core import Grid, PlanningError, plan
 from planner_core.formats import load_map_file
 from planner_core.formats.json_maps import grid_from_input
-
-
-def rand_grid(rng, h, w, density):
-    return rng.random((h, w)) < density
-
-
-def free_cells(blocked, rng, k):
-    ys, xs = np.nonzero(~blocked)
-    idx = rng.choice(len(xs), size=k)
-    return [(int(xs[i]), int(ys[i])) for i in idx]
 
 
 def err(fn, *a, **kw):
@@ -36,8 +27,8 @@ def err(fn, *a, **kw):
 def test_jps_optimal_on_random_grids():
     rng = np.random.default_rng(21)
     checked = 0
-    for trial in range(40):
-        blocked = rand_grid(rng, int(rng.integers(5, 40)), int(rng.integers(5, 40)),
+    for _ in range(40):
+        blocked = random_grid(rng, int(rng.integers(5, 40)), int(rng.integers(5, 40)),
                             float(rng.uniform(0.05, 0.45)))
         grid = Grid(blocked)
         for start in free_cells(blocked, rng, 3):
@@ -50,7 +41,7 @@ def test_jps_optimal_on_random_grids():
                     assert e.code == "NO_VALID_PATH" and math.isinf(want), (start, goal)
                     continue
                 got = check_path(blocked, r.grid_path, start, goal)
-                assert got == pytest.approx(want, abs=1e-9), (trial, start, goal)
+                assert got == pytest.approx(want, abs=1e-9), (start, goal)
                 assert r.metrics.length == pytest.approx(got)
                 checked += 1
     assert checked > 300
@@ -94,8 +85,8 @@ def test_theta_star_segments_clear_and_never_longer_than_grid_optimal(model):
     rng = np.random.default_rng(8)
     conn, cc = model.get("connectivity", 8), model.get("corner_cutting", False)
     shorter = 0
-    for trial in range(25):
-        blocked = rand_grid(rng, int(rng.integers(6, 30)), int(rng.integers(6, 30)),
+    for _ in range(25):
+        blocked = random_grid(rng, int(rng.integers(6, 30)), int(rng.integers(6, 30)),
                             float(rng.uniform(0.1, 0.35)))
         grid = Grid(blocked)
         for start in free_cells(blocked, rng, 2):
@@ -119,8 +110,8 @@ def test_theta_star_segments_clear_and_never_longer_than_grid_optimal(model):
 @pytest.mark.parametrize("radius", [0.5, 1.0, 1.5, 2.3])
 def test_inflation_matches_brute_force_and_paths_keep_clear(radius):
     rng = np.random.default_rng(int(radius * 10))
-    for trial in range(6):
-        blocked = rand_grid(rng, 24, 28, 0.06)
+    for _ in range(6):
+        blocked = random_grid(rng, 24, 28, 0.06)
         grid = Grid(blocked)
         inflated = inflate_brute(blocked, radius)
         sg = grid.search_grid(inflation_radius=radius)
@@ -171,9 +162,9 @@ def random_costs(rng, shape):
 def test_cost_layer_optimal_against_weighted_dijkstra(model):
     rng = np.random.default_rng(13)
     conn, cc = model.get("connectivity", 8), model.get("corner_cutting", False)
-    for trial in range(10):
+    for _ in range(10):
         shape = (int(rng.integers(6, 25)), int(rng.integers(6, 25)))
-        blocked = rand_grid(rng, *shape, 0.2)
+        blocked = random_grid(rng, *shape, 0.2)
         cost = random_costs(rng, shape)
         grid = Grid(blocked, cost=cost)
         for start in free_cells(blocked, rng, 2):
@@ -224,9 +215,9 @@ def test_path_avoids_expensive_band():
 # ------------------------------------------------------------------------------ unknown
 def test_allow_unknown_with_cost_against_oracle():
     rng = np.random.default_rng(17)
-    for trial in range(8):
-        blocked = rand_grid(rng, 15, 15, 0.15)
-        unknown = rand_grid(rng, 15, 15, 0.25) & ~blocked
+    for _ in range(8):
+        blocked = random_grid(rng, 15, 15, 0.15)
+        unknown = random_grid(rng, 15, 15, 0.25) & ~blocked
         grid = Grid(blocked, unknown=unknown)
         cost = np.where(unknown, 3.0, 1.0)
         for start in free_cells(blocked | unknown, rng, 2):
@@ -271,7 +262,7 @@ def test_goal_tolerance_picks_nearest_reachable_free_cell():
 def test_cost_matrix_against_oracle():
     from planner_core.cost_matrix import cost_matrix
     rng = np.random.default_rng(23)
-    blocked = rand_grid(rng, 30, 40, 0.25)
+    blocked = random_grid(rng, 30, 40, 0.25)
     cost = random_costs(rng, blocked.shape)
     for grid, c in ((Grid(blocked), None), (Grid(blocked, cost=cost), cost)):
         sources = free_cells(blocked, rng, 5)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import read_scen
+from gridutil import free_cells, random_grid
 from oracle import check_path, distances, segment_clear
 from planner_core import Grid, PlanningError, plan
 from planner_core.formats import load_map_file
@@ -18,22 +19,12 @@ MODELS = [dict(connectivity=8, corner_cutting=False), dict(connectivity=8, corne
           dict(connectivity=4)]
 
 
-def random_grid(rng, h, w, density):
-    return rng.random((h, w)) < density
-
-
-def free_cells(blocked, rng, k):
-    ys, xs = np.nonzero(~blocked)
-    idx = rng.choice(len(xs), size=k)
-    return [(int(xs[i]), int(ys[i])) for i in idx]
-
-
 @pytest.mark.parametrize("model", MODELS, ids=["8", "8cc", "4"])
 def test_optimal_on_random_grids(model):
     rng = np.random.default_rng(7)
     conn, cc = model["connectivity"], model.get("corner_cutting", False)
     checked = 0
-    for trial in range(12):
+    for _ in range(12):
         blocked = random_grid(rng, int(rng.integers(8, 40)), int(rng.integers(8, 40)),
                               float(rng.uniform(0.1, 0.4)))
         grid = Grid(blocked)
@@ -42,8 +33,6 @@ def test_optimal_on_random_grids(model):
             for goal in free_cells(blocked, rng, 4):
                 want = dist[goal[1], goal[0]]
                 for algo, opts in OPTIMAL:
-                    if conn == 4 and opts.get("heuristic") in ("euclidean", "chebyshev"):
-                        pass  # admissible on 4-connected grids too
                     try:
                         r = plan(grid, start, goal, algo, **opts, **model)
                     except PlanningError as e:
@@ -147,7 +136,7 @@ def test_adaptive_expands_fewer_nodes_than_euclidean_astar(movingai_dir, record_
 
 def test_line_of_sight_matches_exact_reference():
     rng = np.random.default_rng(1)
-    for trial in range(40):
+    for _ in range(40):
         blocked = random_grid(rng, 12, 12, 0.25)
         grid = Grid(blocked)
         sg = grid.search_grid()

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from planner_core import Grid, plan
+from planner_core import plan
 from planner_core.bench import paper
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,8 +12,8 @@ import numpy as np
 from numba import njit
 
 from .heap import EPS, grow, heap_pop, heap_push
-from .moves import (DX, DY, EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, adaptive_weight,
-                    heuristic, now, offsets, step_cost, trace_back)
+from .moves import (DX, DY, FOUND, NO_PATH, adaptive_weight, budget_spent,
+                    heuristic, offsets, step_cost, trace_back)
 from .workspace import POOL
 
 
@@ -48,11 +48,9 @@ def _search(moves, cost, stride, start, goal, hkind, weight,
             status = FOUND
             break
         expanded += 1
-        if expanded >= max_expansions:
-            status = EXPANSION_LIMIT
-            break
-        if deadline > 0.0 and (expanded & 1023) == 0 and now() > deadline:
-            status = TIMED_OUT
+        spent = budget_spent(expanded, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
             break
         gu = g[u]
         ux, uy = u % stride, u // stride

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from .heap import grow, heap_pop, heap_push
-from .moves import (EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, heuristic, now, offsets,
+from .moves import (FOUND, NO_PATH, budget_spent, heuristic, offsets,
                     step_cost, trace_back)
 from .workspace import POOL
 
@@ -60,11 +60,9 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
             tx, ty = xs[0], ys[0]
         m[u] = closed
         expanded += 1
-        if expanded >= max_expansions:
-            status = EXPANSION_LIMIT
-            break
-        if deadline > 0.0 and (expanded & 1023) == 0 and now() > deadline:
-            status = TIMED_OUT
+        spent = budget_spent(expanded, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
             break
         gu = g[u]
         mu_ = moves[u]

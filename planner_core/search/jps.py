@@ -19,7 +19,7 @@ from numba import njit
 from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
 from .heap import grow, heap_pop, heap_push
-from .moves import EXPANSION_LIMIT, FOUND, NO_PATH, SQRT2, TIMED_OUT, now
+from .moves import FOUND, NO_PATH, SQRT2, budget_spent
 from .workspace import POOL
 
 
@@ -206,11 +206,9 @@ def _search(blocked, rows, cols, stride, start, goal, max_expansions, deadline, 
             status = FOUND
             break
         expanded += 1
-        if expanded >= max_expansions:
-            status = EXPANSION_LIMIT
-            break
-        if deadline > 0.0 and (expanded & 255) == 0 and now() > deadline:
-            status = TIMED_OUT
+        spent = budget_spent(expanded, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
             break
         k = _successor_dirs(blocked, stride, u, parent[u], dirs)
         gu = g[u]

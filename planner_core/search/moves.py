@@ -75,6 +75,17 @@ def now():
 
 
 @njit(cache=True)
+def budget_spent(expanded, max_expansions, deadline):
+    """The status that ends a search after ``expanded`` expansions (EXPANSION_LIMIT or
+    TIMED_OUT), or FOUND to go on. The clock is read every 256 expansions."""
+    if expanded >= max_expansions:
+        return EXPANSION_LIMIT
+    if deadline > 0.0 and (expanded & 255) == 0 and now() > deadline:
+        return TIMED_OUT
+    return FOUND
+
+
+@njit(cache=True)
 def trace_back(pdir, off, start, goal):
     """Flat indices from ``start`` to ``goal`` following parent directions.
 

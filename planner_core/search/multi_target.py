@@ -4,7 +4,7 @@ import numpy as np
 from numba import njit
 
 from .heap import grow, heap_pop, heap_push
-from .moves import EXPANSION_LIMIT, FOUND, TIMED_OUT, now, offsets, step_cost
+from .moves import FOUND, budget_spent, offsets, step_cost
 from .workspace import POOL
 
 
@@ -32,11 +32,9 @@ def _search(moves, cost, stride, source, targets, max_expansions, deadline, g, m
             out[i] = g[u]
             left -= 1
         expanded += 1
-        if expanded >= max_expansions:
-            status = EXPANSION_LIMIT
-            break
-        if deadline > 0.0 and (expanded & 1023) == 0 and now() > deadline:
-            status = TIMED_OUT
+        spent = budget_spent(expanded, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
             break
         gu = g[u]
         m = moves[u]

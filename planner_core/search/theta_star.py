@@ -14,7 +14,7 @@ from numba import njit
 
 from .heap import grow, heap_pop, heap_push
 from .line_of_sight import visible_kernel
-from .moves import EXPANSION_LIMIT, FOUND, NO_PATH, TIMED_OUT, now, offsets
+from .moves import FOUND, NO_PATH, budget_spent, offsets
 from .workspace import POOL
 
 
@@ -46,11 +46,9 @@ def _search(moves, blocked, obstacles, radius, stride, corner_cutting, start, go
             status = FOUND
             break
         expanded += 1
-        if expanded >= max_expansions:
-            status = EXPANSION_LIMIT
-            break
-        if deadline > 0.0 and (expanded & 255) == 0 and now() > deadline:
-            status = TIMED_OUT
+        spent = budget_spent(expanded, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
             break
         pu = parent[u]
         m = moves[u]
