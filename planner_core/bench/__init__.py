@@ -5,6 +5,7 @@ peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 DEFAULT_MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "movingai"
@@ -18,6 +19,10 @@ def run_bench(args) -> int:
         return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
                    figures_dir=Path(args.figures) if args.figures else None)
     if args.suite == "peers":
+        if not movingai.is_dir():
+            print(f"planner bench peers needs the MovingAI maps: {movingai} is not a "
+                  "directory (give --movingai DIR)", file=sys.stderr)
+            return 2
         from .peers import run
     else:
         from .service import run
