@@ -41,7 +41,7 @@ class Settings(BaseSettings):
     #: largest number of queries in one batch request, sources x targets in one cost matrix
     max_batch_queries: int = Field(10_000, ge=1)
     #: parsed maps kept in memory, in cells
-    map_cache_cells: int = Field(64 * 1024 * 1024, ge=0)
+    map_cache_cells: int = Field(32 * 1024 * 1024, ge=0)
     #: allowed CORS origins (JSON list); empty = CORS closed
     cors_origins: list[str] = []
     #: compile and warm the kernels at startup (readyz waits for it)

@@ -14,36 +14,49 @@ import numpy as np
 from numba import njit
 
 
-def disk_offsets(radius: float) -> np.ndarray:
-    """(dy, dx) offsets of the cells within ``radius`` of a blocked cell's square."""
+#: largest robot clearance accepted, in cells (inflation costs O(cells x radius))
+MAX_RADIUS = 64.0
+
+
+def half_widths(radius: float) -> np.ndarray:
+    """For each row offset ``dy`` in ``[-k, k]`` (index ``dy + k``), the largest column
+    offset ``dx`` whose cell centre is closer than ``radius`` to a blocked cell's square
+    at that offset (-1 where none is)."""
     k = int(math.ceil(radius + 0.5))
-    d = np.arange(-k, k + 1)
-    dy, dx = np.meshgrid(d, d, indexing="ij")
-    dist = np.hypot(np.maximum(0, np.abs(dx) - 0.5), np.maximum(0, np.abs(dy) - 0.5))
-    keep = dist < radius
-    return np.stack([dy[keep], dx[keep]], axis=1).astype(np.int64)
+    out = np.full(2 * k + 1, -1, np.int64)
+    for dy in range(-k, k + 1):
+        gy = max(0.0, abs(dy) - 0.5)
+        for dx in range(k, -1, -1):
+            if math.hypot(max(0.0, dx - 0.5), gy) < radius:
+                out[dy + k] = dx
+                break
+    return out
 
 
 @njit(cache=True, nogil=True)
-def _inflate(blocked, offsets):
+def _inflate(blocked, widths):
+    """Dilate by the disk, as the union over row offsets of row dilations by a segment;
+    each row dilation is a sliding-window count over a prefix sum."""
     h, w = blocked.shape
+    k = (widths.shape[0] - 1) // 2
     out = blocked.copy()
-    for y in range(h):
+    prefix = np.zeros(w + 1, np.int64)
+    for sy in range(h):                      # source row
         for x in range(w):
-            if not blocked[y, x]:
+            prefix[x + 1] = prefix[x] + blocked[sy, x]
+        if prefix[w] == 0:
+            continue
+        for dy in range(-k, k + 1):
+            half = widths[dy + k]
+            ty = sy + dy
+            if half < 0 or ty < 0 or ty >= h:
                 continue
-            # only obstacle cells with a free 8-neighbour can inflate anything new
-            edge = False
-            for ny in range(max(0, y - 1), min(h, y + 2)):
-                for nx in range(max(0, x - 1), min(w, x + 2)):
-                    if not blocked[ny, nx]:
-                        edge = True
-            if not edge:
-                continue
-            for i in range(offsets.shape[0]):
-                ty, tx = y + offsets[i, 0], x + offsets[i, 1]
-                if 0 <= ty < h and 0 <= tx < w:
-                    out[ty, tx] = True
+            for x in range(w):
+                if not out[ty, x]:
+                    lo = max(0, x - half)
+                    hi = min(w, x + half + 1)
+                    if prefix[hi] - prefix[lo] > 0:
+                        out[ty, x] = True
     return out
 
 
@@ -52,7 +65,7 @@ def inflate(blocked: np.ndarray, radius: float) -> np.ndarray:
     ``radius`` (cells) to a blocked cell."""
     if radius <= 0:
         return blocked
-    return _inflate(np.ascontiguousarray(blocked), disk_offsets(radius))
+    return _inflate(np.ascontiguousarray(blocked), half_widths(radius))
 
 
 def clearance(blocked: np.ndarray, x: int, y: int, limit: float) -> float:

@@ -6,6 +6,7 @@ both 0-based. Arrays are indexed ``[row, col]`` = ``[y, x]``.
 from __future__ import annotations
 
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,6 +133,10 @@ class SearchGrid:
         return float(self.cost.min()) if self.cost.size else 1.0
 
 
+#: option sets (unknown space, clearance) whose search arrays a Grid keeps, newest first
+SEARCH_GRIDS_PER_MAP = 4
+
+
 class Grid:
     """A 2-D occupancy grid.
 
@@ -166,7 +171,7 @@ class Grid:
                                 {"resolution": resolution})
         self.resolution = None if resolution is None else float(resolution)
         self.origin = (float(origin[0]), float(origin[1]))
-        self._cache: dict[tuple, SearchGrid] = {}
+        self._cache: OrderedDict[tuple, SearchGrid] = OrderedDict()
         self._lock = threading.Lock()
 
     def _layer(self, a, dtype, name: str) -> np.ndarray:
@@ -203,12 +208,16 @@ class Grid:
         cells), built once per grid and option set."""
         key = (bool(allow_unknown), float(unknown_cost) if allow_unknown else 1.0,
                float(inflation_radius))
-        sg = self._cache.get(key)   # dict reads are atomic; build under the lock
-        if sg is None:
-            with self._lock:
-                sg = self._cache.get(key)
-                if sg is None:
-                    sg = self._cache[key] = self._build_search_grid(*key)
+        with self._lock:
+            sg = self._cache.get(key)
+            if sg is not None:
+                self._cache.move_to_end(key)
+                return sg
+        sg = self._build_search_grid(*key)      # outside the lock: may take a while
+        with self._lock:
+            sg = self._cache.setdefault(key, sg)
+            while len(self._cache) > SEARCH_GRIDS_PER_MAP:
+                self._cache.popitem(last=False)
         return sg
 
     def _build_search_grid(self, allow_unknown: bool, unknown_cost: float,

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from .clearance import MAX_RADIUS
 from .errors import PlanningError
 from .search import moves
 from .smoothing import SMOOTHING
@@ -171,7 +172,9 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
     if opts.robot_radius_m is not None and opts.inflation_radius:
         raise _bad("robot_radius_m", opts.robot_radius_m,
                    "give either robot_radius_m or inflation_radius, not both")
-    if opts.inflation_radius > 1024 or opts.goal_tolerance > 1024:
-        raise _bad("inflation_radius" if opts.inflation_radius > 1024 else "goal_tolerance",
-                   max(opts.inflation_radius, opts.goal_tolerance), "must be at most 1024 cells")
+    if opts.inflation_radius > MAX_RADIUS:
+        raise _bad("inflation_radius", opts.inflation_radius,
+                   f"must be at most {MAX_RADIUS:g} cells")
+    if opts.goal_tolerance > 1024:
+        raise _bad("goal_tolerance", opts.goal_tolerance, "must be at most 1024 cells")
     return opts

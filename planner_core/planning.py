@@ -10,7 +10,7 @@ import numpy as np
 
 from .algorithms import ALGORITHMS, Algorithm
 from .errors import PlanningError
-from .clearance import clearance
+from .clearance import MAX_RADIUS, clearance
 from .grid import Grid, SearchGrid
 from .metrics import Metrics, path_stats
 from .options import PlanOptions, parse_options
@@ -135,7 +135,12 @@ def clearance_cells(grid: Grid, o: PlanOptions) -> float:
     if grid.resolution is None:
         raise PlanningError("INVALID_REQUEST", "robot_radius_m needs a map with a resolution",
                             {"option": "robot_radius_m"})
-    return o.robot_radius_m / grid.resolution
+    cells = o.robot_radius_m / grid.resolution
+    if cells > MAX_RADIUS:
+        raise PlanningError("INVALID_REQUEST", f"robot_radius_m is {cells:g} cells on this map; "
+                            f"at most {MAX_RADIUS:g} cells", {"option": "robot_radius_m",
+                                                              "value": o.robot_radius_m})
+    return cells
 
 
 def _xy(sg: SearchGrid, flat: np.ndarray) -> np.ndarray:

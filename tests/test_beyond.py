@@ -278,3 +278,13 @@ def test_cost_matrix_against_oracle():
     e = err(cost_matrix, Grid(blocked), [(0, 0), (99, 0)], [(1, 1)])
     assert e.code == "START_OUTSIDE_MAP" and e.details["index"] == 1
     assert err(cost_matrix, Grid(blocked), [(0, 0)], [(1, 1)], heuristic="octile").code == "INVALID_REQUEST"
+
+
+def test_clearance_limits_and_bounded_search_grid_cache():
+    from planner_core.grid import SEARCH_GRIDS_PER_MAP
+    g = Grid(np.zeros((20, 20), bool), resolution=0.01)
+    assert err(plan, g, (0, 0), (5, 5), "astar", inflation_radius=65).code == "INVALID_REQUEST"
+    assert err(plan, g, (0, 0), (5, 5), "astar", robot_radius_m=1.0).details["option"] == "robot_radius_m"
+    for k in range(10):                       # a client walking through radii
+        plan(g, (0, 0), (5, 5), "astar", inflation_radius=0.1 * k)
+    assert len(g._cache) <= SEARCH_GRIDS_PER_MAP
