@@ -3,6 +3,7 @@ Everything here is synchronous and runs on a planner thread."""
 from __future__ import annotations
 
 import base64
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -61,6 +62,30 @@ def budgeted(options: dict[str, Any], settings: Settings) -> dict[str, Any]:
         raise ApiError("INVALID_REQUEST", f"timeout_ms may be at most {settings.max_timeout_ms:g}",
                        {"option": "timeout_ms", "value": t, "max": settings.max_timeout_ms})
     return options
+
+
+class RequestBudget:
+    """One planning budget for a whole request (compare, batch): every plan in it gets what
+    is left of the request's ``timeout_ms`` (or the default), so a request is bounded."""
+
+    def __init__(self, options: dict[str, Any], settings: Settings):
+        self.options = budgeted(options, settings)
+        t = self.options["timeout_ms"]
+        ok = isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) and t > 0
+        self.end = time.perf_counter() + t / 1000.0 if ok else None   # else plan() says why
+
+    def now(self) -> dict[str, Any] | None:
+        """The options with the time that is left, or None once it is spent."""
+        if self.end is None:
+            return self.options
+        left = (self.end - time.perf_counter()) * 1000.0
+        return None if left <= 0 else {**self.options, "timeout_ms": left}
+
+    @staticmethod
+    def spent(algorithm: str | None = None) -> dict[str, Any]:
+        return error_json(ApiError("TIMEOUT", "the request's planning budget was spent before "
+                                   "this plan started", {"reason": "request timeout_ms"}),
+                          algorithm)
 
 
 def points(path) -> list[dict]:
@@ -157,11 +182,18 @@ class Jobs:
 
     def compare(self, src: MapSource, start, goal, algorithms: list[str] | None,
                 options: dict, render: bool, include_expanded: bool = False) -> dict:
+        budget = RequestBudget(options, self.settings)
         grid = self.resolve(src)
         rows, shown, titles = [], [], []
         for algo in algorithms or list(PAPER_ALGORITHMS):
+            opts = budget.now()
+            if opts is None:
+                rows.append(budget.spent(algo))
+                shown.append(None)
+                titles.append(f"{str(algo)[:30]}: TIMEOUT")
+                continue
             try:
-                res = self._plan(grid, start, goal, algo, options,
+                res = self._plan(grid, start, goal, algo, opts,
                                  record_expanded=render or include_expanded)
             except PlanningError as e:
                 rows.append(error_json(e, algo))
@@ -193,10 +225,13 @@ class Jobs:
                                for r in costs]
         return body
 
-    def batch_query(self, grid: Grid, algorithm: str, options: dict, q: dict) -> dict:
+    def batch_query(self, grid: Grid, algorithm: str, budget: RequestBudget, q: dict) -> dict:
+        opts = budget.now()
+        if opts is None:
+            return budget.spent()
         try:
             res = self._plan(grid, (q["start"]["x"], q["start"]["y"]),
-                             (q["goal"]["x"], q["goal"]["y"]), algorithm, options)
+                             (q["goal"]["x"], q["goal"]["y"]), algorithm, opts)
             return result_json(res, grid)
         except PlanningError as e:
             return error_json(e)

@@ -365,3 +365,20 @@ def test_extra_map_dirs_list_movingai_maps(tmp_path, movingai_dir):
         r = plan(c, map=None, map_id="movingai-random-32-32-10", start={"x": sx, "y": sy},
                  goal={"x": gx, "y": gy}, algorithm="jps")
         assert r.json()["metrics"]["length"] == pytest.approx(optimal, abs=1e-4)
+
+
+def test_batch_and_compare_are_bounded_by_one_request_budget(c):
+    import time
+    n = 2000   # Dijkstra corner to corner takes well over 100 ms here
+    mid = c.post("/v1/maps", files={"map": ("big.png", png(np.full((n, n), 255, np.uint8)))}
+                 ).json()["map_id"]
+    far = {"start": {"x": 0, "y": 0}, "goal": {"x": n - 1, "y": n - 1}}
+    t0 = time.monotonic()
+    r = c.post("/v1/plan/batch", json={"map_id": mid, "algorithm": "dijkstra",
+                                       "options": {"timeout_ms": 100}, "queries": [far] * 40})
+    assert time.monotonic() - t0 < 5
+    codes = [row["error"]["code"] for row in r.json()["results"]]
+    assert len(codes) == 40 and set(codes) == {"TIMEOUT"}
+    r = c.post("/v1/compare", json={"map_id": mid, **far, "options": {"timeout_ms": 100},
+                                    "algorithms": ["dijkstra"] * 6})
+    assert {row["error"]["code"] for row in r.json()["results"]} == {"TIMEOUT"}

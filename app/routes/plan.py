@@ -11,7 +11,7 @@ from planner_core.cost_matrix import row as cost_row
 from ..deps import (form_bool, form_fields, form_json, form_point, is_multipart, json_body,
                     state, upload_source)
 from ..errors import ApiError
-from ..jobs import MapSource
+from ..jobs import MapSource, RequestBudget
 from ..schemas import (BatchRequest, CompareRequest, CostRequest, CostResponse, ErrorBody,
                        PlanRequest, PlanResponse, ResultsResponse)
 
@@ -88,7 +88,8 @@ async def plan(request: Request):
              openapi_extra=_body(CompareRequest), summary="Several algorithms, one query")
 async def compare(request: Request):
     """Run several algorithms (default: the paper's rows) on one map and query. A failing
-    algorithm is that row's ``status: "error"``, not the request's."""
+    algorithm is that row's ``status: "error"``, not the request's. ``timeout_ms`` bounds
+    the whole request."""
     svc = state(request)
     req = await json_body(request, CompareRequest)
     async with svc.pool.admit():
@@ -102,17 +103,19 @@ async def compare(request: Request):
              openapi_extra=_body(BatchRequest), summary="Many queries, one map")
 async def batch(request: Request):
     """Plan many start-goal queries on one map in parallel; results in query order, each
-    a plan or that query's error."""
+    a plan or that query's error. ``timeout_ms`` bounds the whole batch: queries left when
+    it is spent answer TIMEOUT."""
     svc = state(request)
     req = await json_body(request, BatchRequest)
     if len(req.queries) > svc.settings.max_batch_queries:
         raise ApiError("INVALID_REQUEST", f"at most {svc.settings.max_batch_queries} queries",
                        {"queries": len(req.queries), "max": svc.settings.max_batch_queries})
     async with svc.pool.admit():
+        budget = RequestBudget(req.options, svc.settings)
         grid = await svc.pool.run(svc.jobs.resolve, _source(req))
         qs = [q.model_dump() for q in req.queries]
         results = await svc.pool.map(
-            lambda q: svc.jobs.batch_query(grid, req.algorithm, req.options, q), qs)
+            lambda q: svc.jobs.batch_query(grid, req.algorithm, budget, q), qs)
     return JSONResponse({"results": results})
 
 
