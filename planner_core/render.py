@@ -29,9 +29,13 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
-def cell_px(width: int, height: int) -> int:
-    """Pixels per cell: a 30x30 map gets 24 px cells, maps over 800 cells get 1 px."""
-    return int(max(1, min(MAX_CELL_PX, MAX_SIDE_PX // max(width, height))))
+def cell_px(width: int, height: int) -> float:
+    """Pixels per cell: a 30x30 map gets 24 px cells; maps over 800 cells are scaled down
+    so the longer side is 800 px (< 1 px per cell)."""
+    side = max(width, height)
+    if side > MAX_SIDE_PX:
+        return MAX_SIDE_PX / side
+    return int(max(1, min(MAX_CELL_PX, MAX_SIDE_PX // side)))
 
 
 def _map_image(grid, expanded: np.ndarray | None) -> np.ndarray:
@@ -48,12 +52,13 @@ def _map_image(grid, expanded: np.ndarray | None) -> np.ndarray:
 def _panel(grid, result, colour, title: str, show_expanded: bool) -> Image.Image:
     s = cell_px(grid.width, grid.height)
     base = _map_image(grid, result.expanded_mask if (show_expanded and result) else None)
-    im = Image.fromarray(base, "RGB").resize((grid.width * s, grid.height * s), Image.NEAREST)
+    size = (max(1, round(grid.width * s)), max(1, round(grid.height * s)))
+    im = Image.fromarray(base, "RGB").resize(size, Image.NEAREST if s >= 1 else Image.BOX)
     d = ImageDraw.Draw(im)
     if s >= 8:  # faint cell lines when cells are big enough to read
-        for x in range(0, im.width, s):
+        for x in range(0, im.width, int(s)):
             d.line([(x, 0), (x, im.height)], fill=(225, 225, 232))
-        for y in range(0, im.height, s):
+        for y in range(0, im.height, int(s)):
             d.line([(0, y), (im.width, y)], fill=(225, 225, 232))
         blocked = np.argwhere(grid.blocked)
         for y, x in blocked:
@@ -66,14 +71,14 @@ def _panel(grid, result, colour, title: str, show_expanded: bool) -> Image.Image
         gp = [centre(p) for p in result.grid_path]
         fp = [centre(p) for p in result.path]
         if len(gp) > 1 and result.grid_path != result.path:
-            d.line(gp, fill=GRID_PATH, width=max(1, s // 6))
+            d.line(gp, fill=GRID_PATH, width=max(1, int(s) // 6))
         if len(fp) > 1:
-            d.line(fp, fill=colour, width=max(2, s // 3), joint="curve")
+            d.line(fp, fill=colour, width=max(2, int(s) // 3), joint="curve")
         if s >= 6:
-            r = max(2, s // 5)
+            r = max(2, int(s) // 5)
             for p in fp[1:-1]:
                 d.ellipse([p[0] - r, p[1] - r, p[0] + r, p[1] + r], fill=colour)
-        r = max(3, int(s * 0.45))
+        r = max(5, int(s * 0.45))
         for p, c in ((result.start, START), (result.goal, GOAL)):
             x, y = centre(p)
             d.ellipse([x - r, y - r, x + r, y + r], fill=c, outline=(255, 255, 255))
