@@ -14,7 +14,7 @@ from apiutil import png
 from planner_core.formats import decode_map_bytes
 from server import running_server
 
-BIG = 1500      # an empty BIG x BIG map: Dijkstra corner to corner takes a while
+BIG = 2500      # an empty BIG x BIG map: Dijkstra corner to corner takes ~1 s here
 
 
 def big_map(base) -> str:
@@ -59,7 +59,7 @@ def test_timeout_is_prompt_and_frees_the_slot(single_slot):
 def test_disconnecting_client_does_not_leak_a_slot(single_slot):
     base, mid = single_slot
     with pytest.raises(httpx.TimeoutException):
-        slow_plan(base, mid, 1200, client_timeout=0.2)   # the client gives up and goes
+        slow_plan(base, mid, 3000, client_timeout=0.2)   # the client gives up and goes
     # while its plan still runs, the single slot is taken: OVERLOADED, not a queue
     busy = httpx.post(base + "/v1/plan", json={
         "map_id": mid, "start": {"x": 0, "y": 0}, "goal": {"x": 1, "y": 1}})
