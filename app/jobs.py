@@ -42,7 +42,7 @@ def resolve_map(src: MapSource, store: MapStore, settings: Settings) -> Grid:
         grid = decode_map_bytes(src.upload, src.filename, max_cells=settings.max_cells, **opts)
         if res is None:
             return grid
-        return Grid(grid.blocked, unknown=grid.unknown, resolution=res)
+        return Grid(grid.blocked, unknown=grid.unknown, cost=grid.cost, resolution=res)
     if (src.inline is None) == (src.map_id is None):
         raise ApiError("INVALID_REQUEST", "give exactly one of 'map' and 'map_id'",
                        {"map": src.inline is not None, "map_id": src.map_id is not None})
