@@ -50,29 +50,6 @@ def _run_theta(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: f
                       want_closed=want_closed)
 
 
-def _cannot(algorithm: str, option: str, value: Any, reason: str) -> PlanningError:
-    return PlanningError("INVALID_REQUEST", f"{algorithm} cannot plan with {option}={value!r}: "
-                         f"{reason}", {"algorithm": algorithm, "option": option,
-                                       "value": value, "reason": reason})
-
-
-def _check_jps(o: PlanOptions, uniform_cost: bool) -> None:
-    if o.connectivity != 8:
-        raise _cannot("jps", "connectivity", o.connectivity, "JPS needs 8-connected moves")
-    if o.corner_cutting:
-        raise _cannot("jps", "corner_cutting", True,
-                      "these jump rules are for the no-corner-cutting model; use astar")
-    if not uniform_cost:
-        raise _cannot("jps", "cost layer", "present",
-                      "JPS needs uniform step costs; use astar")
-
-
-def _check_theta(o: PlanOptions, uniform_cost: bool) -> None:
-    if not uniform_cost:
-        raise _cannot("theta_star", "cost layer", "present",
-                      "Theta* measures segments by length only; use astar")
-
-
 @dataclass(frozen=True)
 class Algorithm:
     """One catalogue entry.
@@ -92,8 +69,23 @@ class Algorithm:
     fixed: dict[str, Any] = field(default_factory=dict)
     needs_admissible: bool = False
     any_angle: bool = False
-    #: raises when the options or the map's costs are a combination it cannot honour
-    check: Callable[[PlanOptions, bool], None] | None = None
+    #: what the algorithm needs of the options and the map: ``connectivity`` and
+    #: ``corner_cutting`` values, ``uniform_cost`` (no cost layer); with the reason
+    requires: dict[str, Any] = field(default_factory=dict)
+    requires_why: str = ""
+
+    def check(self, o: PlanOptions, uniform_cost: bool) -> None:
+        """Raise INVALID_REQUEST when the options or the map are a combination this
+        algorithm cannot honour."""
+        have = {"connectivity": o.connectivity, "corner_cutting": o.corner_cutting,
+                "uniform_cost": uniform_cost}
+        for name, value in self.requires.items():
+            if have[name] != value:
+                shown = "a cost layer" if name == "uniform_cost" else f"{name}={have[name]!r}"
+                raise PlanningError(
+                    "INVALID_REQUEST", f"{self.id} cannot plan with {shown}: "
+                    f"{self.requires_why}", {"algorithm": self.id, "option": name,
+                                             "value": have[name], "required": value})
 
     def base_options(self) -> PlanOptions:
         return PlanOptions(**{**self.defaults, **self.fixed})
@@ -126,7 +118,7 @@ class Algorithm:
                 "optimal": self.optimal(o), "any_angle": self.any_angle,
                 "suboptimality_bound": self.suboptimality_bound(o),
                 "reference": self.reference, "defaults": o.as_dict(),
-                "fixed": dict(self.fixed)}
+                "fixed": dict(self.fixed), "requires": dict(self.requires)}
 
 
 _ENTRIES = [
@@ -170,7 +162,10 @@ _ENTRIES = [
         "straight and diagonal lines and expands only jump points (the expanded-node count "
         "counts those). Rules for the no-corner-cutting model; no cost layers.",
         "Harabor, Grastien. Online Graph Pruning for Pathfinding on Grid Maps. AAAI 2011",
-        _run_jps, fixed={"heuristic": "octile", "weight": 1.0}, check=_check_jps),
+        _run_jps, fixed={"heuristic": "octile", "weight": 1.0},
+        requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
+        requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
+                     "cutting; use astar"),
     Algorithm(
         "theta_star", "Theta*",
         "Any-angle paths: A* whose nodes may link to their grandparent when the segment has "
@@ -178,7 +173,8 @@ _ENTRIES = [
         "grid-optimal path; waypoints are the segment ends. No cost layers.",
         "Nash, Daniel, Koenig, Felner. Theta*: Any-Angle Path Planning on Grids. AAAI 2007",
         _run_theta, fixed={"heuristic": "euclidean", "weight": 1.0}, any_angle=True,
-        check=_check_theta),
+        requires={"uniform_cost": True},
+        requires_why="it measures segments by length only; use astar"),
 ]
 
 #: id -> Algorithm, in the order the API lists them

@@ -171,8 +171,7 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     start = check_point(grid, start, "start")
     requested = goal = check_point(grid, goal, "goal")
     sg = grid.search_grid(opts.allow_unknown, opts.unknown_cost, clearance_cells(grid, opts))
-    if spec.check is not None:
-        spec.check(opts, sg.cost.size == 0)
+    spec.check(opts, sg.cost.size == 0)
     if sg.blocked[sg.index(*start)]:
         raise occupied_error(grid, sg, start, "start", opts.allow_unknown)
     if opts.goal_tolerance > 0:

@@ -246,7 +246,7 @@ window.addEventListener("mouseup", () => { state.drag = null; });
 // ---------------------------------------------------------------- planning
 function options() {
   const o = { connectivity: Number($("opt-connectivity").value) };
-  if (o.connectivity === 8) o.corner_cutting = $("opt-corner").checked;
+  if (o.connectivity === 8 && !$("opt-corner").disabled) o.corner_cutting = $("opt-corner").checked;
   const h = $("opt-heuristic").value;
   if (h) o.heuristic = h;
   const w = $("opt-weight").value.trim();
@@ -407,6 +407,20 @@ function newGrid() {
 function describeAlgorithm() {
   const a = state.algorithms.find((x) => x.id === $("algorithm").value);
   $("algo-desc").textContent = a ? `${a.description} ${a.optimal ? "Optimal." : "Not optimal."}` : "";
+  // options the algorithm fixes or requires cannot be changed here
+  const fixed = (a && a.fixed) || {};
+  const req = (a && a.requires) || {};
+  const lock = (id, locked, value) => {
+    const el = $(id);
+    el.disabled = locked;
+    if (locked && value !== undefined) {
+      if (el.type === "checkbox") el.checked = value; else el.value = value;
+    }
+  };
+  lock("opt-heuristic", "heuristic" in fixed, "");
+  lock("opt-weight", "weight" in fixed, "");
+  lock("opt-connectivity", "connectivity" in req, String(req.connectivity));
+  lock("opt-corner", "corner_cutting" in req, req.corner_cutting);
 }
 
 async function init() {

@@ -74,7 +74,7 @@ def test_jps_refuses_what_it_cannot_honour():
     assert err(plan, g, (0, 0), (3, 3), "jps", connectivity=4).details["option"] == "connectivity"
     assert err(plan, g, (0, 0), (3, 3), "jps", corner_cutting=True).code == "INVALID_REQUEST"
     gc = Grid(np.zeros((4, 4), bool), cost=np.full((4, 4), 2.0))
-    assert err(plan, gc, (0, 0), (3, 3), "jps").details["option"] == "cost layer"
+    assert err(plan, gc, (0, 0), (3, 3), "jps").details["option"] == "uniform_cost"
     assert err(plan, g, (0, 0), (3, 3), "jps", heuristic="manhattan").code == "INVALID_REQUEST"
 
 

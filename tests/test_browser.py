@@ -165,3 +165,15 @@ def test_downloads_json_and_png(page, tmp_path):
         page.click("#dl-png")
     d.value.save_as(tmp_path / "plan.png")
     assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_options_an_algorithm_fixes_are_locked(page):
+    choose_map(page, "paper-outdoor-30")
+    page.select_option("#opt-connectivity", "4")
+    page.select_option("#algorithm", "jps")
+    assert page.is_disabled("#opt-heuristic") and page.is_disabled("#opt-connectivity")
+    assert page.input_value("#opt-connectivity") == "8"
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm='jps']")
+    page.select_option("#algorithm", "astar")
+    assert not page.is_disabled("#opt-heuristic") and not page.is_disabled("#opt-connectivity")
