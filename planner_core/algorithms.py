@@ -22,10 +22,13 @@ PAPER = ("Cao, Guo, Zhang, Lu, Jiang. An Adaptive A* Algorithm for Mobile Robots
 
 def _run_best_first(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
                     want_closed: bool):
+    # weight 1 with an admissible heuristic (all of ours are then consistent): keys never
+    # decrease, so the radix heap applies
+    monotone = not o.adaptive and o.weight == 1.0 and o.heuristic_ratio() <= 1.0
     return best_first(sg, start, goal, n_dirs=o.connectivity,
                       corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
                       weight=1.0 if o.adaptive else float(o.weight), adaptive=o.adaptive,
-                      max_expansions=max_expansions, deadline=deadline,
+                      max_expansions=max_expansions, deadline=deadline, monotone=monotone,
                       want_closed=want_closed)
 
 

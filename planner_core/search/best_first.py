@@ -4,16 +4,22 @@ One kernel, parameterised: f(n) = g(n) + w(n)·s·h(n), with ``h`` one of the he
 :mod:`.moves`, ``s`` the smallest cell-cost multiplier (so scaled heuristics stay
 admissible) and ``w`` either a constant or the adaptive ω(n) = ln(1 + e^(d/D)).
 
-The open list is a binary heap plus a LIFO stack for neighbours whose f equals that of the
-node being expanded (within 1e-9): they are next in line anyway, so they skip the heap.
-The heap is still consulted first whenever its top is smaller (inconsistent heuristics).
+When the keys cannot decrease (weight 1 and a consistent heuristic: Dijkstra and optimal
+A*) the open list is a radix heap (:mod:`.radix`), several times faster than a binary
+heap; it pops equal keys newest first, which breaks ties towards deeper nodes. Otherwise
+(weighted and adaptive A*, inconsistent heuristics) it is a binary heap plus a LIFO stack
+for neighbours whose f equals that of the node being expanded (within 1e-9): they are
+next in line anyway, so they skip the heap, which is still consulted first whenever its
+top is smaller.
 """
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import leading_zeros
 
-from .heap import EPS, grow, heap_pop, heap_push
-from .moves import (DX, DY, FOUND, NO_PATH, adaptive_weight, budget_spent,
+from .heap import EPS, heap_pop, heap_push
+from .moves import (DX, DY, FOUND, NEED_SPACE, NO_PATH, adaptive_weight, budget_spent,
                     heuristic, offsets, step_cost, trace_back)
+from .radix import BUCKETS, KEY_MASK
 from .workspace import POOL
 
 
@@ -32,6 +38,7 @@ def _search(moves, cost, stride, start, goal, hkind, weight,
     size = heap_push(keys, nodes, 0, 0.0, start)
     top = 0
     stack_f = 0.0
+    fu = 0.0
     expanded = 0
     status = NO_PATH
     while size > 0 or top > 0:
@@ -72,34 +79,155 @@ def _search(moves, cost, stride, start, goal, hkind, weight,
                 f = ng + w * hscale * heuristic(hkind, vx, vy, gx, gy)
                 if abs(f - fu) <= EPS and (top == 0 or abs(f - stack_f) <= EPS):
                     if top == stack.shape[0]:
-                        bigger = np.empty(2 * top, np.int64)
-                        bigger[:top] = stack
-                        stack = bigger
+                        return NEED_SPACE, expanded, 1
                     stack[top] = v
                     top += 1
                     stack_f = fu
                 else:
                     if size == keys.shape[0]:
-                        keys, nodes = grow(keys, nodes)
+                        return NEED_SPACE, expanded, 0
                     size = heap_push(keys, nodes, size, f, v)
-    return status, expanded, keys, nodes, stack
+    return status, expanded, 0
+
+
+@njit(cache=True, nogil=True)
+def _search_monotone(moves, cost, stride, start, goal, hkind, hscale, max_expansions,
+                     deadline, g, mark, pdir, gen, rk, rn, rx):
+    """The same search for keys that never decrease (weight 1, consistent heuristic), on
+    the radix heap of :mod:`.radix`, whose push and pop are inline here on purpose."""
+    opened = np.uint32(gen)
+    closed = np.uint32(gen + 1)
+    off = offsets(stride)
+    gx, gy = goal % stride, goal // stride
+    head = np.full(BUCKETS, -1, np.int64)
+    count = np.zeros(BUCKETS, np.int64)
+    fbuf = np.zeros(1, np.float64)
+    bits = fbuf.view(np.uint64)
+    last = np.uint64(0)
+    g[start] = 0.0
+    mark[start] = opened
+    rk[0], rn[0], rx[0] = 0, start, -1
+    head[0], count[0] = 0, 1
+    free, used, live = -1, 1, 1
+    expanded = 0
+    status = NO_PATH
+    while live > 0:
+        # pop: refill bucket 0 from the first non-empty bucket when it is empty
+        if count[0] == 0:
+            i = 1
+            while count[i] == 0:
+                i += 1
+            j = head[i]
+            low = rk[j]
+            prev = -1
+            while j >= 0:            # find the smallest key, reversing the list as we go
+                if rk[j] < low:
+                    low = rk[j]
+                nxt = rx[j]
+                rx[j] = prev
+                prev = j
+                j = nxt
+            last = low
+            head[i] = -1
+            count[i] = 0
+            j = prev                 # oldest first, so prepending keeps newest first
+            while j >= 0:
+                nxt = rx[j]
+                x = rk[j] ^ last
+                b = 0 if x == 0 else 64 - int(leading_zeros(x))
+                rx[j] = head[b]
+                head[b] = j
+                count[b] += 1
+                j = nxt
+        j = head[0]
+        head[0] = rx[j]
+        count[0] -= 1
+        u = rn[j]
+        rx[j] = free
+        free = j
+        live -= 1
+        if mark[u] == closed:
+            continue
+        mark[u] = closed
+        if u == goal:
+            status = FOUND
+            break
+        expanded += 1
+        spent = budget_spent(expanded, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
+            break
+        gu = g[u]
+        ux, uy = u % stride, u // stride
+        m = moves[u]
+        for d in range(8):
+            if not (m >> d) & 1:
+                continue
+            v = u + off[d]
+            mv = mark[v]
+            if mv == closed:
+                continue
+            ng = gu + step_cost(cost, u, v, d)
+            if mv != opened or ng < g[v] - 1e-12:
+                g[v] = ng
+                pdir[v] = d
+                mark[v] = opened
+                fbuf[0] = ng + hscale * heuristic(hkind, ux + DX[d], uy + DY[d], gx, gy)
+                # push (keys clamped up to the last popped one: only rounding undercuts it)
+                key = bits[0] & KEY_MASK
+                if key < last:
+                    key = last
+                if free >= 0:
+                    j = free
+                    free = rx[j]
+                else:
+                    if used == rk.shape[0]:
+                        return NEED_SPACE, expanded
+                    j = used
+                    used += 1
+                x = key ^ last
+                b = 0 if x == 0 else 64 - int(leading_zeros(x))
+                rk[j] = key
+                rn[j] = v
+                rx[j] = head[b]
+                head[b] = j
+                count[b] += 1
+                live += 1
+    return status, expanded
 
 
 def best_first(sg, start, goal, *, n_dirs, corner_cutting, hkind, weight, adaptive,
-               max_expansions, deadline, want_closed=False):
+               max_expansions, deadline, monotone=False, want_closed=False):
     """Search ``sg`` (a SearchGrid) from flat index ``start`` to ``goal``.
 
     Returns ``(status, expanded, path, closed)``: a status of :mod:`.moves`, the number of
     expanded nodes, the flat indices of the path (None unless FOUND) and, with
     ``want_closed``, the bool mask of closed cells (padded, flat), else None.
-    ``deadline`` is a ``time.perf_counter()`` value, or 0 for none.
+    ``deadline`` is a ``time.perf_counter()`` value, or 0 for none. ``monotone`` (keys
+    never decrease: weight 1 with a consistent heuristic) selects the radix heap.
     """
     with POOL.take(sg.blocked.shape[0]) as ws:
         gen = ws.next_generation()
-        status, expanded, *grown = _search(
-            sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, start, goal, hkind,
-            weight, adaptive, sg.min_cost(), max_expansions, deadline, ws.g, ws.mark,
-            ws.pdir, gen, *ws.heap, ws.stack)
-        ws.heap, ws.stack = tuple(grown[:2]), grown[2]
+        moves = sg.moves(n_dirs, corner_cutting)
+        while True:
+            if monotone:
+                status, expanded = _search_monotone(
+                    moves, sg.cost, sg.stride, start, goal, hkind, sg.min_cost(),
+                    max_expansions, deadline, ws.g, ws.mark, ws.pdir, gen, *ws.radix)
+                if status != NEED_SPACE:
+                    break
+                ws.grow_radix()
+            else:
+                status, expanded, which = _search(
+                    moves, sg.cost, sg.stride, start, goal, hkind, weight, adaptive,
+                    sg.min_cost(), max_expansions, deadline, ws.g, ws.mark, ws.pdir, gen,
+                    *ws.heap, ws.stack)
+                if status != NEED_SPACE:
+                    break
+                if which:
+                    ws.grow_stack()
+                else:
+                    ws.grow_heap()
+            gen = ws.next_generation()
         path = trace_back(ws.pdir, offsets(sg.stride), start, goal) if status == FOUND else None
         return status, expanded, path, ws.closed() if want_closed else None

@@ -12,8 +12,8 @@ cells), so the backward search uses the same moves.
 import numpy as np
 from numba import njit
 
-from .heap import grow, heap_pop, heap_push
-from .moves import (FOUND, NO_PATH, budget_spent, heuristic, offsets,
+from .heap import heap_pop, heap_push
+from .moves import (FOUND, NEED_SPACE, NO_PATH, budget_spent, heuristic, offsets,
                     step_cost, trace_back)
 from .workspace import POOL
 
@@ -81,11 +81,11 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
                 f = ng + hscale * heuristic(hkind, v % stride, v // stride, tx, ty)
                 if forward:
                     if size_f == kf.shape[0]:
-                        kf, nf = grow(kf, nf)
+                        return NEED_SPACE, expanded, 0
                     size_f = heap_push(kf, nf, size_f, f, v)
                 else:
                     if size_b == kb.shape[0]:
-                        kb, nb = grow(kb, nb)
+                        return NEED_SPACE, expanded, 1
                     size_b = heap_push(kb, nb, size_b, f, v)
                 mo_v = mo[v]
                 if (mo_v == other_open or mo_v == other_closed) and ng + go[v] < mu:
@@ -93,7 +93,7 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
                     meet = v
     if status == NO_PATH and meet >= 0:
         status = FOUND
-    return status, expanded, meet, kf, nf, kb, nb
+    return status, expanded, meet
 
 
 def bidirectional(sg, start, goal, *, n_dirs, corner_cutting, hkind, max_expansions,
@@ -102,12 +102,15 @@ def bidirectional(sg, start, goal, *, n_dirs, corner_cutting, hkind, max_expansi
     ``best_first`` (no weight: the stopping rule needs admissible keys)."""
     n = sg.blocked.shape[0]
     with POOL.take(n) as fw, POOL.take(n) as bw:
-        status, expanded, meet, *heaps = _search(
-            sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, start, goal, hkind,
-            sg.min_cost(), max_expansions, deadline, fw.g, fw.mark, fw.pdir,
-            fw.next_generation(), bw.g, bw.mark, bw.pdir, bw.next_generation(),
-            *fw.heap, *bw.heap)
-        fw.heap, bw.heap = tuple(heaps[:2]), tuple(heaps[2:])
+        while True:
+            status, expanded, meet = _search(
+                sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, start, goal, hkind,
+                sg.min_cost(), max_expansions, deadline, fw.g, fw.mark, fw.pdir,
+                fw.next_generation(), bw.g, bw.mark, bw.pdir, bw.next_generation(),
+                *fw.heap, *bw.heap)
+            if status != NEED_SPACE:
+                break
+            (bw if meet else fw).grow_heap()
         path = None
         if status == FOUND:
             off = offsets(sg.stride)

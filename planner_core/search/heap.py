@@ -30,8 +30,8 @@ def grow(keys, nodes):
 
 @njit(cache=True)
 def heap_push(keys, nodes, size, key, node):
-    """Push one entry and return the new size; the caller grows full arrays first
-    (``if size == keys.shape[0]: keys, nodes = grow(keys, nodes)``)."""
+    """Push one entry and return the new size; the arrays must not be full (kernels return
+    NEED_SPACE instead, and their caller grows them)."""
     i = size
     while i > 0:
         p = (i - 1) >> 1

@@ -18,8 +18,8 @@ import numpy as np
 from numba import njit
 from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
-from .heap import grow, heap_pop, heap_push
-from .moves import FOUND, NO_PATH, SQRT2, budget_spent
+from .heap import heap_pop, heap_push
+from .moves import FOUND, NEED_SPACE, NO_PATH, SQRT2, budget_spent
 from .workspace import POOL
 
 
@@ -222,9 +222,9 @@ def _search(blocked, rows, cols, stride, start, goal, max_expansions, deadline, 
                 parent[jp] = u
                 mark[jp] = opened
                 if size == keys.shape[0]:
-                    keys, nodes = grow(keys, nodes)
+                    return NEED_SPACE, expanded
                 size = heap_push(keys, nodes, size, ng + _octile(jp, goal, stride), jp)
-    return status, expanded, keys, nodes
+    return status, expanded
 
 
 @njit(cache=True)
@@ -260,9 +260,13 @@ def jps(sg, start, goal, *, max_expansions, deadline, want_closed=False):
         gen = ws.next_generation()
         parent = ws.parent
         rows, cols = sg.bitsets()
-        status, expanded, *heap = _search(sg.blocked, rows, cols, sg.stride, start, goal,
-                                          max_expansions, deadline, ws.g, ws.mark, parent,
-                                          gen, *ws.heap)
-        ws.heap = tuple(heap)
+        while True:
+            status, expanded = _search(sg.blocked, rows, cols, sg.stride, start, goal,
+                                       max_expansions, deadline, ws.g, ws.mark, parent, gen,
+                                       *ws.heap)
+            if status != NEED_SPACE:
+                break
+            ws.grow_heap()
+            gen = ws.next_generation()
         path = _expand_path(parent, sg.stride, start, goal) if status == FOUND else None
         return status, expanded, path, ws.closed() if want_closed else None

@@ -19,8 +19,9 @@ DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], np.int64)
 # heuristic ids (planner_core.algorithms maps names to these)
 H_ZERO, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN, H_CHEBYSHEV, H_MEAN_EM = 0, 1, 2, 3, 4, 5
 
-# kernel status codes
-FOUND, NO_PATH, EXPANSION_LIMIT, TIMED_OUT = 0, 1, 2, 3
+# kernel status codes; NEED_SPACE: an open list is full, the caller grows it and searches
+# again (growing inside the loop would make every loop iteration slower)
+FOUND, NO_PATH, EXPANSION_LIMIT, TIMED_OUT, NEED_SPACE = 0, 1, 2, 3, 4
 
 
 @njit(cache=True)

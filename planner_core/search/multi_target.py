@@ -3,8 +3,8 @@ as every reachable target is settled (the row of a cost matrix)."""
 import numpy as np
 from numba import njit
 
-from .heap import grow, heap_pop, heap_push
-from .moves import FOUND, budget_spent, offsets, step_cost
+from .heap import heap_pop, heap_push
+from .moves import FOUND, NEED_SPACE, budget_spent, offsets, step_cost
 from .workspace import POOL
 
 
@@ -50,9 +50,9 @@ def _search(moves, cost, stride, source, targets, max_expansions, deadline, g, m
                 g[v] = ng
                 mark[v] = opened
                 if size == keys.shape[0]:
-                    keys, nodes = grow(keys, nodes)
+                    return NEED_SPACE, expanded, out
                 size = heap_push(keys, nodes, size, ng, v)
-    return status, expanded, out, keys, nodes
+    return status, expanded, out
 
 
 def distances_to(sg, source, targets, *, n_dirs, corner_cutting, max_expansions, deadline):
@@ -61,8 +61,11 @@ def distances_to(sg, source, targets, *, n_dirs, corner_cutting, max_expansions,
     targets = np.asarray(targets, np.int64)
     uniq, inverse = np.unique(targets, return_inverse=True)
     with POOL.take(sg.blocked.shape[0]) as ws:
-        status, expanded, dist, *heap = _search(
-            sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, source, uniq,
-            max_expansions, deadline, ws.g, ws.mark, ws.next_generation(), *ws.heap)
-        ws.heap = tuple(heap)
+        while True:
+            status, expanded, dist = _search(
+                sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, source, uniq,
+                max_expansions, deadline, ws.g, ws.mark, ws.next_generation(), *ws.heap)
+            if status != NEED_SPACE:
+                break
+            ws.grow_heap()
     return status, expanded, dist[inverse]

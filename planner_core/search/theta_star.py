@@ -12,9 +12,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .heap import grow, heap_pop, heap_push
+from .heap import heap_pop, heap_push
 from .line_of_sight import visible_kernel
-from .moves import FOUND, NO_PATH, budget_spent, offsets
+from .moves import FOUND, NEED_SPACE, NO_PATH, budget_spent, offsets
 from .workspace import POOL
 
 
@@ -70,9 +70,9 @@ def _search(moves, blocked, obstacles, radius, stride, corner_cutting, start, go
                 parent[v] = par
                 mark[v] = opened
                 if size == keys.shape[0]:
-                    keys, nodes = grow(keys, nodes)
+                    return NEED_SPACE, expanded
                 size = heap_push(keys, nodes, size, ng + _dist(v, goal, stride), v)
-    return status, expanded, keys, nodes
+    return status, expanded
 
 
 @njit(cache=True)
@@ -97,10 +97,14 @@ def theta_star(sg, start, goal, *, n_dirs, corner_cutting, max_expansions, deadl
     with POOL.take(sg.blocked.shape[0]) as ws:
         gen = ws.next_generation()
         parent = ws.parent
-        status, expanded, *heap = _search(
-            sg.moves(n_dirs, corner_cutting), sg.blocked, sg.obstacles, sg.radius, sg.stride,
-            corner_cutting, start, goal, max_expansions, deadline, ws.g, ws.mark, parent,
-            gen, *ws.heap)
-        ws.heap = tuple(heap)
+        while True:
+            status, expanded = _search(
+                sg.moves(n_dirs, corner_cutting), sg.blocked, sg.obstacles, sg.radius,
+                sg.stride, corner_cutting, start, goal, max_expansions, deadline, ws.g,
+                ws.mark, parent, gen, *ws.heap)
+            if status != NEED_SPACE:
+                break
+            ws.grow_heap()
+            gen = ws.next_generation()
         path = _trace(parent, start, goal) if status == FOUND else None
         return status, expanded, path, ws.closed() if want_closed else None

@@ -3,7 +3,8 @@
 A workspace holds, for a grid of ``n`` padded cells, ``g`` (float64), ``mark`` (uint32) and
 ``pdir`` (uint8) — 13 bytes a cell — plus the heap and tie-stack arrays, which grow with the
 frontier; kernels whose parents are not neighbours (JPS, Theta*) also use ``parent``
-(int32, 4 bytes a cell, allocated on first use). A cell's state is read from ``mark`` against the search's generation ``gen``:
+(int32, 4 bytes a cell), and monotone searches the radix-heap pool, both allocated on
+first use. A cell's state is read from ``mark`` against the search's generation ``gen``:
 ``mark == gen`` open, ``mark == gen + 1`` closed, anything else unseen; each search takes a
 new pair of generations, so nothing is cleared between searches. Workspaces are handed out
 to one search at a time from a bounded pool: state never lives on the grid, and concurrent
@@ -16,25 +17,36 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from .heap import new_heap
+from .heap import grow, new_heap
+from .radix import grow_pool, new_pool
 
 POOL_BYTES = 1 << 30   # keep at most this much idle workspace memory
 _GEN_LIMIT = np.iinfo(np.uint32).max - 2
 
 
 class Workspace:
-    __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes", "_parent")
+    __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes", "_parent",
+                 "_radix")
 
     def __init__(self, n: int):
         self.n = n
         self.g = np.empty(n, np.float64)
         self.mark = np.zeros(n, np.uint32)
         self.pdir = np.empty(n, np.uint8)
-        self.heap = new_heap()
-        self.stack = np.empty(256, np.int64)
+        self.heap = new_heap(4096)
+        self.stack = np.empty(1024, np.int64)
         self.gen = 1
         self.pooled_bytes = 0
         self._parent = None
+        self._radix = None
+
+    @property
+    def radix(self) -> tuple:
+        """The radix-heap pool (``radix.new_pool``), allocated on first use."""
+        if self._radix is None:
+            self._radix = new_pool()
+        return self._radix
+
 
     @property
     def parent(self) -> np.ndarray:
@@ -47,7 +59,17 @@ class Workspace:
     def nbytes(self) -> int:
         return (self.g.nbytes + self.mark.nbytes + self.pdir.nbytes + self.stack.nbytes
                 + sum(a.nbytes for a in self.heap)
-                + (0 if self._parent is None else self._parent.nbytes))
+                + (0 if self._parent is None else self._parent.nbytes)
+                + (0 if self._radix is None else sum(a.nbytes for a in self._radix)))
+
+    def grow_heap(self) -> None:
+        self.heap = grow(*self.heap)
+
+    def grow_stack(self) -> None:
+        self.stack = np.concatenate([self.stack, np.empty_like(self.stack)])
+
+    def grow_radix(self) -> None:
+        self._radix = grow_pool(*self.radix)
 
     def next_generation(self) -> int:
         """A fresh generation for one search (``gen`` open, ``gen + 1`` closed)."""
