@@ -91,7 +91,8 @@ class Algorithm:
                                              "value": have[name], "required": value})
 
     def base_options(self) -> PlanOptions:
-        return PlanOptions(**{**self.defaults, **self.fixed})
+        """The preset: defaults and fixed values (PlanOptions are immutable, so shared)."""
+        return _preset(self.id)
 
     def promise(self, o: PlanOptions) -> tuple[bool, float | None]:
         """``(optimal, suboptimality_bound)`` for options ``o`` (cached: options are
@@ -182,6 +183,12 @@ _ENTRIES = [
 
 #: id -> Algorithm, in the order the API lists them
 ALGORITHMS: dict[str, Algorithm] = {a.id: a for a in _ENTRIES}
+
+@lru_cache(maxsize=None)
+def _preset(algorithm: str) -> PlanOptions:
+    spec = ALGORITHMS[algorithm]
+    return PlanOptions(**{**spec.defaults, **spec.fixed})
+
 
 @lru_cache(maxsize=1024)
 def _promise(algorithm: str, o: PlanOptions) -> tuple[bool, float | None]:

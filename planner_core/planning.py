@@ -145,7 +145,7 @@ def clearance_cells(grid: Grid, o: PlanOptions) -> float:
 
 def _xy(sg: SearchGrid, flat: np.ndarray) -> np.ndarray:
     """``(n, 2)`` cell coordinates of padded flat indices."""
-    return np.stack((flat % sg.stride - 1, flat // sg.stride - 1), axis=1)
+    return moves.cells_of(flat, sg.stride)
 
 
 def _points(xy: np.ndarray) -> list[Point]:

@@ -14,12 +14,11 @@ top is smaller.
 """
 import numpy as np
 from numba import njit
-from numba.cpython.unsafe.numbers import leading_zeros
 
 from .heap import EPS, heap_pop, heap_push
 from .moves import (DX, DY, FOUND, NEED_SPACE, NO_PATH, adaptive_weight, budget_spent,
                     heuristic, offsets, step_cost, trace_back)
-from .radix import BUCKETS, KEY_MASK
+from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import POOL
 
 
@@ -94,7 +93,7 @@ def _search(moves, cost, stride, start, goal, hkind, weight,
 def _search_monotone(moves, cost, stride, start, goal, hkind, hscale, max_expansions,
                      deadline, g, mark, pdir, gen, rk, rn, rx):
     """The same search for keys that never decrease (weight 1, consistent heuristic), on
-    the radix heap of :mod:`.radix`, whose push and pop are inline here on purpose."""
+    the radix heap of :mod:`.radix`."""
     opened = np.uint32(gen)
     closed = np.uint32(gen + 1)
     off = offsets(stride)
@@ -106,45 +105,12 @@ def _search_monotone(moves, cost, stride, start, goal, hkind, hscale, max_expans
     last = np.uint64(0)
     g[start] = 0.0
     mark[start] = opened
-    rk[0], rn[0], rx[0] = 0, start, -1
-    head[0], count[0] = 0, 1
-    free, used, live = -1, 1, 1
+    free, used = radix_push(rk, rn, rx, head, count, -1, 0, last, np.uint64(0), start)
+    live = 1
     expanded = 0
     status = NO_PATH
     while live > 0:
-        # pop: refill bucket 0 from the first non-empty bucket when it is empty
-        if count[0] == 0:
-            i = 1
-            while count[i] == 0:
-                i += 1
-            j = head[i]
-            low = rk[j]
-            prev = -1
-            while j >= 0:            # find the smallest key, reversing the list as we go
-                if rk[j] < low:
-                    low = rk[j]
-                nxt = rx[j]
-                rx[j] = prev
-                prev = j
-                j = nxt
-            last = low
-            head[i] = -1
-            count[i] = 0
-            j = prev                 # oldest first, so prepending keeps newest first
-            while j >= 0:
-                nxt = rx[j]
-                x = rk[j] ^ last
-                b = 0 if x == 0 else 64 - int(leading_zeros(x))
-                rx[j] = head[b]
-                head[b] = j
-                count[b] += 1
-                j = nxt
-        j = head[0]
-        head[0] = rx[j]
-        count[0] -= 1
-        u = rn[j]
-        rx[j] = free
-        free = j
+        u, free, last = radix_pop(rk, rn, rx, head, count, free, last)
         live -= 1
         if mark[u] == closed:
             continue
@@ -173,25 +139,9 @@ def _search_monotone(moves, cost, stride, start, goal, hkind, hscale, max_expans
                 pdir[v] = d
                 mark[v] = opened
                 fbuf[0] = ng + hscale * heuristic(hkind, ux + DX[d], uy + DY[d], gx, gy)
-                # push (keys clamped up to the last popped one: only rounding undercuts it)
-                key = bits[0] & KEY_MASK
-                if key < last:
-                    key = last
-                if free >= 0:
-                    j = free
-                    free = rx[j]
-                else:
-                    if used == rk.shape[0]:
-                        return NEED_SPACE, expanded
-                    j = used
-                    used += 1
-                x = key ^ last
-                b = 0 if x == 0 else 64 - int(leading_zeros(x))
-                rk[j] = key
-                rn[j] = v
-                rx[j] = head[b]
-                head[b] = j
-                count[b] += 1
+                if free < 0 and used == rk.shape[0]:
+                    return NEED_SPACE, expanded
+                free, used = radix_push(rk, rn, rx, head, count, free, used, last, bits[0], v)
                 live += 1
     return status, expanded
 

@@ -12,14 +12,15 @@ result is optimal (same length as A*), with far fewer heap operations.
 
 Straight scans are block-based (Harabor & Grastien 2014): the grid is kept as row and
 column bitsets (``SearchGrid.bitsets``), and the next wall or forced neighbour is found 64
-cells at a time with shifts and a count of trailing or leading zeros.
+cells at a time with shifts and a count of trailing or leading zeros. Keys (g + octile)
+never decrease, so the open list is the radix heap.
 """
 import numpy as np
 from numba import njit
 from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
-from .heap import heap_pop, heap_push
 from .moves import FOUND, NEED_SPACE, NO_PATH, SQRT2, budget_spent
+from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import POOL
 
 
@@ -187,18 +188,26 @@ def _successor_dirs(blocked, stride, u, parent, out):
 
 @njit(cache=True, nogil=True)
 def _search(blocked, rows, cols, stride, start, goal, max_expansions, deadline, g, mark,
-            parent, gen, keys, nodes):
+            parent, gen, rk, rn, rx):
     opened = np.uint32(gen)
     closed = np.uint32(gen + 1)
     dirs = np.empty((8, 2), np.int64)
+    head = np.full(BUCKETS, -1, np.int64)
+    count = np.zeros(BUCKETS, np.int64)
+    fbuf = np.zeros(1, np.float64)
+    bits = fbuf.view(np.uint64)
+    last = np.uint64(0)
     g[start] = 0.0
     mark[start] = opened
     parent[start] = -1
-    size = heap_push(keys, nodes, 0, _octile(start, goal, stride), start)
+    fbuf[0] = _octile(start, goal, stride)
+    free, used = radix_push(rk, rn, rx, head, count, -1, 0, last, bits[0], start)
+    live = 1
     expanded = 0
     status = NO_PATH
-    while size > 0:
-        u, _, size = heap_pop(keys, nodes, size)
+    while live > 0:
+        u, free, last = radix_pop(rk, rn, rx, head, count, free, last)
+        live -= 1
         if mark[u] == closed:
             continue
         mark[u] = closed
@@ -221,9 +230,11 @@ def _search(blocked, rows, cols, stride, start, goal, max_expansions, deadline, 
                 g[jp] = ng
                 parent[jp] = u
                 mark[jp] = opened
-                if size == keys.shape[0]:
+                if free < 0 and used == rk.shape[0]:
                     return NEED_SPACE, expanded
-                size = heap_push(keys, nodes, size, ng + _octile(jp, goal, stride), jp)
+                fbuf[0] = ng + _octile(jp, goal, stride)
+                free, used = radix_push(rk, rn, rx, head, count, free, used, last, bits[0], jp)
+                live += 1
     return status, expanded
 
 
@@ -263,10 +274,10 @@ def jps(sg, start, goal, *, max_expansions, deadline, want_closed=False):
         while True:
             status, expanded = _search(sg.blocked, rows, cols, sg.stride, start, goal,
                                        max_expansions, deadline, ws.g, ws.mark, parent, gen,
-                                       *ws.heap)
+                                       *ws.radix)
             if status != NEED_SPACE:
                 break
-            ws.grow_heap()
+            ws.grow_radix()
             gen = ws.next_generation()
         path = _expand_path(parent, sg.stride, start, goal) if status == FOUND else None
         return status, expanded, path, ws.closed() if want_closed else None

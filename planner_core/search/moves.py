@@ -104,3 +104,13 @@ def trace_back(pdir, off, start, goal):
         if i:
             v -= off[pdir[v]]
     return out
+
+
+@njit(cache=True)
+def cells_of(flat, stride):
+    """``(n, 2)`` cell coordinates ``(x, y)`` of padded flat indices."""
+    out = np.empty((flat.shape[0], 2), np.int64)
+    for i in range(flat.shape[0]):
+        out[i, 0] = flat[i] % stride - 1
+        out[i, 1] = flat[i] // stride - 1
+    return out

@@ -26,7 +26,7 @@ _GEN_LIMIT = np.iinfo(np.uint32).max - 2
 
 class Workspace:
     __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes", "_parent",
-                 "_radix")
+                 "_radix", "_nbytes")
 
     def __init__(self, n: int):
         self.n = n
@@ -39,12 +39,14 @@ class Workspace:
         self.pooled_bytes = 0
         self._parent = None
         self._radix = None
+        self._count()
 
     @property
     def radix(self) -> tuple:
         """The radix-heap pool (``radix.new_pool``), allocated on first use."""
         if self._radix is None:
             self._radix = new_pool()
+            self._count()
         return self._radix
 
 
@@ -53,23 +55,31 @@ class Workspace:
         """Flat int32 parent index per cell (valid where ``mark`` is of this search)."""
         if self._parent is None:
             self._parent = np.empty(self.n, np.int32)
+            self._count()
         return self._parent
 
     @property
     def nbytes(self) -> int:
-        return (self.g.nbytes + self.mark.nbytes + self.pdir.nbytes + self.stack.nbytes
-                + sum(a.nbytes for a in self.heap)
-                + (0 if self._parent is None else self._parent.nbytes)
-                + (0 if self._radix is None else sum(a.nbytes for a in self._radix)))
+        """Bytes held (kept up to date by the methods that allocate)."""
+        return self._nbytes
+
+    def _count(self) -> None:
+        self._nbytes = (self.g.nbytes + self.mark.nbytes + self.pdir.nbytes
+                        + self.stack.nbytes + sum(a.nbytes for a in self.heap)
+                        + (0 if self._parent is None else self._parent.nbytes)
+                        + (0 if self._radix is None else sum(a.nbytes for a in self._radix)))
 
     def grow_heap(self) -> None:
         self.heap = grow(*self.heap)
+        self._count()
 
     def grow_stack(self) -> None:
         self.stack = np.concatenate([self.stack, np.empty_like(self.stack)])
+        self._count()
 
     def grow_radix(self) -> None:
         self._radix = grow_pool(*self.radix)
+        self._count()
 
     def next_generation(self) -> int:
         """A fresh generation for one search (``gen`` open, ``gen + 1`` closed)."""
