@@ -1,8 +1,8 @@
 """Best-first grid search: Dijkstra, A*, weighted A* and the paper's adaptive A*.
 
-One kernel, parameterised: f(n) = g(n) + w(n)·s·h(n), with ``h`` one of the heuristics of
-:mod:`.moves`, ``s`` the smallest cell-cost multiplier (so scaled heuristics stay
-admissible) and ``w`` either a constant or the adaptive ω(n) = ln(1 + e^(d/D)).
+f(n) = g(n) + w(n)·s·h(n), with ``h`` one of the heuristics of :mod:`.moves`, ``s`` the
+smallest cell-cost multiplier (so scaled heuristics stay admissible) and ``w`` either a
+constant or the adaptive ω(n) = ln(1 + e^(d/D)). Two kernels, one per open list:
 
 When the keys cannot decrease (weight 1 and a consistent heuristic: Dijkstra and optimal
 A*) the open list is a radix heap (:mod:`.radix`), several times faster than a binary
