@@ -1,29 +1,37 @@
 """One-to-many Dijkstra: distances from one source to a set of targets, stopping as soon
-as every reachable target is settled (the row of a cost matrix)."""
+as every reachable target is settled (the row of a cost matrix). Keys are distances, which
+never decrease: the open list is the radix heap."""
 import numpy as np
 from numba import njit
 
-from .heap import heap_pop, heap_push
 from .moves import FOUND, NEED_SPACE, budget_spent, offsets, step_cost
+from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import POOL
 
 
 @njit(cache=True, nogil=True)
 def _search(moves, cost, stride, source, targets, max_expansions, deadline, g, mark, gen,
-            keys, nodes):
+            rk, rn, rx):
     """``targets`` sorted and unique; returns (status, expanded, distances per target)."""
     opened = np.uint32(gen)
     closed = np.uint32(gen + 1)
     off = offsets(stride)
     out = np.full(targets.shape[0], np.inf)
     left = targets.shape[0]
+    head = np.full(BUCKETS, -1, np.int64)
+    count = np.zeros(BUCKETS, np.int64)
+    fbuf = np.zeros(1, np.float64)
+    bits = fbuf.view(np.uint64)
+    last = np.uint64(0)
     g[source] = 0.0
     mark[source] = opened
-    size = heap_push(keys, nodes, 0, 0.0, source)
+    free, used = radix_push(rk, rn, rx, head, count, -1, 0, last, np.uint64(0), source)
+    live = 1
     expanded = 0
     status = FOUND
-    while size > 0 and left > 0:
-        u, _, size = heap_pop(keys, nodes, size)
+    while live > 0 and left > 0:
+        u, free, last = radix_pop(rk, rn, rx, head, count, free, last)
+        live -= 1
         if mark[u] == closed:
             continue
         mark[u] = closed
@@ -49,9 +57,11 @@ def _search(moves, cost, stride, source, targets, max_expansions, deadline, g, m
             if mv != opened or ng < g[v] - 1e-12:
                 g[v] = ng
                 mark[v] = opened
-                if size == keys.shape[0]:
+                if free < 0 and used == rk.shape[0]:
                     return NEED_SPACE, expanded, out
-                size = heap_push(keys, nodes, size, ng, v)
+                fbuf[0] = ng
+                free, used = radix_push(rk, rn, rx, head, count, free, used, last, bits[0], v)
+                live += 1
     return status, expanded, out
 
 
@@ -64,8 +74,8 @@ def distances_to(sg, source, targets, *, n_dirs, corner_cutting, max_expansions,
         while True:
             status, expanded, dist = _search(
                 sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, source, uniq,
-                max_expansions, deadline, ws.g, ws.mark, ws.next_generation(), *ws.heap)
+                max_expansions, deadline, ws.g, ws.mark, ws.next_generation(), *ws.radix)
             if status != NEED_SPACE:
                 break
-            ws.grow_heap()
+            ws.grow_radix()
     return status, expanded, dist[inverse]
