@@ -62,8 +62,3 @@ def path_stats(points, degrees: float = 45.0) -> tuple[float, int]:
 def path_length(points) -> float:
     """Sum of the Euclidean lengths (cells) of the segments of ``points`` [(x, y), ...]."""
     return path_stats(points)[0]
-
-
-def turns_ge(points, degrees: float = 45.0) -> int:
-    """Interior points where the heading changes by at least ``degrees``."""
-    return path_stats(points, degrees)[1]

@@ -21,6 +21,9 @@ from .moves import (DX, DY, FOUND, NEED_SPACE, NO_PATH, adaptive_weight, budget_
 from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import POOL
 
+_NO_TARGETS = np.empty(0, np.int64)
+_NO_TARGETS_OUT = np.empty(0, np.float64)
+
 
 @njit(cache=True, nogil=True)
 def _search(moves, cost, stride, start, goal, hkind, weight,
@@ -90,10 +93,12 @@ def _search(moves, cost, stride, start, goal, hkind, weight,
 
 
 @njit(cache=True, nogil=True)
-def _search_monotone(moves, cost, stride, start, goal, hkind, hscale, max_expansions,
-                     deadline, g, mark, pdir, gen, rk, rn, rx):
+def _search_monotone(moves, cost, stride, start, goal, targets, out, hkind, hscale,
+                     max_expansions, deadline, g, mark, pdir, gen, rk, rn, rx):
     """The same search for keys that never decrease (weight 1, consistent heuristic), on
-    the radix heap of :mod:`.radix`."""
+    the radix heap of :mod:`.radix`. With an empty ``targets`` it stops at ``goal``;
+    otherwise (``hkind`` zero: Dijkstra) it stops once every cell of the sorted
+    ``targets`` is settled, writing each one's distance to ``out``."""
     opened = np.uint32(gen)
     closed = np.uint32(gen + 1)
     off = offsets(stride)
@@ -107,17 +112,27 @@ def _search_monotone(moves, cost, stride, start, goal, hkind, hscale, max_expans
     mark[start] = opened
     free, used = radix_push(rk, rn, rx, head, count, -1, 0, last, np.uint64(0), start)
     live = 1
+    left = targets.shape[0]
     expanded = 0
-    status = NO_PATH
+    status = NO_PATH if left == 0 else FOUND   # targets left unreached stay at inf
     while live > 0:
         u, free, last = radix_pop(rk, rn, rx, head, count, free, last)
         live -= 1
         if mark[u] == closed:
             continue
         mark[u] = closed
-        if u == goal:
-            status = FOUND
-            break
+        if left == 0:
+            if u == goal:
+                status = FOUND
+                break
+        else:
+            i = np.searchsorted(targets, u)
+            if i < targets.shape[0] and targets[i] == u:
+                out[i] = g[u]
+                left -= 1
+                if left == 0:
+                    status = FOUND
+                    break
         expanded += 1
         spent = budget_spent(expanded, max_expansions, deadline)
         if spent != FOUND:
@@ -162,8 +177,9 @@ def best_first(sg, start, goal, *, n_dirs, corner_cutting, hkind, weight, adapti
         while True:
             if monotone:
                 status, expanded = _search_monotone(
-                    moves, sg.cost, sg.stride, start, goal, hkind, sg.min_cost(),
-                    max_expansions, deadline, ws.g, ws.mark, ws.pdir, gen, *ws.radix)
+                    moves, sg.cost, sg.stride, start, goal, _NO_TARGETS, _NO_TARGETS_OUT,
+                    hkind, sg.min_cost(), max_expansions, deadline, ws.g, ws.mark, ws.pdir,
+                    gen, *ws.radix)
                 if status != NEED_SPACE:
                     break
                 ws.grow_radix()
