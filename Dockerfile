@@ -1,5 +1,6 @@
-# Grid path-planning service. The CMD is `planner serve`, the README's run command, which the
-# test suite starts too (tests/server.py); no Docker engine runs in this project's CI.
+# Grid path-planning service: `planner serve` (the README's run command) as a non-root user
+# that can run on a read-only root filesystem. Built and run in CI with podman
+# (tests/system/test_container.py); commands and measured figures in docs/DEPLOY.md.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -7,7 +8,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PLANNER_HOST=0.0.0.0 \
     PLANNER_PORT=8000 \
-    PLANNER_DATA_DIR=/data
+    PLANNER_DATA_DIR=/data \
+    NUMBA_CACHE_DIR=/tmp/numba-cache
 
 WORKDIR /app
 
@@ -23,16 +25,23 @@ COPY planner_core planner_core
 COPY app app
 COPY static static
 COPY maps maps
+COPY deploy/container-entrypoint.sh /usr/local/bin/container-entrypoint
+# the kernels are compiled now, into /opt/numba-cache (copied to NUMBA_CACHE_DIR at start),
+# and the bytecode too (the runtime user writes neither)
 RUN pip install --no-deps -e . \
-    # compile the numba kernels into their cache now, not on the first request
-    && python -c "from app.warmup import warm_up; print(f'warm in {warm_up():.1f} s')"
+    && python -m compileall -q planner_core app \
+    && NUMBA_CACHE_DIR=/opt/numba-cache \
+       python -c "from app.warmup import warm_up; print(f'kernels compiled in {warm_up():.1f} s')" \
+    && chmod -R a+rX /opt/numba-cache
 
-RUN useradd --system --uid 10001 --home-dir /app planner \
-    && mkdir -p /data && chown planner /data
-USER planner
+RUN groupadd --system --gid 10001 planner \
+    && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent planner \
+    && mkdir -p /data && chown planner:planner /data
+USER 10001:10001
 
 EXPOSE 8000
 VOLUME ["/data"]
 HEALTHCHECK --interval=15s --timeout=3s --start-period=60s --retries=3 \
-    CMD ["python", "-c", "import sys, urllib.request; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]
+    CMD ["python", "-c", "import os, sys, urllib.request; sys.exit(urllib.request.urlopen('http://127.0.0.1:%s/healthz' % os.environ.get('PLANNER_PORT', '8000'), timeout=2).status != 200)"]
+ENTRYPOINT ["container-entrypoint"]
 CMD ["planner", "serve"]

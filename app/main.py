@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass
 
 from fastapi import FastAPI
+from fastapi_offline import FastAPIOffline
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
@@ -16,7 +17,7 @@ from . import errors
 from .jobs import Jobs
 from .map_store import MapStore
 from .metrics import ServiceMetrics
-from .middleware import BodyLimit, RequestMetrics
+from .middleware import BodyLimit, PagePolicy, RequestMetrics
 from .planner_pool import PlannerPool
 from .routes import maps, meta, plan
 from .routes.meta import STATIC
@@ -77,14 +78,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             svc.ready.set()
         yield
 
-    app = FastAPI(title="Grid path-planning service", version="0.1.0", lifespan=lifespan,
+    # the docs pages (/docs, /redoc) load their scripts from this service, never a CDN:
+    # warehouse networks are often air-gapped
+    app = FastAPIOffline(title="Grid path-planning service", version="0.1.0", lifespan=lifespan,
                   redirect_slashes=False,
                   description="Adaptive A* (Cao et al. 2026) and the classic grid planners "
                   "for mobile robots. Errors are always {\"error\": {\"code\", \"message\", "
                   "\"details\"}}.")
     app.state.svc = svc
     errors.install(app)
-    for r in (plan.router, maps.router, meta.router):
+    for r in (plan.router, plan.alias_router, maps.router, meta.router):
         app.include_router(r)
     install_openapi(app)
     if STATIC.is_dir():
@@ -94,5 +97,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                            allow_methods=["GET", "POST", "DELETE"],
                            allow_headers=["Content-Type", "X-API-Key", "Accept"])
     app.add_middleware(BodyLimit, max_bytes=settings.max_request_bytes)
+    app.add_middleware(PagePolicy)
     app.add_middleware(RequestMetrics, metrics=metrics)
     return app

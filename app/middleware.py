@@ -1,5 +1,5 @@
 """Pure-ASGI middleware: the request body limit (enforced while reading, with or without
-Content-Length) and request metrics."""
+Content-Length), request metrics, and a content security policy on the HTML pages."""
 from __future__ import annotations
 
 import json
@@ -89,3 +89,31 @@ class RequestMetrics:
             self.metrics.requests.labels(scope["method"], label, str(status[0])).inc()
             self.metrics.latency.labels(scope["method"], label).observe(
                 time.perf_counter() - t0)
+
+
+#: the pages (/, /docs, /redoc) load everything from this service and nothing from outside:
+#: sites are often air-gapped, and a page of a robot fleet's planner has no business
+#: calling third parties (ReDoc, for one, asks a CDN for its logo; this blocks it)
+CSP = (b"default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' "
+       b"'unsafe-inline'; img-src 'self' data: blob:; worker-src 'self' blob:; "
+       b"connect-src 'self'; font-src 'self' data:; frame-ancestors 'self'")
+
+
+class PagePolicy:
+    """Add ``Content-Security-Policy`` to HTML answers."""
+
+    def __init__(self, app):
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+
+        async def with_policy(msg):
+            if msg["type"] == "http.response.start" and any(
+                    k == b"content-type" and v.startswith(b"text/html")
+                    for k, v in msg.get("headers", ())):
+                msg["headers"] = [*msg["headers"], (b"content-security-policy", CSP)]
+            await send(msg)
+
+        await self.app(scope, receive, with_policy)

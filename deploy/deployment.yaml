@@ -18,6 +18,9 @@ spec:
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
       terminationGracePeriodSeconds: 40      # > uvicorn's 30 s graceful drain
       containers:
         - name: planner
@@ -44,9 +47,14 @@ spec:
             failureThreshold: 3
           volumeMounts:
             - {name: data, mountPath: /data}
+            # writable scratch: numba's kernel cache is copied here at start (NUMBA_CACHE_DIR)
+            - {name: tmp, mountPath: /tmp}
           securityContext:
             allowPrivilegeEscalation: false
-            readOnlyRootFilesystem: false     # numba may write its cache next to the code
+            readOnlyRootFilesystem: true
+            capabilities: {drop: [ALL]}
       volumes:
         - name: data
           emptyDir: {}
+        - name: tmp
+          emptyDir: {medium: Memory, sizeLimit: 64Mi}

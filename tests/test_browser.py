@@ -42,7 +42,9 @@ def browser():
 @pytest.fixture
 def page(browser, server):
     ARTIFACTS.mkdir(exist_ok=True)
-    pg = browser.new_page(viewport={"width": 1400, "height": 1000})
+    # Playwright's wait_for_function evaluates strings, which the page's policy forbids;
+    # test_pages_work_without_internet loads the page under the policy
+    pg = browser.new_page(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.goto(server + "/")
@@ -177,3 +179,33 @@ def test_options_an_algorithm_fixes_are_locked(page):
     page.wait_for_selector("#metrics tr[data-algorithm='jps']")
     page.select_option("#algorithm", "astar")
     assert not page.is_disabled("#opt-heuristic") and not page.is_disabled("#opt-connectivity")
+
+
+def _requests(browser, server, path, ready_selector):
+    """Load ``path`` and wait for ``ready_selector``; return every URL the page asked for
+    and, per URL, how it failed (None when it was answered)."""
+    pg = browser.new_page()
+    asked, failed = [], {}
+    pg.on("request", lambda r: asked.append(r.url))
+    pg.on("requestfailed", lambda r: failed.__setitem__(r.url, r.failure))
+    pg.goto(server + path)
+    pg.wait_for_selector(ready_selector, state="attached", timeout=30000)
+    pg.screenshot(path=str(ARTIFACTS / f"{path.strip('/') or 'index'}.png"))
+    pg.close()
+    return asked, failed
+
+
+@pytest.mark.parametrize("path,ready", [
+    ("/docs", ".swagger-ui .opblock-summary-path[data-path='/v1/plan']"),
+    ("/redoc", "redoc h1, .redoc-wrap h1"),
+    ("/", "#map-select option[value='paper-maze-60']"),
+])
+def test_pages_work_without_internet(browser, server, path, ready):
+    """Swagger UI, ReDoc and the page render from the service's own assets (this machine
+    has no internet), and nothing leaves the service: the pages' content security policy
+    makes the browser refuse any other address (ReDoc's bundle asks a CDN for a logo)."""
+    ARTIFACTS.mkdir(exist_ok=True)
+    asked, failed = _requests(browser, server, path, ready)
+    outside = [u for u in asked if not u.startswith((server, "data:", f"blob:{server}"))]
+    assert all(failed.get(u) == "csp" for u in outside), (outside, failed)
+    assert len(asked) - len(outside) >= 2

@@ -84,6 +84,20 @@ async def plan(request: Request):
     return JSONResponse(body)
 
 
+#: ``POST /plan``, the product card's name for the fleet's call: the same operation as
+#: ``POST /v1/plan`` (it follows the current version), marked as an alias in the OpenAPI
+alias_router = APIRouter(tags=["planning"])
+alias_router.add_api_route(
+    "/plan", plan, methods=["POST"], response_model=PlanResponse,
+    responses={**ERRORS, 200: {
+        "content": {"image/png": {}},
+        "description": "the plan; with Accept: image/png the overlay itself"}},
+    openapi_extra={**_body(PlanRequest, UPLOAD_FIELDS), "x-alias-of": "POST /v1/plan"},
+    summary="Plan one path (alias of POST /v1/plan)", operation_id="plan_alias",
+    description="Unversioned alias of `POST /v1/plan`: the same request, the same answer. "
+                "It follows the current API version.")
+
+
 @router.post("/compare", response_model=ResultsResponse, responses=ERRORS,
              openapi_extra=_body(CompareRequest), summary="Several algorithms, one query")
 async def compare(request: Request):
