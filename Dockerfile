@@ -17,11 +17,12 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 RUN mkdir -p planner_core app \
     && touch planner_core/__init__.py app/__init__.py \
-    && pip install . \
+    && pip install ".[service]" \
     && pip uninstall -y gridplanner \
     && rm -rf planner_core app build *.egg-info
 
 COPY planner_core planner_core
+COPY planner_cli planner_cli
 COPY app app
 COPY static static
 COPY maps maps

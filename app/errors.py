@@ -1,43 +1,113 @@
-"""One error shape for every non-2xx answer: ``{"error": {"code", "message", "details"}}``."""
+"""One error shape for every non-2xx answer: ``{"error": {"code", "message", "details"}}``.
+
+The library's errors (:mod:`planner_core.errors`) and the service's own (below) each name
+their code as a class attribute; :data:`STATUS` gives every code's HTTP status.
+"""
 from __future__ import annotations
 
 import logging
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from planner_core import PlanningError
-from planner_core.errors import ERROR_STATUS
+from planner_core.errors import ERRORS as LIBRARY_ERRORS, PlanningError
 
 log = logging.getLogger("planner")
 
-#: codes the service adds to the library's, with their HTTP status
-SERVICE_STATUS = {
-    "PAYLOAD_TOO_LARGE": 413,
-    "UNKNOWN_MAP": 404,
-    "READ_ONLY_MAP": 409,
-    "UNAUTHORIZED": 401,
-    "OVERLOADED": 503,
-    "NOT_FOUND": 404,
-    "METHOD_NOT_ALLOWED": 405,
-    "UNSUPPORTED_MEDIA_TYPE": 415,
-    "INTERNAL": 500,
-}
-STATUS = {**ERROR_STATUS, **SERVICE_STATUS}
-
 
 class ApiError(Exception):
-    """An error the service answers with; ``code`` picks the HTTP status."""
+    """An error the service answers with; subclasses name the code."""
 
-    def __init__(self, code: str, message: str, details: dict[str, Any] | None = None,
+    code: ClassVar[str] = "INTERNAL"
+
+    def __init__(self, message: str, details: dict[str, Any] | None = None,
                  headers: dict[str, str] | None = None):
         super().__init__(message)
-        self.code, self.message, self.details = code, message, details or {}
-        self.headers = headers
+        self.message, self.details, self.headers = message, details or {}, headers
+
+
+class PayloadTooLarge(ApiError):
+    code = "PAYLOAD_TOO_LARGE"
+
+
+class AnswerTooLarge(ApiError):
+    """The answer would pass the service's limit on path points."""
+    code = "ANSWER_TOO_LARGE"
+
+
+class UnknownMap(ApiError):
+    code = "UNKNOWN_MAP"
+
+
+class ReadOnlyMap(ApiError):
+    code = "READ_ONLY_MAP"
+
+
+class Unauthorized(ApiError):
+    code = "UNAUTHORIZED"
+
+
+class Overloaded(ApiError):
+    code = "OVERLOADED"
+
+    def __init__(self, message: str, details: dict[str, Any] | None = None,
+                 retry_after: int = 1):
+        super().__init__(message, details, {"Retry-After": str(retry_after)})
+
+
+class NotFound(ApiError):
+    code = "NOT_FOUND"
+
+
+class MethodNotAllowed(ApiError):
+    code = "METHOD_NOT_ALLOWED"
+
+
+class UnsupportedMediaType(ApiError):
+    code = "UNSUPPORTED_MEDIA_TYPE"
+
+
+class RequestTimeout(ApiError):
+    """The client did not send its request body in time."""
+    code = "REQUEST_TIMEOUT"
+
+
+class StorageFull(ApiError):
+    """A write failed for lack of space (disk full, file size limit)."""
+    code = "STORAGE_FULL"
+
+
+class QuotaExceeded(ApiError):
+    """The map store's count or byte quota is reached."""
+    code = "QUOTA_EXCEEDED"
+
+
+class Internal(ApiError):
+    code = "INTERNAL"
+
+
+#: every code the service can answer with, and its HTTP status
+STATUS: dict[str, int] = {
+    **{code: 422 for code in LIBRARY_ERRORS},
+    "MAP_TOO_LARGE": 413,
+    PayloadTooLarge.code: 413,
+    AnswerTooLarge.code: 422,
+    UnknownMap.code: 404,
+    ReadOnlyMap.code: 409,
+    Unauthorized.code: 401,
+    Overloaded.code: 503,
+    NotFound.code: 404,
+    MethodNotAllowed.code: 405,
+    UnsupportedMediaType.code: 415,
+    RequestTimeout.code: 408,
+    StorageFull.code: 507,
+    QuotaExceeded.code: 507,
+    Internal.code: 500,
+}
 
 
 def json_safe(v: Any, depth: int = 0) -> Any:
@@ -45,8 +115,10 @@ def json_safe(v: Any, depth: int = 0) -> Any:
     error body always serialises (details echo what the client sent)."""
     if isinstance(v, float):
         return v if math.isfinite(v) else str(v)
-    if v is None or isinstance(v, (str, int, bool)):
+    if v is None or isinstance(v, (bool, int)):
         return v
+    if isinstance(v, str):
+        return v[:1000]
     if depth > 8:
         return repr(v)[:100]
     if isinstance(v, dict):
@@ -56,53 +128,57 @@ def json_safe(v: Any, depth: int = 0) -> Any:
     return repr(v)[:200]
 
 
-def error_body(code: str, message: str, details: dict[str, Any] | None = None) -> dict:
-    return {"error": {"code": code, "message": str(message)[:1000],
-                      "details": json_safe(details or {})}}
+def error_body(code: str, message: str, details: dict[str, Any] | None = None,
+               request_id: str | None = None) -> dict:
+    body = {"code": code, "message": str(message)[:1000], "details": json_safe(details or {})}
+    if request_id is not None:
+        body["request_id"] = request_id
+    return {"error": body}
 
 
-def error_response(code: str, message: str, details: dict[str, Any] | None = None,
-                   headers: dict[str, str] | None = None) -> JSONResponse:
-    return JSONResponse(error_body(code, message, details), status_code=STATUS[code],
-                        headers=headers)
-
-
-def from_planning_error(e: PlanningError) -> dict:
+def error_of(e: PlanningError | ApiError) -> dict:
+    """The body of a library or service error."""
     return error_body(e.code, e.message, e.details)
+
+
+def error_response(request: Request, code: str, message: str,
+                   details: dict[str, Any] | None = None,
+                   headers: dict[str, str] | None = None) -> JSONResponse:
+    """The error answer, with the request's id, and the code noted for the metrics."""
+    state = request.scope.setdefault("state", {})
+    state["error_code"] = code
+    return JSONResponse(error_body(code, message, details, state.get("request_id")),
+                        status_code=STATUS[code], headers=headers)
 
 
 def validation_details(errors: list[dict]) -> dict:
     """Pydantic errors made JSON-safe and short."""
-    out = []
-    for err in errors[:20]:
-        out.append({"loc": [str(p) for p in err.get("loc", ())], "msg": str(err.get("msg"))[:200],
-                    "type": str(err.get("type"))})
+    out = [{"loc": [str(p) for p in err.get("loc", ())], "msg": str(err.get("msg"))[:200],
+            "type": str(err.get("type"))} for err in errors[:20]]
     return {"errors": out, "count": len(errors)}
 
 
 def install(app: FastAPI) -> None:
-    """Route every failure to the one error shape."""
+    """Route every failure to the one error shape. (Anything unexpected is caught by
+    :class:`app.middleware.NeverRaise`, outside the app, which also keeps the connection
+    usable.)"""
 
     @app.exception_handler(ApiError)
     async def _api(request: Request, e: ApiError):
-        return error_response(e.code, e.message, e.details, e.headers)
+        return error_response(request, e.code, e.message, e.details, e.headers)
 
     @app.exception_handler(PlanningError)
     async def _planning(request: Request, e: PlanningError):
-        return error_response(e.code, e.message, e.details)
+        return error_response(request, e.code, e.message, e.details)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, e: RequestValidationError):
-        return error_response("INVALID_REQUEST", "the request does not match the schema",
+        return error_response(request, "INVALID_REQUEST",
+                              "the request does not match the schema",
                               validation_details(e.errors()))
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, e: StarletteHTTPException):
-        code = {404: "NOT_FOUND", 405: "METHOD_NOT_ALLOWED", 413: "PAYLOAD_TOO_LARGE",
-                415: "UNSUPPORTED_MEDIA_TYPE"}.get(e.status_code, "INVALID_REQUEST")
-        return error_response(code, str(e.detail), {"path": request.url.path[:200]})
-
-    @app.exception_handler(Exception)
-    async def _internal(request: Request, e: Exception):
-        log.exception("unhandled error on %s", request.url.path)
-        return error_response("INTERNAL", "internal error", {"type": type(e).__name__})
+        code = {404: NotFound.code, 405: MethodNotAllowed.code, 413: PayloadTooLarge.code,
+                415: UnsupportedMediaType.code}.get(e.status_code, "INVALID_REQUEST")
+        return error_response(request, code, str(e.detail), {"path": request.url.path[:200]})

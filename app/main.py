@@ -4,71 +4,46 @@ from __future__ import annotations
 import logging
 import threading
 from contextlib import asynccontextmanager
-from dataclasses import dataclass
 
 from fastapi import FastAPI
-from fastapi_offline import FastAPIOffline
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.openapi.utils import get_openapi
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from PIL import Image
 
+from planner_core.search.workspace import POOL
+
 from . import errors
-from .jobs import Jobs
+from .dependencies import Service
 from .map_store import MapStore
 from .metrics import ServiceMetrics
-from .middleware import BodyLimit, PagePolicy, RequestMetrics
-from .planner_pool import PlannerPool
-from .routes import maps, meta, plan
+from .middleware import BodyLimit, NeverRaise, PagePolicy, RequestLog
+from .planner import PlanningService
+from .routes import costs, maps, meta, plan
 from .routes.meta import STATIC
-from .schemas import BatchRequest, CompareRequest, CostRequest, MapUpload, PlanRequest
+from .scheduler import Scheduler
 from .settings import Settings
 from .warmup import warm_up
 
 log = logging.getLogger("planner")
 
-
-@dataclass
-class Service:
-    """What the routes share (``app.state.svc``)."""
-    settings: Settings
-    store: MapStore
-    pool: PlannerPool
-    metrics: ServiceMetrics
-    jobs: Jobs
-    ready: threading.Event
-
-
-REQUEST_MODELS = (PlanRequest, CompareRequest, BatchRequest, CostRequest, MapUpload)
-
-
-def install_openapi(app: FastAPI) -> None:
-    """The routes read their bodies themselves (JSON or multipart), so FastAPI does not see
-    the request models: add their schemas to the spec's components."""
-    def openapi():
-        if app.openapi_schema is None:
-            spec = get_openapi(title=app.title, version=app.version,
-                               description=app.description, routes=app.routes)
-            comps = spec.setdefault("components", {}).setdefault("schemas", {})
-            for model in REQUEST_MODELS:
-                schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
-                comps.update(schema.pop("$defs", {}))
-                comps[model.__name__] = schema
-            app.openapi_schema = spec
-        return app.openapi_schema
-    app.openapi = openapi
+DESCRIPTION = ("Adaptive A* (Cao et al. 2026) and the classic grid planners for mobile "
+               "robots. Errors are always {\"error\": {\"code\", \"message\", \"details\"}}.")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
     # Pillow's decompression-bomb guard at the service's map limit (errors, not warnings)
     Image.MAX_IMAGE_PIXELS = settings.max_cells
+    if settings.api_key is None:
+        log.warning("PLANNER_API_KEY is not set: map writes are open to every client")
     store = MapStore(settings.data_dir, [settings.maps_dir, *settings.extra_maps_dirs],
-                     settings.map_cache_cells, settings.max_cells)
-    metrics = ServiceMetrics()
-    svc = Service(settings, store, PlannerPool(settings.planner_concurrency,
-                                               settings.queue_limit),
-                  metrics, Jobs(store, settings, metrics), threading.Event())
+                     settings.map_cache_bytes, settings.max_cells, settings.max_stored_maps,
+                     settings.max_stored_bytes)
+    metrics = ServiceMetrics(store)
+    svc = Service(settings, store, Scheduler(settings.planner_concurrency, settings.queue_limit),
+                  metrics, PlanningService(store, settings, metrics), threading.Event())
+    metrics.scheduler = svc.scheduler
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -77,26 +52,26 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         else:
             svc.ready.set()
         yield
+        POOL.clear()
 
     # the docs pages (/docs, /redoc) load their scripts from this service, never a CDN:
     # warehouse networks are often air-gapped
-    app = FastAPIOffline(title="Grid path-planning service", version="0.1.0", lifespan=lifespan,
-                  redirect_slashes=False,
-                  description="Adaptive A* (Cao et al. 2026) and the classic grid planners "
-                  "for mobile robots. Errors are always {\"error\": {\"code\", \"message\", "
-                  "\"details\"}}.")
+    app = FastAPIOffline(title="Grid path-planning service", version="0.2.0",
+                         lifespan=lifespan, redirect_slashes=False, description=DESCRIPTION)
     app.state.svc = svc
     errors.install(app)
-    for r in (plan.router, plan.alias_router, maps.router, meta.router):
+    for r in (plan.router, plan.alias_router, costs.router, maps.router, meta.router):
         app.include_router(r)
-    install_openapi(app)
     if STATIC.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC), name="static")
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST", "DELETE"],
                            allow_headers=["Content-Type", "X-API-Key", "Accept"])
-    app.add_middleware(BodyLimit, max_bytes=settings.max_request_bytes)
     app.add_middleware(PagePolicy)
-    app.add_middleware(RequestMetrics, metrics=metrics)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_request_bytes,
+                       timeout_s=settings.body_timeout_s,
+                       max_buffered=settings.max_buffered_bytes)
+    app.add_middleware(RequestLog, metrics=metrics)
+    app.add_middleware(NeverRaise)
     return app

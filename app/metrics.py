@@ -1,42 +1,88 @@
-"""Prometheus metrics of one app: requests, latency, planning time and expansions."""
+"""Prometheus metrics of one app, in base units (seconds, bytes): requests and their
+latency, plans by algorithm and result, planning time and expansions, and — read at each
+scrape — the map store, the map cache and the planner queues."""
 from __future__ import annotations
 
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, generate_latest
+from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from prometheus_client.exposition import CONTENT_TYPE_LATEST
 
 from planner_core import ALGORITHMS
 
-MS_BUCKETS = (0.1, 0.25, 0.5, 1, 2.5, 5, 10, 25, 50, 100, 250, 500, 1000, 2500, 10000)
+SECOND_BUCKETS = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5,
+                  1, 2.5, 10)
 NODE_BUCKETS = (10, 100, 1e3, 1e4, 1e5, 1e6, 1e7)
+
+
+class _StoreCollector:
+    """Gauges and counters read from the map store and the scheduler at scrape time."""
+
+    def __init__(self, store, scheduler_ref):
+        self.store, self.scheduler_ref = store, scheduler_ref
+
+    def collect(self):
+        s = self.store
+        yield GaugeMetricFamily("planner_map_store_maps", "stored maps (not bundled)",
+                                value=len(s._metas))
+        yield GaugeMetricFamily("planner_map_store_bytes", "bytes of stored maps on disk",
+                                value=s.stored_bytes())
+        cache = s.cache_stats()
+        yield GaugeMetricFamily("planner_map_cache_maps", "parsed maps in memory",
+                                value=cache["maps"])
+        yield GaugeMetricFamily("planner_map_cache_bytes", "bytes of parsed maps and their "
+                                "search arrays in memory", value=cache["bytes"])
+        yield CounterMetricFamily("planner_map_cache_hits", "map lookups served from memory",
+                                  value=s.hits)
+        yield CounterMetricFamily("planner_map_cache_misses", "map lookups that decoded a map",
+                                  value=s.misses)
+        sched = self.scheduler_ref()
+        if sched is not None:
+            q = GaugeMetricFamily("planner_queue_depth", "tasks waiting for a planner thread",
+                                  labels=["pool"])
+            q.add_metric(["interactive"], sched.interactive.queued())
+            q.add_metric(["bulk"], sched.bulk.queued())
+            yield q
 
 
 class ServiceMetrics:
     content_type = CONTENT_TYPE_LATEST
 
-    def __init__(self):
+    def __init__(self, store):
         self.registry = r = CollectorRegistry()
         self.requests = Counter("planner_http_requests_total", "HTTP requests",
                                 ["method", "route", "status"], registry=r)
         self.latency = Histogram("planner_http_request_duration_seconds", "HTTP latency",
-                                 ["method", "route"], registry=r,
-                                 buckets=tuple(b / 1000 for b in MS_BUCKETS))
+                                 ["method", "route"], registry=r, buckets=SECOND_BUCKETS)
         self.plans = Counter("planner_plans_total", "planning calls by result",
                              ["algorithm", "result"], registry=r)
-        self.planning_ms = Histogram("planner_planning_time_ms", "planning time (ms)",
-                                     ["algorithm"], registry=r, buckets=MS_BUCKETS)
+        self.planning = Histogram("planner_planning_duration_seconds", "planning time",
+                                  ["algorithm"], registry=r, buckets=SECOND_BUCKETS)
         self.expanded = Histogram("planner_expanded_nodes", "expanded nodes per plan",
                                   ["algorithm"], registry=r, buckets=NODE_BUCKETS)
         self.in_flight = Gauge("planner_requests_in_flight", "requests admitted to planning",
                                registry=r)
+        self.rejected = Counter("planner_rejections_total", "503 OVERLOADED answers",
+                                ["route"], registry=r)
+        self.timeouts = Counter("planner_timeouts_total", "TIMEOUT answers (planning "
+                                "budget spent)", ["route"], registry=r)
+        self.scheduler = None
+        r.register(_StoreCollector(store, lambda: self.scheduler))
 
     def plan_done(self, res) -> None:
         self.plans.labels(res.algorithm, "ok").inc()
-        self.planning_ms.labels(res.algorithm).observe(res.metrics.planning_time_ms)
+        self.planning.labels(res.algorithm).observe(res.metrics.planning_time_ms / 1000.0)
         self.expanded.labels(res.algorithm).observe(res.metrics.expanded_nodes)
 
     def plan_failed(self, algorithm: str, code: str) -> None:
         label = algorithm if algorithm in ALGORITHMS else "unknown"
         self.plans.labels(label, code).inc()
+
+    def answered(self, route: str, status: int, code: str | None) -> None:
+        """Count an answer by route; 503s and TIMEOUTs also on their own counters."""
+        if status == 503:
+            self.rejected.labels(route).inc()
+        elif code == "TIMEOUT":
+            self.timeouts.labels(route).inc()
 
     def export(self) -> bytes:
         return generate_latest(self.registry)

@@ -1,13 +1,27 @@
-"""Request and response models of the REST API (they drive the OpenAPI docs at /docs).
+"""Request and response models of the REST API. They are the OpenAPI document (/docs,
+/openapi.json): the routes parse requests with them and return them.
 
-Map contents are checked again, semantically, by ``planner_core.formats.json_maps``:
-the models give the shapes, the library the meaning (rectangular rows, value ranges).
+Map contents are checked again, semantically, by ``planner_core.formats.json_maps`` and
+options by ``planner_core.options``: the models give the shapes, the library the meaning.
+Count limits (queries per batch, sources × targets) come from the service's settings, passed
+as validation context (``{"settings": Settings}``).
 """
 from __future__ import annotations
 
+import enum
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from fastapi import UploadFile
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+
+from planner_core import ALGORITHMS
+from planner_core.formats.image import DEFAULT_COST_SCALE, FREE_THRESH, MODES, OCCUPIED_THRESH
+from planner_core.options import OPTIONS_SCHEMA
+
+from .errors import STATUS, PayloadTooLarge
+
+#: every error code of the service (the ``code`` of an error body)
+ErrorCode = enum.Enum("ErrorCode", {c: c for c in STATUS}, type=str)
 
 
 class Strict(BaseModel):
@@ -55,20 +69,20 @@ class OccupancyGridMap(_MapBase):
     height: int
     data: list[int] = Field(..., description="nav_msgs/OccupancyGrid: row-major from the "
                             "bottom row, 0..100, -1 unknown")
-    occupied_thresh: float = Field(0.65, ge=0, le=1)
-    cost_scale: float = Field(2.0, ge=0, le=1000, description="values 1..99 below the "
-                              "occupied threshold cost 1 + cost_scale * value / 100")
+    occupied_thresh: float = Field(OCCUPIED_THRESH, ge=0, le=1)
+    cost_scale: float = Field(DEFAULT_COST_SCALE, ge=0, le=1000, description="values 1..99 "
+                              "below the occupied threshold cost 1 + cost_scale * value / 100")
 
 
 class PngMap(_MapBase):
     format: Literal["png_base64"]
     data: str = Field(..., description="base64 PNG or PGM")
     negate: bool = False
-    occupied_thresh: float = Field(0.65, ge=0, le=1)
-    free_thresh: float = Field(0.196, ge=0, le=1)
-    mode: Literal["trinary", "scale"] = Field("trinary", description="map_server mode; "
-                                              "scale turns grey levels into a cost layer")
-    cost_scale: float = Field(2.0, ge=0, le=1000)
+    occupied_thresh: float = Field(OCCUPIED_THRESH, ge=0, le=1)
+    free_thresh: float = Field(FREE_THRESH, ge=0, le=1)
+    mode: Literal[MODES] = Field("trinary", description="map_server mode; scale turns grey "
+                                 "levels into a cost layer, raw reads them as occupancy")
+    cost_scale: float = Field(DEFAULT_COST_SCALE, ge=0, le=1000)
 
 
 class MovingAIMap(_MapBase):
@@ -81,11 +95,41 @@ MapInput = Annotated[Union[RowsMap, CellsMap, OccupancyGridMap, PngMap, MovingAI
 
 EXAMPLE_MAP = {"format": "rows", "rows": ["..........", "...@@@....", "...@......",
                                           "...@..@@..", "......@..."]}
+Options = Annotated[dict[str, Any], Field(default_factory=dict,
+                                          json_schema_extra=OPTIONS_SCHEMA)]
+AlgorithmId = Annotated[str, Field(description="an algorithm id of GET /v1/algorithms",
+                                   examples=list(ALGORITHMS))]
+
+
+def _absent(v: Any) -> bool:
+    return v is None
+
+
+def optional(description: str | None = None, **kw) -> Any:
+    """A field left out of the answer when it has no value (rather than sent as null)."""
+    return Field(None, description=description, exclude_if=_absent, **kw)
+
+
+def _limit(info: ValidationInfo, name: str, count: int, what: str) -> None:
+    """PAYLOAD_TOO_LARGE when ``count`` passes the setting ``name`` (with settings in the
+    validation context)."""
+    settings = (info.context or {}).get("settings")
+    limit = getattr(settings, name, None)
+    if limit is not None and count > limit:
+        raise PayloadTooLarge(f"{count} {what} in one request; at most {limit}",
+                              {"count": count, "max": limit, "setting": name})
 
 
 class _MapRef(Strict):
     map: MapInput | None = Field(None, description="an inline map (give this or map_id)")
-    map_id: str | None = Field(None, description="a stored or bundled map (GET /v1/maps)")
+    map_id: str | None = Field(None, max_length=200,
+                               description="a stored or bundled map (GET /v1/maps)")
+
+    @model_validator(mode="after")
+    def _one_map(self):
+        if (self.map is None) == (self.map_id is None):
+            raise ValueError("give exactly one of 'map' and 'map_id'")
+        return self
 
 
 class PlanRequest(_MapRef):
@@ -94,11 +138,32 @@ class PlanRequest(_MapRef):
         "algorithm": "adaptive_astar", "options": {}, "render": False}]})
     start: Point
     goal: Point
-    algorithm: str = "adaptive_astar"
-    options: dict[str, Any] = Field(default_factory=dict,
-                                    description="planning options (see GET /v1/algorithms)")
+    algorithm: AlgorithmId = "adaptive_astar"
+    options: Options
     render: bool = Field(False, description="add overlay_png (base64) to the answer")
     include_expanded: bool = Field(False, description="add the expanded cells as a bitmask")
+    compress_path: bool = Field(False, description="send only the points where the path "
+                                "turns (a straight or diagonal run is its two ends): the "
+                                "same path, far fewer points")
+
+
+class PlanForm(Strict):
+    """``POST /v1/plan/upload``: a map file and the query as form fields."""
+    map: UploadFile = Field(..., description="PNG, PGM or MovingAI .map")
+    start: str = Field(..., pattern=r"^\s*-?\d+\s*,\s*-?\d+\s*$", examples=["0,0"],
+                       description="x,y")
+    goal: str = Field(..., pattern=r"^\s*-?\d+\s*,\s*-?\d+\s*$", examples=["9,4"],
+                      description="x,y")
+    algorithm: AlgorithmId = "adaptive_astar"
+    options: str = Field("{}", description="JSON object of options")
+    render: bool = False
+    include_expanded: bool = False
+    compress_path: bool = False
+    resolution: float | None = Field(None, gt=0, description="m/cell")
+    negate: bool = False
+    occupied_thresh: float = Field(OCCUPIED_THRESH, ge=0, le=1)
+    free_thresh: float = Field(FREE_THRESH, ge=0, le=1)
+    mode: Literal[MODES] = "trinary"
 
 
 class CompareRequest(_MapRef):
@@ -107,11 +172,12 @@ class CompareRequest(_MapRef):
         "algorithms": ["astar", "dijkstra", "adaptive_astar"]}]})
     start: Point
     goal: Point
-    algorithms: list[str] | None = Field(None, max_length=32,
-                                         description="default: the paper's rows")
-    options: dict[str, Any] = Field(default_factory=dict)
+    algorithms: list[AlgorithmId] | None = Field(None, max_length=32,
+                                                 description="default: the paper's rows")
+    options: Options
     render: bool = False
     include_expanded: bool = Field(False, description="add each row's expanded cells")
+    compress_path: bool = False
 
 
 class Query(Strict):
@@ -124,9 +190,15 @@ class BatchRequest(_MapRef):
         "map": EXAMPLE_MAP, "algorithm": "astar",
         "queries": [{"start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}},
                     {"start": {"x": 9, "y": 0}, "goal": {"x": 0, "y": 4}}]}]})
-    algorithm: str = "adaptive_astar"
-    options: dict[str, Any] = Field(default_factory=dict)
+    algorithm: AlgorithmId = "adaptive_astar"
+    options: Options
     queries: list[Query] = Field(..., min_length=1)
+    compress_path: bool = False
+
+    @model_validator(mode="after")
+    def _count(self, info: ValidationInfo):
+        _limit(info, "max_batch_queries", len(self.queries), "queries")
+        return self
 
 
 class CostRequest(_MapRef):
@@ -135,20 +207,41 @@ class CostRequest(_MapRef):
         "targets": [{"x": 9, "y": 4}, {"x": 0, "y": 4}, {"x": 5, "y": 2}]}]})
     sources: list[Point] = Field(..., min_length=1, description="e.g. robots")
     targets: list[Point] = Field(..., min_length=1, description="e.g. tasks")
-    options: dict[str, Any] = Field(default_factory=dict, description="connectivity, "
-                                    "corner_cutting, allow_unknown, unknown_cost, "
-                                    "inflation_radius, robot_radius_m, max_expansions, "
-                                    "timeout_ms")
+    options: Options = Field(description="connectivity, corner_cutting, allow_unknown, "
+                             "unknown_cost, inflation_radius, robot_radius_m, "
+                             "max_expansions, timeout_ms")
+
+    @model_validator(mode="after")
+    def _count(self, info: ValidationInfo):
+        _limit(info, "max_cost_pairs", len(self.sources) * len(self.targets),
+               "sources x targets")
+        return self
+
+
+class ErrorInfo(BaseModel):
+    code: ErrorCode
+    message: str
+    details: dict[str, Any] = {}
+    request_id: str | None = optional("the request's X-Request-ID")
+
+
+class ErrorBody(BaseModel):
+    error: ErrorInfo
 
 
 class CostResponse(BaseModel):
     costs: list[list[float | None]] = Field(..., description="costs[i][j]: optimal path cost "
-                                            "(cells) from sources[i] to targets[j]; null if "
-                                            "unreachable")
-    costs_m: list[list[float | None]] | None = Field(None, description="the same in metres "
-                                                     "(maps with a resolution, no cost layer)")
+                                            "(cells) from sources[i] to targets[j]; null "
+                                            "where reasons[i][j] says why")
+    costs_m: list[list[float | None]] | None = optional(
+        "the same in metres (maps with a resolution, no cost layer)")
+    reasons: list[list[Literal["unreachable", "source_outside", "source_occupied",
+                               "target_outside", "target_occupied"] | None]]
     sources: list[Point]
     targets: list[Point]
+    source_errors: list[ErrorInfo | None] = Field(..., description="per source: why it "
+                                                  "cannot take part (null when it can)")
+    target_errors: list[ErrorInfo | None]
     expanded_nodes: int
     planning_time_ms: float
 
@@ -161,6 +254,17 @@ class MapUpload(Strict):
     name: str | None = Field(None, max_length=200)
 
 
+class MapForm(Strict):
+    """``POST /v1/maps/upload``: a map file and its frame as form fields."""
+    map: UploadFile = Field(..., description="PNG, PGM or MovingAI .map")
+    name: str | None = Field(None, max_length=200)
+    resolution: float | None = Field(None, gt=0, description="m/cell")
+    negate: bool = False
+    occupied_thresh: float = Field(OCCUPIED_THRESH, ge=0, le=1)
+    free_thresh: float = Field(FREE_THRESH, ge=0, le=1)
+    mode: Literal[MODES] = "trinary"
+
+
 class Metrics(BaseModel):
     planning_time_ms: float
     length: float = Field(..., description="final path, cells")
@@ -169,16 +273,6 @@ class Metrics(BaseModel):
     expanded_nodes: int
     waypoints: int
     turns_ge_45: int
-
-
-class ErrorInfo(BaseModel):
-    code: str
-    message: str
-    details: dict[str, Any] = {}
-
-
-class ErrorBody(BaseModel):
-    error: ErrorInfo
 
 
 class ExpandedMask(BaseModel):
@@ -191,40 +285,52 @@ class ExpandedMask(BaseModel):
     data: str
 
 
-class PlanResponse(BaseModel):
+class PlanAnswer(BaseModel):
+    """One found path (a plan, or an ``ok`` row of compare and batch)."""
     status: Literal["ok"] = "ok"
     algorithm: str
-    path: list[Point]
-    world_path: list[WorldPoint] | None = None
-    grid_path: list[Point] | None = Field(None, description="the cell path before smoothing, "
-                                          "present when smoothing or any-angle planning "
-                                          "changed it")
+    path: list[Point] = Field(..., description="the final waypoints (with compress_path: "
+                              "only where the path turns)")
+    world_path: list[WorldPoint] | None = optional(
+        "path in metres, ROS map frame (maps with a resolution)")
+    grid_path: list[Point] | None = optional(
+        "the cell path before smoothing, present when smoothing or any-angle planning "
+        "changed it")
     metrics: Metrics
     optimal: bool = Field(..., description="grid path guaranteed minimum-length")
-    suboptimality_bound: float | None = None
-    options: dict[str, Any]
-    map_id: str | None = None
-    overlay_png: str | None = None
-    expanded: ExpandedMask | None = None
-    goal: Point | None = Field(None, description="the goal planned to, when goal_tolerance "
-                               "replaced a blocked or unreachable one")
-    requested_goal: Point | None = None
+    suboptimality_bound: float | None = Field(None, description="proven bound on grid path "
+                                              "length / optimal length")
+    options: dict[str, Any] = Field(..., description="the options in force")
+    goal: Point | None = optional("the goal planned to, when goal_tolerance replaced a "
+                                  "blocked or unreachable one")
+    requested_goal: Point | None = optional()
+    expanded: ExpandedMask | None = optional("the expanded cells (with include_expanded)")
 
 
-class RowResult(BaseModel):
-    algorithm: str | None = None
-    status: Literal["ok", "error"]
-    path: list[Point] | None = None
-    world_path: list[WorldPoint] | None = None
-    metrics: Metrics | None = None
-    optimal: bool | None = None
-    expanded: ExpandedMask | None = None
-    error: ErrorInfo | None = None
+class PlanResponse(PlanAnswer):
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "status": "ok", "algorithm": "astar", "path": [{"x": 0, "y": 0}, {"x": 1, "y": 1}],
+        "metrics": {"planning_time_ms": 0.05, "length": 1.414, "length_m": None,
+                    "grid_path_length": 1.414, "expanded_nodes": 1, "waypoints": 2,
+                    "turns_ge_45": 0},
+        "optimal": True, "suboptimality_bound": 1.0, "options": {"connectivity": 8}}]})
+    map_id: str | None = optional("the stored or bundled map planned on")
+    overlay_png: str | None = optional("base64 PNG (with render)")
+
+
+class ErrorRow(BaseModel):
+    """A failed row of compare or batch: that row's error, not the request's."""
+    status: Literal["error"] = "error"
+    algorithm: str | None = optional()
+    error: ErrorInfo
+
+
+RowResult = Annotated[Union[PlanAnswer, ErrorRow], Field(discriminator="status")]
 
 
 class ResultsResponse(BaseModel):
     results: list[RowResult]
-    overlay_png: str | None = None
+    overlay_png: str | None = optional("base64 PNG of the rows side by side (with render)")
 
 
 class MapInfo(BaseModel):
@@ -236,3 +342,44 @@ class MapInfo(BaseModel):
     height: int
     resolution: float | None = None
     origin: Origin | None = None
+    blocked_cells: int | None = None
+    unknown_cells: int | None = None
+    cost_layer: bool | None = None
+    description: str | None = optional()
+    created: bool | None = optional("POST /v1/maps: whether the map is new")
+
+
+class MapList(BaseModel):
+    maps: list[MapInfo]
+    next_cursor: str | None = Field(None, description="pass as ?cursor= for the next page; "
+                                    "null on the last one")
+
+
+class AlgorithmInfo(BaseModel):
+    id: str
+    name: str
+    description: str
+    optimal: bool
+    any_angle: bool
+    suboptimality_bound: float | None
+    reference: str
+    defaults: dict[str, Any]
+    fixed: dict[str, Any]
+    requires: dict[str, Any]
+
+
+class OptionVocabulary(BaseModel):
+    names: list[str]
+    heuristics: list[str]
+    smoothing: list[str]
+    connectivity: list[int]
+
+
+class AlgorithmsResponse(BaseModel):
+    algorithms: list[AlgorithmInfo]
+    paper_algorithms: list[str]
+    options: OptionVocabulary
+
+
+class Status(BaseModel):
+    status: Literal["ok", "ready", "warming"]

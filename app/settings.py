@@ -4,14 +4,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 REPO_MAPS = Path(__file__).resolve().parent.parent / "maps"
+MIB = 1024 * 1024
 
 
 class Settings(BaseSettings):
-    """Every knob of the service; ``PLANNER_<NAME>`` sets ``<name>``."""
+    """Every knob of the service; ``PLANNER_<NAME>`` sets ``<name>``. docs/DEPLOY.md lists
+    them with their defaults."""
 
     model_config = SettingsConfigDict(env_prefix="PLANNER_", extra="ignore")
 
@@ -25,24 +27,64 @@ class Settings(BaseSettings):
     #: more read-only map folders (JSON list): PNG + JSON metadata, or MovingAI .map files,
     #: e.g. '["../shared/movingai"]'
     extra_maps_dirs: list[Path] = []
-    #: when set, POST/DELETE /v1/maps need it in X-API-Key
+    #: when set, write endpoints need it in X-API-Key; an empty value is refused at start
     api_key: str | None = None
     #: largest map, in cells (default 4096²)
     max_cells: int = Field(4096 * 4096, ge=1)
-    #: largest request body in bytes (default 64 MiB)
-    max_request_bytes: int = Field(64 * 1024 * 1024, ge=1024)
+
+    # --- requests ---------------------------------------------------------------------
+    #: largest request body in bytes, enforced while reading
+    max_request_bytes: int = Field(64 * MIB, ge=1024)
+    #: request bodies held in memory at once, over all requests (past it: 503 OVERLOADED)
+    max_buffered_bytes: int = Field(256 * MIB, ge=1024)
+    #: seconds a client has to send a whole request body (past it: 408 REQUEST_TIMEOUT)
+    body_timeout_s: float = Field(30.0, gt=0)
+    #: seconds a connection has to send a request's headers, from connecting or from the
+    #: end of its previous request (past it: closed)
+    header_timeout_s: float = Field(10.0, gt=0)
+    #: seconds an idle keep-alive connection is kept open
+    keep_alive_s: int = Field(5, ge=1)
+    #: open connections; past it the oldest idle one is closed, or the new one gets 503
+    max_connections: int = Field(512, ge=8)
+    #: JSON bodies: at most this many objects and values (counted on the raw bytes before
+    #: parsing, so that no parse can hold the process for long)
+    max_json_objects: int = Field(100_000, ge=100)
+    max_json_values: int = Field(2_000_000, ge=1000)
+
+    # --- planning ---------------------------------------------------------------------
     #: planning budget when a request gives no timeout_ms, and the largest it may ask for (ms)
     default_timeout_ms: float = Field(10_000, gt=0)
     max_timeout_ms: float = Field(60_000, gt=0)
-    #: planner threads (default: the machine's cores)
+    #: planner threads for single plans, and as many again for bulk work (batch queries,
+    #: cost-matrix rows); default: the machine's cores
     planner_concurrency: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
     #: requests allowed to wait for a planner thread before OVERLOADED (503)
     queue_limit: int = Field(32, ge=0)
-    #: largest number of queries in one batch request, sources x targets in one cost matrix
+    #: queries in one batch request
     max_batch_queries: int = Field(10_000, ge=1)
-    #: parsed maps kept in memory, in cells
-    map_cache_cells: int = Field(32 * 1024 * 1024, ge=0)
+    #: sources x targets in one cost matrix
+    max_cost_pairs: int = Field(250_000, ge=1)
+    #: path points (waypoints and cell paths, over all results) in one answer
+    max_answer_points: int = Field(1_000_000, ge=1000)
+
+    # --- memory and storage -----------------------------------------------------------
+    #: parsed maps kept in memory with their search arrays, in bytes
+    map_cache_bytes: int = Field(512 * MIB, ge=0)
+    #: images decoded at once (each needs a few bytes per pixel while it decodes)
+    max_concurrent_decodes: int = Field(2, ge=1)
+    #: stored maps: how many, and how many bytes on disk (past either: 507 QUOTA_EXCEEDED)
+    max_stored_maps: int = Field(1000, ge=1)
+    max_stored_bytes: int = Field(2048 * MIB, ge=1024)
+
     #: allowed CORS origins (JSON list); empty = CORS closed
     cors_origins: list[str] = []
     #: compile and warm the kernels at startup (readyz waits for it)
     warm_up: bool = True
+
+    @field_validator("api_key")
+    @classmethod
+    def _key_not_empty(cls, v: str | None) -> str | None:
+        if v is not None and not v.strip():
+            raise ValueError("PLANNER_API_KEY is set but empty: unset it to leave writes "
+                             "open, or give a key")
+        return v

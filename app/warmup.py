@@ -1,5 +1,7 @@
-"""Compile (or load from numba's cache) and run every kernel once, so the first real
-request does not pay for it; /readyz answers 200 only afterwards."""
+"""Compile (or load from numba's cache) and run every kernel a request can reach once —
+each algorithm under each movement model, with and without a cost layer, clearance, goal
+tolerance and smoothing, the cost matrix, the open lists' growth, rendering — so the first
+real request does not pay for it; /readyz answers 200 only afterwards."""
 from __future__ import annotations
 
 import logging
@@ -8,9 +10,11 @@ import time
 
 import numpy as np
 
-from planner_core import ALGORITHMS, Grid, PlanningError, plan
+from planner_core import ALGORITHMS, Grid, InvalidRequest, plan
 from planner_core.cost_matrix import cost_matrix
 from planner_core.render import render_overlay
+from planner_core.search.heap import grow, new_heap
+from planner_core.search.radix import grow_pool, new_pool
 
 log = logging.getLogger("planner")
 
@@ -33,12 +37,13 @@ def warm_up(ready: threading.Event | None = None) -> float:
                     try:
                         plan(g, (0, 0), (11, 11), algo, timeout_ms=60_000,
                              smoothing="redundant_point_deletion", **opts)
-                    except PlanningError as e:
-                        if e.code != "INVALID_REQUEST":   # a combination it refuses
-                            raise
+                    except InvalidRequest:      # a combination it refuses
+                        pass
         cost_matrix(grids[0], [(0, 0)], [(11, 11)], timeout_ms=60_000)
         render_overlay(grids[0], [plan(grids[0], (0, 0), (11, 11), "astar",
-                                       record_expanded=True)])
+                                       expanded_mask=True)])
+        grow(*new_heap(2))
+        grow_pool(*new_pool(2))
         log.info("kernels warm in %.1f s", time.perf_counter() - t0)
     except Exception:
         log.exception("kernel warm-up failed; serving anyway")

@@ -4,8 +4,14 @@
 >>> res = plan(Grid(blocked), start=(0, 0), goal=(9, 9), algorithm="astar")
 """
 from .algorithms import ALGORITHMS
-from .errors import PlanningError
+from .cost_matrix import CostMatrix, cost_matrix
+from .errors import (GoalOccupied, GoalOutsideMap, InvalidMap, InvalidPlanner, InvalidRequest,
+                     MapTooLarge, NoValidPath, PlanningError, StartOccupied, StartOutsideMap,
+                     Timeout)
 from .grid import Grid
 from .planning import PlanResult, plan
 
-__all__ = ["ALGORITHMS", "Grid", "PlanResult", "PlanningError", "plan"]
+__all__ = ["ALGORITHMS", "CostMatrix", "GoalOccupied", "GoalOutsideMap", "Grid", "InvalidMap",
+           "InvalidPlanner", "InvalidRequest", "MapTooLarge", "NoValidPath", "PlanResult",
+           "PlanningError", "StartOccupied", "StartOutsideMap", "Timeout", "cost_matrix",
+           "plan"]

@@ -7,50 +7,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any, Callable
+from typing import Any
 
-from .errors import PlanningError
+from .errors import InvalidRequest
 from .options import HEURISTICS, PlanOptions
-from .search.best_first import best_first
 from .search.bidirectional import bidirectional
-from .search.jps import jps
-from .search.theta_star import theta_star
+from .search.kernel import ANY_ANGLE, GRID, HEAP, JUMP, RADIX, KernelResult, search
 
 PAPER = ("Cao, Guo, Zhang, Lu, Jiang. An Adaptive A* Algorithm for Mobile Robots Global "
          "Path Planning. Electronics 2026, 15, 2807")
 
-
-def _run_best_first(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
-                    want_closed: bool):
-    # weight 1 with an admissible heuristic (all of ours are then consistent): keys never
-    # decrease, so the radix heap applies
-    monotone = not o.adaptive and o.weight == 1.0 and o.heuristic_ratio() <= 1.0
-    return best_first(sg, start, goal, n_dirs=o.connectivity,
-                      corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
-                      weight=1.0 if o.adaptive else float(o.weight), adaptive=o.adaptive,
-                      max_expansions=max_expansions, deadline=deadline, monotone=monotone,
-                      want_closed=want_closed)
-
-
-def _run_bidirectional(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
-                       want_closed: bool):
-    return bidirectional(sg, start, goal, n_dirs=o.connectivity,
-                         corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
-                         max_expansions=max_expansions, deadline=deadline,
-                         want_closed=want_closed)
-
-
-def _run_jps(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
-             want_closed: bool):
-    return jps(sg, start, goal, max_expansions=max_expansions, deadline=deadline,
-               want_closed=want_closed)
-
-
-def _run_theta(sg, start, goal, o: PlanOptions, max_expansions: int, deadline: float,
-               want_closed: bool):
-    return theta_star(sg, start, goal, n_dirs=o.connectivity, corner_cutting=o.corner_cutting,
-                      max_expansions=max_expansions, deadline=deadline,
-                      want_closed=want_closed)
+#: the successor generators of the kernels (``planner_core.search.kernel``), plus the
+#: two-sided search of ``planner_core.search.bidirectional``
+SUCCESSORS = {"grid": GRID, "jump": JUMP, "any_angle": ANY_ANGLE, "two_sided": None}
 
 
 @dataclass(frozen=True)
@@ -67,7 +36,8 @@ class Algorithm:
     name: str
     description: str
     reference: str
-    run: Callable[..., Any]
+    #: a key of :data:`SUCCESSORS`: how the kernel generates a node's successors
+    successors: str
     defaults: dict[str, Any] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
     needs_admissible: bool = False
@@ -77,6 +47,25 @@ class Algorithm:
     requires: dict[str, Any] = field(default_factory=dict)
     requires_why: str = ""
 
+    def run(self, sg, start: int, goal: int, o: PlanOptions, max_expansions: int,
+            deadline: float, expanded_mask: bool) -> KernelResult:
+        """Search ``sg`` between flat indices with options ``o``. The open list is the
+        radix heap wherever keys never decrease (JPS, and grid searches with weight 1
+        and a consistent heuristic), else the binary heap."""
+        if self.successors == "two_sided":
+            return bidirectional(sg, start, goal, connectivity=o.connectivity,
+                                 corner_cutting=o.corner_cutting,
+                                 hkind=HEURISTICS[o.heuristic_name],
+                                 max_expansions=max_expansions, deadline=deadline,
+                                 expanded_mask=expanded_mask)
+        succ = SUCCESSORS[self.successors]
+        queue = RADIX if succ == JUMP or (succ == GRID and o.monotone) else HEAP
+        return search(sg, start, goal, succ=succ, queue=queue, connectivity=o.connectivity,
+                      corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
+                      weight=1.0 if o.adaptive else float(o.weight), adaptive=o.adaptive,
+                      max_expansions=max_expansions, deadline=deadline,
+                      expanded_mask=expanded_mask)
+
     def check(self, o: PlanOptions, uniform_cost: bool) -> None:
         """Raise INVALID_REQUEST when the options or the map are a combination this
         algorithm cannot honour."""
@@ -85,8 +74,7 @@ class Algorithm:
         for name, value in self.requires.items():
             if have[name] != value:
                 shown = "a cost layer" if name == "uniform_cost" else f"{name}={have[name]!r}"
-                raise PlanningError(
-                    "INVALID_REQUEST", f"{self.id} cannot plan with {shown}: "
+                raise InvalidRequest(f"{self.id} cannot plan with {shown}: "
                     f"{self.requires_why}", {"algorithm": self.id, "option": name,
                                              "value": have[name], "required": value})
 
@@ -131,7 +119,7 @@ _ENTRIES = [
         "The paper's algorithm: f = g + ω(n)·h with ω(n) = ln(1 + e^(d/D)), h = mean of the "
         "Euclidean and Manhattan distances, then redundant point deletion. Fast, not optimal: "
         "the weight exceeds 1 far from the goal and the heuristic overestimates diagonals.",
-        PAPER, _run_best_first,
+        PAPER, "grid",
         defaults={"heuristic": "mean_euclid_manhattan", "weight": "adaptive",
                   "smoothing": "redundant_point_deletion"}),
     Algorithm(
@@ -140,33 +128,33 @@ _ENTRIES = [
         "4-connected by default), weight and smoothing; optimal with an admissible "
         "heuristic and weight 1. Every ablation of the paper is this entry with options.",
         "Hart, Nilsson, Raphael. A Formal Basis for the Heuristic Determination of Minimum "
-        "Cost Paths. IEEE Trans. SSC 4(2), 1968", _run_best_first),
+        "Cost Paths. IEEE Trans. SSC 4(2), 1968", "grid"),
     Algorithm(
         "dijkstra", "Dijkstra",
         "Uniform-cost search (A* with a zero heuristic): optimal, expands every node "
         "closer than the goal.",
         "Dijkstra. A note on two problems in connexion with graphs. Numer. Math. 1, 1959",
-        _run_best_first, fixed={"heuristic": "zero", "weight": 1.0}),
+        "grid", fixed={"heuristic": "zero", "weight": 1.0}),
     Algorithm(
         "bidirectional_astar", "Bidirectional A*",
         "A* from both ends with the symmetric stopping rule (stop when a side's smallest key "
         "reaches the best meeting cost), so the path is optimal, unlike stopping at the "
         "first meeting.",
         "Goldberg, Harrelson. Computing the Shortest Path: A* Search Meets Graph Theory. "
-        "SODA 2005", _run_bidirectional, fixed={"weight": 1.0}, needs_admissible=True),
+        "SODA 2005", "two_sided", fixed={"weight": 1.0}, needs_admissible=True),
     Algorithm(
         "weighted_astar", "Weighted A*",
         "A* with f = g + w·h (default w = 1.5): fewer expansions, path at most w times the "
         "optimal length with an admissible heuristic.",
         "Pohl. Heuristic search viewed as path finding in a graph. Artif. Intell. 1, 1970",
-        _run_best_first, defaults={"weight": 1.5}),
+        "grid", defaults={"weight": 1.5}),
     Algorithm(
         "jps", "Jump Point Search",
         "Optimal like A*, much faster on uniform-cost 8-connected grids: it jumps along "
         "straight and diagonal lines and expands only jump points (the expanded-node count "
         "counts those). Rules for the no-corner-cutting model; no cost layers.",
         "Harabor, Grastien. Online Graph Pruning for Pathfinding on Grid Maps. AAAI 2011",
-        _run_jps, fixed={"heuristic": "octile", "weight": 1.0},
+        "jump", fixed={"heuristic": "octile", "weight": 1.0},
         requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
         requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
                      "cutting; use astar"),
@@ -176,7 +164,7 @@ _ENTRIES = [
         "line of sight (as strict as smoothing, with robot clearance). Never longer than the "
         "grid-optimal path; waypoints are the segment ends. No cost layers.",
         "Nash, Daniel, Koenig, Felner. Theta*: Any-Angle Path Planning on Grids. AAAI 2007",
-        _run_theta, fixed={"heuristic": "euclidean", "weight": 1.0}, any_angle=True,
+        "any_angle", fixed={"heuristic": "euclidean", "weight": 1.0}, any_angle=True,
         requires={"uniform_cost": True},
         requires_why="it measures segments by length only; use astar"),
 ]

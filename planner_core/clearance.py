@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .search.moves import now
+
 
 #: largest robot clearance accepted, in cells (inflation costs O(cells x radius))
 MAX_RADIUS = 64.0
@@ -34,14 +36,17 @@ def half_widths(radius: float) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _inflate(blocked, widths):
+def _inflate(blocked, widths, deadline):
     """Dilate by the disk, as the union over row offsets of row dilations by a segment;
-    each row dilation is a sliding-window count over a prefix sum."""
+    each row dilation is a sliding-window count over a prefix sum. Returns the mask and
+    False when the deadline (a perf_counter value, 0 = none) passed first."""
     h, w = blocked.shape
     k = (widths.shape[0] - 1) // 2
     out = blocked.copy()
     prefix = np.zeros(w + 1, np.int64)
     for sy in range(h):                      # source row
+        if deadline > 0.0 and (sy & 15) == 0 and now() > deadline:
+            return out, False
         for x in range(w):
             prefix[x + 1] = prefix[x] + blocked[sy, x]
         if prefix[w] == 0:
@@ -57,15 +62,17 @@ def _inflate(blocked, widths):
                     hi = min(w, x + half + 1)
                     if prefix[hi] - prefix[lo] > 0:
                         out[ty, x] = True
-    return out
+    return out, True
 
 
-def inflate(blocked: np.ndarray, radius: float) -> np.ndarray:
+def inflate(blocked: np.ndarray, radius: float, deadline: float = 0.0) -> np.ndarray | None:
     """Bool ``[row, col]``: ``blocked`` plus every cell whose centre is closer than
-    ``radius`` (cells) to a blocked cell."""
+    ``radius`` (cells) to a blocked cell; None when ``deadline`` (a perf_counter value,
+    0 = none) passed first."""
     if radius <= 0:
         return blocked
-    return _inflate(np.ascontiguousarray(blocked), half_widths(radius))
+    out, done = _inflate(np.ascontiguousarray(blocked), half_widths(radius), deadline)
+    return out if done else None
 
 
 def clearance(blocked: np.ndarray, x: int, y: int, limit: float) -> float:

@@ -1,36 +1,72 @@
-"""The one exception of the library, with Nav2-style error codes."""
+"""The library's exceptions: one class per error code, Nav2-style (the code is a class
+attribute, so a search for ``GOAL_OCCUPIED`` finds where it is raised).
+
+Every class derives from :class:`PlanningError`, which carries ``code``, ``message`` and
+``details`` (a JSON-serialisable dict). The service maps codes to HTTP statuses; the library
+knows nothing of HTTP.
+"""
 from __future__ import annotations
 
-from typing import Any
-
-#: every code a planning call can raise, with the HTTP status the service maps it to
-ERROR_STATUS: dict[str, int] = {
-    "START_OUTSIDE_MAP": 422,
-    "GOAL_OUTSIDE_MAP": 422,
-    "START_OCCUPIED": 422,
-    "GOAL_OCCUPIED": 422,
-    "NO_VALID_PATH": 422,
-    "TIMEOUT": 422,
-    "INVALID_PLANNER": 422,
-    "INVALID_MAP": 422,
-    "INVALID_REQUEST": 422,
-    "MAP_TOO_LARGE": 413,
-}
+from typing import Any, ClassVar
 
 
 class PlanningError(Exception):
-    """A request the planner cannot answer with a path.
+    """A request the planner cannot answer with a path."""
 
-    ``code`` is one of :data:`ERROR_STATUS`; ``details`` is a JSON-serialisable dict.
-    """
+    code: ClassVar[str] = "PLANNING_ERROR"
 
-    def __init__(self, code: str, message: str, details: dict[str, Any] | None = None):
-        if code not in ERROR_STATUS:
-            raise ValueError(f"unknown error code {code!r}")
+    def __init__(self, message: str, details: dict[str, Any] | None = None):
         super().__init__(message)
-        self.code = code
         self.message = message
         self.details = details or {}
 
     def __repr__(self) -> str:
-        return f"PlanningError({self.code!r}, {self.message!r}, {self.details!r})"
+        return f"{type(self).__name__}({self.message!r}, {self.details!r})"
+
+
+class StartOutsideMap(PlanningError):
+    code = "START_OUTSIDE_MAP"
+
+
+class GoalOutsideMap(PlanningError):
+    code = "GOAL_OUTSIDE_MAP"
+
+
+class StartOccupied(PlanningError):
+    code = "START_OCCUPIED"
+
+
+class GoalOccupied(PlanningError):
+    code = "GOAL_OCCUPIED"
+
+
+class NoValidPath(PlanningError):
+    code = "NO_VALID_PATH"
+
+
+class Timeout(PlanningError):
+    """The planning budget (``timeout_ms`` or ``max_expansions``) was spent."""
+    code = "TIMEOUT"
+
+
+class InvalidPlanner(PlanningError):
+    code = "INVALID_PLANNER"
+
+
+class InvalidMap(PlanningError):
+    code = "INVALID_MAP"
+
+
+class InvalidRequest(PlanningError):
+    code = "INVALID_REQUEST"
+
+
+class MapTooLarge(PlanningError):
+    code = "MAP_TOO_LARGE"
+
+
+#: every code the library raises, with its class
+ERRORS: dict[str, type[PlanningError]] = {
+    cls.code: cls for cls in (StartOutsideMap, GoalOutsideMap, StartOccupied, GoalOccupied,
+                              NoValidPath, Timeout, InvalidPlanner, InvalidMap,
+                              InvalidRequest, MapTooLarge)}

@@ -5,6 +5,7 @@ both 0-based. Arrays are indexed ``[row, col]`` = ``[y, x]``.
 """
 from __future__ import annotations
 
+import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -12,19 +13,29 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from . import budget
 from .clearance import inflate
-from .errors import PlanningError
+from .errors import InvalidMap
+from .search.moves import DX, DY, TIMED_OUT, now
+
+#: the accepted map frame: metres per cell, and the largest |origin| coordinate (m); with
+#: at most 2^31 cells a side, every world coordinate a map yields stays finite
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-6, 1e4
+MAX_ORIGIN = 1e9
 
 
 @njit(cache=True, nogil=True)
-def _label(moves, stride):
+def _label(moves, stride, deadline):
+    """Connected regions of a move mask (0 = blocked), by breadth-first search; False
+    as the second value when the deadline (perf_counter, 0 = none) passed first."""
     n = moves.shape[0]
-    label = np.zeros(n, np.int64)
-    queue = np.empty(n, np.int64)
+    label = np.zeros(n, np.int32)
+    queue = np.empty(n, np.int32)
     off = np.empty(8, np.int64)
     for d in range(8):
-        off[d] = DIRECTIONS_NB[d, 0] + DIRECTIONS_NB[d, 1] * stride
+        off[d] = DX[d] + DY[d] * stride
     current = 0
+    popped = 0
     for s in range(n):
         if label[s] or moves[s] == 0:
             continue
@@ -35,6 +46,9 @@ def _label(moves, stride):
         while head < tail:
             u = queue[head]
             head += 1
+            popped += 1
+            if deadline > 0.0 and (popped & 16383) == 0 and now() > deadline:
+                return label, False
             m = moves[u]
             for d in range(8):
                 if (m >> d) & 1:
@@ -43,7 +57,7 @@ def _label(moves, stride):
                         label[v] = current
                         queue[tail] = v
                         tail += 1
-    return label
+    return label, True
 
 
 def _pack_bits(lines: np.ndarray) -> np.ndarray:
@@ -54,9 +68,8 @@ def _pack_bits(lines: np.ndarray) -> np.ndarray:
     return np.packbits(full, axis=1, bitorder="little").view("<u8").copy()
 
 
-#: (dx, dy) of move directions 0-7, as in planner_core.search.moves
-DIRECTIONS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1))
-DIRECTIONS_NB = np.array(DIRECTIONS, np.int64)
+def _spent(stage: str) -> Exception:
+    return budget.spent(TIMED_OUT, {"stage": stage})
 
 
 @dataclass(frozen=True)
@@ -66,6 +79,8 @@ class SearchGrid:
     ``blocked`` is flat ``uint8`` of ``(height + 2) * (width + 2)``; ``cost`` is the flat
     ``float64`` per-cell step multiplier (≥ 1) of the same size, or an empty array when
     every step costs its length. Cell ``(x, y)`` is at index ``(y + 1) * stride + x + 1``.
+    Derived arrays (move masks, connected regions, bitsets) are built on first use and
+    kept; :attr:`nbytes` counts them.
     """
 
     blocked: np.ndarray
@@ -76,36 +91,40 @@ class SearchGrid:
     #: before inflation (exact segment clearance is checked against these)
     radius: float = 0.0
     obstacles: np.ndarray | None = None
-    _moves: dict = field(default_factory=dict, repr=False, compare=False)
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)
 
     def moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
         """Flat ``uint8`` legal-move mask: bit ``d`` of cell ``i`` is set when the step from
         ``i`` in direction ``d`` is legal (target free; for a diagonal without corner
         cutting, both orthogonal neighbours free too). Built once per movement model."""
         key = (connectivity, bool(corner_cutting))
-        m = self._moves.get(key)
+        m = self._derived.get(key)
         if m is None:
-            m = self._moves[key] = self._build_moves(*key)
+            m = self._derived[key] = self._build_moves(*key)
         return m
 
-    def components(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
-        """Flat ``int64`` labels of the connected free regions under a movement model
-        (0 = blocked): two cells have the same label exactly when a path joins them."""
+    def components(self, connectivity: int, corner_cutting: bool,
+                   deadline: float = 0.0) -> np.ndarray:
+        """Flat ``int32`` labels of the connected free regions under a movement model
+        (0 = blocked): two cells have the same label exactly when a path joins them.
+        Raises TIMEOUT when ``deadline`` passes before they are built."""
         key = ("components", connectivity, bool(corner_cutting))
-        c = self._moves.get(key)
+        c = self._derived.get(key)
         if c is None:
-            c = self._moves[key] = _label(self.moves(connectivity, corner_cutting),
-                                          self.stride)
+            c, done = _label(self.moves(connectivity, corner_cutting), self.stride, deadline)
+            if not done:
+                raise _spent("connected regions for goal_tolerance")
+            self._derived[key] = c
         return c
 
     def bitsets(self) -> tuple[np.ndarray, np.ndarray]:
         """The blocked cells as bits, ``uint64 [line, word]``: rows (bit x of row y) and
         columns (bit y of column x), padded with blocked bits to whole words; for
         block-based jump scans."""
-        b = self._moves.get("bitsets")
+        b = self._derived.get("bitsets")
         if b is None:
             grid = self.blocked.reshape(self.height + 2, self.width + 2).astype(bool)
-            b = self._moves["bitsets"] = (_pack_bits(grid), _pack_bits(grid.T))
+            b = self._derived["bitsets"] = (_pack_bits(grid), _pack_bits(grid.T))
         return b
 
     def _build_moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
@@ -113,7 +132,8 @@ class SearchGrid:
         free = self.blocked.reshape(h, w) == 0
         mask = np.zeros((h, w), np.uint8)
         inner = (slice(1, -1), slice(1, -1))
-        for d, (dx, dy) in enumerate(DIRECTIONS[:connectivity]):
+        for d in range(connectivity):
+            dx, dy = int(DX[d]), int(DY[d])
             ok = free[1 + dy:h - 1 + dy, 1 + dx:w - 1 + dx].copy()
             if dx and dy and not corner_cutting:
                 ok &= free[1:-1, 1 + dx:w - 1 + dx] & free[1 + dy:h - 1 + dy, 1:-1]
@@ -132,6 +152,16 @@ class SearchGrid:
         """The smallest step multiplier, which keeps scaled heuristics admissible."""
         return float(self.cost.min()) if self.cost.size else 1.0
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by these arrays and everything derived from them so far."""
+        arrays = [self.blocked, self.cost]
+        if self.obstacles is not None and self.obstacles is not self.blocked:
+            arrays.append(self.obstacles)
+        for v in list(self._derived.values()):
+            arrays.extend(v if isinstance(v, tuple) else (v,))
+        return sum(a.nbytes for a in arrays)
+
 
 #: option sets (unknown space, clearance) whose search arrays a Grid keeps, newest first
 SEARCH_GRIDS_PER_MAP = 4
@@ -147,38 +177,36 @@ class Grid:
         unless a request says ``allow_unknown``.
     cost : optional 2-D float array of step-cost multipliers ≥ 1 (1 = free space). A step
         between two cells costs its length times the mean of their multipliers.
-    resolution : metres per cell, or None when the map has no scale.
-    origin : world pose ``(x, y)`` in metres of the lower-left corner of the map (ROS).
+    resolution : metres per cell (1e-6 to 1e4), or None when the map has no scale.
+    origin : world pose ``(x, y)`` in metres of the lower-left corner of the map (ROS);
+        each coordinate within ±1e9.
     """
 
     def __init__(self, blocked, *, unknown=None, cost=None, resolution: float | None = None,
                  origin: tuple[float, float] = (0.0, 0.0)):
         blocked = np.asarray(blocked)
         if blocked.ndim != 2 or blocked.shape[0] == 0 or blocked.shape[1] == 0:
-            raise PlanningError("INVALID_MAP", "a map must be a non-empty 2-D array",
-                                {"shape": list(blocked.shape)})
+            raise InvalidMap("a map must be a non-empty 2-D array",
+                             {"shape": list(blocked.shape)})
         self.blocked = np.ascontiguousarray(blocked, dtype=bool)
         self.unknown = None if unknown is None else self._layer(unknown, bool, "unknown")
         self.cost = None
         if cost is not None:
             c = self._layer(cost, np.float64, "cost")
             if not np.all(np.isfinite(c)) or c.min() < 1.0:
-                raise PlanningError("INVALID_MAP", "cost multipliers must be finite and >= 1",
-                                    {"min": float(np.nanmin(c))})
+                raise InvalidMap("cost multipliers must be finite and >= 1",
+                                 {"min": float(np.nanmin(c))})
             self.cost = c
-        if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
-            raise PlanningError("INVALID_MAP", "resolution must be a positive number of m/cell",
-                                {"resolution": resolution})
-        self.resolution = None if resolution is None else float(resolution)
-        self.origin = (float(origin[0]), float(origin[1]))
+        self.resolution = None if resolution is None else _resolution(resolution)
+        self.origin = _origin(origin)
         self._cache: OrderedDict[tuple, SearchGrid] = OrderedDict()
         self._lock = threading.Lock()
 
     def _layer(self, a, dtype, name: str) -> np.ndarray:
         a = np.asarray(a, dtype=dtype)
         if a.shape != self.blocked.shape:
-            raise PlanningError("INVALID_MAP", f"{name} layer shape differs from the map",
-                                {"map": list(self.blocked.shape), name: list(a.shape)})
+            raise InvalidMap(f"{name} layer shape differs from the map",
+                             {"map": list(self.blocked.shape), name: list(a.shape)})
         return np.ascontiguousarray(a)
 
     @property
@@ -203,9 +231,10 @@ class Grid:
         return self.blocked | self.unknown
 
     def search_grid(self, allow_unknown: bool = False, unknown_cost: float = 1.0,
-                    inflation_radius: float = 0.0) -> SearchGrid:
+                    inflation_radius: float = 0.0, deadline: float = 0.0) -> SearchGrid:
         """The padded kernel arrays for these options (unknown space, robot clearance in
-        cells), built once per grid and option set."""
+        cells), built once per grid and option set; TIMEOUT when building them would run
+        past ``deadline`` (a perf_counter value, 0 = none)."""
         key = (bool(allow_unknown), float(unknown_cost) if allow_unknown else 1.0,
                float(inflation_radius))
         with self._lock:
@@ -213,19 +242,22 @@ class Grid:
             if sg is not None:
                 self._cache.move_to_end(key)
                 return sg
-        sg = self._build_search_grid(*key)      # outside the lock: may take a while
+        sg = self._build_search_grid(*key, deadline)   # outside the lock: may take a while
         with self._lock:
             sg = self._cache.setdefault(key, sg)
             while len(self._cache) > SEARCH_GRIDS_PER_MAP:
                 self._cache.popitem(last=False)
         return sg
 
-    def _build_search_grid(self, allow_unknown: bool, unknown_cost: float,
-                           radius: float) -> SearchGrid:
+    def _build_search_grid(self, allow_unknown: bool, unknown_cost: float, radius: float,
+                           deadline: float) -> SearchGrid:
         h, w = self.shape
         padded = np.ones((h + 2, w + 2), dtype=np.uint8)
         obstacles = self.impassable(allow_unknown)
-        padded[1:-1, 1:-1] = inflate(obstacles, radius)
+        inflated = inflate(obstacles, radius, deadline)
+        if inflated is None:
+            raise _spent("robot clearance (inflation)")
+        padded[1:-1, 1:-1] = inflated
         raw = None
         if radius > 0:
             raw = np.zeros((h + 2, w + 2), dtype=np.uint8)
@@ -245,6 +277,20 @@ class Grid:
         return SearchGrid(blocked, flat_cost, w, h, float(radius),
                           blocked if raw is None else raw)
 
+    def trim_search_grids(self, keep: int) -> None:
+        """Drop all but the ``keep`` most recently used sets of search arrays."""
+        with self._lock:
+            while len(self._cache) > keep:
+                self._cache.popitem(last=False)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the map's layers and its cached search arrays."""
+        layers = [self.blocked, self.unknown, self.cost]
+        with self._lock:
+            grids = list(self._cache.values())
+        return sum(a.nbytes for a in layers if a is not None) + sum(g.nbytes for g in grids)
+
     def cell_to_world(self, x: float, y: float) -> tuple[float, float]:
         """World coordinates (m) of a cell centre, ROS map_server convention (y up)."""
         if self.resolution is None:
@@ -254,3 +300,22 @@ class Grid:
 
     def __repr__(self) -> str:
         return f"Grid({self.width}x{self.height}, blocked={int(self.blocked.sum())})"
+
+
+def _resolution(v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or \
+            not (MIN_RESOLUTION <= float(v) <= MAX_RESOLUTION):
+        raise InvalidMap(f"resolution must be a number of m/cell in [{MIN_RESOLUTION:g}, "
+                         f"{MAX_RESOLUTION:g}]", {"resolution": repr(v)[:40]})
+    return float(v)
+
+
+def _origin(o) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in o)
+    except (TypeError, ValueError):
+        raise InvalidMap("origin must be (x, y) in metres", {"origin": repr(o)[:80]}) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_ORIGIN for v in (x, y)):
+        raise InvalidMap(f"origin coordinates must be finite and within ±{MAX_ORIGIN:g} m",
+                         {"origin": [repr(x)[:40], repr(y)[:40]]})
+    return x, y

@@ -62,3 +62,17 @@ def path_stats(points, degrees: float = 45.0) -> tuple[float, int]:
 def path_length(points) -> float:
     """Sum of the Euclidean lengths (cells) of the segments of ``points`` [(x, y), ...]."""
     return path_stats(points)[0]
+
+
+def turning_points(xy: np.ndarray) -> np.ndarray:
+    """The points of a polyline ``(n, 2)`` where its direction changes, with both ends:
+    the same polyline with each run of points on one straight line, in one direction,
+    reduced to its ends (lossless: for a cell path, the cells in between are the run's)."""
+    xy = np.asarray(xy)
+    if len(xy) <= 2:
+        return xy
+    a, b = np.diff(xy[:-1], axis=0), np.diff(xy[1:], axis=0)
+    straight = (a[:, 0] * b[:, 1] == a[:, 1] * b[:, 0]) & ((a * b).sum(axis=1) > 0)
+    keep = np.ones(len(xy), bool)
+    keep[1:-1] = ~straight
+    return xy[keep]

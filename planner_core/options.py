@@ -11,7 +11,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from .clearance import MAX_RADIUS
-from .errors import PlanningError
+from .errors import InvalidRequest
 from .search import moves
 from .smoothing import SMOOTHING
 
@@ -70,6 +70,12 @@ class PlanOptions:
     def adaptive(self) -> bool:
         return self.weight == "adaptive"
 
+    @property
+    def monotone(self) -> bool:
+        """Keys never decrease along a search (weight 1 and a consistent heuristic): the
+        radix heap applies."""
+        return not self.adaptive and self.weight == 1.0 and self.heuristic_ratio() <= 1.0
+
     def heuristic_ratio(self) -> float:
         """Largest ratio of the heuristic to the true distance on an empty grid.
 
@@ -91,23 +97,25 @@ class PlanOptions:
 OPTION_NAMES = tuple(f.name for f in fields(PlanOptions))
 #: largest max_expansions accepted (more than any grid has cells)
 MAX_EXPANSIONS = 10 ** 12
+#: largest goal tolerance, cells
+MAX_GOAL_TOLERANCE = 1024.0
 
 
-def _bad(option: str, value: Any, reason: str) -> PlanningError:
-    return PlanningError("INVALID_REQUEST", f"option {option!r}: {reason}",
-                         {"option": option, "value": _jsonable(value), "reason": reason})
+def _bad(option: str, value: Any, reason: str) -> InvalidRequest:
+    return InvalidRequest(f"option {option!r}: {reason}",
+                          {"option": option, "value": _jsonable(value), "reason": reason})
 
 
 def _jsonable(v: Any) -> Any:
     if isinstance(v, (str, int, bool)) or v is None:
-        return v
+        return v if not isinstance(v, str) else v[:200]
     if isinstance(v, float):
         return v if math.isfinite(v) else str(v)
     return repr(v)[:200]
 
 
-def _number(name: str, v: Any, *, minimum: float, integer: bool = False,
-            strict: bool = False) -> float | int:
+def _number(name: str, v: Any, *, minimum: float, maximum: float = math.inf,
+            integer: bool = False, strict: bool = False) -> float | int:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise _bad(name, v, "must be a number")
     if not math.isfinite(v):
@@ -116,6 +124,8 @@ def _number(name: str, v: Any, *, minimum: float, integer: bool = False,
         raise _bad(name, v, "must be a whole number")
     if v < minimum or (strict and v == minimum):
         raise _bad(name, v, f"must be {'>' if strict else '>='} {minimum:g}")
+    if v > maximum:
+        raise _bad(name, v, f"must be at most {maximum:g}")
     return int(v) if integer else float(v)
 
 
@@ -125,56 +135,104 @@ def _boolean(name: str, v: Any) -> bool:
     return v
 
 
+def _choice(name: str, v: Any, allowed, nullable: bool = False):
+    if v is None and nullable:
+        return None
+    if not isinstance(v, str) or v not in allowed:
+        raise _bad(name, v, f"must be one of {', '.join(allowed)}"
+                            + (" (or null)" if nullable else ""))
+    return v
+
+
+def _optional(parse):
+    return lambda name, v: None if v is None else parse(name, v)
+
+
+def _connectivity(name: str, v: Any) -> int:
+    if type(v) is not int or v not in (4, 8):
+        raise _bad(name, v, "must be 4 or 8")
+    return v
+
+
+def _weight(name: str, v: Any) -> float | str:
+    if isinstance(v, str):
+        if v == "adaptive":
+            return v
+        raise _bad(name, v, 'must be a number >= 1 or "adaptive"')
+    return _number(name, v, minimum=1.0)
+
+
+#: option name -> parser(name, raw JSON value) -> value; each checks the JSON type first
+_PARSERS = {
+    "connectivity": _connectivity,
+    "corner_cutting": _boolean,
+    "allow_unknown": _boolean,
+    "heuristic": lambda n, v: _choice(n, v, tuple(HEURISTICS), nullable=True),
+    "weight": _weight,
+    "smoothing": lambda n, v: _choice(n, v, SMOOTHING),
+    "unknown_cost": lambda n, v: _number(n, v, minimum=1.0),
+    "inflation_radius": lambda n, v: _number(n, v, minimum=0.0, maximum=MAX_RADIUS),
+    "goal_tolerance": lambda n, v: _number(n, v, minimum=0.0, maximum=MAX_GOAL_TOLERANCE),
+    "robot_radius_m": _optional(lambda n, v: _number(n, v, minimum=0.0)),
+    "max_expansions": _optional(lambda n, v: _number(n, v, minimum=1, maximum=MAX_EXPANSIONS,
+                                                     integer=True)),
+    "timeout_ms": _optional(lambda n, v: _number(n, v, minimum=0, strict=True)),
+}
+
+
+def _nullable(schema: dict) -> dict:
+    return {"anyOf": [schema, {"type": "null"}]}
+
+
+#: the JSON schema of an options object (the service's OpenAPI document shows it), one
+#: entry per parser above; units in the descriptions
+OPTIONS_SCHEMA: dict[str, Any] = {
+    "type": "object", "additionalProperties": False,
+    "description": "planning options; an algorithm's preset sets the defaults it needs "
+                   "(GET /v1/algorithms), explicit options override it",
+    "properties": {
+        "connectivity": {"enum": [4, 8], "description": "neighbours (default 8)"},
+        "corner_cutting": {"type": "boolean", "description": "allow a diagonal step past "
+                           "blocked orthogonal neighbours (8 only; default false)"},
+        "heuristic": _nullable({"enum": list(HEURISTICS), "description": "default: octile "
+                                "for 8-connected, manhattan for 4-connected grids"}),
+        "weight": {"anyOf": [{"type": "number", "minimum": 1}, {"const": "adaptive"}],
+                   "description": "f = g + weight·h; adaptive: ω(n) = ln(1 + e^(d/D))"},
+        "smoothing": {"enum": list(SMOOTHING)},
+        "allow_unknown": {"type": "boolean", "description": "plan through unknown cells"},
+        "unknown_cost": {"type": "number", "minimum": 1,
+                         "description": "step multiplier in unknown cells when allowed"},
+        "inflation_radius": {"type": "number", "minimum": 0, "maximum": MAX_RADIUS,
+                             "description": "robot clearance, cells"},
+        "robot_radius_m": _nullable({"type": "number", "minimum": 0,
+                                     "description": "robot clearance, metres"}),
+        "goal_tolerance": {"type": "number", "minimum": 0, "maximum": MAX_GOAL_TOLERANCE,
+                           "description": "cells: plan to the nearest reachable free cell "
+                                          "this close to a blocked or unreachable goal"},
+        "max_expansions": _nullable({"type": "integer", "minimum": 1,
+                                     "maximum": MAX_EXPANSIONS}),
+        "timeout_ms": _nullable({"type": "number", "exclusiveMinimum": 0,
+                                 "description": "planning budget, ms"}),
+    },
+}
+assert set(OPTIONS_SCHEMA["properties"]) == set(_PARSERS) == set(OPTION_NAMES)
+
+
 def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
-    """Apply the explicit options ``raw`` on top of ``base``, checking each value."""
+    """Apply the explicit options ``raw`` on top of ``base``, checking each value's JSON
+    type and range (INVALID_REQUEST naming the option otherwise)."""
     if not isinstance(raw, dict):
-        raise PlanningError("INVALID_REQUEST", "options must be an object",
-                            {"value": _jsonable(raw)})
+        raise InvalidRequest("options must be an object", {"value": _jsonable(raw)})
     if not raw:
         return base
-    unknown = sorted(set(raw) - set(OPTION_NAMES))
+    unknown = sorted(str(k)[:100] for k in set(raw) - set(OPTION_NAMES))
     if unknown:
-        raise PlanningError("INVALID_REQUEST", f"unknown option(s): {', '.join(unknown)}",
-                            {"unknown": unknown, "known": list(OPTION_NAMES)})
-    out: dict[str, Any] = {}
-    for name, v in raw.items():
-        if name == "connectivity":
-            if isinstance(v, bool) or v not in (4, 8):
-                raise _bad(name, v, "must be 4 or 8")
-            out[name] = int(v)
-        elif name in ("corner_cutting", "allow_unknown"):
-            out[name] = _boolean(name, v)
-        elif name == "heuristic":
-            if v is not None and v not in HEURISTICS:
-                raise _bad(name, v, f"must be one of {', '.join(HEURISTICS)}")
-            out[name] = v
-        elif name == "weight":
-            out[name] = v if v == "adaptive" else _number(name, v, minimum=1.0)
-        elif name == "smoothing":
-            if v not in SMOOTHING:
-                raise _bad(name, v, f"must be one of {', '.join(SMOOTHING)}")
-            out[name] = v
-        elif name == "unknown_cost":
-            out[name] = _number(name, v, minimum=1.0)
-        elif name in ("inflation_radius", "goal_tolerance"):
-            out[name] = _number(name, v, minimum=0.0)
-        elif name == "robot_radius_m":
-            out[name] = None if v is None else _number(name, v, minimum=0.0)
-        elif name == "max_expansions":
-            out[name] = None if v is None else _number(name, v, minimum=1, integer=True)
-            if out[name] is not None and out[name] > MAX_EXPANSIONS:
-                raise _bad(name, v, f"must be at most {MAX_EXPANSIONS:g}")
-        elif name == "timeout_ms":
-            out[name] = None if v is None else _number(name, v, minimum=0, strict=True)
-    opts = replace(base, **out)
+        raise InvalidRequest(f"unknown option(s): {', '.join(unknown)}",
+                             {"unknown": unknown, "known": list(OPTION_NAMES)})
+    opts = replace(base, **{name: _PARSERS[name](name, v) for name, v in raw.items()})
     if opts.connectivity == 4 and opts.corner_cutting:
         raise _bad("corner_cutting", True, "needs connectivity 8")
     if opts.robot_radius_m is not None and opts.inflation_radius:
         raise _bad("robot_radius_m", opts.robot_radius_m,
                    "give either robot_radius_m or inflation_radius, not both")
-    if opts.inflation_radius > MAX_RADIUS:
-        raise _bad("inflation_radius", opts.inflation_radius,
-                   f"must be at most {MAX_RADIUS:g} cells")
-    if opts.goal_tolerance > 1024:
-        raise _bad("goal_tolerance", opts.goal_tolerance, "must be at most 1024 cells")
     return opts

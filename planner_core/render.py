@@ -1,8 +1,16 @@
 """Overlay pictures (PNG, Pillow): the map, the expanded cells, the grid path, the final path,
-start and goal, a title and a legend; several results side by side for comparisons."""
+start and goal, a title and a legend; several results in a grid of panels (at most
+:data:`COLUMNS` a row) for comparisons.
+
+A map larger than a panel is pooled to the panel's size before it is coloured (a pixel is an
+obstacle, unknown or expanded when any cell under it is), so a picture of a 4096² map costs
+about what one of 800² does. Panels are drawn while a deadline allows; the rest say so.
+"""
 from __future__ import annotations
 
 import io
+import math
+import time
 from typing import Sequence
 
 import numpy as np
@@ -20,6 +28,7 @@ PALETTE = [(20, 90, 200), (200, 60, 150), (0, 150, 140), (150, 90, 20), (110, 60
            (190, 120, 0), (60, 120, 60), (120, 120, 120)]
 MAX_SIDE_PX = 800    # a panel's longer side is scaled towards this many pixels
 MAX_CELL_PX = 24
+COLUMNS = 4
 
 
 def _font(size: int):
@@ -38,22 +47,50 @@ def cell_px(width: int, height: int) -> float:
     return int(max(1, min(MAX_CELL_PX, MAX_SIDE_PX // side)))
 
 
-def _map_image(grid, expanded: np.ndarray | None) -> np.ndarray:
-    img = np.empty(grid.shape + (3,), np.uint8)
+def _pool(mask: np.ndarray, k: int) -> np.ndarray:
+    """``mask`` reduced by ``k`` in each direction: a pixel is set when any cell under it
+    is."""
+    h, w = mask.shape
+    hp, wp = -(-h // k) * k, -(-w // k) * k
+    padded = np.zeros((hp, wp), bool)
+    padded[:h, :w] = mask
+    return padded.reshape(hp // k, k, wp // k, k).any(axis=(1, 3))
+
+
+def _map_image(grid, expanded: np.ndarray | None, k: int) -> np.ndarray:
+    """RGB pixels of the map (pooled by ``k``)."""
+    layers = [expanded, grid.unknown, grid.blocked]
+    if k > 1:
+        layers = [None if m is None else _pool(m, k) for m in layers]
+    expanded, unknown, blocked = layers
+    img = np.empty(blocked.shape + (3,), np.uint8)
     img[:] = FREE
     if expanded is not None:
-        img[expanded & ~grid.blocked] = EXPANDED
-    if grid.unknown is not None:
-        img[grid.unknown] = UNKNOWN
-    img[grid.blocked] = BLOCKED
+        img[expanded & ~blocked] = EXPANDED
+    if unknown is not None:
+        img[unknown] = UNKNOWN
+    img[blocked] = BLOCKED
     return img
+
+
+def _pixels(xy: np.ndarray, s: float) -> list[tuple[float, float]]:
+    """Pixel centres of path points at ``s`` pixels per cell, without repeats of one
+    pixel (a long path on a scaled-down map)."""
+    px = xy * s + s / 2
+    if s < 1 and len(px) > 2:
+        cell = np.floor(px).astype(np.int64)
+        keep = np.ones(len(px), bool)
+        keep[1:-1] = (cell[1:-1] != cell[:-2]).any(axis=1)
+        px = px[keep]
+    return list(map(tuple, px.tolist()))
 
 
 def _panel(grid, result, colour, title: str, show_expanded: bool) -> Image.Image:
     s = cell_px(grid.width, grid.height)
-    base = _map_image(grid, result.expanded_mask if (show_expanded and result) else None)
+    k = max(1, math.ceil(1 / s)) if s < 1 else 1
+    base = _map_image(grid, result.expanded_mask if (show_expanded and result) else None, k)
     size = (max(1, round(grid.width * s)), max(1, round(grid.height * s)))
-    im = Image.fromarray(base, "RGB").resize(size, Image.NEAREST if s >= 1 else Image.BOX)
+    im = Image.fromarray(base, "RGB").resize(size, Image.NEAREST)
     d = ImageDraw.Draw(im)
     if s >= 8:  # faint cell lines when cells are big enough to read
         for x in range(0, im.width, int(s)):
@@ -68,9 +105,9 @@ def _panel(grid, result, colour, title: str, show_expanded: bool) -> Image.Image
         return (p[0] * s + s / 2, p[1] * s + s / 2)
 
     if result is not None:
-        gp = [centre(p) for p in result.grid_path]
-        fp = [centre(p) for p in result.path]
-        if len(gp) > 1 and result.grid_path != result.path:
+        gp = _pixels(result.grid_path_xy, s)
+        fp = _pixels(result.path_xy, s)
+        if len(gp) > 1 and result.smoothed:
             d.line(gp, fill=GRID_PATH, width=max(1, int(s) // 6))
         if len(fp) > 1:
             d.line(fp, fill=colour, width=max(2, int(s) // 3), joint="curve")
@@ -106,8 +143,10 @@ def _legend(width: int, show_expanded: bool) -> Image.Image:
 
 
 def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
-                   show_expanded: bool = True) -> bytes:
-    """PNG bytes: one panel per result (``PlanResult`` or None for a failed one)."""
+                   show_expanded: bool = True, deadline: float = 0.0) -> bytes:
+    """PNG bytes: one panel per result (``PlanResult`` or None for a failed one), at most
+    :data:`COLUMNS` to a row. Past ``deadline`` (a perf_counter value, 0 = none) the
+    remaining panels are drawn empty, titled "not drawn: time budget spent"."""
     panels = []
     for i, r in enumerate(results):
         if titles is not None:
@@ -117,18 +156,25 @@ def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
         else:
             m = r.metrics
             title = f"{r.algorithm}: {m.length:.2f} cells, {m.expanded_nodes} expanded"
+        if deadline and time.perf_counter() > deadline:
+            r, title = None, f"{title[:30]}: not drawn: time budget spent"
         panels.append(_panel(grid, r, PALETTE[i % len(PALETTE)], title, show_expanded))
     if not panels:
         panels.append(_panel(grid, None, PALETTE[0], f"{grid.width}x{grid.height}", False))
     gap = 8
-    w = sum(p.width for p in panels) + gap * (len(panels) - 1)
+    rows = [panels[i:i + COLUMNS] for i in range(0, len(panels), COLUMNS)]
+    w = max(sum(p.width for p in row) + gap * (len(row) - 1) for row in rows)
     legend = _legend(max(w, 420), show_expanded)
-    h = max(p.height for p in panels) + legend.height
+    heights = [max(p.height for p in row) for row in rows]
+    h = sum(heights) + gap * (len(rows) - 1) + legend.height
     out = Image.new("RGB", (max(w, legend.width), h), (250, 250, 252))
-    x = 0
-    for p in panels:
-        out.paste(p, (x, 0))
-        x += p.width + gap
+    y = 0
+    for row, rh in zip(rows, heights):
+        x = 0
+        for p in row:
+            out.paste(p, (x, y))
+            x += p.width + gap
+        y += rh + gap
     out.paste(legend, (0, h - legend.height))
     buf = io.BytesIO()
     out.save(buf, format="PNG", compress_level=3)

@@ -8,7 +8,9 @@ Passes repeat until one drops nothing.
 import numpy as np
 from numba import njit
 
+from . import budget
 from .search.line_of_sight import visible_kernel
+from .search.moves import TIMED_OUT, now
 
 SMOOTHING = ("none", "redundant_point_deletion")
 
@@ -22,7 +24,7 @@ def _collinear(a, b, c, stride):
 
 
 @njit(cache=True, nogil=True)
-def _delete_redundant(blocked, obstacles, radius, stride, path, corner_cutting):
+def _delete_redundant(blocked, obstacles, radius, stride, path, corner_cutting, deadline):
     pts = path.copy()
     n = pts.shape[0]
     changed = True
@@ -33,6 +35,8 @@ def _delete_redundant(blocked, obstacles, radius, stride, path, corner_cutting):
         m = 1
         anchor = pts[0]
         for i in range(1, n - 1):
+            if deadline > 0.0 and (i & 63) == 0 and now() > deadline:
+                return pts, False
             nxt = pts[i + 1]
             if _collinear(anchor, pts[i], nxt, stride) or visible_kernel(
                     blocked, obstacles, radius, stride, anchor, nxt, corner_cutting):
@@ -44,15 +48,20 @@ def _delete_redundant(blocked, obstacles, radius, stride, path, corner_cutting):
         out[m] = pts[n - 1]
         pts = out[:m + 1].copy()
         n = m + 1
-    return pts
+    return pts, True
 
 
-def redundant_point_deletion(sg, path, corner_cutting: bool) -> np.ndarray:
-    """Waypoints (flat indices of ``sg``) left of ``path`` after redundant point deletion."""
+def redundant_point_deletion(sg, path, corner_cutting: bool,
+                             deadline: float = 0.0) -> np.ndarray:
+    """Waypoints (flat indices of ``sg``) left of ``path`` after redundant point deletion;
+    TIMEOUT when ``deadline`` (a perf_counter value, 0 = none) passes first."""
     if len(path) <= 2:
         return np.asarray(path, np.int64)
-    return _delete_redundant(sg.blocked, sg.obstacles, sg.radius, sg.stride,
-                             np.asarray(path, np.int64), bool(corner_cutting))
+    pts, done = _delete_redundant(sg.blocked, sg.obstacles, sg.radius, sg.stride,
+                                  np.asarray(path, np.int64), bool(corner_cutting), deadline)
+    if not done:
+        raise budget.spent(TIMED_OUT, {"stage": "redundant point deletion"})
+    return pts
 
 
 def visible(sg, a: tuple[int, int], b: tuple[int, int], corner_cutting: bool) -> bool:

@@ -1,66 +1,79 @@
 """/v1/maps: store, list, fetch, render and delete maps."""
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
-from fastapi.responses import JSONResponse, Response
+from typing import Annotated
 
-from ..deps import form_fields, is_multipart, json_body, require_key, state, upload_source
-from ..jobs import MapSource
-from ..schemas import ErrorBody, MapInfo, MapUpload
+from fastapi import APIRouter, Form, Query
+from fastapi.responses import Response
 
-router = APIRouter(prefix="/v1/maps", tags=["maps"])
-ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 409, 413, 415, 422)}
+from ..bodies import UPLOAD, BodyRoute
+from ..dependencies import ServiceDep, WriteAccess
+from ..map_store import MAX_PAGE, PAGE
+from ..planner import MapSource
+from ..schemas import ErrorBody, MapForm, MapInfo, MapList, MapUpload
 
-UPLOAD = {"requestBody": {"required": True, "content": {
-    "application/json": {"schema": {"$ref": "#/components/schemas/MapUpload"}},
-    "multipart/form-data": {"schema": {"type": "object", "required": ["map"], "properties": {
-        "map": {"type": "string", "format": "binary"}, "name": {"type": "string"},
-        "resolution": {"type": "number"}, "negate": {"type": "boolean"}}}}}}}
+router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute)
+ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 409, 413, 415, 422, 503, 507)}
+PNG = {200: {"content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+             "description": "the map as a PNG"}}
+
+
+@router.post("/upload", status_code=201, response_model=MapInfo, responses=ERRORS,
+             dependencies=[WriteAccess], summary="Store an uploaded map file",
+             operation_id="store_map_upload")
+async def create_map_upload(form: Annotated[MapForm, Form(media_type="multipart/form-data")], svc: ServiceDep):
+    """Store an uploaded PNG, PGM or MovingAI `.map` (multipart form); the id is derived
+    from the content."""
+    src = MapSource(upload=await form.map.read(), filename=form.map.filename or "",
+                    image_options={"negate": form.negate, "mode": form.mode,
+                                   "occupied_thresh": form.occupied_thresh,
+                                   "free_thresh": form.free_thresh},
+                    resolution=form.resolution)
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(svc.planner.store_map, src, form.name)
 
 
 @router.post("", status_code=201, response_model=MapInfo, responses=ERRORS,
-             openapi_extra=UPLOAD, summary="Store a map")
-async def create_map(request: Request):
-    """Store a map (JSON MapInput or an uploaded PNG/PGM/.map); its id is derived from its
-    content, so posting the same map again gives the same id. Needs X-API-Key when the
-    service has one."""
-    require_key(request)
-    svc = state(request)
-    if is_multipart(request):
-        fields, upload = await form_fields(request)
-        src, name = await upload_source(upload, fields), fields.get("name")
-    else:
-        req = await json_body(request, MapUpload)
-        src, name = MapSource(inline=req.map.model_dump(exclude_none=True)), req.name
-    async with svc.pool.admit():
-        meta, created = await svc.pool.run(svc.jobs.store_map, src, name)
-    return JSONResponse({**meta, "created": created}, status_code=201)
+             dependencies=[WriteAccess], summary="Store a map", operation_id="store_map",
+             openapi_extra={UPLOAD: "/v1/maps/upload"})
+async def create_map(req: MapUpload, svc: ServiceDep):
+    """Store a map (JSON MapInput; a multipart upload sent here is answered as
+    `POST /v1/maps/upload`). Its id is derived from its content, so posting the same map
+    again gives the same id (and `created: false`), and re-posting repairs a map whose
+    files are incomplete. Needs X-API-Key when the service has one."""
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(svc.planner.store_map,
+                                       MapSource(inline=req.map.model_dump(exclude_none=True)),
+                                       req.name)
 
 
-@router.get("", summary="List maps")
-async def list_maps(request: Request):
-    """Bundled (read-only) and stored maps."""
-    svc = state(request)
-    return {"maps": await svc.pool.run(svc.store.list)}
+@router.get("", response_model=MapList, summary="List maps", operation_id="list_maps")
+async def list_maps(svc: ServiceDep,
+                    cursor: Annotated[str | None, Query(max_length=200,
+                                                        description="next_cursor of the "
+                                                        "previous page")] = None,
+                    limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = PAGE):
+    """Bundled (read-only) maps first, then stored ones, a page at a time."""
+    maps, nxt = await svc.scheduler.run(svc.store.list, cursor, limit)
+    return MapList(maps=maps, next_cursor=nxt)
 
 
-@router.get("/{map_id}", response_model=MapInfo, responses=ERRORS, summary="One map's metadata")
-async def get_map(map_id: str, request: Request):
-    svc = state(request)
-    return await svc.pool.run(svc.store.meta, map_id)
+@router.get("/{map_id}", response_model=MapInfo, responses=ERRORS,
+            summary="One map's metadata", operation_id="get_map")
+async def get_map(map_id: str, svc: ServiceDep):
+    return await svc.scheduler.run(svc.store.meta, map_id)
 
 
-@router.get("/{map_id}/image", responses={**ERRORS, 200: {"content": {"image/png": {}}}},
-            summary="The map as a PNG")
-async def map_image(map_id: str, request: Request):
+@router.get("/{map_id}/image", response_class=Response, responses={**ERRORS, **PNG},
+            summary="The map as a PNG", operation_id="get_map_image")
+async def map_image(map_id: str, svc: ServiceDep):
     """map_saver encoding: 0 occupied, 254 free, 205 unknown."""
-    svc = state(request)
-    return Response(await svc.pool.run(svc.store.image, map_id), media_type="image/png")
+    return Response(await svc.scheduler.run(svc.store.image, map_id), media_type="image/png")
 
 
-@router.delete("/{map_id}", status_code=204, responses=ERRORS, summary="Delete a stored map")
-async def delete_map(map_id: str, request: Request):
-    require_key(request)
-    svc = state(request)
-    await svc.pool.run(svc.store.delete, map_id)
+@router.delete("/{map_id}", status_code=204, response_class=Response, responses=ERRORS,
+               dependencies=[WriteAccess], summary="Delete a stored map",
+               operation_id="delete_map")
+async def delete_map(map_id: str, svc: ServiceDep):
+    await svc.scheduler.run(svc.store.delete, map_id)
     return Response(status_code=204)

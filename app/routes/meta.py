@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 from fastapi.responses import FileResponse, JSONResponse, Response
 
 from planner_core import ALGORITHMS
@@ -11,40 +11,48 @@ from planner_core.algorithms import PAPER_ALGORITHMS
 from planner_core.options import HEURISTICS, OPTION_NAMES
 from planner_core.smoothing import SMOOTHING
 
-from ..deps import state
+from ..dependencies import ServiceDep
+from ..schemas import AlgorithmsResponse, Status
 
 router = APIRouter(tags=["service"])
 STATIC = Path(__file__).resolve().parents[2] / "static"
+CATALOGUE = AlgorithmsResponse(
+    algorithms=[a.as_dict() for a in ALGORITHMS.values()],
+    paper_algorithms=list(PAPER_ALGORITHMS),
+    options={"names": list(OPTION_NAMES), "heuristics": list(HEURISTICS),
+             "smoothing": list(SMOOTHING), "connectivity": [4, 8]})
 
 
-@router.get("/v1/algorithms", summary="The algorithm catalogue")
+@router.get("/v1/algorithms", response_model=AlgorithmsResponse,
+            summary="The algorithm catalogue", operation_id="list_algorithms")
 async def algorithms():
     """Every algorithm with what it promises (optimal, any-angle, proven bound), its
     reference and preset options, plus the option vocabulary."""
-    return {"algorithms": [a.as_dict() for a in ALGORITHMS.values()],
-            "paper_algorithms": list(PAPER_ALGORITHMS),
-            "options": {"names": list(OPTION_NAMES), "heuristics": list(HEURISTICS),
-                        "smoothing": list(SMOOTHING), "connectivity": [4, 8]}}
+    return CATALOGUE
 
 
-@router.get("/healthz", summary="Liveness")
+@router.get("/healthz", response_model=Status, summary="Liveness", operation_id="healthz")
 async def healthz():
-    return {"status": "ok"}
+    return Status(status="ok")
 
 
-@router.get("/readyz", summary="Readiness: kernels compiled and warmed")
-async def readyz(request: Request):
-    svc = state(request)
+@router.get("/readyz", response_model=Status,
+            responses={503: {"model": Status, "description": "still warming up"}},
+            summary="Readiness: kernels compiled and warmed", operation_id="readyz")
+async def readyz(svc: ServiceDep):
     if not svc.ready.is_set():
         return JSONResponse({"status": "warming"}, status_code=503,
                             headers={"Retry-After": "1"})
-    return {"status": "ready"}
+    return Status(status="ready")
 
 
-@router.get("/metrics", summary="Prometheus metrics")
-async def metrics(request: Request):
-    m = state(request).metrics
-    m.in_flight.set(state(request).pool.admitted)
+@router.get("/metrics", response_class=Response, summary="Prometheus metrics",
+            operation_id="metrics",
+            responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
+                             "description": "Prometheus text exposition"}})
+async def metrics(svc: ServiceDep):
+    m = svc.metrics
+    m.in_flight.set(svc.scheduler.admitted)
     return Response(m.export(), media_type=m.content_type)
 
 

@@ -1,5 +1,5 @@
 """Map readers and writers. Every reader returns a :class:`planner_core.Grid` or raises
-``PlanningError("INVALID_MAP" | "MAP_TOO_LARGE")``.
+:class:`~planner_core.errors.InvalidMap` or :class:`~planner_core.errors.MapTooLarge`.
 
 - :mod:`.movingai` — MovingAI ``.map`` text
 - :mod:`.image` — PNG / PGM with ROS map_server trinary semantics
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import PlanningError
+from ..errors import InvalidMap
 from ..grid import Grid
 from .image import decode_image
 from .limits import DEFAULT_MAX_CELLS
@@ -27,10 +27,10 @@ def decode_map_bytes(data: bytes, filename: str = "", max_cells: int = DEFAULT_M
         try:
             text = data.decode("ascii")
         except UnicodeDecodeError:
-            raise PlanningError("INVALID_MAP", "MovingAI map is not ASCII text",
+            raise InvalidMap("MovingAI map is not ASCII text",
                                 {"filename": filename[:200]}) from None
         return parse_movingai(text, max_cells=max_cells)
-    raise PlanningError("INVALID_MAP", "unrecognised map file: expected PNG, PGM or a "
+    raise InvalidMap("unrecognised map file: expected PNG, PGM or a "
                         "MovingAI .map", {"filename": filename[:200], "bytes": len(data)})
 
 
@@ -43,7 +43,7 @@ def load_map_file(path: str | Path, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
     try:
         data = path.read_bytes()
     except OSError as e:
-        raise PlanningError("INVALID_MAP", f"cannot read {path}: {e.strerror}",
+        raise InvalidMap(f"cannot read {path}: {e.strerror}",
                             {"path": str(path)}) from None
     return decode_map_bytes(data, path.name, max_cells=max_cells)
 

@@ -18,17 +18,17 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import PlanningError
+from ..errors import InvalidMap, MapTooLarge
 from ..grid import Grid
-from .image import DEFAULT_COST_SCALE, decode_image
+from .image import DEFAULT_COST_SCALE, OCCUPIED_THRESH, decode_image
 from .limits import DEFAULT_MAX_CELLS, check_size
 from .movingai import parse_movingai, rows_to_blocked
 
 FORMATS = ("rows", "cells", "occupancy_grid", "png_base64", "movingai")
 
 
-def _bad(msg: str, **details) -> PlanningError:
-    return PlanningError("INVALID_MAP", msg, details)
+def _bad(msg: str, **details) -> InvalidMap:
+    return InvalidMap(msg, details)
 
 
 def _frame(m: dict) -> tuple[float | None, tuple[float, float]]:
@@ -100,7 +100,7 @@ def _occupancy(m: dict, max_cells: int, res, origin) -> Grid:
         raise _bad("occupancy_grid data must be integers in -1..100") from None
     if a.ndim != 1 or not np.isin(a, np.arange(-1, 101)).all():
         raise _bad("occupancy_grid data must be integers in -1..100")
-    occ = float(m.get("occupied_thresh", 0.65)) * 100.0
+    occ = float(m.get("occupied_thresh", OCCUPIED_THRESH)) * 100.0
     # nav_msgs/OccupancyGrid rows run from the bottom of the map upwards
     a = np.flipud(a.reshape(h, w))
     unknown = a < 0
@@ -136,7 +136,7 @@ def grid_from_input(m: Any, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
         if not isinstance(data, str):
             raise _bad("png_base64 needs a base64 string 'data'")
         if len(data) * 3 // 4 > max_cells * 8 + 1024:
-            raise PlanningError("MAP_TOO_LARGE", "encoded image too large",
+            raise MapTooLarge("encoded image too large",
                                 {"bytes": len(data) * 3 // 4})
         try:
             raw = base64.b64decode(data, validate=True)

@@ -1,5 +1,5 @@
 """Size limits shared by the readers."""
-from ..errors import PlanningError
+from ..errors import InvalidMap, MapTooLarge
 
 #: default largest map, in cells (4096²)
 DEFAULT_MAX_CELLS = 4096 * 4096
@@ -8,7 +8,7 @@ DEFAULT_MAX_CELLS = 4096 * 4096
 def check_size(width: int, height: int, max_cells: int) -> None:
     """Raise INVALID_MAP for an empty map and MAP_TOO_LARGE past ``max_cells``."""
     if width <= 0 or height <= 0:
-        raise PlanningError("INVALID_MAP", "the map is empty", {"width": width, "height": height})
+        raise InvalidMap("the map is empty", {"width": width, "height": height})
     if width * height > max_cells:
-        raise PlanningError("MAP_TOO_LARGE", f"{width}x{height} exceeds {max_cells} cells",
+        raise MapTooLarge(f"{width}x{height} exceeds {max_cells} cells",
                             {"width": width, "height": height, "max_cells": max_cells})

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import PlanningError
+from ..errors import InvalidMap
 from ..grid import Grid
 from .limits import DEFAULT_MAX_CELLS, check_size
 
@@ -20,22 +20,22 @@ for _c in BLOCKED:
 def rows_to_blocked(rows: list[str], max_cells: int = DEFAULT_MAX_CELLS) -> np.ndarray:
     """Bool ``[row, col]`` obstacle mask of equal-length rows of map characters."""
     if not rows:
-        raise PlanningError("INVALID_MAP", "the map has no rows", {})
+        raise InvalidMap("the map has no rows", {})
     width = len(rows[0])
     check_size(width, len(rows), max_cells)
     for i, r in enumerate(rows):
         if len(r) != width:
-            raise PlanningError("INVALID_MAP", f"row {i} has {len(r)} cells, row 0 has {width}",
+            raise InvalidMap(f"row {i} has {len(r)} cells, row 0 has {width}",
                                 {"row": i, "length": len(r), "expected": width})
     try:
         raw = "".join(rows).encode("ascii")
     except UnicodeEncodeError:
-        raise PlanningError("INVALID_MAP", "map rows must be ASCII map characters", {}) from None
+        raise InvalidMap("map rows must be ASCII map characters", {}) from None
     codes = _LUT[np.frombuffer(raw, np.uint8)].reshape(len(rows), width)
     bad = np.argwhere(codes == 2)
     if len(bad):
         y, x = (int(v) for v in bad[0])
-        raise PlanningError("INVALID_MAP", f"unknown map character {rows[y][x]!r} at ({x}, {y})",
+        raise InvalidMap(f"unknown map character {rows[y][x]!r} at ({x}, {y})",
                             {"x": x, "y": y, "allowed": FREE + BLOCKED})
     return codes == 1
 
@@ -50,24 +50,24 @@ def parse_movingai(text: str, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
         if len(parts) == 2:
             header[parts[0].lower()] = parts[1]
         elif parts:
-            raise PlanningError("INVALID_MAP", f"bad MovingAI header line {i + 1}",
+            raise InvalidMap(f"bad MovingAI header line {i + 1}",
                                 {"line": lines[i][:80]})
         i += 1
     if i == len(lines):
-        raise PlanningError("INVALID_MAP", "MovingAI map has no 'map' line", {})
+        raise InvalidMap("MovingAI map has no 'map' line", {})
     try:
         height, width = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
-        raise PlanningError("INVALID_MAP", "MovingAI header needs integer height and width",
+        raise InvalidMap("MovingAI header needs integer height and width",
                             {"header": {k: v[:20] for k, v in header.items()}}) from None
     check_size(width, height, max_cells)
     rows = [ln.rstrip("\r") for ln in lines[i + 1:i + 1 + height]]
     if len(rows) != height:
-        raise PlanningError("INVALID_MAP", f"header says {height} rows, found {len(rows)}",
+        raise InvalidMap(f"header says {height} rows, found {len(rows)}",
                             {"height": height, "rows": len(rows)})
     blocked = rows_to_blocked(rows, max_cells)
     if blocked.shape[1] != width:
-        raise PlanningError("INVALID_MAP", f"header says width {width}, rows have "
+        raise InvalidMap(f"header says width {width}, rows have "
                             f"{blocked.shape[1]}", {"width": width, "found": blocked.shape[1]})
     return Grid(blocked)
 

@@ -13,9 +13,13 @@ import numpy as np
 from numba import njit
 
 from .heap import heap_pop, heap_push
-from .moves import (FOUND, NEED_SPACE, NO_PATH, budget_spent, heuristic, offsets,
-                    step_cost, trace_back)
+from .kernel import KernelResult, run_with_growth, trace
+from .moves import (FOUND, NEED_SPACE, NO_PATH, budget_spent, grid_successor, heuristic,
+                    improve, offsets, step_cost)
 from .workspace import POOL
+
+#: which side's heap a kernel asks to grow
+FORWARD, BACKWARD = 0, 1
 
 
 @njit(cache=True, nogil=True)
@@ -28,8 +32,10 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
     ob, cb = np.uint32(genb), np.uint32(genb + 1)
     gf[start] = 0.0
     mf[start] = of
+    pf[start] = -1
     gb[goal] = 0.0
     mb[goal] = ob
+    pb[goal] = -1
     size_f = heap_push(kf, nf, 0, 0.0, start)
     size_b = heap_push(kb, nb, 0, 0.0, goal)
     mu = np.inf
@@ -59,33 +65,26 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
             opened, closed, other_open, other_closed = ob, cb, of, cf
             tx, ty = xs[0], ys[0]
         m[u] = closed
+        gu, legal = g[u], moves[u]
         expanded += 1
         spent = budget_spent(expanded, max_expansions, deadline)
         if spent != FOUND:
             status = spent
             break
-        gu = g[u]
-        mu_ = moves[u]
         for d in range(8):
-            if not (mu_ >> d) & 1:
-                continue
-            v = u + off[d]
-            mv = m[v]
-            if mv == closed:
+            v = grid_successor(legal, off, m, closed, u, d)
+            if v < 0:
                 continue
             ng = gu + step_cost(cost, u, v, d)
-            if mv != opened or ng < g[v] - 1e-12:
-                g[v] = ng
-                p[v] = d
-                m[v] = opened
+            if improve(g, m, p, opened, v, ng, u):
                 f = ng + hscale * heuristic(hkind, v % stride, v // stride, tx, ty)
                 if forward:
                     if size_f == kf.shape[0]:
-                        return NEED_SPACE, expanded, 0
+                        return NEED_SPACE, expanded, FORWARD, -1
                     size_f = heap_push(kf, nf, size_f, f, v)
                 else:
                     if size_b == kb.shape[0]:
-                        return NEED_SPACE, expanded, 1
+                        return NEED_SPACE, expanded, BACKWARD, -1
                     size_b = heap_push(kb, nb, size_b, f, v)
                 mo_v = mo[v]
                 if (mo_v == other_open or mo_v == other_closed) and ng + go[v] < mu:
@@ -93,30 +92,34 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
                     meet = v
     if status == NO_PATH and meet >= 0:
         status = FOUND
-    return status, expanded, meet
+    return status, expanded, -1, meet
 
 
-def bidirectional(sg, start, goal, *, n_dirs, corner_cutting, hkind, max_expansions,
-                  deadline, want_closed=False):
-    """Optimal bidirectional A* on ``sg``; same arguments and return shape as
-    ``best_first`` (no weight: the stopping rule needs admissible keys)."""
+def bidirectional(sg, start: int, goal: int, *, connectivity: int, corner_cutting: bool,
+                  hkind: int, max_expansions: int, deadline: float,
+                  expanded_mask: bool = False) -> KernelResult:
+    """Optimal bidirectional A* on ``sg``, like :func:`planner_core.search.kernel.search`
+    (no weight: the stopping rule needs admissible keys)."""
     n = sg.blocked.shape[0]
+    moves = sg.moves(connectivity, corner_cutting)
+    meet = [-1]
     with POOL.take(n) as fw, POOL.take(n) as bw:
-        while True:
-            status, expanded, meet = _search(
-                sg.moves(n_dirs, corner_cutting), sg.cost, sg.stride, start, goal, hkind,
-                sg.min_cost(), max_expansions, deadline, fw.g, fw.mark, fw.pdir,
-                fw.next_generation(), bw.g, bw.mark, bw.pdir, bw.next_generation(),
-                *fw.heap, *bw.heap)
-            if status != NEED_SPACE:
-                break
-            (bw if meet else fw).grow_heap()
+        def call():
+            status, expanded, which, meet[0] = _search(
+                moves, sg.cost, sg.stride, start, goal, hkind, sg.min_cost(), max_expansions,
+                deadline, fw.g, fw.mark, fw.parent, fw.next_generation(), bw.g, bw.mark,
+                bw.parent, bw.next_generation(), *fw.heap, *bw.heap)
+            return status, expanded, which
+
+        def grow(which):
+            (bw if which == BACKWARD else fw).grow_heap()
+
+        status, expanded = run_with_growth(call, grow)
         path = None
         if status == FOUND:
-            off = offsets(sg.stride)
-            head = trace_back(fw.pdir, off, start, meet)
+            head = trace(fw.parent, start, meet[0])
             # the backward search's parents lead from the meeting node to the goal
-            tail = trace_back(bw.pdir, off, goal, meet)[::-1]
+            tail = trace(bw.parent, goal, meet[0])[::-1]
             path = np.concatenate([head, tail[1:]])
-        closed = (fw.closed() | bw.closed()) if want_closed else None
-        return status, expanded, path, closed
+        mask = (fw.closed() | bw.closed()) if expanded_mask else None
+        return KernelResult(status, expanded, path, mask)

@@ -60,6 +60,14 @@ def heuristic(kind, ax, ay, bx, by):
     return 0.0
 
 
+@njit(cache=True, inline="always")
+def distance(ax, ay, bx, by):
+    """Euclidean distance (cells) between ``(ax, ay)`` and ``(bx, by)``."""
+    dx = ax - bx
+    dy = ay - by
+    return math.sqrt(dx * dx + dy * dy)
+
+
 @njit(cache=True)
 def adaptive_weight(ax, ay, gx, gy, span):
     """The paper's ω(n) = ln(1 + e^(d/D)); d = Euclidean distance to the goal, D = span."""
@@ -86,24 +94,26 @@ def budget_spent(expanded, max_expansions, deadline):
     return FOUND
 
 
-@njit(cache=True)
-def trace_back(pdir, off, start, goal):
-    """Flat indices from ``start`` to ``goal`` following parent directions.
+@njit(cache=True, inline="always")
+def grid_successor(legal, off, mark, closed, u, d):
+    """The cell one legal step from ``u`` in direction ``d`` (``legal``: u's move mask)
+    that is not closed, or -1."""
+    if not (legal >> d) & 1:
+        return -1
+    v = u + off[d]
+    return -1 if mark[v] == closed else v
 
-    ``pdir[v]`` is the direction of the step that reached ``v``.
-    """
-    n = 1
-    v = goal
-    while v != start:
-        v -= off[pdir[v]]
-        n += 1
-    out = np.empty(n, np.int64)
-    v = goal
-    for i in range(n - 1, -1, -1):
-        out[i] = v
-        if i:
-            v -= off[pdir[v]]
-    return out
+
+@njit(cache=True, inline="always")
+def improve(g, mark, parent, opened, v, ng, par):
+    """Open ``v`` at cost ``ng`` with parent ``par`` when it is new to the search or this
+    is cheaper (beyond rounding); True when it did."""
+    if mark[v] != opened or ng < g[v] - 1e-12:
+        g[v] = ng
+        parent[v] = par
+        mark[v] = opened
+        return True
+    return False
 
 
 @njit(cache=True)

@@ -1,10 +1,9 @@
 """Reusable search state, so a query allocates and clears nothing.
 
 A workspace holds, for a grid of ``n`` padded cells, ``g`` (float64), ``mark`` (uint32) and
-``pdir`` (uint8) — 13 bytes a cell — plus the heap and tie-stack arrays, which grow with the
-frontier; kernels whose parents are not neighbours (JPS, Theta*) also use ``parent``
-(int32, 4 bytes a cell), and monotone searches the radix-heap pool, both allocated on
-first use. A cell's state is read from ``mark`` against the search's generation ``gen``:
+``parent`` (int32, a flat index) — 16 bytes a cell — plus the open-list arrays, which grow
+with the frontier: the binary heap and its tie stack, and the radix-heap pool (allocated on
+first use). A cell's state is read from ``mark`` against the search's generation ``gen``:
 ``mark == gen`` open, ``mark == gen + 1`` closed, anything else unseen; each search takes a
 new pair of generations, so nothing is cleared between searches. Workspaces are handed out
 to one search at a time from a bounded pool: state never lives on the grid, and concurrent
@@ -25,19 +24,18 @@ _GEN_LIMIT = np.iinfo(np.uint32).max - 2
 
 
 class Workspace:
-    __slots__ = ("n", "g", "mark", "pdir", "heap", "stack", "gen", "pooled_bytes", "_parent",
-                 "_radix", "_nbytes")
+    __slots__ = ("n", "g", "mark", "parent", "heap", "stack", "gen", "pooled_bytes", "_radix",
+                 "_nbytes")
 
     def __init__(self, n: int):
         self.n = n
         self.g = np.empty(n, np.float64)
         self.mark = np.zeros(n, np.uint32)
-        self.pdir = np.empty(n, np.uint8)
+        self.parent = np.empty(n, np.int32)
         self.heap = new_heap(4096)
         self.stack = np.empty(1024, np.int64)
         self.gen = 1
         self.pooled_bytes = 0
-        self._parent = None
         self._radix = None
         self._count()
 
@@ -49,24 +47,14 @@ class Workspace:
             self._count()
         return self._radix
 
-
-    @property
-    def parent(self) -> np.ndarray:
-        """Flat int32 parent index per cell (valid where ``mark`` is of this search)."""
-        if self._parent is None:
-            self._parent = np.empty(self.n, np.int32)
-            self._count()
-        return self._parent
-
     @property
     def nbytes(self) -> int:
         """Bytes held (kept up to date by the methods that allocate)."""
         return self._nbytes
 
     def _count(self) -> None:
-        self._nbytes = (self.g.nbytes + self.mark.nbytes + self.pdir.nbytes
+        self._nbytes = (self.g.nbytes + self.mark.nbytes + self.parent.nbytes
                         + self.stack.nbytes + sum(a.nbytes for a in self.heap)
-                        + (0 if self._parent is None else self._parent.nbytes)
                         + (0 if self._radix is None else sum(a.nbytes for a in self._radix)))
 
     def grow_heap(self) -> None:

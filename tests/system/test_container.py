@@ -17,8 +17,8 @@ import httpx
 import numpy as np
 import pytest
 
-from apiutil import png
-from server import free_port
+from tests.helpers.api import png
+from tests.helpers.server import free_port
 
 pytestmark = pytest.mark.container
 

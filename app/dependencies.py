@@ -1,0 +1,49 @@
+"""FastAPI dependencies the routes declare: the service, write access."""
+from __future__ import annotations
+
+import hmac
+from dataclasses import dataclass
+from typing import Annotated
+import threading
+
+from fastapi import Depends, Header, Request
+
+from .errors import Unauthorized
+from .map_store import MapStore
+from .metrics import ServiceMetrics
+from .planner import PlanningService
+from .scheduler import Scheduler
+from .settings import Settings
+
+
+@dataclass
+class Service:
+    """What the routes share (``app.state.svc``)."""
+    settings: Settings
+    store: MapStore
+    scheduler: Scheduler
+    metrics: ServiceMetrics
+    planner: PlanningService
+    ready: threading.Event
+
+
+def get_service(request: Request) -> Service:
+    return request.app.state.svc
+
+
+ServiceDep = Annotated[Service, Depends(get_service)]
+
+
+def require_key(svc: ServiceDep,
+                x_api_key: Annotated[str | None, Header(description="the service's API key, "
+                                                        "when it has one")] = None) -> None:
+    """Write endpoints: the X-API-Key header must match the configured key, if one is set
+    (compared in constant time)."""
+    key = svc.settings.api_key
+    if key is None:
+        return
+    if not hmac.compare_digest((x_api_key or "").encode(), key.encode()):
+        raise Unauthorized("missing or wrong X-API-Key", {})
+
+
+WriteAccess = Depends(require_key)

@@ -1,0 +1,246 @@
+"""The service's planning: resolve a request's map, apply the service's budget and answer
+limits, plan with the library, and shape the answer models. Everything here is synchronous
+and runs on a planner thread (or inline, for small maps)."""
+from __future__ import annotations
+
+import base64
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+from planner_core import Grid, PlanningError, plan
+from planner_core.answers import plan_json
+from planner_core.algorithms import PAPER_ALGORITHMS
+from planner_core.budget import deadline, remaining_ms
+from planner_core.cost_matrix import RowMapper, cost_matrix
+from planner_core.errors import InvalidRequest, Timeout
+from planner_core.formats import decode_map_bytes
+from planner_core.formats.json_maps import grid_from_input
+from planner_core.planning import PlanResult
+from planner_core.render import render_overlay
+
+from .errors import AnswerTooLarge, error_of
+from .map_store import MapStore
+from .metrics import ServiceMetrics
+from .schemas import CostResponse, ErrorRow, PlanAnswer, PlanResponse, ResultsResponse
+from .settings import Settings
+
+#: maps up to this many cells are planned on the event loop: a thread hand-off costs more
+#: than such a plan, which stays under a few ms whatever the algorithm
+INLINE_CELLS = 64 * 64
+
+
+@dataclass
+class MapSource:
+    """Where a request's map comes from: inline JSON, a map id, or an uploaded file (bytes,
+    with its image options and frame)."""
+    inline: dict | None = None
+    map_id: str | None = None
+    upload: bytes | None = None
+    filename: str = ""
+    image_options: dict = field(default_factory=dict)
+    resolution: float | None = None
+
+    @classmethod
+    def of(cls, req) -> "MapSource":
+        """The map of a JSON request (``map`` or ``map_id``)."""
+        inline = None if req.map is None else req.map.model_dump(exclude_none=True)
+        return cls(inline=inline, map_id=req.map_id)
+
+
+class AnswerBudget:
+    """The path points one answer may carry (``max_answer_points``), shared by its rows."""
+
+    def __init__(self, limit: int):
+        self.left, self.limit = limit, limit
+        self._lock = threading.Lock()
+
+    def take(self, n: int) -> None:
+        with self._lock:
+            self.left -= n
+            if self.left < 0:
+                raise AnswerTooLarge(
+                    f"the answer would carry more than {self.limit} path points; ask with "
+                    "compress_path: true (the points where the path turns), or split it",
+                    {"max_answer_points": self.limit, "points": self.limit - self.left})
+
+
+def b64(data: bytes) -> str:
+    return base64.b64encode(data).decode("ascii")
+
+
+def answer(res: PlanResult, grid: Grid, compress: bool, budget: AnswerBudget,
+           expanded: bool = False) -> dict[str, Any]:
+    """The fields of a :class:`PlanAnswer`, within the answer's point budget."""
+    return plan_json(res, grid, compress=compress, expanded=expanded, take=budget.take)
+
+
+def error_row(e: PlanningError, algorithm: str | None = None) -> ErrorRow:
+    return ErrorRow(algorithm=algorithm, error=error_of(e)["error"])
+
+
+class PlanningService:
+    def __init__(self, store: MapStore, settings: Settings, metrics: ServiceMetrics):
+        self.store, self.settings, self.metrics = store, settings, metrics
+        #: large images decoded at once (decoding needs a few bytes per pixel)
+        self.decodes = threading.BoundedSemaphore(settings.max_concurrent_decodes)
+
+    # ---- maps --------------------------------------------------------------------------
+    def is_small(self, src: MapSource) -> bool:
+        """True when the map is known, without decoding anything, to be small enough to
+        plan inline."""
+        if src.map_id is not None:
+            g = self.store.cached(src.map_id)
+            return g is not None and g.width * g.height <= INLINE_CELLS
+        m = src.inline
+        if m is None:
+            return False
+        rows = m.get("rows") or m.get("cells")
+        if m.get("format") in ("rows", "cells") and isinstance(rows, list) and rows:
+            return len(rows) * len(rows[0]) <= INLINE_CELLS
+        return False
+
+    def resolve(self, src: MapSource) -> Grid:
+        if src.map_id is not None:
+            return self.store.grid(src.map_id)
+        if src.upload is not None:
+            with self.decodes:
+                grid = decode_map_bytes(src.upload, src.filename, max_cells=self.settings.max_cells,
+                                        **src.image_options)
+            if src.resolution is None:
+                return grid
+            return Grid(grid.blocked, unknown=grid.unknown, cost=grid.cost,
+                        resolution=src.resolution)
+        if src.inline.get("format") == "png_base64":
+            with self.decodes:
+                return grid_from_input(src.inline, max_cells=self.settings.max_cells)
+        return grid_from_input(src.inline, max_cells=self.settings.max_cells)
+
+    def store_map(self, src: MapSource, name: str | None) -> dict:
+        meta, created = self.store.put(self.resolve(src), name)
+        return {**meta, "created": created}
+
+    # ---- budgets -----------------------------------------------------------------------
+    def budgeted(self, options: dict[str, Any]) -> dict[str, Any]:
+        """Options with the service's planning budget applied (default and maximum)."""
+        t = options.get("timeout_ms")
+        if t is None:
+            return {**options, "timeout_ms": self.settings.default_timeout_ms}
+        if isinstance(t, (int, float)) and not isinstance(t, bool) and \
+                t > self.settings.max_timeout_ms:
+            raise InvalidRequest(f"timeout_ms may be at most {self.settings.max_timeout_ms:g}",
+                                 {"option": "timeout_ms", "value": t,
+                                  "max": self.settings.max_timeout_ms})
+        return options
+
+    def request_end(self, options: dict[str, Any]) -> float:
+        """The perf_counter deadline of a whole request (compare, batch, costs)."""
+        t = self.budgeted(options)["timeout_ms"]
+        ok = isinstance(t, (int, float)) and not isinstance(t, bool) and t > 0
+        return deadline(t) if ok else 0.0          # else plan() says what is wrong
+
+    def _plan(self, grid: Grid, start, goal, algorithm: str, options: dict,
+              expanded_mask: bool = False) -> PlanResult:
+        try:
+            res = plan(grid, start, goal, algorithm, expanded_mask=expanded_mask,
+                       **self.budgeted(options))
+        except PlanningError as e:
+            self.metrics.plan_failed(algorithm, e.code)
+            raise
+        self.metrics.plan_done(res)
+        return res
+
+    @staticmethod
+    def _left(options: dict, end: float) -> dict | None:
+        """``options`` with what is left of the request's budget, or None once spent."""
+        if not end:
+            return options
+        left = remaining_ms(end)
+        return None if left <= 0 else {**options, "timeout_ms": left}
+
+    @staticmethod
+    def _spent() -> Timeout:
+        return Timeout("the request's planning budget was spent before this plan started",
+                       {"reason": "request timeout_ms"})
+
+    # ---- answers -----------------------------------------------------------------------
+    def plan(self, src: MapSource, start, goal, algorithm: str, options: dict, render: bool,
+             include_expanded: bool, compress: bool) -> tuple[PlanResponse, bytes | None]:
+        """One plan: the answer and, when rendering, the overlay PNG."""
+        grid = self.resolve(src)
+        res = self._plan(grid, start, goal, algorithm, options,
+                         expanded_mask=render or include_expanded)
+        body = answer(res, grid, compress, AnswerBudget(self.settings.max_answer_points),
+                      include_expanded)
+        png = render_overlay(grid, [res]) if render else None
+        if png is not None:
+            body["overlay_png"] = b64(png)
+        if src.map_id:
+            body["map_id"] = src.map_id
+        return PlanResponse(**body), png
+
+    def compare(self, src: MapSource, start, goal, algorithms: list[str] | None,
+                options: dict, render: bool, include_expanded: bool,
+                compress: bool) -> ResultsResponse:
+        end = self.request_end(options)
+        grid = self.resolve(src)
+        limit = AnswerBudget(self.settings.max_answer_points)
+        rows, shown, titles = [], [], []
+        for algo in algorithms or list(PAPER_ALGORITHMS):
+            opts = self._left(self.budgeted(options), end)
+            try:
+                if opts is None:
+                    raise self._spent()
+                res = self._plan(grid, start, goal, algo, opts,
+                                 expanded_mask=render or include_expanded)
+            except PlanningError as e:
+                rows.append(error_row(e, algo))
+                shown.append(None)
+                titles.append(f"{str(algo)[:30]}: {e.code}")
+                continue
+            rows.append(PlanAnswer(**answer(res, grid, compress, limit, include_expanded)))
+            shown.append(res)
+            titles.append(f"{algo}: {res.metrics.length:.2f} cells, "
+                          f"{res.metrics.expanded_nodes} expanded")
+        png = render_overlay(grid, shown, titles, deadline=end) if render else None
+        return ResultsResponse(results=rows, overlay_png=None if png is None else b64(png))
+
+    def batch(self, grid: Grid, algorithm: str, options: dict, queries: Sequence,
+              compress: bool, map_queries) -> ResultsResponse:
+        """Every query of a batch (``map_queries(fn, items)`` runs them in parallel)."""
+        end = self.request_end(options)
+        base = self.budgeted(options)
+        limit = AnswerBudget(self.settings.max_answer_points)
+
+        def one(q) -> PlanAnswer | ErrorRow:
+            opts = self._left(base, end)
+            try:
+                if opts is None:
+                    raise self._spent()
+                res = self._plan(grid, (q.start.x, q.start.y), (q.goal.x, q.goal.y),
+                                 algorithm, opts)
+            except PlanningError as e:
+                return error_row(e)
+            return PlanAnswer(**answer(res, grid, compress, limit))
+
+        return ResultsResponse(results=map_queries(one, list(queries)))
+
+    def costs(self, src: MapSource, sources, targets, options: dict,
+              map_rows: RowMapper) -> CostResponse:
+        t0 = time.perf_counter()
+        grid = self.resolve(src)
+        m = cost_matrix(grid, [(p.x, p.y) for p in sources], [(p.x, p.y) for p in targets],
+                        map_rows=map_rows, **self.budgeted(options))
+        body: dict[str, Any] = {
+            "costs": m.costs, "reasons": m.reasons,
+            "sources": [{"x": p.x, "y": p.y} for p in sources],
+            "targets": [{"x": p.x, "y": p.y} for p in targets],
+            "source_errors": [None if e is None else error_of(e)["error"] for e in m.source_errors],
+            "target_errors": [None if e is None else error_of(e)["error"] for e in m.target_errors],
+            "expanded_nodes": m.expanded_nodes,
+            "planning_time_ms": (time.perf_counter() - t0) * 1000.0}
+        if grid.resolution is not None and grid.cost is None:
+            body["costs_m"] = [[None if c is None else c * grid.resolution for c in r]
+                               for r in m.costs]
+        return CostResponse(**body)

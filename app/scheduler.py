@@ -1,0 +1,134 @@
+"""Where planning runs: worker threads that share themselves fairly between requests, and
+admission control, so a burst gets a prompt 503 OVERLOADED instead of an unbounded queue.
+
+Two pools of as many threads as there are cores: ``interactive`` for single plans (plan,
+compare, map decoding) and ``bulk`` for the many small tasks of batch queries and
+cost-matrix rows. Kernels release the GIL, so the threads plan in parallel, and a long bulk
+request can take at most the bulk pool: single plans keep their own threads (the operating
+system shares the cores between the two). Within a pool, tasks are taken from the requests
+in turn (round robin), so one request's ten thousand rows do not delay another's.
+
+A request holds its admission until its tasks finish, which the planning budget
+(timeout_ms) bounds, even when the client has gone away: slots are never leaked.
+"""
+from __future__ import annotations
+
+import asyncio
+import itertools
+import threading
+from collections import OrderedDict, deque
+from concurrent.futures import Future
+from contextlib import asynccontextmanager
+from typing import Any, Callable, Iterable, Sequence
+
+from .errors import Overloaded
+
+
+class FairPool:
+    """Worker threads taking tasks from per-request queues in turn."""
+
+    def __init__(self, workers: int, name: str):
+        self.workers = workers
+        self._queues: OrderedDict[int, deque] = OrderedDict()
+        self._cv = threading.Condition()
+        self._tickets = itertools.count()
+        for i in range(workers):
+            threading.Thread(target=self._work, name=f"{name}-{i}", daemon=True).start()
+
+    def submit_all(self, fn: Callable[[Any], Any], items: Iterable) -> list[Future]:
+        """One future per item, queued as one request's tasks."""
+        futures = []
+        with self._cv:
+            q = self._queues.setdefault(next(self._tickets), deque())
+            for item in items:
+                f: Future = Future()
+                q.append((fn, item, f))
+                futures.append(f)
+            self._cv.notify(len(futures))
+        return futures
+
+    def queued(self) -> int:
+        """Tasks waiting for a thread."""
+        with self._cv:
+            return sum(len(q) for q in self._queues.values())
+
+    def _next(self):
+        with self._cv:
+            while not self._queues:
+                self._cv.wait()
+            ticket, q = next(iter(self._queues.items()))
+            task = q.popleft()
+            del self._queues[ticket]
+            if q:                       # the request goes to the back of the line
+                self._queues[ticket] = q
+            return task
+
+    def _work(self) -> None:
+        while True:
+            fn, item, f = self._next()
+            if not f.set_running_or_notify_cancel():
+                continue
+            try:
+                f.set_result(fn(item))
+            except BaseException as e:       # handed to the waiting request
+                f.set_exception(e)
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence) -> list:
+        """``[fn(i) for i in items]`` on the pool, from a thread that is not one of its
+        workers (blocking)."""
+        return [f.result() for f in self.submit_all(fn, items)]
+
+    async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)`` on the pool, awaited from the event loop."""
+        (f,) = self.submit_all(lambda _: fn(*args), [None])
+        return await asyncio.wrap_future(f)
+
+
+class Scheduler:
+    """The two pools, and an admission limit for each (requests in flight, queued
+    included): ``concurrency + queue_limit``."""
+
+    def __init__(self, concurrency: int, queue_limit: int):
+        self.concurrency = concurrency
+        self.limit = concurrency + queue_limit
+        self.interactive = FairPool(concurrency, "plan")
+        self.bulk = FairPool(concurrency, "bulk")
+        self.in_flight = {"interactive": 0, "bulk": 0}
+        self._lock = threading.Lock()
+
+    @property
+    def admitted(self) -> int:
+        return sum(self.in_flight.values())
+
+    @asynccontextmanager
+    async def admit(self, kind: str = "interactive"):
+        """Hold one admission of ``kind`` ("interactive": plans, compares, maps; "bulk":
+        batches, cost matrices) for a request, or raise OVERLOADED when all are taken."""
+        with self._lock:
+            if self.in_flight[kind] >= self.limit:
+                raise Overloaded("all planner slots are busy; retry shortly",
+                                 {"in_flight": self.in_flight[kind], "limit": self.limit,
+                                  "kind": kind})
+            self.in_flight[kind] += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self.in_flight[kind] -= 1
+
+    async def run(self, fn: Callable[..., Any], *args: Any, inline: bool = False) -> Any:
+        """``fn(*args)`` on an interactive thread, or right here when ``inline`` (for work
+        known to take well under a millisecond or two)."""
+        if inline:
+            return fn(*args)
+        return await self.interactive.run(fn, *args)
+
+    async def map(self, fn: Callable[[Any], Any], items: Sequence) -> list:
+        """``[fn(i) for i in items]`` on the bulk threads, in order."""
+        futures = self.bulk.submit_all(fn, items)
+        return [await asyncio.wrap_future(f) for f in futures]
+
+    async def orchestrate(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)`` on a thread outside both pools, for library calls that fan their
+        own work out to the bulk pool (``self.bulk.map``) and wait for it."""
+        return await asyncio.to_thread(fn, *args)

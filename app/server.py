@@ -1,0 +1,152 @@
+"""``planner serve``: uvicorn (uvloop, httptools) with the service's connection guards.
+
+uvicorn closes an idle keep-alive connection after ``keep_alive_s``, but not a connection
+that never sends a request, nor one that sends its headers a byte at a time; and it accepts
+connections until the process runs out of file descriptors, and then logs every failed
+accept. :class:`GuardedProtocol` adds what is missing:
+
+- a header timeout: a connection has ``header_timeout_s`` from connecting (or from the
+  first byte of its next request) to the end of the request's headers, else it is closed;
+- a connection limit: past ``max_connections`` the oldest connection without a request in
+  progress is closed to make room, and when every one is busy the new one gets 503
+  OVERLOADED and is closed — so a flood of idle sockets cannot lock out ``/healthz``;
+- error bodies: a request the HTTP parser rejects gets the service's JSON error body
+  (400 INVALID_REQUEST) instead of uvicorn's plain text.
+
+The process also raises its file-descriptor limit to the hard limit, and repeated log
+records (accept errors under a flood) are rate-limited to one a second per message.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import resource
+import time
+
+import uvicorn
+from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+
+from .errors import error_body
+from .settings import Settings
+
+
+class GuardedProtocol(HttpToolsProtocol):
+    """uvicorn's httptools protocol with a header timeout and a connection limit (both from
+    the settings, read in each worker process)."""
+
+    header_timeout_s: float
+    max_connections: int
+
+    def connection_made(self, transport) -> None:  # type: ignore[override]
+        if not hasattr(GuardedProtocol, "max_connections"):
+            configure(Settings())
+        super().connection_made(transport)
+        self.opened_at = time.monotonic()
+        self.header_timer = None
+        if len(self.connections) > self.max_connections and not self._make_room():
+            self._refuse()
+            return
+        self._arm()
+
+    def data_received(self, data: bytes) -> None:
+        if self.header_timer is None and self.idle():
+            self._arm()                  # the first bytes of a new request
+        super().data_received(data)
+
+    def on_headers_complete(self) -> None:
+        self._disarm()
+        super().on_headers_complete()
+
+    def connection_lost(self, exc) -> None:
+        self._disarm()
+        super().connection_lost(exc)
+
+    def idle(self) -> bool:
+        """No request in progress (none yet, or the last one answered)."""
+        return self.cycle is None or self.cycle.response_complete
+
+    def _arm(self) -> None:
+        self._disarm()
+        self.header_timer = self.loop.call_later(self.header_timeout_s, self._expire)
+
+    def _disarm(self) -> None:
+        if getattr(self, "header_timer", None) is not None:
+            self.header_timer.cancel()
+            self.header_timer = None
+
+    def _expire(self) -> None:
+        self.header_timer = None
+        if not self.transport.is_closing():
+            self.transport.close()
+
+    def _make_room(self) -> bool:
+        """Close the oldest idle connection other than this one; False when none is."""
+        idle = [c for c in self.connections if c is not self and isinstance(c, GuardedProtocol)
+                and c.idle() and not c.transport.is_closing()]
+        if not idle:
+            return False
+        min(idle, key=lambda c: c.opened_at).transport.close()
+        return True
+
+    def _refuse(self) -> None:
+        self._respond(503, "OVERLOADED", "too many open connections; retry shortly",
+                      {"max_connections": self.max_connections}, b"retry-after: 1\r\n")
+
+    def send_400_response(self, msg: str) -> None:
+        self._respond(400, "INVALID_REQUEST", f"not a valid HTTP request: {msg}", {})
+
+    def _respond(self, status: int, code: str, message: str, details: dict,
+                 extra: bytes = b"") -> None:
+        body = json.dumps(error_body(code, message, details)).encode()
+        reason = {400: b"Bad Request", 503: b"Service Unavailable"}[status]
+        self.transport.write(b"HTTP/1.1 %d %s\r\ncontent-type: application/json\r\n"
+                             b"content-length: %d\r\nconnection: close\r\n%s\r\n%s"
+                             % (status, reason, len(body), extra, body))
+        self.transport.close()
+
+
+class RateLimit(logging.Filter):
+    """Let each distinct message through at most once a second, counting the others."""
+
+    def __init__(self):
+        super().__init__()
+        self.last: dict[str, float] = {}
+        self.suppressed: dict[str, int] = {}
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        key = str(record.msg)[:200]
+        now = time.monotonic()
+        if now - self.last.get(key, -1e9) < 1.0:
+            self.suppressed[key] = self.suppressed.get(key, 0) + 1
+            return False
+        self.last[key] = now
+        n = self.suppressed.pop(key, 0)
+        if n:
+            record.msg = f"{record.msg} (and {n} more like it in the last second)"
+        return True
+
+
+def raise_fd_limit() -> int:
+    """Raise the soft limit on open files to the hard limit; returns the new limit."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft < hard:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (hard, hard))
+    return hard
+
+
+def configure(s: Settings) -> None:
+    """Set the protocol's limits, and raise this process's file limit under them."""
+    GuardedProtocol.header_timeout_s = s.header_timeout_s
+    GuardedProtocol.max_connections = min(s.max_connections, max(8, raise_fd_limit() - 64))
+
+
+def serve(host: str | None = None, port: int | None = None, workers: int | None = None) -> int:
+    s = Settings()
+    limiter = RateLimit()
+    for name in ("asyncio", "uvicorn.error"):
+        logging.getLogger(name).addFilter(limiter)
+    uvicorn.run("app.main:create_app", factory=True, host=host or s.host, port=port or s.port,
+                workers=workers or s.workers, proxy_headers=True, timeout_graceful_shutdown=30,
+                timeout_keep_alive=s.keep_alive_s, http="app.server:GuardedProtocol",
+                log_level="info", access_log=False)
+    return 0

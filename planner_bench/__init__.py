@@ -1,0 +1,29 @@
+"""Benchmark runners behind ``planner bench paper|peers|service``.
+
+They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
+peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+DEFAULT_MOVINGAI = Path(__file__).resolve().parents[1].parent / "shared" / "movingai"
+
+
+def run_bench(args) -> int:
+    movingai = Path(args.movingai) if args.movingai else DEFAULT_MOVINGAI
+    out = Path(args.out)
+    if args.suite == "paper":
+        from .paper import run
+        return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
+                   figures_dir=Path(args.figures) if args.figures else None)
+    if args.suite == "peers":
+        if not movingai.is_dir():
+            print(f"planner bench peers needs the MovingAI maps: {movingai} is not a "
+                  "directory (give --movingai DIR)", file=sys.stderr)
+            return 2
+        from .peers import run
+    else:
+        from .service import run
+    return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick)

@@ -1,0 +1,133 @@
+"""The ``planner`` command: ``plan`` (the library), ``bench`` (``planner_bench``), ``serve``
+(the service, ``app``). Each imports what it needs only when it runs, so ``planner plan``
+works with the library alone, and ``planner serve`` says what to install when the web
+stack is missing."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _point(text: str) -> tuple[int, int]:
+    try:
+        x, y = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y, got {text!r}") from None
+    return x, y
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got "
+                                         f"{text!r}") from None
+
+
+def _json_object(text: str) -> dict:
+    try:
+        v = json.loads(text)
+    except (ValueError, RecursionError) as e:
+        raise argparse.ArgumentTypeError(f"not JSON: {e}") from None
+    if not isinstance(v, dict):
+        raise argparse.ArgumentTypeError("options must be a JSON object")
+    return v
+
+
+def _error(e, as_json: bool) -> int:
+    err = {"error": {"code": e.code, "message": e.message, "details": e.details}}
+    print(json.dumps(err) if as_json else f"error {e.code}: {e.message}", file=sys.stderr)
+    return 2
+
+
+def cmd_plan(args) -> int:
+    from planner_core import Grid, PlanningError, plan
+    from planner_core.answers import plan_json
+    from planner_core.formats import load_map_file
+    try:
+        grid = load_map_file(args.mapfile)
+        if args.resolution is not None or args.origin is not None:
+            origin = args.origin or grid.origin
+            grid = Grid(grid.blocked, unknown=grid.unknown, cost=grid.cost,
+                        resolution=args.resolution or grid.resolution, origin=origin[:2])
+        res = plan(grid, args.start, args.goal, args.algorithm,
+                   expanded_mask=bool(args.overlay), **args.options)
+    except PlanningError as e:
+        return _error(e, args.json)
+    if args.overlay:
+        from planner_core.render import render_overlay
+        with open(args.overlay, "wb") as f:
+            f.write(render_overlay(grid, [res]))
+    m = res.metrics
+    if args.json:
+        print(json.dumps(plan_json(res, grid)))
+    else:
+        print(f"{res.algorithm}: length {m.length:.3f} cells (grid path {m.grid_path_length:.3f}), "
+              f"{m.waypoints} waypoints, {m.turns_ge_45} turns >= 45 deg, "
+              f"{m.expanded_nodes} expanded, {m.planning_time_ms:.2f} ms")
+        print(" ".join(f"{x},{y}" for x, y in res.path))
+    return 0
+
+
+def _extra(module: str, name: str, extra: str, command: str):
+    """``module.name``, or None after saying which extra to install when it is missing."""
+    try:
+        return getattr(__import__(module, fromlist=[name]), name)
+    except ImportError as e:
+        print(f"planner {command} needs the {extra} extra ({e.name} is missing): "
+              f"pip install -e '.[{extra}]'", file=sys.stderr)
+        return None
+
+
+def cmd_bench(args) -> int:
+    run_bench = _extra("planner_bench", "run_bench", "bench", "bench")
+    return 2 if run_bench is None else run_bench(args)
+
+
+def cmd_serve(args) -> int:
+    serve = _extra("app.server", "serve", "service", "serve")
+    return 2 if serve is None else serve(host=args.host, port=args.port, workers=args.workers)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="planner", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    pl = sub.add_parser("plan", help="plan one path on a map file (.map, .png, .pgm, .yaml)")
+    pl.add_argument("mapfile")
+    pl.add_argument("--start", type=_point, required=True, help="X,Y (column,row)")
+    pl.add_argument("--goal", type=_point, required=True, help="X,Y (column,row)")
+    pl.add_argument("--algorithm", default="adaptive_astar")
+    pl.add_argument("--options", type=_json_object, default={},
+                    help='JSON object, e.g. \'{"connectivity": 4}\'')
+    pl.add_argument("--resolution", type=float, default=None,
+                    help="m/cell, for an image without its YAML")
+    pl.add_argument("--origin", type=_floats, default=None,
+                    help="X,Y[,YAW]: world pose (m) of the map's lower-left corner")
+    pl.add_argument("--json", action="store_true", help="print the answer as the API does")
+    pl.add_argument("--overlay", help="write the overlay PNG here")
+    pl.set_defaults(func=cmd_plan)
+
+    b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
+    b.add_argument("suite", choices=["paper", "peers", "service"])
+    b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
+    b.add_argument("--movingai", default=None,
+                   help="MovingAI maps directory (default ../shared/movingai)")
+    b.add_argument("--queries", type=int, default=None, help="queries per map")
+    b.add_argument("--quick", action="store_true", help="a small setting (CI)")
+    b.add_argument("--figures", default=None,
+                   help="paper: directory for the figures (default OUT/figures)")
+    b.set_defaults(func=cmd_bench)
+
+    s = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
+    s.add_argument("--host", default=None)
+    s.add_argument("--port", type=int, default=None)
+    s.add_argument("--workers", type=int, default=None)
+    s.set_defaults(func=cmd_serve)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)

@@ -1,0 +1,6 @@
+"""``python -m planner_cli`` = the ``planner`` command."""
+import sys
+
+from . import main
+
+sys.exit(main())

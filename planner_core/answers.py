@@ -1,0 +1,61 @@
+"""The JSON form of a planning result, as the REST API and ``planner plan --json`` give it:
+waypoints as ``{"x", "y"}`` cells, world coordinates in metres when the map has a
+resolution (ROS map frame), metrics, the promise, the options in force."""
+from __future__ import annotations
+
+import base64
+from typing import Any, Callable
+
+import numpy as np
+
+from .grid import Grid
+from .metrics import turning_points
+from .planning import PlanResult
+
+
+def points(xy: np.ndarray) -> list[dict]:
+    """``[{"x", "y"}, ...]`` of an ``(n, 2)`` array of cells."""
+    return [{"x": x, "y": y} for x, y in np.asarray(xy).tolist()]
+
+
+def world_points(grid: Grid, xy: np.ndarray) -> list[dict]:
+    """Cell centres in metres, ROS map frame (y up); the map must have a resolution."""
+    xy = np.asarray(xy)
+    r, (ox, oy) = grid.resolution, grid.origin
+    wx = ox + (xy[:, 0] + 0.5) * r
+    wy = oy + (grid.height - 1 - xy[:, 1] + 0.5) * r
+    return [{"x": x, "y": y} for x, y in zip(wx.tolist(), wy.tolist())]
+
+
+def expanded_json(mask: np.ndarray) -> dict[str, Any]:
+    """The expanded cells as row-major bits (``numpy.packbits``), base64."""
+    h, w = mask.shape
+    return {"encoding": "bitmask-base64", "width": w, "height": h, "count": int(mask.sum()),
+            "data": base64.b64encode(np.packbits(mask.ravel()).tobytes()).decode("ascii")}
+
+
+def plan_json(res: PlanResult, grid: Grid, *, compress: bool = False, expanded: bool = False,
+              take: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """The answer for a found path. With ``compress`` the paths keep only the points where
+    they turn; ``take(n)`` is told how many path points the answer will carry before any
+    is built (a service's limit)."""
+    path = turning_points(res.path_xy) if compress else res.path_xy
+    grid_path = None
+    if res.smoothed:
+        grid_path = turning_points(res.grid_path_xy) if compress else res.grid_path_xy
+    if take is not None:
+        take(len(path) + (0 if grid_path is None else len(grid_path)))
+    out: dict[str, Any] = {
+        "status": "ok", "algorithm": res.algorithm, "path": points(path),
+        "metrics": res.metrics.as_dict(), "optimal": res.optimal,
+        "suboptimality_bound": res.suboptimality_bound, "options": res.options.as_dict()}
+    if grid_path is not None:
+        out["grid_path"] = points(grid_path)
+    if grid.resolution is not None:
+        out["world_path"] = world_points(grid, path)
+    if res.requested_goal is not None:
+        out["goal"] = {"x": res.goal[0], "y": res.goal[1]}
+        out["requested_goal"] = {"x": res.requested_goal[0], "y": res.requested_goal[1]}
+    if expanded:
+        out["expanded"] = expanded_json(res.expanded_mask)
+    return out

@@ -1,0 +1,81 @@
+"""/v1/maps: store, list, fetch, delete, bundled and extra map folders, API keys."""
+import io
+
+import pytest
+from PIL import Image
+
+from tests.helpers.api import ROWS, assert_error, client, optimal_length, plan, rows_png
+from tests.helpers.grids import read_scen
+
+
+def test_maps_lifecycle_and_restart(tmp_path):
+    with client(tmp_path) as c:
+        r = c.post("/v1/maps", json={"map": {"format": "rows", "rows": ROWS}, "name": "demo"})
+        assert r.status_code == 201
+        meta = r.json()
+        mid = meta["map_id"]
+        assert meta["width"] == 10 and meta["height"] == 5 and meta["created"] is True
+        again = c.post("/v1/maps", json={"map": {"format": "cells", "cells": [
+            [1 if ch == "@" else 0 for ch in row] for row in ROWS]}})
+        assert again.json()["map_id"] == mid and again.json()["created"] is False
+        up = c.post("/v1/maps", files={"map": ("x.png", rows_png(ROWS))})
+        assert up.status_code == 201 and up.json()["map_id"] == mid
+        assert mid in [m["map_id"] for m in c.get("/v1/maps").json()["maps"]]
+        assert c.get(f"/v1/maps/{mid}").json()["name"] == "demo"
+        img = Image.open(io.BytesIO(c.get(f"/v1/maps/{mid}/image").content))
+        assert img.size == (10, 5)
+        r = plan(c, map=None, map_id=mid, algorithm="astar")
+        assert r.json()["map_id"] == mid
+        assert r.json()["metrics"]["length"] == pytest.approx(optimal_length())
+    with client(tmp_path) as c:   # a new app over the same data dir
+        assert c.get(f"/v1/maps/{mid}").status_code == 200
+        assert plan(c, map=None, map_id=mid).status_code == 200
+        assert c.delete(f"/v1/maps/{mid}").status_code == 204
+        assert_error(c.get(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")
+        assert_error(c.delete(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")
+        assert_error(plan(c, map=None, map_id=mid), 404, "UNKNOWN_MAP")
+
+
+def test_bundled_maps(c):
+    maps = {m["map_id"]: m for m in c.get("/v1/maps").json()["maps"]}
+    assert {"paper-outdoor-30", "paper-maze-60", "paper-solar-100", "warehouse-300x200"} <= set(maps)
+    m = maps["paper-maze-60"]
+    assert m["bundled"] and m["width"] == 60 and m["start"] == {"x": 1, "y": 1}
+    r = plan(c, map=None, map_id="paper-maze-60", start=m["start"], goal=m["goal"])
+    assert r.status_code == 200
+    assert_error(c.delete("/v1/maps/paper-maze-60"), 409, "READ_ONLY_MAP")
+
+
+@pytest.mark.parametrize("mid", ["../../etc/passwd", "..%2F..%2Fetc", "m" + "0" * 24,
+                                 "M0123", "%00", "a" * 300])
+def test_hostile_map_ids(c, mid):
+    r = c.get(f"/v1/maps/{mid}")
+    assert r.status_code == 404 and r.json()["error"]["code"] in ("UNKNOWN_MAP", "NOT_FOUND")
+    if len(mid) > 200:        # longer than any id: a schema error
+        assert_error(plan(c, map=None, map_id=mid), 422, "INVALID_REQUEST")
+    else:
+        assert_error(plan(c, map=None, map_id=mid), 404, "UNKNOWN_MAP")
+
+
+def test_api_key_guards_writes(tmp_path):
+    with client(tmp_path, api_key="s3cret") as c:
+        body = {"map": {"format": "rows", "rows": ROWS}}
+        assert_error(c.post("/v1/maps", json=body), 401, "UNAUTHORIZED")
+        assert_error(c.post("/v1/maps", json=body, headers={"X-API-Key": "wrong"}), 401,
+                     "UNAUTHORIZED")
+        r = c.post("/v1/maps", json=body, headers={"X-API-Key": "s3cret"})
+        assert r.status_code == 201
+        mid = r.json()["map_id"]
+        assert_error(c.delete(f"/v1/maps/{mid}"), 401, "UNAUTHORIZED")
+        assert c.delete(f"/v1/maps/{mid}", headers={"X-API-Key": "s3cret"}).status_code == 204
+        assert plan(c).status_code == 200   # planning is not a write
+
+
+def test_extra_map_dirs_list_movingai_maps(tmp_path, movingai_dir):
+    with client(tmp_path, extra_maps_dirs=[movingai_dir]) as c:
+        ids = {m["map_id"] for m in c.get("/v1/maps").json()["maps"]}
+        assert {"movingai-den520d", "paper-maze-60"} <= ids
+        (sx, sy), (gx, gy), optimal = read_scen(movingai_dir / "random-32-32-10-random-1.scen")[-1]
+        r = plan(c, map=None, map_id="movingai-random-32-32-10", start={"x": sx, "y": sy},
+                 goal={"x": gx, "y": gy}, algorithm="jps")
+        assert r.json()["metrics"]["length"] == pytest.approx(optimal, abs=1e-4)

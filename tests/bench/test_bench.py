@@ -1,0 +1,38 @@
+"""The benchmarks run end to end at a small size (their numbers are for docs, not asserts
+on speed: machines here are shared and noisy)."""
+import json
+import subprocess
+import sys
+
+
+def bench(tmp_path, *args):
+    r = subprocess.run([sys.executable, "-m", "planner_cli", "bench", *args, "--quick",
+                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r.stdout
+
+
+def test_bench_peers_small(tmp_path, movingai_dir):
+    out = bench(tmp_path, "peers", "--queries", "3", "--movingai", str(movingai_dir))
+    data = json.loads((tmp_path / "peers.json").read_text())
+    for name, m in data["maps"].items():
+        rows = m["rows"]
+        for label in ("astar", "jps", "dijkstra", "bidirectional_astar",
+                      "tcod.path.AStar (C)", "pyastar2d (C++)"):
+            assert rows[label]["optimal_lengths"] == rows[label]["queries"] == 3, (name, label)
+        assert rows["theta_star"]["mean_excess_cells"] <= 1e-9
+        assert rows["adaptive_astar"]["mean_excess_cells"] >= -1e-9
+    assert "jps / tcod" in out
+    for m in data["memory"]:
+        assert m["size"] == 1024 and m["peak_bytes"] > 0 and m["length"] > 0
+
+
+def test_bench_service_small(tmp_path):
+    bench(tmp_path, "service", "--queries", "40")
+    data = json.loads((tmp_path / "service.json").read_text())
+    scenarios = {(r["scenario"], r["server"], r["clients"]) for r in data["runs"]}
+    assert len(scenarios) == 3 * 2 * 2
+    for r in data["runs"]:
+        assert r["requests"] > 0 and r["errors"] == 0, r
+        assert r["p99_ms"] >= r["p50_ms"] > 0
+    assert data["peak_rss_mb"]["ours"] > 0

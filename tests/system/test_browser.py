@@ -1,0 +1,211 @@
+"""The page, end to end in headless Chromium (Debian's, driven by Playwright): pick a map,
+set start and goal with the mouse, plan, compare, upload, see errors. Screenshots go to
+test-artifacts/ (not committed)."""
+import os
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+
+from planner_core.formats.movingai import rows_to_blocked
+from tests.helpers.api import rows_png
+from tests.helpers.oracle import distances
+from tests.helpers.server import running_server
+
+CHROMIUM = "/usr/bin/chromium"
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+
+if not Path(CHROMIUM).exists():
+    if os.environ.get("CI"):
+        raise RuntimeError("CI needs Debian's chromium for the browser tests (.ci/run installs it)")
+    pytest.skip("Debian's chromium is not installed", allow_module_level=True)
+sync_api = pytest.importorskip("playwright.sync_api")
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with running_server(tmp_path_factory.mktemp("page")) as (base, proc):
+        yield base
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run"])
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, server):
+    ARTIFACTS.mkdir(exist_ok=True)
+    # Playwright's wait_for_function evaluates strings, which the page's policy forbids;
+    # test_pages_work_without_internet loads the page under the policy
+    pg = browser.new_page(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(server + "/")
+    pg.wait_for_function("document.getElementById('map-select').options.length > 1")
+    yield pg
+    assert not errors, errors
+    pg.close()
+
+
+def choose_map(pg, map_id):
+    pg.select_option("#map-select", map_id)
+    pg.wait_for_function("document.getElementById('message').textContent.includes('Set start')")
+
+
+def click_cell(pg, x, y, w, h, tool=None):
+    if tool:
+        pg.check(f"input[name=tool][value={tool}]")
+    box = pg.locator("#canvas").bounding_box()
+    pg.mouse.click(box["x"] + (x + 0.5) * box["width"] / w,
+                   box["y"] + (y + 0.5) * box["height"] / h)
+
+
+def metric(pg, algorithm, key):
+    return float(pg.inner_text(f"#metrics tr[data-algorithm='{algorithm}'] "
+                               f"td[data-metric='{key}']"))
+
+
+def test_plan_on_bundled_map_matches_the_api(page, server):
+    choose_map(page, "paper-outdoor-30")
+    click_cell(page, 2, 1, 30, 30, tool="start")
+    click_cell(page, 26, 28, 30, 30, tool="goal")
+    page.select_option("#algorithm", "astar")
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm='astar']")
+    page.screenshot(path=str(ARTIFACTS / "plan.png"))
+    api = httpx.post(server + "/v1/plan", json={
+        "map_id": "paper-outdoor-30", "start": {"x": 2, "y": 1}, "goal": {"x": 26, "y": 28},
+        "algorithm": "astar", "options": {"connectivity": 8, "corner_cutting": False}}).json()
+    m = api["metrics"]
+    assert metric(page, "astar", "length") == pytest.approx(m["length"], abs=0.01)
+    assert metric(page, "astar", "expanded_nodes") == m["expanded_nodes"]
+    assert metric(page, "astar", "turns_ge_45") == m["turns_ge_45"]
+    assert metric(page, "astar", "waypoints") == m["waypoints"]
+    assert "Found a path" in page.inner_text("#message")
+
+
+def test_compare_table_highlights_best(page):
+    choose_map(page, "paper-maze-60")
+    page.click("#compare")
+    page.wait_for_selector("#metrics tr[data-algorithm='adaptive_astar']")
+    page.screenshot(path=str(ARTIFACTS / "compare.png"))
+    rows = page.locator("#metrics tr[data-algorithm]")
+    assert rows.count() == 4
+    assert page.locator("#metrics td.best").count() >= 6
+    # the optimal rows agree on length
+    lengths = {a: metric(page, a, "grid_path_length") for a in ("astar", "dijkstra",
+                                                                 "bidirectional_astar")}
+    assert len(set(lengths.values())) == 1
+
+
+def test_upload_png_then_plan(page, tmp_path):
+    rows = ["..........", "...@@@....", "...@......", "...@..@@..", "......@..."]
+    f = tmp_path / "tiny.png"
+    f.write_bytes(rows_png(rows))
+    page.set_input_files("#map-file", str(f))
+    page.wait_for_function("document.getElementById('message').textContent.includes('10×5')")
+    click_cell(page, 0, 0, 10, 5, tool="start")
+    click_cell(page, 9, 4, 10, 5, tool="goal")
+    page.select_option("#algorithm", "dijkstra")
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm='dijkstra']")
+    want = distances(rows_to_blocked(rows), (0, 0))[4, 9]
+    assert metric(page, "dijkstra", "length") == pytest.approx(want, abs=0.01)
+    page.screenshot(path=str(ARTIFACTS / "upload.png"))
+
+
+def test_error_is_shown_in_words(page, server):
+    choose_map(page, "paper-maze-60")
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-maze-60/image").content).blocked
+    y, x = (int(v) for v in np.argwhere(blocked)[len(np.argwhere(blocked)) // 2])
+    click_cell(page, x, y, 60, 60, tool="goal")     # a wall cell
+    page.click("#plan")
+    page.wait_for_function("document.getElementById('message').className === 'error'")
+    assert "The goal is inside an obstacle" in page.inner_text("#message")
+    page.screenshot(path=str(ARTIFACTS / "error.png"))
+
+
+def test_draw_obstacles_changes_the_plan(page):
+    page.fill("#new-w", "12")
+    page.fill("#new-h", "5")
+    page.click("#new-grid")
+    click_cell(page, 0, 4, 12, 5, tool="start")
+    click_cell(page, 11, 4, 12, 5, tool="goal")
+    page.select_option("#algorithm", "astar")
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm='astar']")
+    straight = metric(page, "astar", "length")
+    assert straight == pytest.approx(11)
+    for y in range(1, 5):                            # a wall with a gap at the top
+        click_cell(page, 6, y, 12, 5, tool="draw")
+    page.click("#plan")
+    page.wait_for_function("document.querySelector(\"#metrics td[data-metric='length']\") && "
+                           f"parseFloat(document.querySelector(\"#metrics td[data-metric='length']\").textContent) > {straight + 0.01}")
+    assert metric(page, "astar", "length") > straight
+
+
+def test_downloads_json_and_png(page, tmp_path):
+    choose_map(page, "paper-outdoor-30")
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm]")
+    with page.expect_download() as d:
+        page.click("#dl-json")
+    path = tmp_path / "plan.json"
+    d.value.save_as(path)
+    import json
+    body = json.loads(path.read_text())
+    assert body["status"] == "ok" and body["path"]
+    with page.expect_download() as d:
+        page.click("#dl-png")
+    d.value.save_as(tmp_path / "plan.png")
+    assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_options_an_algorithm_fixes_are_locked(page):
+    choose_map(page, "paper-outdoor-30")
+    page.select_option("#opt-connectivity", "4")
+    page.select_option("#algorithm", "jps")
+    assert page.is_disabled("#opt-heuristic") and page.is_disabled("#opt-connectivity")
+    assert page.input_value("#opt-connectivity") == "8"
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm='jps']")
+    page.select_option("#algorithm", "astar")
+    assert not page.is_disabled("#opt-heuristic") and not page.is_disabled("#opt-connectivity")
+
+
+def _requests(browser, server, path, ready_selector):
+    """Load ``path`` and wait for ``ready_selector``; return every URL the page asked for
+    and, per URL, how it failed (None when it was answered)."""
+    pg = browser.new_page()
+    asked, failed = [], {}
+    pg.on("request", lambda r: asked.append(r.url))
+    pg.on("requestfailed", lambda r: failed.__setitem__(r.url, r.failure))
+    pg.goto(server + path)
+    pg.wait_for_selector(ready_selector, state="attached", timeout=30000)
+    pg.screenshot(path=str(ARTIFACTS / f"{path.strip('/') or 'index'}.png"))
+    pg.close()
+    return asked, failed
+
+
+@pytest.mark.parametrize("path,ready", [
+    ("/docs", ".swagger-ui .opblock-summary-path[data-path='/v1/plan']"),
+    ("/redoc", "redoc h1, .redoc-wrap h1"),
+    ("/", "#map-select option[value='paper-maze-60']"),
+])
+def test_pages_work_without_internet(browser, server, path, ready):
+    """Swagger UI, ReDoc and the page render from the service's own assets (this machine
+    has no internet), and nothing leaves the service: the pages' content security policy
+    makes the browser refuse any other address (ReDoc's bundle asks a CDN for a logo)."""
+    ARTIFACTS.mkdir(exist_ok=True)
+    asked, failed = _requests(browser, server, path, ready)
+    outside = [u for u in asked if not u.startswith((server, "data:", f"blob:{server}"))]
+    assert all(failed.get(u) == "csp" for u in outside), (outside, failed)
+    assert len(asked) - len(outside) >= 2
