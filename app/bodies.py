@@ -32,6 +32,9 @@ from planner_core.errors import InvalidRequest
 
 from .errors import PayloadTooLarge, UnsupportedMediaType, validation_details
 
+#: bodies up to this size are parsed right on the event loop: well under a millisecond,
+#: less than a hand-off to a thread costs
+INLINE_BYTES = 64 * 1024
 #: the OpenAPI extension naming an operation's multipart twin (a path, for POST)
 UPLOAD = "x-upload-operation"
 
@@ -46,7 +49,10 @@ def _count(body: bytes, byte: int) -> int:
 
 def parse_json(model: type[BaseModel], body: bytes, settings) -> BaseModel:
     """``body`` as ``model``, or PAYLOAD_TOO_LARGE / INVALID_REQUEST."""
-    objects, values = _count(body, ord("{")), _count(body, ord(",")) + 1
+    if len(body) > min(settings.max_json_objects, settings.max_json_values):
+        objects, values = _count(body, ord("{")), _count(body, ord(",")) + 1
+    else:                       # too short to pass either limit
+        objects = values = 0
     if objects > settings.max_json_objects or values > settings.max_json_values:
         raise PayloadTooLarge(
             "the JSON body has too many objects or values: send large maps as rows, "
@@ -93,7 +99,10 @@ class BodyRoute(APIRoute):
             body = await request.body()
             settings = request.app.state.svc.settings
             # Starlette's Request.json() returns this: FastAPI then takes the model as is
-            request._json = await asyncio.to_thread(parse_json, model, body, settings)
+            if len(body) <= INLINE_BYTES:
+                request._json = parse_json(model, body, settings)
+            else:
+                request._json = await asyncio.to_thread(parse_json, model, body, settings)
             return await handler(request)
 
         return route

@@ -27,14 +27,14 @@ class Service:
     ready: threading.Event
 
 
-def get_service(request: Request) -> Service:
+async def get_service(request: Request) -> Service:
     return request.app.state.svc
 
 
 ServiceDep = Annotated[Service, Depends(get_service)]
 
 
-def require_key(svc: ServiceDep,
+async def require_key(svc: ServiceDep,
                 x_api_key: Annotated[str | None, Header(description="the service's API key, "
                                                         "when it has one")] = None) -> None:
     """Write endpoints: the X-API-Key header must match the configured key, if one is set

@@ -17,7 +17,7 @@ from . import errors
 from .dependencies import Service
 from .map_store import MapStore
 from .metrics import ServiceMetrics
-from .middleware import BodyLimit, NeverRaise, PagePolicy, RequestLog
+from .middleware import ServiceMiddleware
 from .planner import PlanningService
 from .routes import costs, maps, meta, plan
 from .routes.meta import STATIC
@@ -68,10 +68,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST", "DELETE"],
                            allow_headers=["Content-Type", "X-API-Key", "Accept"])
-    app.add_middleware(PagePolicy)
-    app.add_middleware(BodyLimit, max_bytes=settings.max_request_bytes,
-                       timeout_s=settings.body_timeout_s,
+    app.add_middleware(ServiceMiddleware, metrics=metrics,
+                       max_bytes=settings.max_request_bytes,
+                       body_timeout_s=settings.body_timeout_s,
                        max_buffered=settings.max_buffered_bytes)
-    app.add_middleware(RequestLog, metrics=metrics)
-    app.add_middleware(NeverRaise)
     return app

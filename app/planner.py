@@ -218,8 +218,8 @@ class PlanningService:
             try:
                 if opts is None:
                     raise self._spent()
-                res = self._plan(grid, (q.start.x, q.start.y), (q.goal.x, q.goal.y),
-                                 algorithm, opts)
+                res = self._plan(grid, (q.start["x"], q.start["y"]),
+                                 (q.goal["x"], q.goal["y"]), algorithm, opts)
             except PlanningError as e:
                 return error_row(e)
             return PlanAnswer(**answer(res, grid, compress, limit))
@@ -230,12 +230,12 @@ class PlanningService:
               map_rows: RowMapper) -> CostResponse:
         t0 = time.perf_counter()
         grid = self.resolve(src)
-        m = cost_matrix(grid, [(p.x, p.y) for p in sources], [(p.x, p.y) for p in targets],
-                        map_rows=map_rows, **self.budgeted(options))
+        m = cost_matrix(grid, [(p["x"], p["y"]) for p in sources],
+                        [(p["x"], p["y"]) for p in targets], map_rows=map_rows,
+                        **self.budgeted(options))
         body: dict[str, Any] = {
             "costs": m.costs, "reasons": m.reasons,
-            "sources": [{"x": p.x, "y": p.y} for p in sources],
-            "targets": [{"x": p.x, "y": p.y} for p in targets],
+            "sources": list(sources), "targets": list(targets),
             "source_errors": [None if e is None else error_of(e)["error"] for e in m.source_errors],
             "target_errors": [None if e is None else error_of(e)["error"] for e in m.target_errors],
             "expanded_nodes": m.expanded_nodes,

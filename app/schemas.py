@@ -12,7 +12,8 @@ import enum
 from typing import Annotated, Any, Literal, Union
 
 from fastapi import UploadFile
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator, with_config
+from typing_extensions import TypedDict
 
 from planner_core import ALGORITHMS
 from planner_core.formats.image import DEFAULT_COST_SCALE, FREE_THRESH, MODES, OCCUPIED_THRESH
@@ -28,13 +29,16 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class Point(Strict):
+# Points are typed dicts: the same schema as a model, validated and serialised in
+# pydantic's core without a Python object per point (a long path has many)
+@with_config(ConfigDict(extra="forbid"))
+class Point(TypedDict):
     """A cell: ``x`` column from the left, ``y`` row from the top, 0-based."""
     x: int
     y: int
 
 
-class WorldPoint(BaseModel):
+class WorldPoint(TypedDict):
     """A world position in metres (ROS map frame: y up)."""
     x: float
     y: float

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -26,7 +26,10 @@ class Metrics:
     length_m: float | None = None
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        return {"planning_time_ms": self.planning_time_ms, "length": self.length,
+                "length_m": self.length_m, "grid_path_length": self.grid_path_length,
+                "expanded_nodes": self.expanded_nodes, "waypoints": self.waypoints,
+                "turns_ge_45": self.turns_ge_45}
 
 
 @njit(cache=True)

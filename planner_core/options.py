@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 from typing import Any
 
 from .clearance import MAX_RADIUS
@@ -89,9 +90,15 @@ class PlanOptions:
                 "mean_euclid_manhattan": (1.0 + math.sqrt(2.0)) / 2.0}[name]
 
     def as_dict(self) -> dict[str, Any]:
-        d = {f.name: getattr(self, f.name) for f in fields(self)}
-        d["heuristic"] = self.heuristic_name
-        return d
+        """The options by name, the heuristic resolved (a copy: callers may change it)."""
+        return dict(_as_dict(self))
+
+
+@lru_cache(maxsize=1024)
+def _as_dict(o: PlanOptions) -> dict[str, Any]:
+    d = {f.name: getattr(o, f.name) for f in fields(o)}
+    d["heuristic"] = o.heuristic_name
+    return d
 
 
 OPTION_NAMES = tuple(f.name for f in fields(PlanOptions))

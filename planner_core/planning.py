@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -75,7 +75,25 @@ def get_algorithm(algorithm: str) -> Algorithm:
 
 
 def resolve_options(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
-    """The algorithm's preset overridden by ``options``, checked against what it can honour."""
+    """The algorithm's preset overridden by ``options``, checked against what it can honour
+    (cached per algorithm and options: PlanOptions are immutable, and a fleet asks the
+    same few option sets again and again)."""
+    if not options:
+        return spec.base_options()
+    try:
+        # the key holds each value's type too: True == 1, but only one is a valid weight
+        key = tuple(sorted((k, type(v), v) for k, v in options.items()))
+        return _resolved(spec.id, key)
+    except TypeError:            # an unhashable value (a list, ...): parse says what is wrong
+        return _resolve(spec, options)
+
+
+@lru_cache(maxsize=1024)
+def _resolved(algorithm: str, key: tuple) -> PlanOptions:
+    return _resolve(ALGORITHMS[algorithm], {k: v for k, _, v in key})
+
+
+def _resolve(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
     opts = parse_options(options, spec.base_options())
     for name, value in spec.fixed.items():
         if name in options and getattr(opts, name) != value:

@@ -32,7 +32,7 @@ AcceptHeader = Annotated[str | None, Header(description="image/png for the overl
 
 
 def _xy(p) -> tuple[int, int]:
-    return p.x, p.y
+    return p["x"], p["y"]
 
 
 def _answer(body: PlanResponse, png: bytes | None, accept: str | None):

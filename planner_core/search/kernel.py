@@ -72,34 +72,6 @@ def run_with_growth(call: Callable[[], tuple[int, int, int]],
 
 
 @njit(cache=True, inline="always")
-def _push(queue, v, f, fu, hkeys, hnodes, size, stack, top, stack_f, rkeys, rnodes, rnexts,
-          head, count, free, used, last, live, fbuf, bits):
-    """Put ``v`` with key ``f`` on the open list; returns the list's new state, with
-    ``full`` set (and nothing pushed) when the array it needs is full."""
-    full = -1
-    if queue == RADIX:
-        if free < 0 and used == rkeys.shape[0]:
-            full = GROW_QUEUE
-        else:
-            fbuf[0] = f
-            free, used = radix_push(rkeys, rnodes, rnexts, head, count, free, used, last,
-                                    bits[0], v)
-            live += 1
-    elif abs(f - fu) <= EPS and (top == 0 or abs(f - stack_f) <= EPS):
-        if top == stack.shape[0]:
-            full = GROW_STACK
-        else:
-            stack[top] = v
-            top += 1
-            stack_f = fu
-    elif size == hkeys.shape[0]:
-        full = GROW_QUEUE
-    else:
-        size = heap_push(hkeys, hnodes, size, f, v)
-    return full, size, top, stack_f, free, used, live
-
-
-@njit(cache=True, inline="always")
 def _loop(queue, succ, moves, blocked, cost, obstacles, rows, cols, stride, radius,
           corner_cutting, start, goal, targets, out, hkind, weight, adaptive, hscale,
           max_expansions, deadline, g, mark, parent, gen, heap, radix):
@@ -123,9 +95,12 @@ def _loop(queue, succ, moves, blocked, cost, obstacles, rows, cols, stride, radi
     g[start] = 0.0
     mark[start] = opened
     parent[start] = -1
-    full, size, top, stack_f, free, used, live = _push(
-        queue, start, 0.0, -1.0, hkeys, hnodes, size, stack, top, stack_f, rkeys, rnodes,
-        rnexts, head, count, free, used, last, live, fbuf, bits)
+    if queue == RADIX:
+        free, used = radix_push(rkeys, rnodes, rnexts, head, count, free, used, last,
+                                np.uint64(0), start)
+        live = 1
+    else:
+        size = heap_push(hkeys, hnodes, 0, 0.0, start)
     left = targets.shape[0]
     expanded = 0
     status = NO_PATH if left == 0 else FOUND   # targets left unreached stay at inf
@@ -195,11 +170,25 @@ def _loop(queue, succ, moves, blocked, cost, obstacles, rows, cols, stride, radi
             if improve(g, mark, parent, opened, v, ng, par):
                 w = adaptive_weight(vx, vy, gx, gy, span) if adaptive else weight
                 f = ng + w * hscale * heuristic(hkind, vx, vy, gx, gy)
-                full, size, top, stack_f, free, used, live = _push(
-                    queue, v, f, fu, hkeys, hnodes, size, stack, top, stack_f, rkeys,
-                    rnodes, rnexts, head, count, free, used, last, live, fbuf, bits)
-                if full >= 0:
-                    return NEED_SPACE, expanded, full
+                # push (written out here: a helper taking the queue arrays cost a call
+                # per push, which made the radix searches ten times slower)
+                if queue == RADIX:
+                    if free < 0 and used == rkeys.shape[0]:
+                        return NEED_SPACE, expanded, GROW_QUEUE
+                    fbuf[0] = f
+                    free, used = radix_push(rkeys, rnodes, rnexts, head, count, free, used,
+                                            last, bits[0], v)
+                    live += 1
+                elif abs(f - fu) <= EPS and (top == 0 or abs(f - stack_f) <= EPS):
+                    if top == stack.shape[0]:
+                        return NEED_SPACE, expanded, GROW_STACK
+                    stack[top] = v
+                    top += 1
+                    stack_f = fu
+                else:
+                    if size == hkeys.shape[0]:
+                        return NEED_SPACE, expanded, GROW_QUEUE
+                    size = heap_push(hkeys, hnodes, size, f, v)
     return status, expanded, -1
 
 
