@@ -230,10 +230,20 @@ class ErrorInfo(BaseModel):
 
 
 class ErrorBody(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"error": {
+        "code": "GOAL_OCCUPIED", "message": "goal (2, 4) is inside an obstacle",
+        "details": {"goal": {"x": 2, "y": 4}}, "request_id": "3f9c2a1b7d04-1a"}}]})
     error: ErrorInfo
 
 
 class CostResponse(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "costs": [[11.243, None]], "reasons": [[None, "target_occupied"]],
+        "sources": [{"x": 0, "y": 0}], "targets": [{"x": 9, "y": 4}, {"x": 3, "y": 1}],
+        "source_errors": [None], "target_errors": [None, {
+            "code": "GOAL_OCCUPIED", "message": "goal (3, 1) is inside an obstacle",
+            "details": {"goal": {"x": 3, "y": 1}, "index": 1, "list": "targets"}}],
+        "expanded_nodes": 40, "planning_time_ms": 0.21}]})
     costs: list[list[float | None]] = Field(..., description="costs[i][j]: optimal path cost "
                                             "(cells) from sources[i] to targets[j]; null "
                                             "where reasons[i][j] says why")
@@ -333,12 +343,24 @@ RowResult = Annotated[Union[PlanAnswer, ErrorRow], Field(discriminator="status")
 
 
 class ResultsResponse(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"results": [
+        {"status": "ok", "algorithm": "astar", "path": [{"x": 0, "y": 0}, {"x": 1, "y": 1}],
+         "metrics": {"planning_time_ms": 0.05, "length": 1.414, "length_m": None,
+                     "grid_path_length": 1.414, "expanded_nodes": 1, "waypoints": 2,
+                     "turns_ge_45": 0},
+         "optimal": True, "suboptimality_bound": 1.0, "options": {"connectivity": 8}},
+        {"status": "error", "algorithm": "nope", "error": {
+            "code": "INVALID_PLANNER", "message": "unknown algorithm 'nope'",
+            "details": {"algorithm": "nope"}}}]}]})
     results: list[RowResult]
     overlay_png: str | None = optional("base64 PNG of the rows side by side (with render)")
 
 
 class MapInfo(BaseModel):
-    model_config = ConfigDict(extra="allow")
+    model_config = ConfigDict(extra="allow", json_schema_extra={"examples": [{
+        "map_id": "m9458b3c6190d2fe92583237e", "name": "bay-3", "bundled": False,
+        "width": 4, "height": 3, "resolution": 0.05, "origin": {"x": -1.0, "y": 2.0},
+        "blocked_cells": 2, "unknown_cells": 1, "cost_layer": False, "created": True}]})
     map_id: str
     name: str | None = None
     bundled: bool
@@ -354,6 +376,9 @@ class MapInfo(BaseModel):
 
 
 class MapList(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"maps": [{
+        "map_id": "paper-maze-60", "name": "maze 60x60", "bundled": True, "width": 60,
+        "height": 60, "resolution": 1.0}], "next_cursor": "paper-maze-60"}]})
     maps: list[MapInfo]
     next_cursor: str | None = Field(None, description="pass as ?cursor= for the next page; "
                                     "null on the last one")
@@ -380,10 +405,18 @@ class OptionVocabulary(BaseModel):
 
 
 class AlgorithmsResponse(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "algorithms": [{"id": "astar", "name": "A*", "description": "…", "optimal": True,
+                        "any_angle": False, "suboptimality_bound": 1.0, "reference": "…",
+                        "defaults": {"connectivity": 8}, "fixed": {}, "requires": {}}],
+        "paper_algorithms": ["astar", "dijkstra", "bidirectional_astar", "adaptive_astar"],
+        "options": {"names": ["connectivity"], "heuristics": ["octile"],
+                    "smoothing": ["none"], "connectivity": [4, 8]}}]})
     algorithms: list[AlgorithmInfo]
     paper_algorithms: list[str]
     options: OptionVocabulary
 
 
 class Status(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"status": "ok"}]})
     status: Literal["ok", "ready", "warming"]

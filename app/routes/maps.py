@@ -14,7 +14,7 @@ from ..schemas import ErrorBody, MapForm, MapInfo, MapList, MapUpload
 
 router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute)
 ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 409, 413, 415, 422, 503, 507)}
-PNG = {200: {"content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+PNG = {200: {"content": {"image/png": {}},
              "description": "the map as a PNG"}}
 
 

@@ -27,7 +27,7 @@ PLAN_ERRORS = ("Errors: START_OUTSIDE_MAP, GOAL_OUTSIDE_MAP, START_OCCUPIED, GOA
                "(404); OVERLOADED (503).")
 PLAN_RESPONSES = {**ERRORS, 200: {
     "description": "the plan; with `Accept: image/png`, the overlay picture itself",
-    "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}}}}
+    "content": {"image/png": {}}}}
 AcceptHeader = Annotated[str | None, Header(description="image/png for the overlay itself")]
 
 

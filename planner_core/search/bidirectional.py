@@ -121,5 +121,5 @@ def bidirectional(sg, start: int, goal: int, *, connectivity: int, corner_cuttin
             # the backward search's parents lead from the meeting node to the goal
             tail = trace(bw.parent, goal, meet[0])[::-1]
             path = np.concatenate([head, tail[1:]])
-        mask = (fw.closed() | bw.closed()) if expanded_mask else None
+        mask = (fw.expanded_mask() | bw.expanded_mask()) if expanded_mask else None
         return KernelResult(status, expanded, path, mask)

@@ -327,7 +327,7 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
         if status == FOUND:
             path = (trace_lines(ws.parent, sg.stride, start, goal) if succ == JUMP
                     else trace(ws.parent, start, goal))
-        return KernelResult(status, expanded, path, ws.closed() if expanded_mask else None)
+        return KernelResult(status, expanded, path, ws.expanded_mask() if expanded_mask else None)
 
 
 def distances_to(sg, source: int, targets, *, connectivity: int, corner_cutting: bool,

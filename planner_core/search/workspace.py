@@ -77,8 +77,8 @@ class Workspace:
             self.gen = 1
         return self.gen
 
-    def closed(self) -> np.ndarray:
-        """Bool mask of the cells closed by the last search."""
+    def expanded_mask(self) -> np.ndarray:
+        """Bool mask (padded, flat) of the cells the last search expanded (closed)."""
         return self.mark == self.gen + 1
 
 

@@ -1,8 +1,11 @@
 """The benchmarks run end to end at a small size (their numbers are for docs, not asserts
 on speed: machines here are shared and noisy)."""
+import pytest
 import json
 import subprocess
 import sys
+
+pytestmark = pytest.mark.slow
 
 
 def bench(tmp_path, *args):

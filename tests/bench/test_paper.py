@@ -9,6 +9,8 @@ import pytest
 from planner_bench import paper
 from planner_core import plan
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

@@ -13,6 +13,8 @@ from tests.helpers.api import rows_png
 from tests.helpers.oracle import distances
 from tests.helpers.server import running_server
 
+pytestmark = pytest.mark.browser
+
 CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 

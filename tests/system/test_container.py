@@ -20,7 +20,7 @@ import pytest
 from tests.helpers.api import png
 from tests.helpers.server import free_port
 
-pytestmark = pytest.mark.container
+pytestmark = [pytest.mark.container, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "container"

@@ -14,6 +14,8 @@ from planner_core.formats import decode_map_bytes
 from tests.helpers.api import png
 from tests.helpers.server import running_server
 
+pytestmark = pytest.mark.slow
+
 BIG = 2500      # an empty BIG x BIG map: Dijkstra corner to corner takes ~1 s here
 
 

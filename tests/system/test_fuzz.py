@@ -1,6 +1,7 @@
 """Property-based fuzzing of the API from its own OpenAPI schema (schemathesis): whatever
 the schema lets a client send, the answer is never a 5xx and every error has the design's
 body."""
+import pytest
 import tempfile
 
 import schemathesis
@@ -8,6 +9,8 @@ from hypothesis import HealthCheck, settings
 
 from app.main import create_app
 from app.settings import Settings
+
+pytestmark = pytest.mark.slow
 
 APP = create_app(Settings(data_dir=tempfile.mkdtemp(prefix="fuzz-"), warm_up=False,
                           max_cells=200_000, max_request_bytes=1 << 20, max_timeout_ms=2000,

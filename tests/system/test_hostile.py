@@ -13,6 +13,8 @@ import pytest
 from tests.helpers.api import ROWS, png, rows_png
 from tests.helpers.server import running_server
 
+pytestmark = pytest.mark.slow
+
 LIMIT = 2 * 1024 * 1024
 
 

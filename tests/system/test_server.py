@@ -8,6 +8,8 @@ import pytest
 from tests.helpers.api import ROWS, rows_png
 from tests.helpers.server import running_server
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):

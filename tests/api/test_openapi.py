@@ -1,0 +1,93 @@
+"""The OpenAPI document tells the truth: real answers of every operation — successes and
+errors — validate against /openapi.json (openapi-core), and every operation in the
+document is exercised here, so an endpoint whose answers drift from its declared models
+fails."""
+import io
+
+import numpy as np
+import pytest
+
+from tests.helpers.api import ROWS, client, png, rows_png
+from tests.helpers.openapi import validate, validator
+
+MAP = {"format": "rows", "rows": ROWS}
+Q = {"start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}
+
+
+def calls(mid: str):
+    """(operation, method, path, request kwargs) of real requests, answers of every kind."""
+    up = {"files": {"map": ("m.png", rows_png(ROWS))}}
+    return [
+        ("plan", "post", "/v1/plan", {"json": {"map": MAP, **Q, "algorithm": "astar"}}),
+        ("plan", "post", "/v1/plan", {"json": {"map": MAP, **Q, "render": True,
+                                               "include_expanded": True}}),
+        ("plan", "post", "/v1/plan", {"json": {"map": {**MAP, "resolution": 0.05}, **Q,
+                                               "options": {"goal_tolerance": 2},
+                                               "compress_path": True}}),
+        ("plan", "post", "/v1/plan", {"json": {"map": MAP, **Q}, "headers": {"accept": "image/png"}}),
+        ("plan", "post", "/v1/plan", {"json": {"map": MAP, "start": {"x": 3, "y": 1},
+                                               "goal": {"x": 9, "y": 4}}}),            # 422
+        ("plan", "post", "/v1/plan", {"json": {"map_id": "nope", **Q}}),              # 404
+        ("plan", "post", "/v1/plan", {"content": b"{}", "headers": {"content-type": "text/plain"}}),
+        ("plan_alias", "post", "/plan", {"json": {"map": MAP, **Q}}),
+        ("plan_upload", "post", "/v1/plan/upload", {**up, "data": {"start": "0,0", "goal": "9,4"}}),
+        ("plan_upload", "post", "/v1/plan/upload", {**up, "data": {"start": "0,0", "goal": "9,4",
+                                                                   "render": "true"},
+                                                    "headers": {"accept": "image/png"}}),
+        ("plan_upload", "post", "/v1/plan/upload", {**up, "data": {"start": "x"}}),   # 422
+        ("compare", "post", "/v1/compare", {"json": {"map": MAP, **Q, "render": True,
+                                                     "algorithms": ["astar", "jps", "nope"]}}),
+        ("plan_batch", "post", "/v1/plan/batch", {"json": {"map": MAP, "algorithm": "astar", "queries": [
+            Q, {"start": {"x": 0, "y": 0}, "goal": {"x": 3, "y": 1}}]}}),
+        ("cost_matrix", "post", "/v1/costs", {"json": {"map": {**MAP, "resolution": 0.5},
+                                                       "sources": [Q["start"], {"x": 3, "y": 1}],
+                                                       "targets": [Q["goal"], {"x": 99, "y": 0}]}}),
+        ("cost_matrix", "post", "/v1/costs", {"json": {"map": MAP, "sources": [Q["start"]],
+                                                       "targets": [Q["goal"]],
+                                                       "options": {"max_expansions": 1}}}),
+        ("store_map", "post", "/v1/maps", {"json": {"map": MAP, "name": "doc"}}),
+        ("store_map", "post", "/v1/maps", {"json": {"map": {"format": "rows", "rows": ["..", "."]}}}),
+        ("store_map_upload", "post", "/v1/maps/upload", {**up, "data": {"name": "up"}}),
+        ("list_maps", "get", "/v1/maps", {"params": {"limit": 2}}),
+        ("get_map", "get", f"/v1/maps/{mid}", {}),
+        ("get_map", "get", "/v1/maps/m000000000000000000000000", {}),
+        ("get_map_image", "get", f"/v1/maps/{mid}/image", {}),
+        ("get_map_image", "get", "/v1/maps/paper-maze-60/image", {}),
+        ("list_algorithms", "get", "/v1/algorithms", {}),
+        ("healthz", "get", "/healthz", {}),
+        ("readyz", "get", "/readyz", {}),
+        ("metrics", "get", "/metrics", {}),
+        ("delete_map", "delete", f"/v1/maps/{mid}", {}),
+        ("delete_map", "delete", "/v1/maps/paper-maze-60", {}),                        # 409
+    ]
+
+
+def test_real_answers_of_every_operation_match_the_document(tmp_path):
+    with client(tmp_path) as c:
+        spec = c.get("/openapi.json").json()
+        api = validator(spec)
+        mid = c.post("/v1/maps", json={"map": {"format": "rows", "rows": ["...", ".@."]}}).json()["map_id"]
+        seen = set()
+        for op, method, path, kw in calls(mid):
+            r = c.request(method.upper(), path, **kw)
+            assert r.status_code < 500, (op, r.text[:300])
+            try:
+                validate(api, r)
+            except Exception as e:                 # say which call, and why
+                pytest.fail(f"{op} {method} {path} -> {r.status_code}: {e!r}\n{r.text[:500]}")
+            seen.add(op)
+        operations = {o["operationId"] for p in spec["paths"].values() for o in p.values()}
+        assert operations == seen, operations ^ seen
+
+
+def test_every_error_code_is_in_the_enum_and_answers_use_it(tmp_path):
+    with client(tmp_path) as c:
+        spec = c.get("/openapi.json").json()
+    codes = set(spec["components"]["schemas"]["ErrorCode"]["enum"])
+    from app.errors import STATUS
+    assert codes == set(STATUS)
+    # the PNG operations declare image/png, not JSON
+    image = spec["paths"]["/v1/maps/{map_id}/image"]["get"]["responses"]["200"]["content"]
+    assert set(image) == {"image/png"}
+    plan = spec["paths"]["/v1/plan"]["post"]["responses"]["200"]["content"]
+    assert set(plan) == {"application/json", "image/png"}
