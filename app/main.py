@@ -1,6 +1,7 @@
 """``create_app``: builds the FastAPI app from settings."""
 from __future__ import annotations
 
+import asyncio
 import logging
 import threading
 from contextlib import asynccontextmanager
@@ -51,7 +52,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             threading.Thread(target=warm_up, args=(svc.ready,), daemon=True).start()
         else:
             svc.ready.set()
+        watcher = asyncio.create_task(metrics.watch_loop())
         yield
+        watcher.cancel()
         POOL.clear()
 
     # the docs pages (/docs, /redoc) load their scripts from this service, never a CDN:

@@ -65,6 +65,9 @@ class ServiceMetrics:
                                 ["route"], registry=r)
         self.timeouts = Counter("planner_timeouts_total", "TIMEOUT answers (planning "
                                 "budget spent)", ["route"], registry=r)
+        self.loop_lag = Histogram("planner_event_loop_lag_seconds", "how late a 50 ms timer "
+                                  "of the event loop fires (saturation of the loop)",
+                                  registry=r, buckets=SECOND_BUCKETS)
         self.scheduler = None
         r.register(_StoreCollector(store, lambda: self.scheduler))
 
@@ -83,6 +86,15 @@ class ServiceMetrics:
             self.rejected.labels(route).inc()
         elif code == "TIMEOUT":
             self.timeouts.labels(route).inc()
+
+    async def watch_loop(self, every: float = 0.05) -> None:
+        """Observe the event loop's lag until cancelled."""
+        import asyncio
+        loop = asyncio.get_running_loop()
+        while True:
+            t = loop.time()
+            await asyncio.sleep(every)
+            self.loop_lag.observe(max(0.0, loop.time() - t - every))
 
     def export(self) -> bytes:
         return generate_latest(self.registry)

@@ -20,6 +20,9 @@ from planner_core.formats.json_maps import grid_from_input
 from planner_core.planning import PlanResult
 from planner_core.render import render_overlay
 
+from fastapi.responses import Response
+from pydantic import BaseModel
+
 from .errors import AnswerTooLarge, error_of
 from .map_store import MapStore
 from .metrics import ServiceMetrics
@@ -64,6 +67,12 @@ class AnswerBudget:
                     f"the answer would carry more than {self.limit} path points; ask with "
                     "compress_path: true (the points where the path turns), or split it",
                     {"max_answer_points": self.limit, "points": self.limit - self.left})
+
+
+def as_response(model: BaseModel) -> Response:
+    """The model's JSON, serialised where it was made (a planner thread): a long answer is
+    then no work for the event loop."""
+    return Response(model.__pydantic_serializer__.to_json(model), media_type="application/json")
 
 
 def b64(data: bytes) -> str:

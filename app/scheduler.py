@@ -96,6 +96,11 @@ class Scheduler:
         self.in_flight = {"interactive": 0, "bulk": 0}
         self._lock = threading.Lock()
 
+    def idle(self) -> bool:
+        """No other request is in flight: small work may run inline, on the event loop.
+        Under load it goes to the threads, so the loop stays free for I/O and /healthz."""
+        return self.admitted <= 1
+
     @property
     def admitted(self) -> int:
         return sum(self.in_flight.values())

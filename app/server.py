@@ -11,7 +11,10 @@ accept. :class:`GuardedProtocol` adds what is missing:
   progress is closed to make room, and when every one is busy the new one gets 503
   OVERLOADED and is closed — so a flood of idle sockets cannot lock out ``/healthz``;
 - error bodies: a request the HTTP parser rejects gets the service's JSON error body
-  (400 INVALID_REQUEST) instead of uvicorn's plain text.
+  (400 INVALID_REQUEST) instead of uvicorn's plain text;
+- a liveness fast path: ``GET /healthz`` is answered (``{"status": "ok"}``, then the
+  connection is closed) as soon as its headers are parsed, without a task of its own, so
+  it waits for one turn of the event loop rather than for every request in flight.
 
 The process also raises its file-descriptor limit to the hard limit, and repeated log
 records (accept errors under a flood) are rate-limited to one a second per message.
@@ -28,6 +31,9 @@ from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
 from .errors import error_body
 from .settings import Settings
+
+
+HEALTHY = b'{"status":"ok"}'
 
 
 class GuardedProtocol(HttpToolsProtocol):
@@ -55,6 +61,9 @@ class GuardedProtocol(HttpToolsProtocol):
 
     def on_headers_complete(self) -> None:
         self._disarm()
+        if self.url == b"/healthz" and self.parser.get_method() in (b"GET", b"HEAD"):
+            self._respond(200, None, "", {})
+            return
         super().on_headers_complete()
 
     def connection_lost(self, exc) -> None:
@@ -95,10 +104,11 @@ class GuardedProtocol(HttpToolsProtocol):
     def send_400_response(self, msg: str) -> None:
         self._respond(400, "INVALID_REQUEST", f"not a valid HTTP request: {msg}", {})
 
-    def _respond(self, status: int, code: str, message: str, details: dict,
+    def _respond(self, status: int, code: str | None, message: str, details: dict,
                  extra: bytes = b"") -> None:
-        body = json.dumps(error_body(code, message, details)).encode()
-        reason = {400: b"Bad Request", 503: b"Service Unavailable"}[status]
+        """Answer and close: an error body, or (no code) the liveness answer."""
+        body = HEALTHY if code is None else json.dumps(error_body(code, message, details)).encode()
+        reason = {200: b"OK", 400: b"Bad Request", 503: b"Service Unavailable"}[status]
         self.transport.write(b"HTTP/1.1 %d %s\r\ncontent-type: application/json\r\n"
                              b"content-length: %d\r\nconnection: close\r\n%s\r\n%s"
                              % (status, reason, len(body), extra, body))

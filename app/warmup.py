@@ -4,6 +4,7 @@ tolerance and smoothing, the cost matrix, the open lists' growth, rendering — 
 real request does not pay for it; /readyz answers 200 only afterwards."""
 from __future__ import annotations
 
+import gc
 import logging
 import threading
 import time
@@ -44,10 +45,19 @@ def warm_up(ready: threading.Event | None = None) -> float:
                                        expanded_mask=True)])
         grow(*new_heap(2))
         grow_pool(*new_pool(2))
+        # kernels read the clock every 256 expansions through numba's object mode, which
+        # compiles on first use (~0.3 s, not cached): run searches long enough to get there
+        for algo in ("dijkstra", "adaptive_astar", "jps", "theta_star", "bidirectional_astar"):
+            plan(Grid(np.zeros((40, 40), bool)), (0, 0), (39, 39), algo, timeout_ms=60_000,
+                 inflation_radius=0.5, goal_tolerance=1.0)
         log.info("kernels warm in %.1f s", time.perf_counter() - t0)
     except Exception:
         log.exception("kernel warm-up failed; serving anyway")
     finally:
+        # what start-up made lives as long as the process: keep the garbage collector's
+        # full passes from walking it again and again (each one holds every thread)
+        gc.collect()
+        gc.freeze()
         if ready is not None:
             ready.set()
     return time.perf_counter() - t0

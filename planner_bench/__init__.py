@@ -24,6 +24,11 @@ def run_bench(args) -> int:
                   "directory (give --movingai DIR)", file=sys.stderr)
             return 2
         from .peers import run
+    elif args.suite == "load":
+        from .mixed_load import run
+        result = run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
+                     seconds=args.seconds)
+        return 0 if result["valid_failures"] == 0 and result["hostile_5xx"] == 0 else 1
     else:
         from .service import run
     return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick)

@@ -110,12 +110,14 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
-    b.add_argument("suite", choices=["paper", "peers", "service"])
+    b.add_argument("suite", choices=["paper", "peers", "service", "load"])
     b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
     b.add_argument("--movingai", default=None,
                    help="MovingAI maps directory (default ../shared/movingai)")
     b.add_argument("--queries", type=int, default=None, help="queries per map")
     b.add_argument("--quick", action="store_true", help="a small setting (CI)")
+    b.add_argument("--seconds", type=float, default=None,
+                   help="load: how long the clients run (default 30, --quick 8)")
     b.add_argument("--figures", default=None,
                    help="paper: directory for the figures (default OUT/figures)")
     b.set_defaults(func=cmd_bench)

@@ -57,20 +57,29 @@ def _pool(mask: np.ndarray, k: int) -> np.ndarray:
     return padded.reshape(hp // k, k, wp // k, k).any(axis=(1, 3))
 
 
-def _map_image(grid, expanded: np.ndarray | None, k: int) -> np.ndarray:
-    """RGB pixels of the map (pooled by ``k``)."""
-    layers = [expanded, grid.unknown, grid.blocked]
-    if k > 1:
-        layers = [None if m is None else _pool(m, k) for m in layers]
-    expanded, unknown, blocked = layers
-    img = np.empty(blocked.shape + (3,), np.uint8)
-    img[:] = FREE
-    if expanded is not None:
-        img[expanded & ~blocked] = EXPANDED
-    if unknown is not None:
-        img[unknown] = UNKNOWN
-    img[blocked] = BLOCKED
-    return img
+class _Base:
+    """The map's pixels at panel scale, pooled once for all the panels of a picture."""
+
+    def __init__(self, grid):
+        self.s = cell_px(grid.width, grid.height)
+        self.k = max(1, math.ceil(1 / self.s)) if self.s < 1 else 1
+        pool = (lambda m: m) if self.k == 1 else (lambda m: _pool(m, self.k))
+        self.blocked = pool(grid.blocked)
+        self.img = np.empty(self.blocked.shape + (3,), np.uint8)
+        self.img[:] = FREE
+        if grid.unknown is not None:
+            self.img[pool(grid.unknown)] = UNKNOWN
+        self.img[self.blocked] = BLOCKED
+        self._pool = pool
+
+    def with_expanded(self, expanded: np.ndarray | None) -> np.ndarray:
+        """RGB pixels of the map, with the expanded cells shown."""
+        if expanded is None:
+            return self.img
+        img = self.img.copy()
+        shown = self._pool(expanded) & ~self.blocked
+        img[shown & (img == FREE).all(axis=2)] = EXPANDED
+        return img
 
 
 def _pixels(xy: np.ndarray, s: float) -> list[tuple[float, float]]:
@@ -85,12 +94,12 @@ def _pixels(xy: np.ndarray, s: float) -> list[tuple[float, float]]:
     return list(map(tuple, px.tolist()))
 
 
-def _panel(grid, result, colour, title: str, show_expanded: bool) -> Image.Image:
-    s = cell_px(grid.width, grid.height)
-    k = max(1, math.ceil(1 / s)) if s < 1 else 1
-    base = _map_image(grid, result.expanded_mask if (show_expanded and result) else None, k)
+def _panel(grid, base: _Base, result, colour, title: str,
+           show_expanded: bool) -> Image.Image:
+    s = base.s
+    pixels = base.with_expanded(result.expanded_mask if (show_expanded and result) else None)
     size = (max(1, round(grid.width * s)), max(1, round(grid.height * s)))
-    im = Image.fromarray(base, "RGB").resize(size, Image.NEAREST)
+    im = Image.fromarray(pixels, "RGB").resize(size, Image.NEAREST)
     d = ImageDraw.Draw(im)
     if s >= 8:  # faint cell lines when cells are big enough to read
         for x in range(0, im.width, int(s)):
@@ -142,11 +151,18 @@ def _legend(width: int, show_expanded: bool) -> Image.Image:
     return im
 
 
+def _placeholder(title: str) -> Image.Image:
+    out = Image.new("RGB", (260, 60), (250, 250, 252))
+    ImageDraw.Draw(out).text((4, 5), title, fill=(120, 20, 20), font=_font(14))
+    return out
+
+
 def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
                    show_expanded: bool = True, deadline: float = 0.0) -> bytes:
     """PNG bytes: one panel per result (``PlanResult`` or None for a failed one), at most
     :data:`COLUMNS` to a row. Past ``deadline`` (a perf_counter value, 0 = none) the
-    remaining panels are drawn empty, titled "not drawn: time budget spent"."""
+    remaining panels are small notes saying "not drawn: time budget spent"."""
+    base = _Base(grid)
     panels = []
     for i, r in enumerate(results):
         if titles is not None:
@@ -157,10 +173,12 @@ def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
             m = r.metrics
             title = f"{r.algorithm}: {m.length:.2f} cells, {m.expanded_nodes} expanded"
         if deadline and time.perf_counter() > deadline:
-            r, title = None, f"{title[:30]}: not drawn: time budget spent"
-        panels.append(_panel(grid, r, PALETTE[i % len(PALETTE)], title, show_expanded))
+            panels.append(_placeholder(f"{title[:30]}: not drawn: time budget spent"))
+            continue
+        panels.append(_panel(grid, base, r, PALETTE[i % len(PALETTE)], title, show_expanded))
     if not panels:
-        panels.append(_panel(grid, None, PALETTE[0], f"{grid.width}x{grid.height}", False))
+        panels.append(_panel(grid, base, None, PALETTE[0], f"{grid.width}x{grid.height}",
+                             False))
     gap = 8
     rows = [panels[i:i + COLUMNS] for i in range(0, len(panels), COLUMNS)]
     w = max(sum(p.width for p in row) + gap * (len(row) - 1) for row in rows)
@@ -177,5 +195,5 @@ def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
         y += rh + gap
     out.paste(legend, (0, h - legend.height))
     buf = io.BytesIO()
-    out.save(buf, format="PNG", compress_level=3)
+    out.save(buf, format="PNG", compress_level=1)
     return buf.getvalue()

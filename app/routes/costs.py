@@ -5,7 +5,7 @@ from fastapi import APIRouter
 
 from ..bodies import BodyRoute
 from ..dependencies import ServiceDep
-from ..planner import MapSource
+from ..planner import MapSource, as_response
 from ..schemas import CostRequest, CostResponse, ErrorBody
 
 router = APIRouter(prefix="/v1", tags=["planning"], route_class=BodyRoute)
@@ -22,6 +22,5 @@ async def costs(req: CostRequest, svc: ServiceDep):
     only when it is malformed (INVALID_REQUEST), too large (PAYLOAD_TOO_LARGE: sources x
     targets past the limit) or out of budget (TIMEOUT)."""
     async with svc.scheduler.admit("bulk"):
-        return await svc.scheduler.orchestrate(
-            svc.planner.costs, MapSource.of(req), req.sources, req.targets, req.options,
-            svc.scheduler.bulk.map)
+        return await svc.scheduler.orchestrate(lambda: as_response(svc.planner.costs(
+            MapSource.of(req), req.sources, req.targets, req.options, svc.scheduler.bulk.map)))

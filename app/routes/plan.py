@@ -12,7 +12,7 @@ from planner_core.errors import InvalidRequest
 
 from ..bodies import UPLOAD, BodyRoute
 from ..dependencies import ServiceDep
-from ..planner import MapSource
+from ..planner import MapSource, as_response
 from ..schemas import (BatchRequest, CompareRequest, ErrorBody, PlanForm, PlanRequest,
                        PlanResponse, ResultsResponse)
 
@@ -35,14 +35,17 @@ def _xy(p) -> tuple[int, int]:
     return p["x"], p["y"]
 
 
-def _answer(body: PlanResponse, png: bytes | None, accept: str | None):
-    if png is not None and accept and "image/png" in accept.lower():
-        return Response(png, media_type="image/png")
-    return body
-
-
 def _wants_png(accept: str | None) -> bool:
     return bool(accept) and "image/png" in accept.lower()
+
+
+def _planned(svc, src: MapSource, start, goal, algorithm: str, options: dict, render: bool,
+             include_expanded: bool, compress: bool, png_only: bool) -> Response:
+    """One plan as its answer: the overlay PNG itself, or the JSON (made on the planner
+    thread)."""
+    body, png = svc.planner.plan(src, start, goal, algorithm, options, render,
+                                 include_expanded, compress)
+    return Response(png, media_type="image/png") if png_only else as_response(body)
 
 
 @router.post("/plan/upload", response_model=PlanResponse, responses=PLAN_RESPONSES,
@@ -64,23 +67,22 @@ async def plan_upload(form: Annotated[PlanForm, Form(media_type="multipart/form-
                                    "free_thresh": form.free_thresh},
                     resolution=form.resolution)
     start, goal = (tuple(int(v) for v in f.split(",")) for f in (form.start, form.goal))
-    render = form.render or _wants_png(accept)
+    png = _wants_png(accept)
     async with svc.scheduler.admit():
-        body, png = await svc.scheduler.run(
-            svc.planner.plan, src, start, goal, form.algorithm, options, render,
-            form.include_expanded, form.compress_path)
-    return _answer(body, png, accept)
+        return await svc.scheduler.run(
+            _planned, svc, src, start, goal, form.algorithm, options, form.render or png,
+            form.include_expanded, form.compress_path, png)
 
 
 async def plan(req: PlanRequest, svc: ServiceDep, accept: AcceptHeader = None):
     src = MapSource.of(req)
-    render = req.render or _wants_png(accept)
+    png = _wants_png(accept)
+    render = req.render or png
     async with svc.scheduler.admit():
-        body, png = await svc.scheduler.run(
-            svc.planner.plan, src, _xy(req.start), _xy(req.goal), req.algorithm, req.options,
-            render, req.include_expanded, req.compress_path,
-            inline=not render and svc.planner.is_small(src))
-    return _answer(body, png, accept)
+        return await svc.scheduler.run(
+            _planned, svc, src, _xy(req.start), _xy(req.goal), req.algorithm, req.options,
+            render, req.include_expanded, req.compress_path, png,
+            inline=not render and svc.scheduler.idle() and svc.planner.is_small(src))
 
 
 _PLAN_DOC = ("Plan a path on an inline map (``map``) or a stored one (``map_id``). A "
@@ -104,9 +106,9 @@ async def compare(req: CompareRequest, svc: ServiceDep):
     algorithm is that row's ``status: "error"``, not the request's. ``timeout_ms`` bounds
     the whole request, the overlay included."""
     async with svc.scheduler.admit():
-        return await svc.scheduler.run(
-            svc.planner.compare, MapSource.of(req), _xy(req.start), _xy(req.goal),
-            req.algorithms, req.options, req.render, req.include_expanded, req.compress_path)
+        return await svc.scheduler.run(lambda: as_response(svc.planner.compare(
+            MapSource.of(req), _xy(req.start), _xy(req.goal), req.algorithms, req.options,
+            req.render, req.include_expanded, req.compress_path)))
 
 
 @router.post("/plan/batch", response_model=ResultsResponse, responses=ERRORS,
@@ -117,6 +119,6 @@ async def batch(req: BatchRequest, svc: ServiceDep):
     ``timeout_ms`` bounds the whole batch: queries left when it is spent answer TIMEOUT."""
     async with svc.scheduler.admit("bulk"):
         grid = await svc.scheduler.run(svc.planner.resolve, MapSource.of(req))
-        return await svc.scheduler.orchestrate(
-            svc.planner.batch, grid, req.algorithm, req.options, req.queries,
-            req.compress_path, svc.scheduler.bulk.map)
+        return await svc.scheduler.orchestrate(lambda: as_response(svc.planner.batch(
+            grid, req.algorithm, req.options, req.queries, req.compress_path,
+            svc.scheduler.bulk.map)))

@@ -1,0 +1,77 @@
+"""Instruments for the tests against a real server: a liveness probe that records how long
+/healthz takes while something else runs, hostile maps, raw sockets."""
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+
+
+class Liveness:
+    """Polls ``/healthz`` every ``every`` seconds on new connections (raw sockets, as a
+    kubelet does: an httpx client adds ~20 ms of its own setup) while in the ``with``
+    block; ``worst`` is the longest answer time (s), ``failures`` the polls that got no
+    200 within ``timeout``."""
+
+    def __init__(self, base: str, every: float = 0.02, timeout: float = 5.0):
+        self.base, self.every, self.timeout = base, every, timeout
+        self.times: list[float] = []
+        self.failures = 0
+        self._stop = threading.Event()
+
+    def _run(self):
+        while not self._stop.is_set():
+            t0 = time.monotonic()
+            try:
+                with connect(self.base) as s:
+                    s.settimeout(self.timeout)
+                    s.sendall(b"GET /healthz HTTP/1.1\r\nHost: probe\r\n\r\n")
+                    ok = s.recv(4096).startswith(b"HTTP/1.1 200")
+            except OSError:
+                ok = False
+            self.times.append(time.monotonic() - t0)
+            self.failures += not ok
+            self._stop.wait(self.every)
+
+    def __enter__(self):
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join(10)
+
+    @property
+    def worst(self) -> float:
+        return max(self.times) if self.times else float("nan")
+
+
+def zigzag(n: int) -> np.ndarray:
+    """A corridor maze: walls on every odd row with a gap at alternating ends, so the only
+    path from the top-left to the bottom row runs the whole width each time (~n²/2 cells)."""
+    blocked = np.zeros((n, n), bool)
+    for i, y in enumerate(range(1, n - 1, 2)):
+        blocked[y, :] = True
+        blocked[y, n - 1 if i % 2 == 0 else 0] = False
+    return blocked
+
+
+def connect(base: str) -> socket.socket:
+    host, port = base.rsplit("//", 1)[1].split(":")
+    return socket.create_connection((host, int(port)), timeout=10)
+
+
+def closed_within(sock: socket.socket, seconds: float) -> bool:
+    """True when the server closes ``sock`` within ``seconds`` (reads until EOF)."""
+    sock.settimeout(seconds)
+    try:
+        while sock.recv(65536):
+            pass
+        return True
+    except (socket.timeout, TimeoutError):
+        return False
+    except OSError:
+        return True
