@@ -71,6 +71,8 @@ class Settings(BaseSettings):
     # --- memory and storage -----------------------------------------------------------
     #: parsed maps kept in memory with their search arrays, in bytes
     map_cache_bytes: int = Field(512 * MIB, ge=0)
+    #: idle search workspaces kept for reuse (16 bytes a cell each), in bytes
+    workspace_pool_bytes: int = Field(256 * MIB, ge=0)
     #: images decoded at once (each needs a few bytes per pixel while it decodes)
     max_concurrent_decodes: int = Field(2, ge=1)
     #: stored maps: how many, and how many bytes on disk (past either: 507 QUOTA_EXCEEDED)

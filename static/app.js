@@ -387,7 +387,7 @@ async function uploadMap(file) {
   form.append("map", file, file.name);
   say(`Uploading ${file.name}…`);
   try {
-    const meta = await api("/v1/maps", { method: "POST", body: form });
+    const meta = await api("/v1/maps/upload", { method: "POST", body: form });
     await chooseMap({ ...meta, name: file.name });
   } catch (e) {
     say(errorText(e), "error");
@@ -438,7 +438,7 @@ async function init() {
       `<label><input type="checkbox" value="${a.id}" ${cat.paper_algorithms.includes(a.id) ?
         "checked" : ""}> ${a.name}</label>`).join("");
     describeAlgorithm();
-    const { maps } = await api("/v1/maps");
+    const { maps } = await api("/v1/maps?limit=1000");
     const select = $("map-select");
     select.innerHTML = maps.map((m) =>
       `<option value="${m.map_id}">${m.name || m.map_id} (${m.width}×${m.height})</option>`).join("");

@@ -4,7 +4,7 @@ import io
 import pytest
 from PIL import Image
 
-from tests.helpers.api import ROWS, assert_error, client, optimal_length, plan, rows_png
+from tests.helpers.api import ROWS, assert_error, client, optimal_length, plan, png, rows_png
 from tests.helpers.grids import read_scen
 
 
@@ -79,3 +79,24 @@ def test_extra_map_dirs_list_movingai_maps(tmp_path, movingai_dir):
         r = plan(c, map=None, map_id="movingai-random-32-32-10", start={"x": sx, "y": sy},
                  goal={"x": gx, "y": gy}, algorithm="jps")
         assert r.json()["metrics"]["length"] == pytest.approx(optimal, abs=1e-4)
+
+
+def test_the_map_cache_holds_its_byte_budget(tmp_path):
+    import numpy as np
+    budget = 40 * 1024 * 1024
+    with client(tmp_path, map_cache_bytes=budget) as c:
+        store = c.app.state.svc.store
+        ids = []
+        for seed in range(3):
+            b = np.random.default_rng(seed).random((800, 800)) < 0.1
+            b[0, 0] = b[-1, -1] = False
+            ids.append(c.post("/v1/maps/upload", files={"map": ("m.png", png(
+                np.where(b, 0, 255).astype(np.uint8)))}).json()["map_id"])
+        for mid in ids:
+            for radius in (0, 1, 2, 3):
+                for opts in ({}, {"connectivity": 4}, {"goal_tolerance": 1}):
+                    r = plan(c, map=None, map_id=mid, start={"x": 0, "y": 0},
+                             goal={"x": 799, "y": 799}, algorithm="astar",
+                             options={**opts, "inflation_radius": radius})
+                    assert r.status_code in (200, 422), r.text
+                    assert store.cache_stats()["bytes"] <= budget, store.cache_stats()

@@ -34,7 +34,8 @@ def test_bench_service_small(tmp_path):
     bench(tmp_path, "service", "--queries", "40")
     data = json.loads((tmp_path / "service.json").read_text())
     scenarios = {(r["scenario"], r["server"], r["clients"]) for r in data["runs"]}
-    assert len(scenarios) == 3 * 2 * 2
+    assert len(scenarios) == (3 + 2 + 2) * 2          # the 64x64 scenario has the bare peer
+    assert {r["vs_bare"] is not None for r in data["ratios"]} == {True, False}
     for r in data["runs"]:
         assert r["requests"] > 0 and r["errors"] == 0, r
         assert r["p99_ms"] >= r["p50_ms"] > 0

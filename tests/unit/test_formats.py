@@ -141,3 +141,37 @@ def test_cost_layer_inputs():
     assert cells.cost.tolist() == [[1.0, 3.5]]
     for bad in ([[1]], [[0.5, 1]], [[1, "x"]]):
         assert err(grid_from_input, {"format": "cells", "cells": [[0, 0]], "costs": bad}).code == "INVALID_MAP"
+
+
+DECODE_PEAK = r"""
+import io, json, numpy as np
+from PIL import Image
+from planner_core.formats.image import decode_image
+def hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM"):
+            return int(line.split()[1]) * 1024
+n = 4096
+a = np.full((n, n, 4), 255, np.uint8)
+a[::97, :, :3] = 0
+buf = io.BytesIO()
+Image.fromarray(a, "RGBA").save(buf, format="PNG")
+data = buf.getvalue()
+del a, buf
+before = hwm()
+g = decode_image(data)
+print(json.dumps({"bytes": len(data), "rise": hwm() - before, "blocked": int(g.blocked.sum())}))
+"""
+
+
+def test_a_small_rgba_png_of_a_huge_map_decodes_in_bounded_memory():
+    """A 75 KB RGBA 4096² PNG once cost +650 MB while decoding (float copies of every
+    channel); bands of rows keep it to a few bytes per pixel."""
+    import json
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-c", DECODE_PEAK], capture_output=True, text=True,
+                       timeout=300)
+    out = json.loads(r.stdout)
+    assert out["bytes"] < 200_000 and out["blocked"] == 43 * 4096
+    assert out["rise"] < 8 * 4096 * 4096, out          # measured: ~4.5 bytes per pixel

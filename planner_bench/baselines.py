@@ -1,6 +1,11 @@
-"""The baseline of ``planner bench service``: a minimal FastAPI endpoint around tcod's
-A* (C), the same maps and queries. tcod's path objects are not thread-safe, so each map's
-AStar sits behind a lock. Run: ``python -m planner_bench.tcod_baseline MAPDIR PORT``."""
+"""The peers of ``planner bench service``, served on the same stack as the service
+(uvicorn with uvloop and httptools, no access log):
+
+- ``bare``: a FastAPI endpoint that returns a fixed 50-point path — the framework's limit;
+- ``tcod``: a minimal FastAPI endpoint around tcod's A* (C) on the same maps and queries
+  (tcod's path objects are not thread-safe, so each map's AStar sits behind a lock).
+
+Run: ``python -m planner_bench.baselines bare PORT`` or ``... tcod MAPDIR PORT``."""
 from __future__ import annotations
 
 import io
@@ -10,13 +15,30 @@ import threading
 from pathlib import Path
 
 import numpy as np
-import tcod.path
 import uvicorn
 from fastapi import FastAPI, File, Form, UploadFile
 from PIL import Image
 
+#: what the bare endpoint answers: a path of 50 points, as a plan would
+FIXED = {"status": "ok", "path": [{"x": i, "y": i} for i in range(50)]}
 
-def _astar(blocked: np.ndarray) -> tcod.path.AStar:
+
+def bare() -> FastAPI:
+    app = FastAPI()
+
+    @app.post("/plan")
+    async def plan(body: dict):
+        return FIXED
+
+    @app.get("/healthz")
+    async def healthz():
+        return {"status": "ok"}
+
+    return app
+
+
+def _astar(blocked: np.ndarray):
+    import tcod.path
     return tcod.path.AStar((~blocked).astype(np.int8), diagonal=math.sqrt(2))
 
 
@@ -24,7 +46,7 @@ def _blocked(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("L")) < 128
 
 
-def build(map_dir: Path) -> FastAPI:
+def tcod(map_dir: Path) -> FastAPI:
     app = FastAPI()
     maps = {p.stem: (_astar(_blocked(p.read_bytes())), threading.Lock())
             for p in sorted(map_dir.glob("*.png"))}
@@ -52,5 +74,7 @@ def build(map_dir: Path) -> FastAPI:
 
 
 if __name__ == "__main__":
-    uvicorn.run(build(Path(sys.argv[1])), host="127.0.0.1", port=int(sys.argv[2]),
-                log_level="warning")
+    kind, port = sys.argv[1], int(sys.argv[-1])
+    app = bare() if kind == "bare" else tcod(Path(sys.argv[2]))
+    uvicorn.run(app, host="127.0.0.1", port=port, log_level="warning", access_log=False,
+                loop="uvloop", http="httptools")
