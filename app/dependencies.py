@@ -11,6 +11,7 @@ from fastapi import Depends, Header, Request
 from .errors import Unauthorized
 from .map_store import MapStore
 from .metrics import ServiceMetrics
+from .fleet import FleetService
 from .planner import PlanningService
 from .scheduler import Scheduler
 from .settings import Settings
@@ -25,6 +26,7 @@ class Service:
     metrics: ServiceMetrics
     planner: PlanningService
     ready: threading.Event
+    fleet: FleetService
 
 
 async def get_service(request: Request) -> Service:

@@ -94,6 +94,7 @@ class Internal(ApiError):
 STATUS: dict[str, int] = {
     **{code: 422 for code in LIBRARY_ERRORS},
     "MAP_TOO_LARGE": 413,
+    "TOO_MANY_ROBOTS": 413,
     PayloadTooLarge.code: 413,
     AnswerTooLarge.code: 422,
     UnknownMap.code: 404,

@@ -20,7 +20,8 @@ from .map_store import MapStore
 from .metrics import ServiceMetrics
 from .middleware import ServiceMiddleware
 from .planner import PlanningService
-from .routes import costs, maps, meta, plan
+from .fleet import FleetService
+from .routes import costs, fleet, maps, meta, plan
 from .routes.meta import STATIC
 from .scheduler import Scheduler
 from .settings import Settings
@@ -43,8 +44,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                      settings.map_cache_bytes, settings.max_cells, settings.max_stored_maps,
                      settings.max_stored_bytes)
     metrics = ServiceMetrics(store)
+    planner = PlanningService(store, settings, metrics)
     svc = Service(settings, store, Scheduler(settings.planner_concurrency, settings.queue_limit),
-                  metrics, PlanningService(store, settings, metrics), threading.Event())
+                  metrics, planner, threading.Event(), FleetService(planner))
     metrics.scheduler = svc.scheduler
 
     @asynccontextmanager
@@ -64,7 +66,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                          lifespan=lifespan, redirect_slashes=False, description=DESCRIPTION)
     app.state.svc = svc
     errors.install(app)
-    for r in (plan.router, plan.alias_router, costs.router, maps.router, meta.router):
+    for r in (plan.router, plan.alias_router, costs.router, fleet.router, maps.router,
+              meta.router):
         app.include_router(r)
     if STATIC.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC), name="static")

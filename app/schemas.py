@@ -404,6 +404,14 @@ class OptionVocabulary(BaseModel):
     connectivity: list[int]
 
 
+class FleetAlgorithmInfo(BaseModel):
+    name: str
+    summary: str
+    complete: bool = Field(..., description="finds a plan whenever one exists (given time)")
+    optimal_in: str | None = Field(..., description="the sum it minimises exactly")
+    anytime: bool = Field(..., description="improves its plan until time_limit_ms")
+
+
 class AlgorithmsResponse(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{
         "algorithms": [{"id": "astar", "name": "A*", "description": "…", "optimal": True,
@@ -411,10 +419,14 @@ class AlgorithmsResponse(BaseModel):
                         "defaults": {"connectivity": 8}, "fixed": {}, "requires": {}}],
         "paper_algorithms": ["astar", "dijkstra", "bidirectional_astar", "adaptive_astar"],
         "options": {"names": ["connectivity"], "heuristics": ["octile"],
-                    "smoothing": ["none"], "connectivity": [4, 8]}}]})
+                    "smoothing": ["none"], "connectivity": [4, 8]},
+        "fleet_algorithms": [{"name": "lacam", "summary": "…", "complete": True,
+                              "optimal_in": None, "anytime": True}]}]})
     algorithms: list[AlgorithmInfo]
     paper_algorithms: list[str]
     options: OptionVocabulary
+    fleet_algorithms: list[FleetAlgorithmInfo] = Field(..., description="POST /v1/fleet/*; "
+                                                       "the first is the default")
 
 
 class Status(BaseModel):

@@ -64,6 +64,8 @@ class Settings(BaseSettings):
     max_batch_queries: int = Field(10_000, ge=1)
     #: sources x targets in one cost matrix
     max_cost_pairs: int = Field(250_000, ge=1)
+    #: robots in one fleet request (TOO_MANY_ROBOTS, 413, past it)
+    max_fleet_robots: int = Field(1000, ge=1)
     #: path points (waypoints and cell paths, over all results) in one answer (~25 bytes
     #: each in JSON); longer paths can be asked for with compress_path
     max_answer_points: int = Field(100_000, ge=1000)

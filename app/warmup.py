@@ -1,6 +1,7 @@
 """Compile (or load from numba's cache) and run every kernel a request can reach once —
 each algorithm under each movement model, with and without a cost layer, clearance, goal
-tolerance and smoothing, the cost matrix, the open lists' growth, rendering — so the first
+tolerance and smoothing, the cost matrix, the open lists' growth, rendering, every fleet
+solver — so the first
 real request does not pay for it; /readyz answers 200 only afterwards."""
 from __future__ import annotations
 
@@ -11,8 +12,10 @@ import time
 
 import numpy as np
 
-from planner_core import ALGORITHMS, Grid, InvalidRequest, plan
+from planner_core import ALGORITHMS, Grid, InvalidRequest, PlanningError, plan
 from planner_core.cost_matrix import cost_matrix
+from planner_core.fleet import FLEET_ALGORITHMS, plan_fleet
+from planner_core.fleet.assign import assign_tasks
 from planner_core.render import render_overlay
 from planner_core.search.heap import grow, new_heap
 from planner_core.search.radix import grow_pool, new_pool
@@ -21,6 +24,23 @@ log = logging.getLogger("planner")
 
 MODELS = ({}, {"connectivity": 4}, {"corner_cutting": True},
           {"inflation_radius": 1.0, "goal_tolerance": 1.0})
+
+
+def warm_fleet() -> None:
+    """Every fleet solver, the refinement, the execution graph and the assignment once,
+    on robots that must give way to each other."""
+    blocked = np.zeros((6, 12), bool)
+    blocked[1:5, 3:9] = True
+    robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
+             [(f"s{i}", (11 - i, 5), (i, 0)) for i in range(4)]
+    grid = Grid(blocked)
+    for algo in FLEET_ALGORITHMS:
+        try:
+            plan_fleet(grid, robots, algo, time_limit_ms=60_000, refine=False).execution
+        except PlanningError:            # an incomplete solver may give up here
+            pass
+    plan_fleet(grid, robots, "lacam", time_limit_ms=300)
+    assign_tasks(grid, [(0, 0), (11, 5)], [(5, 0), (6, 5)], timeout_ms=60_000)
 
 
 def warm_up(ready: threading.Event | None = None) -> float:
@@ -50,6 +70,7 @@ def warm_up(ready: threading.Event | None = None) -> float:
         for algo in ("dijkstra", "adaptive_astar", "jps", "theta_star", "bidirectional_astar"):
             plan(Grid(np.zeros((40, 40), bool)), (0, 0), (39, 39), algo, timeout_ms=60_000,
                  inflation_radius=0.5, goal_tolerance=1.0)
+        warm_fleet()
         log.info("kernels warm in %.1f s", time.perf_counter() - t0)
     except Exception:
         log.exception("kernel warm-up failed; serving anyway")

@@ -65,8 +65,23 @@ class MapTooLarge(PlanningError):
     code = "MAP_TOO_LARGE"
 
 
+class RobotsShareCell(PlanningError):
+    """Two robots of a fleet start, or end, on one cell (details name both)."""
+    code = "ROBOTS_SHARE_CELL"
+
+
+class TooManyRobots(PlanningError):
+    code = "TOO_MANY_ROBOTS"
+
+
+class FleetUnsolved(PlanningError):
+    """An incomplete fleet solver (pibt, prioritized) found no conflict-free plan."""
+    code = "FLEET_UNSOLVED"
+
+
 #: every code the library raises, with its class
 ERRORS: dict[str, type[PlanningError]] = {
     cls.code: cls for cls in (StartOutsideMap, GoalOutsideMap, StartOccupied, GoalOccupied,
                               NoValidPath, Timeout, InvalidPlanner, InvalidMap,
-                              InvalidRequest, MapTooLarge)}
+                              InvalidRequest, MapTooLarge, RobotsShareCell, TooManyRobots,
+                              FleetUnsolved)}

@@ -108,12 +108,12 @@ MAX_EXPANSIONS = 10 ** 12
 MAX_GOAL_TOLERANCE = 1024.0
 
 
-def _bad(option: str, value: Any, reason: str) -> InvalidRequest:
+def bad_option(option: str, value: Any, reason: str) -> InvalidRequest:
     return InvalidRequest(f"option {option!r}: {reason}",
-                          {"option": option, "value": _jsonable(value), "reason": reason})
+                          {"option": option, "value": jsonable(value), "reason": reason})
 
 
-def _jsonable(v: Any) -> Any:
+def jsonable(v: Any) -> Any:
     if isinstance(v, (str, int, bool)) or v is None:
         return v if not isinstance(v, str) else v[:200]
     if isinstance(v, float):
@@ -121,43 +121,43 @@ def _jsonable(v: Any) -> Any:
     return repr(v)[:200]
 
 
-def _number(name: str, v: Any, *, minimum: float, maximum: float = math.inf,
+def number(name: str, v: Any, *, minimum: float, maximum: float = math.inf,
             integer: bool = False, strict: bool = False) -> float | int:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _bad(name, v, "must be a number")
+        raise bad_option(name, v, "must be a number")
     if not math.isfinite(v):
-        raise _bad(name, v, "must be finite")
+        raise bad_option(name, v, "must be finite")
     if integer and v != int(v):
-        raise _bad(name, v, "must be a whole number")
+        raise bad_option(name, v, "must be a whole number")
     if v < minimum or (strict and v == minimum):
-        raise _bad(name, v, f"must be {'>' if strict else '>='} {minimum:g}")
+        raise bad_option(name, v, f"must be {'>' if strict else '>='} {minimum:g}")
     if v > maximum:
-        raise _bad(name, v, f"must be at most {maximum:g}")
+        raise bad_option(name, v, f"must be at most {maximum:g}")
     return int(v) if integer else float(v)
 
 
-def _boolean(name: str, v: Any) -> bool:
+def boolean(name: str, v: Any) -> bool:
     if not isinstance(v, bool):
-        raise _bad(name, v, "must be true or false")
+        raise bad_option(name, v, "must be true or false")
     return v
 
 
-def _choice(name: str, v: Any, allowed, nullable: bool = False):
+def choice(name: str, v: Any, allowed, nullable: bool = False):
     if v is None and nullable:
         return None
     if not isinstance(v, str) or v not in allowed:
-        raise _bad(name, v, f"must be one of {', '.join(allowed)}"
+        raise bad_option(name, v, f"must be one of {', '.join(allowed)}"
                             + (" (or null)" if nullable else ""))
     return v
 
 
-def _optional(parse):
+def optional(parse):
     return lambda name, v: None if v is None else parse(name, v)
 
 
 def _connectivity(name: str, v: Any) -> int:
     if type(v) is not int or v not in (4, 8):
-        raise _bad(name, v, "must be 4 or 8")
+        raise bad_option(name, v, "must be 4 or 8")
     return v
 
 
@@ -165,25 +165,25 @@ def _weight(name: str, v: Any) -> float | str:
     if isinstance(v, str):
         if v == "adaptive":
             return v
-        raise _bad(name, v, 'must be a number >= 1 or "adaptive"')
-    return _number(name, v, minimum=1.0)
+        raise bad_option(name, v, 'must be a number >= 1 or "adaptive"')
+    return number(name, v, minimum=1.0)
 
 
 #: option name -> parser(name, raw JSON value) -> value; each checks the JSON type first
 _PARSERS = {
     "connectivity": _connectivity,
-    "corner_cutting": _boolean,
-    "allow_unknown": _boolean,
-    "heuristic": lambda n, v: _choice(n, v, tuple(HEURISTICS), nullable=True),
+    "corner_cutting": boolean,
+    "allow_unknown": boolean,
+    "heuristic": lambda n, v: choice(n, v, tuple(HEURISTICS), nullable=True),
     "weight": _weight,
-    "smoothing": lambda n, v: _choice(n, v, SMOOTHING),
-    "unknown_cost": lambda n, v: _number(n, v, minimum=1.0),
-    "inflation_radius": lambda n, v: _number(n, v, minimum=0.0, maximum=MAX_RADIUS),
-    "goal_tolerance": lambda n, v: _number(n, v, minimum=0.0, maximum=MAX_GOAL_TOLERANCE),
-    "robot_radius_m": _optional(lambda n, v: _number(n, v, minimum=0.0)),
-    "max_expansions": _optional(lambda n, v: _number(n, v, minimum=1, maximum=MAX_EXPANSIONS,
+    "smoothing": lambda n, v: choice(n, v, SMOOTHING),
+    "unknown_cost": lambda n, v: number(n, v, minimum=1.0),
+    "inflation_radius": lambda n, v: number(n, v, minimum=0.0, maximum=MAX_RADIUS),
+    "goal_tolerance": lambda n, v: number(n, v, minimum=0.0, maximum=MAX_GOAL_TOLERANCE),
+    "robot_radius_m": optional(lambda n, v: number(n, v, minimum=0.0)),
+    "max_expansions": optional(lambda n, v: number(n, v, minimum=1, maximum=MAX_EXPANSIONS,
                                                      integer=True)),
-    "timeout_ms": _optional(lambda n, v: _number(n, v, minimum=0, strict=True)),
+    "timeout_ms": optional(lambda n, v: number(n, v, minimum=0, strict=True)),
 }
 
 
@@ -229,7 +229,7 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
     """Apply the explicit options ``raw`` on top of ``base``, checking each value's JSON
     type and range (INVALID_REQUEST naming the option otherwise)."""
     if not isinstance(raw, dict):
-        raise InvalidRequest("options must be an object", {"value": _jsonable(raw)})
+        raise InvalidRequest("options must be an object", {"value": jsonable(raw)})
     if not raw:
         return base
     unknown = sorted(str(k)[:100] for k in set(raw) - set(OPTION_NAMES))
@@ -238,8 +238,8 @@ def parse_options(raw: dict[str, Any], base: PlanOptions) -> PlanOptions:
                              {"unknown": unknown, "known": list(OPTION_NAMES)})
     opts = replace(base, **{name: _PARSERS[name](name, v) for name, v in raw.items()})
     if opts.connectivity == 4 and opts.corner_cutting:
-        raise _bad("corner_cutting", True, "needs connectivity 8")
+        raise bad_option("corner_cutting", True, "needs connectivity 8")
     if opts.robot_radius_m is not None and opts.inflation_radius:
-        raise _bad("robot_radius_m", opts.robot_radius_m,
+        raise bad_option("robot_radius_m", opts.robot_radius_m,
                    "give either robot_radius_m or inflation_radius, not both")
     return opts

@@ -8,6 +8,7 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 
 from planner_core import ALGORITHMS
 from planner_core.algorithms import PAPER_ALGORITHMS
+from planner_core.fleet import FLEET_ALGORITHMS
 from planner_core.options import HEURISTICS, OPTION_NAMES
 from planner_core.smoothing import SMOOTHING
 
@@ -20,7 +21,8 @@ CATALOGUE = AlgorithmsResponse(
     algorithms=[a.as_dict() for a in ALGORITHMS.values()],
     paper_algorithms=list(PAPER_ALGORITHMS),
     options={"names": list(OPTION_NAMES), "heuristics": list(HEURISTICS),
-             "smoothing": list(SMOOTHING), "connectivity": [4, 8]})
+             "smoothing": list(SMOOTHING), "connectivity": [4, 8]},
+    fleet_algorithms=[s.describe() for s in FLEET_ALGORITHMS.values()])
 
 
 @router.get("/v1/algorithms", response_model=AlgorithmsResponse,

@@ -77,3 +77,22 @@ def format_movingai(grid: Grid) -> str:
     b = grid.impassable()
     rows = ["".join("@" if v else "." for v in row) for row in b]
     return f"type octile\nheight {grid.height}\nwidth {grid.width}\nmap\n" + "\n".join(rows) + "\n"
+
+
+def parse_scen(text: str) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+    """MovingAI scenario rows (``version 1`` then tab-separated bucket, map, width, height,
+    start x, start y, goal x, goal y, optimal length): ``[(start, goal, optimal)]``."""
+    out = []
+    for i, line in enumerate(text.splitlines()):
+        f = line.split("\t")
+        if i == 0 and line.lower().startswith("version"):
+            continue
+        if len(f) < 9:
+            if line.strip():
+                raise InvalidMap(f"bad scenario line {i + 1}", {"line": line[:80]})
+            continue
+        try:
+            out.append(((int(f[4]), int(f[5])), (int(f[6]), int(f[7])), float(f[8])))
+        except ValueError:
+            raise InvalidMap(f"bad scenario line {i + 1}", {"line": line[:80]}) from None
+    return out

@@ -53,6 +53,16 @@ def calls(mid: str):
         ("get_map", "get", "/v1/maps/m000000000000000000000000", {}),
         ("get_map_image", "get", f"/v1/maps/{mid}/image", {}),
         ("get_map_image", "get", "/v1/maps/paper-maze-60/image", {}),
+        ("fleet_plan", "post", "/v1/fleet/plan", {"json": {
+            "map": {**MAP, "resolution": 0.5}, "robots": [
+                {"id": "a", **Q}, {"id": "b", "start": Q["goal"], "goal": Q["start"]}],
+            "options": {"time_limit_ms": 100}}}),
+        ("fleet_plan", "post", "/v1/fleet/plan", {"json": {"map": MAP, "robots": [
+            {"id": "a", **Q}, {"id": "b", **Q}]}}),                                     # 422
+        ("fleet_assign", "post", "/v1/fleet/assign", {"json": {
+            "map": {**MAP, "resolution": 0.5}, "plan": True, "include_paths": False,
+            "robots": [{"id": "a", "start": Q["start"]}, {"id": "z", "start": {"x": 3, "y": 1}}],
+            "tasks": [{"id": "t", "goal": Q["goal"]}], "options": {"time_limit_ms": 100}}}),
         ("list_algorithms", "get", "/v1/algorithms", {}),
         ("healthz", "get", "/healthz", {}),
         ("readyz", "get", "/readyz", {}),

@@ -3,6 +3,8 @@ from pathlib import Path
 
 import numpy as np
 
+from planner_core.formats.movingai import parse_scen
+
 
 def random_grid(rng, h, w, density):
     """Bool ``[row, col]`` grid with each cell blocked with probability ``density``."""
@@ -18,9 +20,4 @@ def free_cells(blocked, rng, k):
 
 def read_scen(path):
     """MovingAI scenario rows: (start, goal, optimal length)."""
-    out = []
-    for line in Path(path).read_text().splitlines()[1:]:
-        f = line.split("\t")
-        if len(f) >= 9:
-            out.append(((int(f[4]), int(f[5])), (int(f[6]), int(f[7])), float(f[8])))
-    return out
+    return parse_scen(Path(path).read_text())

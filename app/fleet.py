@@ -1,0 +1,132 @@
+"""The service's fleet planning and task allocation: apply the service's limits, call the
+library, shape the answers. Synchronous; runs on a bulk planner thread."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from planner_core.errors import InvalidRequest, TooManyRobots
+from planner_core.fleet import FleetPlan, plan_fleet
+from planner_core.fleet.assign import assign_tasks
+from planner_core.grid import Grid
+
+from .errors import error_of
+from .fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
+                            FleetPlanResponse)
+from .planner import AnswerBudget, MapSource, PlanningService
+
+
+def _timed(xy: np.ndarray, steps) -> list[dict]:
+    return [{"x": x, "y": y, "t": t} for (x, y), t in zip(xy.tolist(), steps)]
+
+
+def _unique(ids: list[str], what: str) -> None:
+    seen: set[str] = set()
+    for i in ids:
+        if i in seen:
+            raise InvalidRequest(f"two {what} have the id {i!r}", {what[:-1]: i})
+        seen.add(i)
+
+
+class FleetService:
+    def __init__(self, planner: PlanningService):
+        self.planner = planner
+        self.settings = planner.settings
+
+    def _options(self, options: dict[str, Any]) -> dict[str, Any]:
+        """Fleet options with the service's budget (default and maximum)."""
+        t = options.get("time_limit_ms")
+        if isinstance(t, (int, float)) and not isinstance(t, bool) and \
+                t > self.settings.max_timeout_ms:
+            raise InvalidRequest(f"time_limit_ms may be at most {self.settings.max_timeout_ms:g}",
+                                 {"option": "time_limit_ms", "value": t,
+                                  "max": self.settings.max_timeout_ms})
+        return options
+
+    def _plan(self, grid: Grid, robots: list[tuple], algorithm: str,
+              options: dict[str, Any]) -> FleetPlan:
+        return plan_fleet(grid, robots, algorithm, max_robots=self.settings.max_fleet_robots,
+                          **self._options(options))
+
+    def _answer(self, fp: FleetPlan, grid: Grid, include_paths: bool,
+                map_id: str | None) -> FleetPlanResponse:
+        budget = AnswerBudget(self.settings.max_answer_points)
+        ex = fp.execution
+        fg = fp.fleet
+        world = grid.resolution is not None
+        ids = [r.id for r in fp.robots]
+        robots = []
+        for i, r in enumerate(fp.robots):
+            wp = ex.waypoints[i]
+            wp_xy = fg.xy(wp[:, 0])
+            budget.take(len(wp) * (2 if world else 1))
+            row: dict[str, Any] = {
+                "id": r.id, "arrival": len(fp.paths[i]) - 1,
+                "waypoints": _timed(wp_xy, wp[:, 1].tolist()),
+                "depends_on": [[{"robot": ids[j], "waypoint": m} for j, m in deps]
+                               for deps in ex.depends_on[i]]}
+            if world:
+                row["world_waypoints"] = _timed(fg.world(wp_xy), wp[:, 1].tolist())
+            if include_paths:
+                cells = fp.cells(i)
+                budget.take(len(cells) * (2 if world else 1))
+                steps = range(len(cells))
+                row["path"] = _timed(cells, steps)
+                if world:
+                    row["world_path"] = _timed(fg.world(cells), steps)
+            robots.append(row)
+        return FleetPlanResponse(
+            algorithm=fp.algorithm, robots=robots, metrics=fp.metrics.as_dict(),
+            grid={"width": fg.width, "height": fg.height, "cells_per_side": fg.factor,
+                  "cell_size_m": None if fg.factor == 1 or grid.resolution is None
+                  else fg.factor * grid.resolution},
+            options=fp.options.as_dict(), stats=fp.stats, map_id=map_id)
+
+    def plan(self, src: MapSource, req: FleetPlanRequest) -> FleetPlanResponse:
+        grid = self.planner.resolve(src)
+        robots = [(r.id, (r.start["x"], r.start["y"]), (r.goal["x"], r.goal["y"]))
+                  for r in req.robots]
+        fp = self._plan(grid, robots, req.algorithm, req.options)
+        return self._answer(fp, grid, req.include_paths, src.map_id)
+
+    def assign(self, src: MapSource, req: FleetAssignRequest, map_rows) -> FleetAssignResponse:
+        limit = self.settings.max_fleet_robots
+        if len(req.robots) > limit:
+            raise TooManyRobots(f"{len(req.robots)} robots, more than the {limit} allowed",
+                                {"robots": len(req.robots), "max_robots": limit})
+        _unique([r.id for r in req.robots], "robots")
+        _unique([t.id for t in req.tasks], "tasks")
+        options = self._options(req.options)
+        grid = self.planner.resolve(src)
+        cost_opts = {k: options[k] for k in ("robot_radius_m", "allow_unknown")
+                     if options.get(k) is not None}
+        if "time_limit_ms" in options:
+            cost_opts["timeout_ms"] = options["time_limit_ms"]
+        else:
+            cost_opts["timeout_ms"] = self.settings.default_timeout_ms
+        starts = [(r.start["x"], r.start["y"]) for r in req.robots]
+        goals = [(t.goal["x"], t.goal["y"]) for t in req.tasks]
+        a = assign_tasks(grid, starts, goals, map_rows=map_rows, **cost_opts)
+        res = grid.resolution
+        body: dict[str, Any] = {
+            "assignments": [{"robot": req.robots[r].id, "task": req.tasks[t].id, "cost": c,
+                             **({"cost_m": c * res} if res is not None else {})}
+                            for r, t, c in a.pairs],
+            "total_cost": a.total_cost,
+            "unassigned_robots": [req.robots[i].id for i in a.unassigned_robots],
+            "unassigned_tasks": [req.tasks[j].id for j in a.unassigned_tasks],
+            "costs": a.matrix.costs,
+            "robot_errors": [None if e is None else error_of(e)["error"]
+                             for e in a.matrix.source_errors],
+            "task_errors": [None if e is None else error_of(e)["error"]
+                            for e in a.matrix.target_errors]}
+        if res is not None:
+            body["total_cost_m"] = a.total_cost * res
+        if req.plan:
+            goal_of = {r: goals[t] for r, t, _ in a.pairs}
+            robots = [(r.id, starts[i], goal_of.get(i, starts[i]))
+                      for i, r in enumerate(req.robots)]
+            fp = self._plan(grid, robots, req.algorithm, options)
+            body["plan"] = self._answer(fp, grid, req.include_paths, src.map_id)
+        return FleetAssignResponse(**body)

@@ -1,0 +1,177 @@
+"""Request and response models of the fleet endpoints (``/v1/fleet/plan``,
+``/v1/fleet/assign``); the shapes, with the library checking the meaning."""
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+from typing_extensions import TypedDict
+
+from planner_core.fleet import FLEET_ALGORITHMS, FLEET_OPTIONS_SCHEMA
+
+from .schemas import EXAMPLE_MAP, ErrorInfo, Point, Strict, _limit, _MapRef, optional
+
+RobotId = Annotated[str, Field(min_length=1, max_length=64, description="the robot's name")]
+FleetOptions = Annotated[dict[str, Any], Field(default_factory=dict,
+                                               json_schema_extra=FLEET_OPTIONS_SCHEMA)]
+FleetAlgorithmId = Annotated[str, Field(description="a fleet solver of GET /v1/algorithms "
+                                        "(fleet_algorithms)", examples=list(FLEET_ALGORITHMS))]
+
+
+class FleetRobotIn(Strict):
+    id: RobotId
+    start: Point
+    goal: Point
+
+
+class FleetPlanRequest(_MapRef):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "algorithm": "lacam", "options": {"time_limit_ms": 200},
+        "robots": [{"id": "r1", "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 0}},
+                   {"id": "r2", "start": {"x": 9, "y": 0}, "goal": {"x": 0, "y": 0}}]}]})
+    robots: list[FleetRobotIn] = Field(..., min_length=1)
+    algorithm: FleetAlgorithmId = "lacam"
+    options: FleetOptions
+    include_paths: bool = Field(True, description="false: waypoints and dependencies "
+                                "only (far smaller answers for large fleets)")
+
+
+class TimedPoint(TypedDict):
+    """A fleet-grid cell at step ``t``."""
+    x: int
+    y: int
+    t: int
+
+
+class TimedWorldPoint(TypedDict):
+    """Metres (ROS map frame) at step ``t``."""
+    x: float
+    y: float
+    t: int
+
+
+class Dependency(TypedDict):
+    """Robot ``robot`` must have reached its waypoint ``waypoint``."""
+    robot: str
+    waypoint: int
+
+
+class FleetRobotPlan(BaseModel):
+    id: str
+    arrival: int = Field(..., description="the step it reaches its goal for good")
+    path: list[TimedPoint] | None = optional("one cell per step from t = 0 to arrival, "
+                                             "waits included (with include_paths)")
+    world_path: list[TimedWorldPoint] | None = optional("the path in metres (maps with a "
+                                                        "resolution, with include_paths)")
+    waypoints: list[TimedPoint] = Field(..., description="the start, then the end of each "
+                                        "straight run (waits and runs merged); t: planned "
+                                        "step")
+    world_waypoints: list[TimedWorldPoint] | None = optional("waypoints in metres")
+    depends_on: list[list[Dependency]] = Field(..., description="per waypoint: what must "
+                                               "be reached before heading to it (Action "
+                                               "Dependency Graph)")
+
+
+class FleetMetricsOut(BaseModel):
+    sum_of_costs: int = Field(..., description="sum of arrival steps")
+    sum_of_loss: int = Field(..., description="steps not spent resting on the goal")
+    makespan: int
+    lower_bound: int = Field(..., description="sum of each robot's own shortest distance")
+    planning_time_ms: float
+    first_solution_ms: float
+    optimal: bool = Field(..., description="proven optimal in sum of costs")
+    suboptimality_bound: float = Field(..., description="sum_of_costs / lower_bound: at most "
+                                       "this many times the optimum")
+
+
+class FleetGridInfo(BaseModel):
+    """The grid the answer's cells are on: the map's own, or robot-sized cells."""
+    width: int
+    height: int
+    cells_per_side: int = Field(..., description="map cells per side of a fleet cell")
+    cell_size_m: float | None = None
+
+
+class FleetPlanResponse(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "status": "ok", "algorithm": "lacam",
+        "robots": [{"id": "r1", "arrival": 2, "path": [{"x": 0, "y": 0, "t": 0},
+                                                        {"x": 1, "y": 0, "t": 1},
+                                                        {"x": 2, "y": 0, "t": 2}],
+                    "waypoints": [{"x": 0, "y": 0, "t": 0}, {"x": 2, "y": 0, "t": 2}],
+                    "depends_on": [[], [{"robot": "r2", "waypoint": 1}]]}],
+        "metrics": {"sum_of_costs": 4, "sum_of_loss": 4, "makespan": 2, "lower_bound": 4,
+                    "planning_time_ms": 1.2, "first_solution_ms": 0.4, "optimal": True,
+                    "suboptimality_bound": 1.0},
+        "grid": {"width": 10, "height": 5, "cells_per_side": 1, "cell_size_m": None},
+        "options": {"time_limit_ms": 200}, "stats": {}}]})
+    status: Literal["ok"] = "ok"
+    algorithm: str
+    robots: list[FleetRobotPlan]
+    metrics: FleetMetricsOut
+    grid: FleetGridInfo
+    options: dict[str, Any]
+    stats: dict[str, int] = Field(..., description="solver counters (nodes, refinement "
+                                  "iterations)")
+    map_id: str | None = optional()
+
+
+class AssignRobotIn(Strict):
+    id: RobotId
+    start: Point
+
+
+class TaskIn(Strict):
+    id: Annotated[str, Field(min_length=1, max_length=64)]
+    goal: Point
+
+
+class FleetAssignRequest(_MapRef):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP, "plan": False,
+        "robots": [{"id": "r1", "start": {"x": 0, "y": 0}},
+                   {"id": "r2", "start": {"x": 9, "y": 0}}],
+        "tasks": [{"id": "pick-7", "goal": {"x": 8, "y": 4}},
+                  {"id": "pick-9", "goal": {"x": 1, "y": 4}}]}]})
+    robots: list[AssignRobotIn] = Field(..., min_length=1)
+    tasks: list[TaskIn] = Field(..., min_length=1)
+    options: FleetOptions = Field(description="fleet options; robot_radius_m and "
+                                  "allow_unknown shape the costs too, time_limit_ms bounds "
+                                  "them")
+    plan: bool = Field(False, description="plan the fleet to the assigned tasks right away "
+                       "(robots left without a task stay where they are)")
+    algorithm: FleetAlgorithmId = "lacam"
+    include_paths: bool = True
+
+    @model_validator(mode="after")
+    def _count(self, info: ValidationInfo):
+        _limit(info, "max_cost_pairs", len(self.robots) * len(self.tasks),
+               "robots x tasks")
+        return self
+
+
+class AssignmentOut(BaseModel):
+    robot: str
+    task: str
+    cost: float = Field(..., description="path cost, cells (4 neighbours)")
+    cost_m: float | None = optional("the same in metres (maps with a resolution)")
+
+
+class FleetAssignResponse(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "assignments": [{"robot": "r1", "task": "pick-9", "cost": 5.0},
+                        {"robot": "r2", "task": "pick-7", "cost": 5.0}],
+        "total_cost": 10.0, "unassigned_robots": [], "unassigned_tasks": [],
+        "costs": [[12.0, 5.0], [5.0, 12.0]], "robot_errors": [None, None],
+        "task_errors": [None, None]}]})
+    assignments: list[AssignmentOut]
+    total_cost: float
+    total_cost_m: float | None = optional()
+    unassigned_robots: list[str] = Field(..., description="robots left without a task")
+    unassigned_tasks: list[str] = Field(..., description="tasks left without a robot")
+    costs: list[list[float | None]] = Field(..., description="costs[i][j]: robot i to task j "
+                                            "(null: no path)")
+    robot_errors: list[ErrorInfo | None] = Field(..., description="per robot: why it cannot "
+                                                 "take a task (null when it can)")
+    task_errors: list[ErrorInfo | None]
+    plan: FleetPlanResponse | None = optional("the fleet's plan (with plan: true)")

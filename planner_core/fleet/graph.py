@@ -1,0 +1,163 @@
+"""The graph a fleet moves on: the free cells of a grid as vertices, their 4 (or 8)
+neighbours, and each robot's distance table.
+
+A fleet is planned on the map's own cells or, with ``cell_size_m``, on a coarser grid of
+robot-sized cells: a coarse cell is blocked when any fine cell in it is blocked or closer
+than ``robot_radius_m`` to an obstacle (cells beyond the map count as blocked). Vertex ``v``
+is cell ``cells[v]`` (``y * width + x`` on the fleet's grid).
+
+Fleets move on 4 neighbours (the MovingAI MAPF rules): one step to a side cell, or a wait.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..clearance import inflate
+from ..errors import InvalidRequest
+from ..grid import Grid
+
+#: (dx, dy) of the moves (a wait is staying put)
+MOVES = ((1, 0), (0, 1), (-1, 0), (0, -1))
+#: distance tables of a fleet may hold at most this many entries (robots x vertices)
+MAX_TABLE = 64_000_000
+
+
+@dataclass
+class FleetGrid:
+    """The free cells of the fleet's grid and their neighbours.
+
+    ``blocked`` is the fleet's grid (bool ``[row, col]``); ``cells`` the flat cell of each
+    vertex, ``vertex`` the vertex of each flat cell (-1 when blocked), ``nbrs`` ``(V, 4)``
+    neighbour vertices (-1 where none). ``factor`` is the side of a fleet cell in map
+    cells (1 without coarsening).
+    """
+    blocked: np.ndarray
+    cells: np.ndarray
+    vertex: np.ndarray
+    nbrs: np.ndarray
+    factor: int
+    grid: Grid
+
+    @property
+    def width(self) -> int:
+        return self.blocked.shape[1]
+
+    @property
+    def height(self) -> int:
+        return self.blocked.shape[0]
+
+    @property
+    def size(self) -> int:
+        return len(self.cells)
+
+    def vertex_of(self, x: int, y: int) -> int:
+        return int(self.vertex[y * self.width + x])
+
+    def xy(self, v: np.ndarray) -> np.ndarray:
+        """``(..., 2)`` fleet-grid cells ``(x, y)`` of vertices."""
+        c = self.cells[v]
+        return np.stack([c % self.width, c // self.width], axis=-1)
+
+    def world(self, xy: np.ndarray) -> np.ndarray:
+        """Metres (ROS map frame) of the centres of fleet cells ``(..., 2)``."""
+        g, k = self.grid, self.factor
+        r = g.resolution
+        wx = g.origin[0] + (xy[..., 0] * k + k / 2.0) * r
+        wy = g.origin[1] + (g.height - (xy[..., 1] * k + k / 2.0)) * r
+        return np.stack([wx, wy], axis=-1)
+
+
+def coarse_factor(grid: Grid, cell_size_m: float | None) -> int:
+    """Map cells per side of a fleet cell for ``cell_size_m`` (1 without it)."""
+    if cell_size_m is None:
+        return 1
+    if grid.resolution is None:
+        raise InvalidRequest("cell_size_m needs a map with a resolution",
+                             {"option": "cell_size_m"})
+    if not (isinstance(cell_size_m, (int, float)) and math.isfinite(cell_size_m)
+            and cell_size_m >= grid.resolution):
+        raise InvalidRequest("cell_size_m must be a number of metres >= the map's resolution",
+                             {"option": "cell_size_m", "value": cell_size_m,
+                              "resolution": grid.resolution})
+    return max(1, round(cell_size_m / grid.resolution))
+
+
+def fleet_grid(grid: Grid, *, cell_size_m: float | None = None,
+               robot_radius_m: float | None = None, allow_unknown: bool = False) -> FleetGrid:
+    """The fleet's graph for a map and its options."""
+    obstacles = grid.impassable(allow_unknown)
+    if robot_radius_m:
+        if grid.resolution is None:
+            raise InvalidRequest("robot_radius_m needs a map with a resolution",
+                                 {"option": "robot_radius_m"})
+        obstacles = inflate(obstacles, robot_radius_m / grid.resolution)
+    k = coarse_factor(grid, cell_size_m)
+    if k > 1:
+        h, w = -(-grid.height // k), -(-grid.width // k)
+        padded = np.ones((h * k, w * k), bool)
+        padded[:grid.height, :grid.width] = obstacles
+        obstacles = padded.reshape(h, k, w, k).any(axis=(1, 3))
+    h, w = obstacles.shape
+    free = ~obstacles.ravel()
+    cells = np.flatnonzero(free)
+    vertex = np.full(h * w, -1, np.int64)
+    vertex[cells] = np.arange(len(cells))
+    return FleetGrid(obstacles, cells, vertex, _neighbours(obstacles, cells, vertex), k, grid)
+
+
+def _neighbours(blocked: np.ndarray, cells: np.ndarray, vertex: np.ndarray) -> np.ndarray:
+    h, w = blocked.shape
+    x, y = cells % w, cells // w
+    out = np.full((len(cells), len(MOVES)), -1, np.int64)
+    for d, (dx, dy) in enumerate(MOVES):
+        tx, ty = x + dx, y + dy
+        ok = (0 <= tx) & (tx < w) & (0 <= ty) & (ty < h)
+        ok[ok] = ~blocked[ty[ok], tx[ok]]
+        out[ok, d] = vertex[ty[ok] * w + tx[ok]]
+    return out
+
+
+#: what a distance table holds for an unreachable vertex
+UNREACHABLE = 2 ** 30
+
+
+@njit(cache=True, nogil=True)
+def _bfs(nbrs, sources, out):
+    """Unit-step distances from each vertex of ``sources`` to every vertex, into the rows
+    of ``out`` (UNREACHABLE where there is no path)."""
+    n, k = nbrs.shape
+    queue = np.empty(n, np.int64)
+    for r in range(sources.shape[0]):
+        row = out[r]
+        row[:] = UNREACHABLE
+        s = sources[r]
+        row[s] = 0
+        queue[0] = s
+        head, tail = 0, 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            du = row[u] + 1
+            for j in range(k):
+                v = nbrs[u, j]
+                if v >= 0 and row[v] > du:
+                    row[v] = du
+                    queue[tail] = v
+                    tail += 1
+
+
+def distance_tables(fg: FleetGrid, goals: np.ndarray) -> np.ndarray:
+    """``int32 [robot, vertex]``: each robot's step distance to its goal (UNREACHABLE where
+    none)."""
+    if len(goals) * fg.size > MAX_TABLE:
+        raise InvalidRequest(
+            f"{len(goals)} robots on {fg.size} cells need {len(goals) * fg.size} distance "
+            f"entries, more than {MAX_TABLE}: plan on robot-sized cells (cell_size_m)",
+            {"robots": len(goals), "cells": fg.size, "max_entries": MAX_TABLE})
+    out = np.empty((len(goals), fg.size), np.int32)
+    _bfs(fg.nbrs, np.asarray(goals, np.int64), out)
+    return out

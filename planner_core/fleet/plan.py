@@ -1,0 +1,254 @@
+"""``plan_fleet()``: check a fleet query, run the catalogue's solver, measure the answer."""
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from ..errors import (
+    GoalOccupied,
+    GoalOutsideMap,
+    InvalidPlanner,
+    InvalidRequest,
+    NoValidPath,
+    RobotsShareCell,
+    StartOccupied,
+    StartOutsideMap,
+    TooManyRobots,
+)
+from ..grid import Grid
+from ..options import boolean, jsonable, number, optional
+from .adg import Execution, execution_plan
+from .graph import UNREACHABLE, FleetGrid, distance_tables, fleet_grid
+from .solvers import FLEET_ALGORITHMS, Instance
+
+Cell = tuple[int, int]
+#: default of ``time_limit_ms`` (LaCAM refines until it is spent)
+DEFAULT_TIME_LIMIT_MS = 1000.0
+#: largest ``time_limit_ms``
+MAX_TIME_LIMIT_MS = 600_000.0
+#: robots a fleet query may hold unless the caller sets ``max_robots``
+MAX_ROBOTS = 1000
+
+
+@dataclass(frozen=True)
+class FleetRobot:
+    """A robot of a fleet query: ``start`` and ``goal`` are map cells ``(x, y)``."""
+    id: str
+    start: Cell
+    goal: Cell
+
+
+#: option name -> parser(name, value); units: ms, metres
+FLEET_OPTIONS = {
+    "time_limit_ms": lambda n, v: number(n, v, minimum=0, maximum=MAX_TIME_LIMIT_MS,
+                                         strict=True),
+    "cell_size_m": optional(lambda n, v: number(n, v, minimum=0, strict=True)),
+    "robot_radius_m": optional(lambda n, v: number(n, v, minimum=0)),
+    "allow_unknown": boolean,
+    "refine": boolean,
+    "seed": lambda n, v: number(n, v, minimum=0, maximum=2 ** 31 - 1, integer=True),
+}
+
+#: JSON schema of fleet options (the service's OpenAPI document shows it)
+FLEET_OPTIONS_SCHEMA: dict[str, Any] = {
+    "type": "object", "additionalProperties": False,
+    "properties": {
+        "time_limit_ms": {"type": "number", "exclusiveMinimum": 0,
+                          "maximum": MAX_TIME_LIMIT_MS,
+                          "description": "planning budget, ms (default 1000): lacam refines "
+                                         "until it is spent, cbs answers TIMEOUT past it"},
+        "cell_size_m": {"anyOf": [{"type": "number", "exclusiveMinimum": 0},
+                                  {"type": "null"}],
+                        "description": "plan on robot-sized cells of this side, metres"},
+        "robot_radius_m": {"anyOf": [{"type": "number", "minimum": 0}, {"type": "null"}],
+                           "description": "cells closer than this to an obstacle are "
+                                          "blocked, metres"},
+        "allow_unknown": {"type": "boolean", "description": "robots may cross unknown cells"},
+        "refine": {"type": "boolean", "description": "lacam: improve the first solution "
+                                                     "until time_limit_ms (default true)"},
+        "seed": {"type": "integer", "minimum": 0, "maximum": 2 ** 31 - 1,
+                 "description": "random seed of the solvers (default 0)"},
+    },
+}
+assert set(FLEET_OPTIONS_SCHEMA["properties"]) == set(FLEET_OPTIONS)
+
+
+@dataclass(frozen=True)
+class FleetOptions:
+    time_limit_ms: float = DEFAULT_TIME_LIMIT_MS
+    cell_size_m: float | None = None
+    robot_radius_m: float | None = None
+    allow_unknown: bool = False
+    refine: bool = True
+    seed: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def parse_fleet_options(raw: dict[str, Any]) -> FleetOptions:
+    if not isinstance(raw, dict):
+        raise InvalidRequest("options must be an object", {"value": jsonable(raw)})
+    unknown = sorted(str(k)[:100] for k in set(raw) - set(FLEET_OPTIONS))
+    if unknown:
+        raise InvalidRequest(f"unknown fleet option(s): {', '.join(unknown)}",
+                             {"unknown": unknown, "known": list(FLEET_OPTIONS)})
+    return FleetOptions(**{k: FLEET_OPTIONS[k](k, v) for k, v in raw.items()})
+
+
+@dataclass
+class FleetMetrics:
+    """Sums over robots, in steps (one step: a move to a side cell or a wait)."""
+    sum_of_costs: int
+    sum_of_loss: int
+    makespan: int
+    lower_bound: int
+    planning_time_ms: float
+    first_solution_ms: float
+    #: proven optimal in sum of costs (cbs, or every robot on its shortest path)
+    optimal: bool
+    #: sum_of_costs / lower_bound: the plan is at most this many times the optimum
+    suboptimality_bound: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class FleetPlan:
+    """A conflict-free plan: ``paths[i]`` is robot i's vertex per step from t = 0 to its
+    arrival (it stays on its goal after), on the graph ``fleet``."""
+    algorithm: str
+    robots: list[FleetRobot]
+    fleet: FleetGrid
+    paths: list[np.ndarray]
+    metrics: FleetMetrics
+    options: FleetOptions
+    stats: dict[str, int] = field(default_factory=dict)
+
+    def cells(self, i: int) -> np.ndarray:
+        """``(arrival + 1, 2)`` fleet-grid cells ``(x, y)`` of robot i per step."""
+        return self.fleet.xy(self.paths[i])
+
+    @cached_property
+    def execution(self) -> Execution:
+        """Waypoints and action dependencies (ADG) for robots that run late or early."""
+        return execution_plan(self.fleet, self.paths)
+
+
+def _robots(robots: Sequence[Any]) -> list[FleetRobot]:
+    out = []
+    for k, r in enumerate(robots):
+        if isinstance(r, FleetRobot):
+            out.append(r)
+            continue
+        try:
+            rid, start, goal = (r["id"], r["start"], r["goal"]) if isinstance(r, dict) else r
+            out.append(FleetRobot(str(rid), (int(start[0]), int(start[1])),
+                                  (int(goal[0]), int(goal[1]))))
+        except (KeyError, TypeError, ValueError, IndexError):
+            raise InvalidRequest(f"robot {k} must be (id, (x, y), (x, y))",
+                                 {"robot": k}) from None
+    return out
+
+
+def _vertices(fg: FleetGrid, grid: Grid, robots: list[FleetRobot]) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
+    ids: dict[str, int] = {}
+    for r in robots:
+        if r.id in ids:
+            raise InvalidRequest(f"two robots have the id {r.id!r}", {"robot": r.id})
+        ids[r.id] = 1
+    out = []
+    for which, outside, occupied in (("start", StartOutsideMap, StartOccupied),
+                                     ("goal", GoalOutsideMap, GoalOccupied)):
+        seen: dict[int, str] = {}
+        vs = np.empty(len(robots), np.int32)
+        for k, r in enumerate(robots):
+            x, y = getattr(r, which)
+            cell = {"x": x, "y": y}
+            if not (0 <= x < grid.width and 0 <= y < grid.height):
+                raise outside(f"robot {r.id!r}: {which} {(x, y)} is outside the "
+                              f"{grid.width}x{grid.height} map",
+                              {"robot": r.id, which: cell, "width": grid.width,
+                               "height": grid.height})
+            v = fg.vertex_of(x // fg.factor, y // fg.factor)
+            if v < 0:
+                raise occupied(f"robot {r.id!r}: {which} {(x, y)} is blocked"
+                               + (" (its robot-sized cell is)" if fg.factor > 1 else ""),
+                               {"robot": r.id, which: cell})
+            if v in seen:
+                raise RobotsShareCell(f"robots {seen[v]!r} and {r.id!r} share a {which} cell",
+                                      {"robots": [seen[v], r.id], "which": which,
+                                       "cell": cell})
+            seen[v] = r.id
+            vs[k] = v
+        out.append(vs)
+    return out[0], out[1]
+
+
+def _metrics(paths: list[np.ndarray], goals: np.ndarray, lower_bound: int, began: float,
+             first_ms: float, proven: bool) -> FleetMetrics:
+    soc = sum(len(p) - 1 for p in paths)
+    loss = 0
+    for p, g in zip(paths, goals):
+        loss += int(np.count_nonzero(~((p[:-1] == g) & (p[1:] == g))))
+    return FleetMetrics(
+        sum_of_costs=soc, sum_of_loss=loss, makespan=max((len(p) - 1 for p in paths),
+                                                          default=0),
+        lower_bound=lower_bound, planning_time_ms=(time.perf_counter() - began) * 1000.0,
+        first_solution_ms=first_ms, optimal=proven or soc == lower_bound,
+        suboptimality_bound=1.0 if proven or lower_bound == 0 else soc / lower_bound)
+
+
+def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
+               time_limit_ms: float | None = None, max_robots: int = MAX_ROBOTS,
+               **options: Any) -> FleetPlan:
+    """Conflict-free timed paths for ``robots`` (:class:`FleetRobot` or ``(id, (x, y),
+    (x, y))`` in map cells) on ``grid``.
+
+    Robots move on 4 neighbours, one step or a wait per time step; no two share a cell or
+    swap, no cycle of them rotates, and an arrived robot stays on its goal. ``options``:
+    see :data:`FLEET_OPTIONS` (``cell_size_m`` plans on robot-sized cells).
+
+    Raises the library's errors naming the robot (START_OCCUPIED, NO_VALID_PATH, ...),
+    ROBOTS_SHARE_CELL, TOO_MANY_ROBOTS, TIMEOUT, or FLEET_UNSOLVED from an incomplete
+    solver.
+    """
+    began = time.perf_counter()
+    solver = FLEET_ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
+    if solver is None:
+        raise InvalidPlanner(f"unknown fleet algorithm {str(algorithm)[:100]!r}",
+                             {"algorithm": str(algorithm)[:100],
+                              "available": list(FLEET_ALGORITHMS)})
+    if time_limit_ms is not None:
+        options["time_limit_ms"] = time_limit_ms
+    opts = parse_fleet_options(options)
+    robots = _robots(robots)
+    if not robots:
+        raise InvalidRequest("a fleet needs at least one robot", {"robots": 0})
+    if len(robots) > max_robots:
+        raise TooManyRobots(f"{len(robots)} robots, more than the {max_robots} allowed",
+                            {"robots": len(robots), "max_robots": max_robots})
+    fg = fleet_grid(grid, cell_size_m=opts.cell_size_m, robot_radius_m=opts.robot_radius_m,
+                    allow_unknown=opts.allow_unknown)
+    starts, goals = _vertices(fg, grid, robots)
+    D = distance_tables(fg, goals)
+    lengths = D[np.arange(len(robots)), starts]
+    unreachable = np.flatnonzero(lengths >= UNREACHABLE)
+    if len(unreachable):
+        r = robots[int(unreachable[0])]
+        raise NoValidPath(f"robot {r.id!r} cannot reach its goal",
+                          {"robot": r.id, "start": {"x": r.start[0], "y": r.start[1]},
+                           "goal": {"x": r.goal[0], "y": r.goal[1]}})
+    ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began,
+                   began + opts.time_limit_ms / 1000.0, opts.seed, opts.refine)
+    outcome = solver.run(ins)
+    metrics = _metrics(outcome.paths, goals, int(lengths.sum()), began,
+                       outcome.first_solution_ms, outcome.optimal)
+    return FleetPlan(solver.name, robots, fg, outcome.paths, metrics, opts, outcome.stats)

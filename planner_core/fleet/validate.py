@@ -1,0 +1,122 @@
+"""An independent checker of fleet plans: it shares no code with the solvers (plain Python
+and numpy over cells), so tests can hold every solver to the rules.
+
+Rules (MovingAI MAPF): every step a robot stays or moves to a free 4-neighbour inside the
+map; no two robots on one cell at one step (an arrived robot parks on its goal for good);
+no two swap cells in one step; and, unless ``rotations`` is True, no cycle of robots
+moves each into the cell another leaves. Metrics are computed here too, the lower bound by
+its own breadth-first search.
+"""
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Cell = tuple[int, int]
+
+
+@dataclass
+class FleetReport:
+    valid: bool
+    errors: list[str] = field(default_factory=list)
+    sum_of_costs: int = 0
+    sum_of_loss: int = 0
+    makespan: int = 0
+    lower_bound: int = 0
+
+
+def _bfs(blocked: np.ndarray, goal: Cell) -> dict[Cell, int]:
+    h, w = blocked.shape
+    dist = {goal: 0}
+    queue = deque([goal])
+    while queue:
+        x, y = queue.popleft()
+        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+            if 0 <= nx < w and 0 <= ny < h and not blocked[ny, nx] and (nx, ny) not in dist:
+                dist[(nx, ny)] = dist[(x, y)] + 1
+                queue.append((nx, ny))
+    return dist
+
+
+def validate_fleet(blocked: np.ndarray, starts: Sequence[Cell], goals: Sequence[Cell],
+                   paths: Sequence[Sequence[Cell]], *, rotations: bool = False,
+                   max_errors: int = 20) -> FleetReport:
+    """Check ``paths`` (per robot, its cell ``(x, y)`` at steps 0, 1, ... up to its
+    arrival) on the grid ``blocked`` (bool ``[row, col]``)."""
+    errors: list[str] = []
+
+    def bad(msg: str) -> None:
+        if len(errors) < max_errors:
+            errors.append(msg)
+
+    h, w = blocked.shape
+    n = len(paths)
+    if not (len(starts) == len(goals) == n):
+        return FleetReport(False, ["starts, goals and paths differ in number"])
+    paths = [[(int(x), int(y)) for x, y in p] for p in paths]
+    for i, p in enumerate(paths):
+        if not p:
+            bad(f"robot {i}: empty path")
+            continue
+        if p[0] != tuple(starts[i]):
+            bad(f"robot {i}: starts at {p[0]}, not {tuple(starts[i])}")
+        if p[-1] != tuple(goals[i]):
+            bad(f"robot {i}: ends at {p[-1]}, not its goal {tuple(goals[i])}")
+        for t, (x, y) in enumerate(p):
+            if not (0 <= x < w and 0 <= y < h) or blocked[y, x]:
+                bad(f"robot {i}: step {t} at {(x, y)}, outside or blocked")
+            if t and abs(x - p[t - 1][0]) + abs(y - p[t - 1][1]) > 1:
+                bad(f"robot {i}: jump {p[t - 1]} -> {(x, y)} at step {t}")
+    if errors:
+        return FleetReport(False, errors)
+    horizon = max(len(p) for p in paths)
+
+    def at(i: int, t: int) -> Cell:
+        p = paths[i]
+        return p[t] if t < len(p) else p[-1]
+
+    for t in range(horizon + 1):
+        here = {}
+        for i in range(n):
+            c = at(i, t)
+            if c in here:
+                bad(f"vertex conflict: robots {here[c]} and {i} on {c} at step {t}")
+            here[c] = i
+        if t == horizon:
+            break
+        nxt = {i: at(i, t + 1) for i in range(n)}
+        for i in range(n):
+            j = here.get(nxt[i])
+            if j is not None and j != i and nxt[j] == at(i, t) and i < j:
+                bad(f"swap conflict: robots {i} and {j} between steps {t} and {t + 1}")
+        if not rotations:
+            cycles = set()
+            for s in range(n):
+                seen = []
+                i = s
+                while nxt[i] != at(i, t):
+                    seen.append(i)
+                    j = here.get(nxt[i])
+                    if j is None or j in seen[1:]:
+                        break
+                    if j == s:
+                        if len(seen) > 2 and frozenset(seen) not in cycles:
+                            cycles.add(frozenset(seen))
+                            bad(f"rotation: robots {sorted(seen)} rotate at step {t}")
+                        break
+                    i = j
+    soc = loss = 0
+    lb = 0
+    for i, p in enumerate(paths):
+        soc += len(p) - 1
+        g = tuple(goals[i])
+        loss += sum(1 for t in range(len(p) - 1) if not (p[t] == g and p[t + 1] == g))
+        d = _bfs(blocked, g).get(tuple(starts[i]))
+        if d is None:
+            bad(f"robot {i}: its goal is unreachable")
+        else:
+            lb += d
+    return FleetReport(not errors, errors, soc, loss, max(len(p) - 1 for p in paths), lb)

@@ -1,0 +1,247 @@
+"""Fleet planning: every solver's plans hold to the rules (independent checker), CBS is
+optimal (exact joint search), the dependency graph survives random delays, and bad fleets
+get the documented errors."""
+import random
+
+import numpy as np
+import pytest
+
+from planner_core import Grid
+from planner_core.errors import PlanningError
+from planner_core.fleet import FLEET_ALGORITHMS, plan_fleet, validate_fleet
+from planner_core.formats.movingai import parse_movingai
+from tests.helpers.fleet import optimal_soc, simulate
+from tests.helpers.grids import random_grid, read_scen
+
+ALGORITHMS = list(FLEET_ALGORITHMS)
+
+
+def _random_fleet(rng, h, w, density, n):
+    blocked = random_grid(rng, h, w, density)
+    free = np.argwhere(~blocked)
+    if len(free) < 2 * n:
+        return None
+    s = rng.choice(len(free), n, replace=False)
+    g = rng.choice(len(free), n, replace=False)
+    starts = [(int(free[k][1]), int(free[k][0])) for k in s]
+    goals = [(int(free[k][1]), int(free[k][0])) for k in g]
+    return blocked, starts, goals
+
+
+def _check(fp, blocked_fleet=None):
+    """The plan passes the independent checker, and its metrics are the checker's."""
+    n = len(fp.robots)
+    blocked = fp.fleet.blocked if blocked_fleet is None else blocked_fleet
+    k = fp.fleet.factor
+    rep = validate_fleet(blocked, [(r.start[0] // k, r.start[1] // k) for r in fp.robots],
+                         [(r.goal[0] // k, r.goal[1] // k) for r in fp.robots],
+                         [fp.cells(i) for i in range(n)])
+    assert rep.valid, rep.errors
+    m = fp.metrics
+    assert (m.sum_of_costs, m.sum_of_loss, m.makespan, m.lower_bound) == (
+        rep.sum_of_costs, rep.sum_of_loss, rep.makespan, rep.lower_bound)
+    assert m.lower_bound <= m.sum_of_loss <= m.sum_of_costs
+    return rep
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_random_instances_pass_the_checker(algorithm):
+    """1500 random fleets per solver: whatever a solver answers holds to the rules, and
+    most are answered."""
+    rng = np.random.default_rng(ALGORITHMS.index(algorithm))
+    solved = failed = 0
+    for _ in range(1500):
+        h, w = int(rng.integers(4, 14)), int(rng.integers(4, 14))
+        n = int(rng.integers(2, 7 if algorithm == "cbs" else 16))
+        inst = _random_fleet(rng, h, w, float(rng.uniform(0.0, 0.3)), n)
+        if inst is None:
+            continue
+        blocked, starts, goals = inst
+        robots = [(f"r{i}", s, g) for i, (s, g) in enumerate(zip(starts, goals))]
+        try:
+            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=20,
+                            refine=bool(rng.integers(0, 2)), seed=int(rng.integers(0, 99)))
+        except PlanningError as e:
+            assert e.code in {"NO_VALID_PATH", "FLEET_UNSOLVED", "TIMEOUT"}, e
+            failed += 1
+            continue
+        _check(fp)
+        solved += 1
+    assert solved >= 1000, (solved, failed)
+
+
+def test_scenario_fleets_pass_the_checker(movingai_dir):
+    g = parse_movingai((movingai_dir / "random-32-32-10.map").read_text())
+    scen = read_scen(movingai_dir / "random-32-32-10-random-1.scen")
+    for algorithm, n in (("lacam", 200), ("pibt", 100), ("prioritized", 50), ("cbs", 12)):
+        robots = [(f"r{i}", s, t) for i, (s, t, _) in enumerate(scen[:n])]
+        fp = plan_fleet(g, robots, algorithm, time_limit_ms=3000)
+        _check(fp)
+        if algorithm == "cbs":
+            assert fp.metrics.optimal and fp.metrics.suboptimality_bound == 1.0
+
+
+def test_cbs_is_optimal_against_an_exact_joint_search():
+    """Tiny fleets where a Dijkstra over joint states is feasible: CBS's sum of costs is
+    the optimum, and no other solver beats it."""
+    rng = np.random.default_rng(5)
+    checked = 0
+    while checked < 25:
+        n = 2 if checked < 20 else 3
+        inst = _random_fleet(rng, 3 if n == 3 else 4, 4, 0.2, n)
+        if inst is None:
+            continue
+        blocked, starts, goals = inst
+        best = optimal_soc(blocked, starts, goals)
+        robots = [(f"r{i}", s, g) for i, (s, g) in enumerate(zip(starts, goals))]
+        if best is None:
+            with pytest.raises(PlanningError):
+                plan_fleet(Grid(blocked), robots, "cbs", time_limit_ms=5000)
+            continue
+        fp = plan_fleet(Grid(blocked), robots, "cbs", time_limit_ms=5000)
+        _check(fp)
+        assert fp.metrics.sum_of_costs == best, (blocked, starts, goals)
+        for other in ("lacam", "pibt", "prioritized"):
+            try:
+                op = plan_fleet(Grid(blocked), robots, other, time_limit_ms=200)
+            except PlanningError:
+                continue
+            assert op.metrics.sum_of_costs >= best
+        checked += 1
+
+
+def test_cbs_bounds_every_solver_on_the_scenario(movingai_dir):
+    g = parse_movingai((movingai_dir / "random-32-32-10.map").read_text())
+    scen = read_scen(movingai_dir / "random-32-32-10-random-1.scen")
+    for n in (10, 15, 20):
+        robots = [(f"r{i}", s, t) for i, (s, t, _) in enumerate(scen[:n])]
+        best = plan_fleet(g, robots, "cbs", time_limit_ms=10000)
+        assert best.metrics.optimal
+        for other in ("lacam", "pibt", "prioritized"):
+            op = plan_fleet(g, robots, other, time_limit_ms=300)
+            _check(op)
+            assert op.metrics.sum_of_costs >= best.metrics.sum_of_costs, (n, other)
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_dependency_graph_survives_random_delays(algorithm):
+    """Robots that follow their waypoints and wait for their dependencies, in random
+    interleavings of their moves, never meet and never deadlock."""
+    rng = np.random.default_rng(11)
+    runs = 0
+    while runs < 12:
+        inst = _random_fleet(rng, 8, 10, 0.15, 4 if algorithm == "cbs" else 12)
+        if inst is None:
+            continue
+        blocked, starts, goals = inst
+        robots = [(f"r{i}", s, g) for i, (s, g) in enumerate(zip(starts, goals))]
+        try:
+            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=300)
+        except PlanningError:
+            continue
+        ex = fp.execution
+        cells = [fp.cells(i) for i in range(len(robots))]
+        for seed in range(20):
+            ok, why = simulate(cells, ex.waypoints, ex.depends_on, random.Random(seed))
+            assert ok, why
+        runs += 1
+
+
+def test_waypoints_merge_waits_and_straight_runs():
+    blocked = np.zeros((1, 8), bool)
+    fp = plan_fleet(Grid(blocked), [("a", (0, 0), (5, 0))], "lacam", time_limit_ms=100)
+    ex = fp.execution
+    assert ex.waypoints[0][:, 0].tolist() == [fp.fleet.vertex_of(0, 0), fp.fleet.vertex_of(5, 0)]
+    assert ex.depends_on[0] == [[], []]
+
+
+def test_aisle_swap_shares_no_cell():
+    """Two robots swap the ends of an aisle with one side pocket: the batch planner gave
+    them the same cells; the fleet planner must not."""
+    rows = ["#########",
+            "#.......#",
+            "####.####",
+            "#########"]
+    blocked = np.array([[c == "#" for c in r] for r in rows])
+    robots = [("left", (1, 1), (7, 1)), ("right", (7, 1), (1, 1))]
+    for algorithm in ALGORITHMS:
+        try:
+            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=2000)
+        except PlanningError as e:
+            assert algorithm in ("pibt", "prioritized") and e.code == "FLEET_UNSOLVED"
+            continue
+        _check(fp)
+        assert fp.metrics.sum_of_costs > 12  # one of them steps into the pocket
+
+
+def test_fleet_errors_name_the_robots():
+    blocked = np.zeros((6, 6), bool)
+    blocked[2, 2] = True
+    blocked[4:, 4] = True
+    blocked[4, 4:] = True  # cell (5, 5) is walled off
+    grid = Grid(blocked)
+
+    def code(robots, **kw):
+        with pytest.raises(PlanningError) as e:
+            plan_fleet(grid, robots, **kw)
+        return e.value.code, e.value.details
+
+    c, d = code([("a", (0, 0), (1, 0)), ("b", (0, 0), (2, 0))])
+    assert c == "ROBOTS_SHARE_CELL" and d["robots"] == ["a", "b"] and d["which"] == "start"
+    c, d = code([("a", (0, 0), (1, 0)), ("b", (0, 1), (1, 0))])
+    assert c == "ROBOTS_SHARE_CELL" and d["which"] == "goal"
+    assert code([("a", (2, 2), (1, 0))]) == ("START_OCCUPIED",
+                                             {"robot": "a", "start": {"x": 2, "y": 2}})
+    assert code([("a", (0, 0), (2, 2))])[0] == "GOAL_OCCUPIED"
+    assert code([("a", (9, 0), (1, 0))])[0] == "START_OUTSIDE_MAP"
+    assert code([("a", (0, 0), (0, -1))])[0] == "GOAL_OUTSIDE_MAP"
+    c, d = code([("a", (0, 0), (1, 0)), ("b", (0, 1), (5, 5))])
+    assert c == "NO_VALID_PATH" and d["robot"] == "b"
+    c, d = code([(f"r{i}", (i % 6, i // 6), (i % 6, i // 6)) for i in range(4)], max_robots=3)
+    assert c == "TOO_MANY_ROBOTS" and d == {"robots": 4, "max_robots": 3}
+    assert code([("a", (0, 0), (1, 0))], algorithm="nope")[0] == "INVALID_PLANNER"
+    assert code([("a", (0, 0), (1, 0))], time_limit_ms=-1)[0] == "INVALID_REQUEST"
+    assert code([("a", (0, 0), (1, 0))], colour="red")[0] == "INVALID_REQUEST"
+    assert code([("a", (0, 0), (1, 0)), ("a", (0, 1), (2, 0))])[0] == "INVALID_REQUEST"
+    assert code([])[0] == "INVALID_REQUEST"
+
+
+def test_cbs_answers_timeout_past_its_budget(movingai_dir):
+    g = parse_movingai((movingai_dir / "random-32-32-10.map").read_text())
+    scen = read_scen(movingai_dir / "random-32-32-10-random-1.scen")
+    robots = [(f"r{i}", s, t) for i, (s, t, _) in enumerate(scen[:150])]
+    with pytest.raises(PlanningError) as e:
+        plan_fleet(g, robots, "cbs", time_limit_ms=50)
+    assert e.value.code == "TIMEOUT"
+
+
+def test_robot_sized_cells():
+    """cell_size_m plans on coarse cells, each blocked when any map cell in it (or within
+    robot_radius_m of one) is; answers are in coarse cells and metres."""
+    blocked = np.zeros((40, 50), bool)
+    blocked[:, 25] = True
+    blocked[12:28, 25] = False          # a doorway four coarse cells high
+    blocked[5, 10] = blocked[30, 40] = True
+    grid = Grid(blocked, resolution=0.05, origin=(1.0, -2.0))
+    padded = np.ones((40, 52), bool)
+    padded[:, :50] = blocked
+    coarse = padded.reshape(10, 4, 13, 4).any(axis=(1, 3))   # independent coarsening
+    starts = [(1, 1), (1, 37), (45, 2)]
+    goals = [(45, 37), (46, 9), (1, 9)]
+    robots = [(f"r{i}", s, g) for i, (s, g) in enumerate(zip(starts, goals))]
+    fp = plan_fleet(grid, robots, "lacam", cell_size_m=0.2, time_limit_ms=300)
+    assert fp.fleet.factor == 4
+    assert np.array_equal(fp.fleet.blocked, coarse)
+    _check(fp, coarse)
+    x0, y0 = fp.cells(0)[0]
+    assert (x0, y0) == (0, 0)
+    assert tuple(fp.fleet.world(fp.cells(0))[0]) == pytest.approx(
+        (1.0 + (x0 * 4 + 2) * 0.05, -2.0 + (40 - (y0 * 4 + 2)) * 0.05))
+    wide = plan_fleet(grid, robots, "lacam", cell_size_m=0.2, robot_radius_m=0.1,
+                      time_limit_ms=300)
+    assert wide.fleet.blocked.sum() > fp.fleet.blocked.sum()
+    _check(wide)
+    with pytest.raises(PlanningError) as e:
+        plan_fleet(Grid(blocked), robots, cell_size_m=0.2)
+    assert e.value.code == "INVALID_REQUEST" and e.value.details["option"] == "cell_size_m"
