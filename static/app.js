@@ -20,6 +20,9 @@ const MESSAGES = {
   UNAUTHORIZED: "Storing maps needs an API key on this server.",
   OVERLOADED: "The planner is busy; try again in a moment.",
   UNKNOWN_MAP: "This map is not stored on the server (any more).",
+  ROBOTS_SHARE_CELL: "Two robots share a start or a goal.",
+  TOO_MANY_ROBOTS: "Too many robots for this service.",
+  FLEET_UNSOLVED: "This solver gave up (it is incomplete); lacam is complete.",
 };
 
 const $ = (id) => document.getElementById(id);
@@ -30,6 +33,9 @@ const state = {
   start: { x: 0, y: 0 }, goal: { x: 0, y: 0 },
   algorithms: [], paper: [], results: [], expanded: null, lastResponse: null, lastKind: null,
   drag: null,
+  // the fleet: robots placed (start, goal), a start waiting for its goal, the plan, and
+  // the animation's time (steps)
+  fleet: { robots: [], pending: null, plan: null, solvers: [], t: 0, playing: false },
 };
 
 // ---------------------------------------------------------------- messages
@@ -64,6 +70,7 @@ async function api(path, options = {}) {
 // ---------------------------------------------------------------- the map
 function setGrid(w, h, cells, mapId = null) {
   Object.assign(state, { w, h, cells, mapId, edited: false, results: [], expanded: null });
+  clearFleet();
   const s = Math.max(1, Math.min(24, Math.floor(720 / Math.max(w, h))));
   canvas.width = w * s;
   canvas.height = h * s;
@@ -186,6 +193,11 @@ function draw() {
     ctx.stroke();
     legend.push(`<span><i style="background:${colour}"></i>${r.algorithm}</span>`);
   });
+  if (state.fleet.robots.length) {
+    drawFleet(s);
+    $("legend").innerHTML = "";
+    return;
+  }
   for (const [k, colour] of [["start", "#1ea03c"], ["goal", "#d22828"]]) {
     const p = state[k];
     ctx.fillStyle = colour;
@@ -197,6 +209,212 @@ function draw() {
     ctx.stroke();
   }
   $("legend").innerHTML = legend.join("");
+}
+
+// ---------------------------------------------------------------- the fleet
+const robotColour = (i) => `hsl(${(i * 137.508) % 360}, 72%, 42%)`;
+
+/** Where a planned robot is at (fractional) step t: its waypoints are the ends of
+ * straight runs at one cell per step, and it waits only at waypoints. */
+function positionAt(rp, t) {
+  const w = rp.waypoints;
+  if (t >= w[w.length - 1].t) return w[w.length - 1];
+  let k = 1;
+  while (w[k].t < t) k++;
+  const a = w[k - 1], b = w[k];
+  const run = Math.abs(b.x - a.x) + Math.abs(b.y - a.y);
+  const from = b.t - run;
+  if (t <= from || run === 0) return a;
+  const f = (t - from) / run;
+  return { x: a.x + f * (b.x - a.x), y: a.y + f * (b.y - a.y) };
+}
+
+function drawFleet(s) {
+  const { robots, plan } = state.fleet;
+  const r = Math.max(3, s * 0.42);
+  robots.forEach((rb, i) => {
+    if (!rb.goal) return;
+    ctx.fillStyle = robotColour(i);
+    ctx.globalAlpha = 0.35;
+    ctx.fillRect(rb.goal.x * s + s * 0.15, rb.goal.y * s + s * 0.15, s * 0.7, s * 0.7);
+    ctx.globalAlpha = 1;
+  });
+  if (plan) {
+    plan.robots.forEach((rp, i) => {
+      ctx.strokeStyle = robotColour(i);
+      ctx.globalAlpha = 0.45;
+      ctx.lineWidth = Math.max(1, s / 8);
+      ctx.beginPath();
+      rp.waypoints.forEach((p, k) => {
+        const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
+        if (k === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
+      });
+      ctx.stroke();
+      ctx.globalAlpha = 1;
+    });
+  }
+  robots.forEach((rb, i) => {
+    const p = plan ? positionAt(plan.robots[i], state.fleet.t) : rb.start;
+    ctx.fillStyle = robotColour(i);
+    ctx.strokeStyle = "#fff";
+    ctx.lineWidth = 1.5;
+    ctx.beginPath();
+    ctx.arc((p.x + 0.5) * s, (p.y + 0.5) * s, r, 0, 2 * Math.PI);
+    ctx.fill();
+    ctx.stroke();
+  });
+  canvas.dataset.robots = String(robots.length);
+}
+
+function clearFleet() {
+  stopPlaying();
+  Object.assign(state.fleet, { robots: [], pending: null, plan: null, t: 0 });
+  $("player").hidden = true;
+}
+
+function fleetChanged() {
+  stopPlaying();
+  state.fleet.plan = null;
+  state.fleet.t = 0;
+  $("player").hidden = true;
+  showMetrics([]);
+}
+
+function placeRobot(c) {
+  const f = state.fleet;
+  if (state.cells[c.y * state.w + c.x] !== FREE) {
+    say("Robots start and end on free cells.", "error");
+    return;
+  }
+  if (f.pending === null) {
+    f.robots.push({ id: `r${f.robots.length + 1}`, start: c, goal: null });
+    f.pending = f.robots.length - 1;
+    say(`Robot ${f.robots.length}: now click its goal.`);
+  } else {
+    f.robots[f.pending].goal = c;
+    f.pending = null;
+    say(`${f.robots.length} robot(s). Place more, or Plan fleet.`);
+  }
+  fleetChanged();
+  draw();
+}
+
+function randomFleet() {
+  if (!state.cells) return;
+  const n = Math.max(1, Math.min(1000, Number($("fleet-n").value) || 1));
+  const free = [];
+  for (let i = 0; i < state.cells.length; i++) if (state.cells[i] === FREE) free.push(i);
+  if (free.length < n) {
+    say(`Only ${free.length} free cells for ${n} robots.`, "error");
+    return;
+  }
+  const pick = () => {
+    const a = free.slice();
+    for (let i = a.length - 1; i > 0; i--) {
+      const j = Math.floor(Math.random() * (i + 1));
+      [a[i], a[j]] = [a[j], a[i]];
+    }
+    return a.slice(0, n).map((k) => ({ x: k % state.w, y: Math.floor(k / state.w) }));
+  };
+  const starts = pick(), goals = pick();
+  clearFleet();
+  state.fleet.robots = starts.map((st, i) => ({ id: `r${i + 1}`, start: st, goal: goals[i] }));
+  say(`${n} robots placed at random. Plan fleet to move them.`);
+  draw();
+}
+
+function fleetError(e) {
+  const known = e && MESSAGES[e.code];
+  return known && e.message ? `${known} ${e.message} (${e.code})` : errorText(e);
+}
+
+async function planFleet() {
+  const f = state.fleet;
+  const robots = f.robots.filter((r) => r.goal);
+  if (!robots.length) {
+    say("Place robots first (the fleet robot tool, or Random).", "error");
+    return;
+  }
+  f.robots = robots;
+  f.pending = null;
+  const algorithm = $("fleet-algorithm").value;
+  say(`Planning ${robots.length} robots with ${algorithm}…`);
+  try {
+    const res = await post("/v1/fleet/plan", JSON.stringify({
+      ...mapPayload(), algorithm, robots, include_paths: false,
+      options: { time_limit_ms: Number($("fleet-time").value) || 1000 } }));
+    f.plan = res;
+    f.t = 0;
+    state.lastResponse = res;
+    state.lastKind = "fleet";
+    showFleetMetrics(res);
+    const m = res.metrics;
+    $("player").hidden = false;
+    $("time").max = String(m.makespan);
+    $("time").value = "0";
+    showTime();
+    say(`Planned ${robots.length} robots: no conflicts, makespan ${m.makespan} steps, ` +
+        `sum of costs ${m.sum_of_costs} (lower bound ${m.lower_bound}).`, "ok");
+  } catch (e) {
+    f.plan = null;
+    showMetrics([]);
+    say(fleetError(e), "error");
+  }
+  enableDownloads();
+  draw();
+}
+
+const FLEET_COLUMNS = [
+  ["sum_of_costs", "sum of costs", 0], ["sum_of_loss", "sum of loss", 0],
+  ["lower_bound", "lower bound", 0], ["makespan", "makespan", 0],
+  ["planning_time_ms", "time (ms)", 1], ["first_solution_ms", "first solution (ms)", 1],
+];
+
+function showFleetMetrics(res) {
+  const m = res.metrics;
+  const ratio = m.lower_bound ? m.sum_of_loss / m.lower_bound : 1;
+  $("metrics").innerHTML =
+    "<tr><th>solver</th><th>robots</th>" + FLEET_COLUMNS.map((c) => `<th>${c[1]}</th>`).join("") +
+    "<th>loss ÷ bound</th><th>optimal</th></tr>" +
+    `<tr data-algorithm="${res.algorithm}"><td>${res.algorithm}</td>` +
+    `<td data-metric="robots">${res.robots.length}</td>` +
+    FLEET_COLUMNS.map(([k, , d]) => `<td data-metric="${k}">${m[k].toFixed(d)}</td>`).join("") +
+    `<td data-metric="ratio">${ratio.toFixed(3)}</td><td>${m.optimal ? "yes" : "no"}</td></tr>`;
+}
+
+function showTime() {
+  const f = state.fleet;
+  const T = f.plan ? f.plan.metrics.makespan : 0;
+  $("time-label").textContent = `t = ${f.t.toFixed(1)} / ${T}`;
+  $("time").value = String(f.t);
+}
+
+let lastFrame = null;
+function frame(now) {
+  const f = state.fleet;
+  if (!f.playing || !f.plan) return;
+  const T = f.plan.metrics.makespan;
+  const speed = Math.max(3, T / 12);          // steps per second: a run lasts ~12 s at most
+  if (lastFrame !== null) f.t = Math.min(T, f.t + ((now - lastFrame) / 1000) * speed);
+  lastFrame = now;
+  showTime();
+  draw();
+  if (f.t >= T) stopPlaying(); else requestAnimationFrame(frame);
+}
+
+function startPlaying() {
+  const f = state.fleet;
+  if (!f.plan) return;
+  if (f.t >= f.plan.metrics.makespan) f.t = 0;
+  f.playing = true;
+  lastFrame = null;
+  $("play").textContent = "Pause";
+  requestAnimationFrame(frame);
+}
+
+function stopPlaying() {
+  state.fleet.playing = false;
+  $("play").textContent = "Play";
 }
 
 // ---------------------------------------------------------------- mouse
@@ -213,6 +431,11 @@ function tool() {
 
 function apply(c) {
   const t = state.drag || tool();
+  if (t === "robot") {
+    state.drag = null;
+    placeRobot(c);
+    return;
+  }
   if (t === "start" || t === "goal") {
     state[t] = c;
   } else {
@@ -221,6 +444,7 @@ function apply(c) {
     if (state.cells[i] === v) return;
     state.cells[i] = v;
     state.edited = true;
+    if (state.fleet.plan) fleetChanged();
   }
   state.results = [];
   state.expanded = null;
@@ -268,6 +492,7 @@ const post = (path, b, headers = {}) => api(path, {
 
 async function runPlan() {
   if (!state.cells) return;
+  clearFleet();
   const algorithm = $("algorithm").value;
   say(`Planning with ${algorithm}…`);
   try {
@@ -291,6 +516,7 @@ async function runPlan() {
 
 async function runCompare() {
   if (!state.cells) return;
+  clearFleet();
   const algorithms = [...document.querySelectorAll("#compare-list input:checked")]
     .map((el) => el.value);
   say(`Comparing ${algorithms.length} algorithms…`);
@@ -349,7 +575,8 @@ function showMetrics(rows) {
 
 // ---------------------------------------------------------------- downloads
 function enableDownloads() {
-  $("dl-json").disabled = $("dl-png").disabled = !state.lastResponse;
+  $("dl-json").disabled = !state.lastResponse;
+  $("dl-png").disabled = !state.lastResponse || state.lastKind === "fleet";
 }
 
 function save(blob, name) {
@@ -423,6 +650,11 @@ function describeAlgorithm() {
   lock("opt-corner", "corner_cutting" in req, req.corner_cutting);
 }
 
+function describeFleetSolver() {
+  const a = state.fleet.solvers.find((x) => x.name === $("fleet-algorithm").value);
+  $("fleet-desc").textContent = a ? `${a.summary}.${a.complete ? " Complete." : ""}` : "";
+}
+
 async function init() {
   try {
     const cat = await api("/v1/algorithms");
@@ -438,6 +670,10 @@ async function init() {
       `<label><input type="checkbox" value="${a.id}" ${cat.paper_algorithms.includes(a.id) ?
         "checked" : ""}> ${a.name}</label>`).join("");
     describeAlgorithm();
+    state.fleet.solvers = cat.fleet_algorithms;
+    $("fleet-algorithm").innerHTML = cat.fleet_algorithms
+      .map((a) => `<option value="${a.name}">${a.name}</option>`).join("");
+    describeFleetSolver();
     const { maps } = await api("/v1/maps?limit=1000");
     const select = $("map-select");
     select.innerHTML = maps.map((m) =>
@@ -456,4 +692,15 @@ $("compare").addEventListener("click", runCompare);
 $("new-grid").addEventListener("click", newGrid);
 $("map-file").addEventListener("change", (ev) => ev.target.files[0] && uploadMap(ev.target.files[0]));
 $("show-expanded").addEventListener("change", draw);
+$("fleet-algorithm").addEventListener("change", describeFleetSolver);
+$("fleet-random").addEventListener("click", randomFleet);
+$("fleet-clear").addEventListener("click", () => { clearFleet(); showMetrics([]); draw(); });
+$("fleet-plan").addEventListener("click", planFleet);
+$("play").addEventListener("click", () => (state.fleet.playing ? stopPlaying() : startPlaying()));
+$("time").addEventListener("input", () => {
+  stopPlaying();
+  state.fleet.t = Number($("time").value);
+  showTime();
+  draw();
+});
 init();

@@ -64,6 +64,7 @@ def choose_map(pg, map_id):
 def click_cell(pg, x, y, w, h, tool=None):
     if tool:
         pg.check(f"input[name=tool][value={tool}]")
+    pg.locator("#canvas").scroll_into_view_if_needed()
     box = pg.locator("#canvas").bounding_box()
     pg.mouse.click(box["x"] + (x + 0.5) * box["width"] / w,
                    box["y"] + (y + 0.5) * box["height"] / h)
@@ -181,6 +182,94 @@ def test_options_an_algorithm_fixes_are_locked(page):
     page.wait_for_selector("#metrics tr[data-algorithm='jps']")
     page.select_option("#algorithm", "astar")
     assert not page.is_disabled("#opt-heuristic") and not page.is_disabled("#opt-connectivity")
+
+
+def _fleet_answer(page):
+    with page.expect_response(lambda r: r.url.endswith("/v1/fleet/plan")) as resp:
+        page.click("#fleet-plan")
+    page.wait_for_selector("#metrics td[data-metric='sum_of_costs']")
+    assert resp.value.status == 200, resp.value.text()
+    return resp.value.json()
+
+
+def test_fleet_mode_plans_and_animates(page, server):
+    """Random robots on a bundled map: the plan the page gets passes the fleet checker,
+    the table shows its metrics, and play and the slider move the robots."""
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#fleet-n", "10")
+    page.click("#fleet-random")
+    assert page.get_attribute("#canvas", "data-robots") == "10"
+    page.select_option("#fleet-algorithm", "lacam")
+    page.fill("#fleet-time", "300")
+    body = _fleet_answer(page)
+    assert "no conflicts" in page.inner_text("#message")
+    m = body["metrics"]
+    assert float(page.inner_text("#metrics td[data-metric='sum_of_costs']")) == m["sum_of_costs"]
+    assert float(page.inner_text("#metrics td[data-metric='robots']")) == 10
+    # the page asked without paths: rebuild them from waypoints as the page animates them,
+    # and check them with the independent checker
+    from planner_core.fleet import validate_fleet
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
+                               ).blocked
+    paths = []
+    for rp in body["robots"]:
+        w = rp["waypoints"]
+        cells = [(w[0]["x"], w[0]["y"])]
+        for a, b in zip(w, w[1:]):
+            run = abs(b["x"] - a["x"]) + abs(b["y"] - a["y"])
+            while len(cells) - 1 < b["t"] - run:
+                cells.append(cells[-1])
+            for k in range(1, run + 1):
+                f = k / run
+                cells.append((round(a["x"] + f * (b["x"] - a["x"])),
+                              round(a["y"] + f * (b["y"] - a["y"]))))
+        paths.append(cells)
+    req = [(p[0], p[-1]) for p in paths]
+    rep = validate_fleet(blocked, [s for s, _ in req], [g for _, g in req], paths)
+    assert rep.valid, rep.errors
+    assert rep.sum_of_costs == m["sum_of_costs"]
+    page.screenshot(path=str(ARTIFACTS / "fleet-start.png"))
+    # the slider shows a later moment; play runs to the end
+    page.fill("#time", str(m["makespan"] // 2))
+    page.dispatch_event("#time", "input")
+    assert page.inner_text("#time-label").startswith(f"t = {m['makespan'] // 2}")
+    page.screenshot(path=str(ARTIFACTS / "fleet-middle.png"))
+    page.click("#play")
+    assert page.inner_text("#play") == "Pause"
+    page.wait_for_function("document.getElementById('play').textContent === 'Play'",
+                           timeout=30000)
+    assert page.inner_text("#time-label") == f"t = {m['makespan']:.1f} / {m['makespan']}"
+
+
+def test_fleet_robots_placed_by_hand_and_errors(page):
+    page.fill("#new-w", "9")
+    page.fill("#new-h", "3")
+    page.click("#new-grid")
+    for x in range(9):                         # an aisle: row 1 open, a pocket at (4, 2)
+        if x != 4:
+            click_cell(page, x, 2, 9, 3, tool="draw")
+        click_cell(page, x, 0, 9, 3, tool="draw")
+    click_cell(page, 0, 1, 9, 3, tool="robot")
+    click_cell(page, 8, 1, 9, 3)
+    click_cell(page, 8, 1, 9, 3)
+    click_cell(page, 0, 1, 9, 3)
+    assert page.get_attribute("#canvas", "data-robots") == "2"
+    page.select_option("#fleet-algorithm", "cbs")
+    body = _fleet_answer(page)
+    assert body["metrics"]["optimal"] and page.inner_text(
+        "#metrics tr[data-algorithm='cbs'] td:last-child") == "yes"
+    # two robots on one start: the error names both
+    page.click("#fleet-clear")
+    click_cell(page, 1, 1, 9, 3, tool="robot")
+    click_cell(page, 3, 1, 9, 3)
+    click_cell(page, 1, 1, 9, 3)
+    click_cell(page, 5, 1, 9, 3)
+    page.click("#fleet-plan")
+    page.wait_for_function("document.getElementById('message').className === 'error'")
+    text = page.inner_text("#message")
+    assert "Two robots share a start or a goal" in text and "r1" in text and "r2" in text
+    page.screenshot(path=str(ARTIFACTS / "fleet-error.png"))
 
 
 def _requests(browser, server, path, ready_selector):
