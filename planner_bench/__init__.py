@@ -1,4 +1,4 @@
-"""Benchmark runners behind ``planner bench paper|peers|service``.
+"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet``.
 
 They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
 peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
@@ -24,6 +24,12 @@ def run_bench(args) -> int:
                   "directory (give --movingai DIR)", file=sys.stderr)
             return 2
         from .peers import run
+    elif args.suite == "fleet":
+        if not movingai.is_dir():
+            print(f"planner bench fleet needs the MovingAI maps: {movingai} is not a "
+                  "directory (give --movingai DIR)", file=sys.stderr)
+            return 2
+        from .fleet import run
     elif args.suite == "load":
         from .mixed_load import run
         result = run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,

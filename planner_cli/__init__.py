@@ -110,7 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
-    b.add_argument("suite", choices=["paper", "peers", "service", "load"])
+    b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet"],
+                   help="fleet: multi-robot solvers (LACAM3_BIN: a LaCAM3 binary to run "
+                        "beside them)")
     b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
     b.add_argument("--movingai", default=None,
                    help="MovingAI maps directory (default ../shared/movingai)")

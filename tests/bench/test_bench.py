@@ -40,3 +40,22 @@ def test_bench_service_small(tmp_path):
         assert r["requests"] > 0 and r["errors"] == 0, r
         assert r["p99_ms"] >= r["p50_ms"] > 0
     assert data["peak_rss_mb"]["ours"] > 0
+
+
+def test_bench_fleet_small(tmp_path, movingai_dir):
+    out = bench(tmp_path, "fleet", "--movingai", str(movingai_dir))
+    data = json.loads((tmp_path / "fleet.json").read_text())
+    assert data["invalid"] == []
+    for row in data["scenario"] + data["warehouse"]:
+        for key in ("lacam_first", "lacam_1s"):
+            r = row[key]
+            assert r["solved"] and r["valid"] and r["checker_agrees"], (row["robots"], key, r)
+            assert r["quality"] >= 1.0
+        assert row["lacam_1s"]["refine_iterations"] > 0
+    for row in data["small"]:
+        assert row["cbs"]["optimal"]
+        for other in ("lacam", "pibt", "prioritized"):
+            if row[other]["solved"]:
+                assert row[other]["soc"] >= row["cbs"]["soc"]
+    assert data["memory"][0]["peak_delta_kb"] >= 0
+    assert "random-32-32-10" in out and "LaCAM3" in out

@@ -137,7 +137,7 @@ def test_dependency_graph_survives_random_delays(algorithm):
         blocked, starts, goals = inst
         robots = [(f"r{i}", s, g) for i, (s, g) in enumerate(zip(starts, goals))]
         try:
-            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=300)
+            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=100)
         except PlanningError:
             continue
         ex = fp.execution
@@ -167,7 +167,7 @@ def test_aisle_swap_shares_no_cell():
     robots = [("left", (1, 1), (7, 1)), ("right", (7, 1), (1, 1))]
     for algorithm in ALGORITHMS:
         try:
-            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=2000)
+            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=300)
         except PlanningError as e:
             assert algorithm in ("pibt", "prioritized") and e.code == "FLEET_UNSOLVED"
             continue
