@@ -12,6 +12,7 @@ from .errors import Unauthorized
 from .map_store import MapStore
 from .metrics import ServiceMetrics
 from .fleet import FleetService
+from .jobs import JobStore
 from .planner import PlanningService
 from .scheduler import Scheduler
 from .settings import Settings
@@ -27,6 +28,7 @@ class Service:
     planner: PlanningService
     ready: threading.Event
     fleet: FleetService
+    jobs: JobStore | None = None
 
 
 async def get_service(request: Request) -> Service:

@@ -9,12 +9,13 @@ import numpy as np
 from planner_core.errors import InvalidRequest, TooManyRobots
 from planner_core.fleet import FleetPlan, plan_fleet
 from planner_core.fleet.assign import assign_tasks
+from planner_core.frames import Snapped, check_theta, poses, to_cell
 from planner_core.grid import Grid
 
 from .errors import error_of
 from .fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
                             FleetPlanResponse)
-from .planner import AnswerBudget, MapSource, PlanningService
+from .planner import AnswerBudget, MapSource, PlanningService, metric_map, vda_order
 
 
 def _timed(xy: np.ndarray, steps) -> list[dict]:
@@ -27,6 +28,20 @@ def _unique(ids: list[str], what: str) -> None:
         if i in seen:
             raise InvalidRequest(f"two {what} have the id {i!r}", {what[:-1]: i})
         seen.add(i)
+
+
+class _Cells:
+    """A fleet request's points as cells, how they snapped, and the goals' headings."""
+
+    def __init__(self, grid: Grid, frame: str):
+        self.grid, self.frame = grid, frame
+        self.snapped: list[Snapped] = []
+
+    def __call__(self, point: dict, name: str) -> tuple[int, int]:
+        cell, snap = to_cell(self.grid, point["x"], point["y"], self.frame, name)
+        if snap is not None and snap.distance_m > 1e-9:
+            self.snapped.append(snap)
+        return cell
 
 
 class FleetService:
@@ -50,7 +65,8 @@ class FleetService:
                           **self._options(options))
 
     def _answer(self, fp: FleetPlan, grid: Grid, include_paths: bool,
-                map_id: str | None) -> FleetPlanResponse:
+                map_id: str | None, thetas: list[float | None], points: _Cells,
+                vda5050: dict | None) -> FleetPlanResponse:
         budget = AnswerBudget(self.settings.max_answer_points)
         ex = fp.execution
         fg = fp.fleet
@@ -68,6 +84,8 @@ class FleetService:
                                for deps in ex.depends_on[i]]}
             if world:
                 row["world_waypoints"] = _timed(fg.world(wp_xy), wp[:, 1].tolist())
+                row["poses"] = [{**p, "t": t} for p, t in zip(
+                    self._poses(fg, wp_xy, thetas[i]), wp[:, 1].tolist())]
             if include_paths:
                 cells = fp.cells(i)
                 budget.take(len(cells) * (2 if world else 1))
@@ -76,19 +94,58 @@ class FleetService:
                 if world:
                     row["world_path"] = _timed(fg.world(cells), steps)
             robots.append(row)
+        body: dict[str, Any] = {}
+        if points.snapped:
+            body["snapped"] = [x.as_dict() for x in points.snapped]
+        if vda5050 is not None:
+            body["vda5050"] = {"orders": self._orders(fp, grid, robots, vda5050, map_id)}
         return FleetPlanResponse(
             algorithm=fp.algorithm, robots=robots, metrics=fp.metrics.as_dict(),
             grid={"width": fg.width, "height": fg.height, "cells_per_side": fg.factor,
                   "cell_size_m": None if fg.factor == 1 or grid.resolution is None
                   else fg.factor * grid.resolution},
-            options=fp.options.as_dict(), stats=fp.stats, map_id=map_id)
+            options=fp.options.as_dict(), stats=fp.stats, map_id=map_id, **body)
 
-    def plan(self, src: MapSource, req: FleetPlanRequest) -> FleetPlanResponse:
+    @staticmethod
+    def _poses(fg, xy: np.ndarray, theta: float | None) -> list[dict]:
+        """Poses of fleet cells (centres of robot-sized cells included)."""
+        world = fg.world(xy)
+        fine = fg.grid.from_world(world[:, 0], world[:, 1])
+        return poses(fg.grid, np.stack(fine, -1) - 0.5, theta)
+
+    @staticmethod
+    def _orders(fp: FleetPlan, grid: Grid, robots: list[dict], params: dict,
+                map_id: str | None) -> list[dict]:
+        """One VDA 5050 order per robot: the base runs up to the first waypoint that waits
+        on another robot; ``hold`` lists, per horizon node, the other robots' node
+        sequence ids (2 x waypoint) that release it."""
+        out = []
+        for row in robots:
+            deps = row["depends_on"]
+            first = next((k for k, d in enumerate(deps) if d), len(deps))
+            order_params = {**params, "orderId": f"{params['orderId']}-{row['id']}"}
+            out.append({
+                "robot": row["id"],
+                "order": vda_order(grid, [{k: p[k] for k in ("x", "y", "theta")}
+                                          for p in row["poses"]], order_params, map_id,
+                                   serial=row["id"], released=first - 1),
+                "hold": [{"nodeSequenceId": 2 * k,
+                          "until": [{"serialNumber": d["robot"],
+                                     "nodeSequenceId": 2 * d["waypoint"]} for d in dk]}
+                         for k, dk in enumerate(deps) if dk]})
+        return out
+
+    def plan(self, src: MapSource, req: FleetPlanRequest,
+             vda5050: dict | None = None) -> FleetPlanResponse:
         grid = self.planner.resolve(src)
-        robots = [(r.id, (r.start["x"], r.start["y"]), (r.goal["x"], r.goal["y"]))
-                  for r in req.robots]
+        if vda5050 is not None:
+            metric_map(grid)
+        cells = _Cells(grid, req.frame)
+        robots = [(r.id, cells(r.start, f"robots[{r.id}].start"),
+                   cells(r.goal, f"robots[{r.id}].goal")) for r in req.robots]
+        thetas = [check_theta(r.goal.get("theta"), f"robots[{r.id}].goal") for r in req.robots]
         fp = self._plan(grid, robots, req.algorithm, req.options)
-        return self._answer(fp, grid, req.include_paths, src.map_id)
+        return self._answer(fp, grid, req.include_paths, src.map_id, thetas, cells, vda5050)
 
     def assign(self, src: MapSource, req: FleetAssignRequest, map_rows) -> FleetAssignResponse:
         limit = self.settings.max_fleet_robots
@@ -105,8 +162,9 @@ class FleetService:
             cost_opts["timeout_ms"] = options["time_limit_ms"]
         else:
             cost_opts["timeout_ms"] = self.settings.default_timeout_ms
-        starts = [(r.start["x"], r.start["y"]) for r in req.robots]
-        goals = [(t.goal["x"], t.goal["y"]) for t in req.tasks]
+        cells = _Cells(grid, req.frame)
+        starts = [cells(r.start, f"robots[{r.id}].start") for r in req.robots]
+        goals = [cells(t.goal, f"tasks[{t.id}].goal") for t in req.tasks]
         a = assign_tasks(grid, starts, goals, map_rows=map_rows, **cost_opts)
         res = grid.resolution
         body: dict[str, Any] = {
@@ -123,10 +181,15 @@ class FleetService:
                             for e in a.matrix.target_errors]}
         if res is not None:
             body["total_cost_m"] = a.total_cost * res
+        if cells.snapped:
+            body["snapped"] = [x.as_dict() for x in cells.snapped]
         if req.plan:
-            goal_of = {r: goals[t] for r, t, _ in a.pairs}
-            robots = [(r.id, starts[i], goal_of.get(i, starts[i]))
+            goal_of = {r: t for r, t, _ in a.pairs}
+            robots = [(r.id, starts[i], goals[goal_of[i]] if i in goal_of else starts[i])
                       for i, r in enumerate(req.robots)]
+            thetas = [check_theta(req.tasks[goal_of[i]].goal.get("theta"), "tasks.goal")
+                      if i in goal_of else None for i in range(len(req.robots))]
             fp = self._plan(grid, robots, req.algorithm, options)
-            body["plan"] = self._answer(fp, grid, req.include_paths, src.map_id)
+            body["plan"] = self._answer(fp, grid, req.include_paths, src.map_id, thetas,
+                                        _Cells(grid, req.frame), None)
         return FleetAssignResponse(**body)

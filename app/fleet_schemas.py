@@ -9,7 +9,8 @@ from typing_extensions import TypedDict
 
 from planner_core.fleet import FLEET_ALGORITHMS, FLEET_OPTIONS_SCHEMA
 
-from .schemas import EXAMPLE_MAP, ErrorInfo, Point, Strict, _limit, _MapRef, optional
+from .schemas import (EXAMPLE_MAP, ErrorInfo, Frame, PointIn, SnappedPoint, Strict,
+                      Vda5050Request, _limit, _MapRef, optional)
 
 RobotId = Annotated[str, Field(min_length=1, max_length=64, description="the robot's name")]
 FleetOptions = Annotated[dict[str, Any], Field(default_factory=dict,
@@ -20,8 +21,8 @@ FleetAlgorithmId = Annotated[str, Field(description="a fleet solver of GET /v1/a
 
 class FleetRobotIn(Strict):
     id: RobotId
-    start: Point
-    goal: Point
+    start: PointIn
+    goal: PointIn
 
 
 class FleetPlanRequest(_MapRef):
@@ -30,10 +31,14 @@ class FleetPlanRequest(_MapRef):
         "robots": [{"id": "r1", "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 0}},
                    {"id": "r2", "start": {"x": 9, "y": 0}, "goal": {"x": 0, "y": 0}}]}]})
     robots: list[FleetRobotIn] = Field(..., min_length=1)
+    frame: Frame = "cell"
     algorithm: FleetAlgorithmId = "lacam"
     options: FleetOptions
     include_paths: bool = Field(True, description="false: waypoints and dependencies "
                                 "only (far smaller answers for large fleets)")
+    output: Literal["json", "vda5050"] = Field("json", description="vda5050: add one VDA "
+                                               "5050 order per robot")
+    vda5050: Vda5050Request | None = None
 
 
 class TimedPoint(TypedDict):
@@ -47,6 +52,14 @@ class TimedWorldPoint(TypedDict):
     """Metres (ROS map frame) at step ``t``."""
     x: float
     y: float
+    t: int
+
+
+class TimedPose(TypedDict):
+    """A waypoint's pose (metres, heading toward the next waypoint, radians) and step."""
+    x: float
+    y: float
+    theta: float
     t: int
 
 
@@ -67,6 +80,8 @@ class FleetRobotPlan(BaseModel):
                                         "straight run (waits and runs merged); t: planned "
                                         "step")
     world_waypoints: list[TimedWorldPoint] | None = optional("waypoints in metres")
+    poses: list[TimedPose] | None = optional("waypoints as poses (maps with a resolution); "
+                                             "the last takes the goal's theta when given")
     depends_on: list[list[Dependency]] = Field(..., description="per waypoint: what must "
                                                "be reached before heading to it (Action "
                                                "Dependency Graph)")
@@ -114,16 +129,22 @@ class FleetPlanResponse(BaseModel):
     stats: dict[str, int] = Field(..., description="solver counters (nodes, refinement "
                                   "iterations)")
     map_id: str | None = optional()
+    snapped: list[SnappedPoint] | None = optional("points given in metres and the cells "
+                                                  "they snapped to")
+    vda5050: dict[str, Any] | None = optional(
+        "with output vda5050: {\"orders\": [{\"robot\", \"order\", \"hold\"}]}: one order "
+        "per robot; nodes after the first that waits on another robot are the horizon, "
+        "and hold says which robots' node sequence ids release them")
 
 
 class AssignRobotIn(Strict):
     id: RobotId
-    start: Point
+    start: PointIn
 
 
 class TaskIn(Strict):
     id: Annotated[str, Field(min_length=1, max_length=64)]
-    goal: Point
+    goal: PointIn
 
 
 class FleetAssignRequest(_MapRef):
@@ -135,6 +156,7 @@ class FleetAssignRequest(_MapRef):
                   {"id": "pick-9", "goal": {"x": 1, "y": 4}}]}]})
     robots: list[AssignRobotIn] = Field(..., min_length=1)
     tasks: list[TaskIn] = Field(..., min_length=1)
+    frame: Frame = "cell"
     options: FleetOptions = Field(description="fleet options; robot_radius_m and "
                                   "allow_unknown shape the costs too, time_limit_ms bounds "
                                   "them")
@@ -173,5 +195,7 @@ class FleetAssignResponse(BaseModel):
                                             "(null: no path)")
     robot_errors: list[ErrorInfo | None] = Field(..., description="per robot: why it cannot "
                                                  "take a task (null when it can)")
+    snapped: list[SnappedPoint] | None = optional("points given in metres and the cells "
+                                                  "they snapped to")
     task_errors: list[ErrorInfo | None]
     plan: FleetPlanResponse | None = optional("the fleet's plan (with plan: true)")

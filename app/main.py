@@ -21,7 +21,8 @@ from .metrics import ServiceMetrics
 from .middleware import ServiceMiddleware
 from .planner import PlanningService
 from .fleet import FleetService
-from .routes import costs, fleet, maps, meta, plan
+from .jobs import JobStore
+from .routes import costs, fleet, jobs, maps, meta, plan
 from .routes.meta import STATIC
 from .scheduler import Scheduler
 from .settings import Settings
@@ -47,6 +48,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     planner = PlanningService(store, settings, metrics)
     svc = Service(settings, store, Scheduler(settings.planner_concurrency, settings.queue_limit),
                   metrics, planner, threading.Event(), FleetService(planner))
+    svc.jobs = JobStore(svc, settings.max_jobs, settings.job_ttl_s, settings.job_workers)
     metrics.scheduler = svc.scheduler
 
     @asynccontextmanager
@@ -66,8 +68,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                          lifespan=lifespan, redirect_slashes=False, description=DESCRIPTION)
     app.state.svc = svc
     errors.install(app)
-    for r in (plan.router, plan.alias_router, costs.router, fleet.router, maps.router,
-              meta.router):
+    for r in (plan.router, plan.alias_router, costs.router, fleet.router, jobs.router,
+              maps.router, meta.router):
         app.include_router(r)
     if STATIC.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC), name="static")

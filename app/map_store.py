@@ -56,6 +56,8 @@ def map_id(grid: Grid) -> str:
     if grid.cost is not None:
         h.update(b"c" + grid.cost.astype(np.float64).tobytes())
     h.update(repr((grid.resolution, grid.origin)).encode())
+    if grid.yaw:
+        h.update(repr(grid.yaw).encode())
     return "m" + h.hexdigest()[:24]
 
 
@@ -92,7 +94,7 @@ def _storage_error(e: OSError) -> Exception:
 
 def describe(grid: Grid) -> dict[str, Any]:
     return {"width": grid.width, "height": grid.height, "resolution": grid.resolution,
-            "origin": {"x": grid.origin[0], "y": grid.origin[1]},
+            "origin": {"x": grid.origin[0], "y": grid.origin[1], "yaw": grid.yaw},
             "blocked_cells": int(grid.blocked.sum()),
             "unknown_cells": 0 if grid.unknown is None else int(grid.unknown.sum()),
             "cost_layer": grid.cost is not None}
@@ -322,9 +324,9 @@ class MapStore:
         o = meta.get("origin") or {"x": 0.0, "y": 0.0}
         g = decode_image(data, resolution=meta.get("resolution"), origin=(o["x"], o["y"]),
                          max_cells=max(self.max_cells, meta["width"] * meta["height"]))
-        if cost is not None:
+        if cost is not None or o.get("yaw"):
             g = Grid(g.blocked, unknown=g.unknown, cost=cost, resolution=g.resolution,
-                     origin=g.origin)
+                     origin=g.origin, yaw=o.get("yaw") or 0.0)
         return g
 
     def image(self, mid: str) -> bytes:

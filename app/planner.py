@@ -14,7 +14,10 @@ from planner_core.answers import plan_json
 from planner_core.algorithms import PAPER_ALGORITHMS
 from planner_core.budget import deadline, remaining_ms
 from planner_core.cost_matrix import RowMapper, cost_matrix
-from planner_core.errors import InvalidRequest, Timeout
+from planner_core.errors import GoalOutsideMap, InvalidRequest, StartOutsideMap, Timeout
+from planner_core.frames import Snapped, check_theta, poses, to_cell
+from planner_core.metrics import turning_points
+from planner_core.vda5050 import order
 from planner_core.formats import decode_map_bytes
 from planner_core.formats.json_maps import grid_from_input
 from planner_core.planning import PlanResult
@@ -37,13 +40,13 @@ INLINE_CELLS = 64 * 64
 @dataclass
 class MapSource:
     """Where a request's map comes from: inline JSON, a map id, or an uploaded file (bytes,
-    with its image options and frame)."""
+    with its image options and the frame to put it in)."""
     inline: dict | None = None
     map_id: str | None = None
     upload: bytes | None = None
     filename: str = ""
     image_options: dict = field(default_factory=dict)
-    resolution: float | None = None
+    frame: dict = field(default_factory=dict)
 
     @classmethod
     def of(cls, req) -> "MapSource":
@@ -80,9 +83,42 @@ def b64(data: bytes) -> str:
 
 
 def answer(res: PlanResult, grid: Grid, compress: bool, budget: AnswerBudget,
-           expanded: bool = False) -> dict[str, Any]:
+           expanded: bool = False, query: "Points | None" = None) -> dict[str, Any]:
     """The fields of a :class:`PlanAnswer`, within the answer's point budget."""
-    return plan_json(res, grid, compress=compress, expanded=expanded, take=budget.take)
+    body = plan_json(res, grid, compress=compress, expanded=expanded, take=budget.take,
+                     goal_theta=None if query is None else query.goal_theta)
+    if query is not None and query.snapped:
+        body["snapped"] = [s.as_dict() for s in query.snapped]
+    return body
+
+
+@dataclass
+class Points:
+    """A query's start and goal as cells, how they snapped (frame ``map``) and the goal's
+    heading."""
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    snapped: list[Snapped]
+    goal_theta: float | None
+    frame: str
+
+    @classmethod
+    def of(cls, grid: Grid, start: dict, goal: dict, frame: str,
+           prefix: str = "") -> "Points":
+        s, ss = to_cell(grid, start["x"], start["y"], frame, prefix + "start")
+        g, gs = to_cell(grid, goal["x"], goal["y"], frame, prefix + "goal")
+        return cls(s, g, [x for x in (ss, gs) if x is not None and x.distance_m > 1e-9],
+                   check_theta(goal.get("theta"), prefix + "goal"), frame)
+
+
+def in_metres(e: PlanningError, points: Points) -> PlanningError:
+    """An outside-the-map error of a metre query, saying so in metres."""
+    if points.frame != "map" or not isinstance(e, (StartOutsideMap, GoalOutsideMap)):
+        return e
+    which = "start" if isinstance(e, StartOutsideMap) else "goal"
+    cell = points.start if which == "start" else points.goal
+    return type(e)(f"the {which} is outside the map (it falls in cell {cell})",
+                   {**e.details, "frame": "map"})
 
 
 def error_row(e: PlanningError, algorithm: str | None = None) -> ErrorRow:
@@ -117,10 +153,7 @@ class PlanningService:
             with self.decodes:
                 grid = decode_map_bytes(src.upload, src.filename, max_cells=self.settings.max_cells,
                                         **src.image_options)
-            if src.resolution is None:
-                return grid
-            return Grid(grid.blocked, unknown=grid.unknown, cost=grid.cost,
-                        resolution=src.resolution)
+            return grid.with_frame(**src.frame) if src.frame else grid
         if src.inline.get("format") == "png_base64":
             with self.decodes:
                 return grid_from_input(src.inline, max_cells=self.settings.max_cells)
@@ -174,26 +207,38 @@ class PlanningService:
                        {"reason": "request timeout_ms"})
 
     # ---- answers -----------------------------------------------------------------------
-    def plan(self, src: MapSource, start, goal, algorithm: str, options: dict, render: bool,
-             include_expanded: bool, compress: bool) -> tuple[PlanResponse, bytes | None]:
+    def plan(self, src: MapSource, start: dict, goal: dict, frame: str, algorithm: str,
+             options: dict, render: bool, include_expanded: bool, compress: bool,
+             vda5050: dict | None = None) -> tuple[PlanResponse, bytes | None]:
         """One plan: the answer and, when rendering, the overlay PNG."""
         grid = self.resolve(src)
-        res = self._plan(grid, start, goal, algorithm, options,
-                         expanded_mask=render or include_expanded)
+        if vda5050 is not None:
+            metric_map(grid)
+        q = Points.of(grid, start, goal, frame)
+        try:
+            res = self._plan(grid, q.start, q.goal, algorithm, options,
+                             expanded_mask=render or include_expanded)
+        except PlanningError as e:
+            raise in_metres(e, q) from None
         body = answer(res, grid, compress, AnswerBudget(self.settings.max_answer_points),
-                      include_expanded)
+                      include_expanded, q)
         png = render_overlay(grid, [res]) if render else None
         if png is not None:
             body["overlay_png"] = b64(png)
         if src.map_id:
             body["map_id"] = src.map_id
+        if vda5050 is not None:
+            body["vda5050"] = {"order": vda_order(
+                grid, poses(grid, turning_points(res.path_xy), q.goal_theta), vda5050,
+                src.map_id)}
         return PlanResponse(**body), png
 
-    def compare(self, src: MapSource, start, goal, algorithms: list[str] | None,
-                options: dict, render: bool, include_expanded: bool,
-                compress: bool) -> ResultsResponse:
+    def compare(self, src: MapSource, start: dict, goal: dict, frame: str,
+                algorithms: list[str] | None, options: dict, render: bool,
+                include_expanded: bool, compress: bool) -> ResultsResponse:
         end = self.request_end(options)
         grid = self.resolve(src)
+        q = Points.of(grid, start, goal, frame)
         limit = AnswerBudget(self.settings.max_answer_points)
         rows, shown, titles = [], [], []
         for algo in algorithms or list(PAPER_ALGORITHMS):
@@ -201,14 +246,14 @@ class PlanningService:
             try:
                 if opts is None:
                     raise self._spent()
-                res = self._plan(grid, start, goal, algo, opts,
+                res = self._plan(grid, q.start, q.goal, algo, opts,
                                  expanded_mask=render or include_expanded)
             except PlanningError as e:
-                rows.append(error_row(e, algo))
+                rows.append(error_row(in_metres(e, q), algo))
                 shown.append(None)
                 titles.append(f"{str(algo)[:30]}: {e.code}")
                 continue
-            rows.append(PlanAnswer(**answer(res, grid, compress, limit, include_expanded)))
+            rows.append(PlanAnswer(**answer(res, grid, compress, limit, include_expanded, q)))
             shown.append(res)
             titles.append(f"{algo}: {res.metrics.length:.2f} cells, "
                           f"{res.metrics.expanded_nodes} expanded")
@@ -216,32 +261,44 @@ class PlanningService:
         return ResultsResponse(results=rows, overlay_png=None if png is None else b64(png))
 
     def batch(self, grid: Grid, algorithm: str, options: dict, queries: Sequence,
-              compress: bool, map_queries) -> ResultsResponse:
+              frame: str, compress: bool, map_queries) -> ResultsResponse:
         """Every query of a batch (``map_queries(fn, items)`` runs them in parallel)."""
         end = self.request_end(options)
         base = self.budgeted(options)
         limit = AnswerBudget(self.settings.max_answer_points)
 
-        def one(q) -> PlanAnswer | ErrorRow:
+        def one(item) -> PlanAnswer | ErrorRow:
+            k, query = item
             opts = self._left(base, end)
+            q = None
             try:
+                q = Points.of(grid, query.start, query.goal, frame, f"queries[{k}].")
                 if opts is None:
                     raise self._spent()
-                res = self._plan(grid, (q.start["x"], q.start["y"]),
-                                 (q.goal["x"], q.goal["y"]), algorithm, opts)
+                res = self._plan(grid, q.start, q.goal, algorithm, opts)
             except PlanningError as e:
-                return error_row(e)
-            return PlanAnswer(**answer(res, grid, compress, limit))
+                return error_row(e if q is None else in_metres(e, q))
+            return PlanAnswer(**answer(res, grid, compress, limit, query=q))
 
-        return ResultsResponse(results=map_queries(one, list(queries)))
+        return ResultsResponse(results=map_queries(one, list(enumerate(queries))))
 
-    def costs(self, src: MapSource, sources, targets, options: dict,
+    def costs(self, src: MapSource, sources, targets, frame: str, options: dict,
               map_rows: RowMapper) -> CostResponse:
         t0 = time.perf_counter()
         grid = self.resolve(src)
-        m = cost_matrix(grid, [(p["x"], p["y"]) for p in sources],
-                        [(p["x"], p["y"]) for p in targets], map_rows=map_rows,
-                        **self.budgeted(options))
+        snapped: list[Snapped] = []
+
+        def cells(points, name):
+            out = []
+            for k, p in enumerate(points):
+                cell, snap = to_cell(grid, p["x"], p["y"], frame, f"{name}[{k}]")
+                out.append(cell)
+                if snap is not None and snap.distance_m > 1e-9:
+                    snapped.append(snap)
+            return out
+
+        m = cost_matrix(grid, cells(sources, "sources"), cells(targets, "targets"),
+                        map_rows=map_rows, **self.budgeted(options))
         body: dict[str, Any] = {
             "costs": m.costs, "reasons": m.reasons,
             "sources": list(sources), "targets": list(targets),
@@ -249,7 +306,33 @@ class PlanningService:
             "target_errors": [None if e is None else error_of(e)["error"] for e in m.target_errors],
             "expanded_nodes": m.expanded_nodes,
             "planning_time_ms": (time.perf_counter() - t0) * 1000.0}
+        if snapped:
+            body["snapped"] = [x.as_dict() for x in snapped]
         if grid.resolution is not None and grid.cost is None:
             body["costs_m"] = [[None if c is None else c * grid.resolution for c in r]
                                for r in m.costs]
         return CostResponse(**body)
+
+
+def metric_map(grid: Grid) -> None:
+    """INVALID_REQUEST unless the map has a resolution (VDA 5050 orders are in metres)."""
+    if grid.resolution is None:
+        raise InvalidRequest("VDA 5050 orders are in metres: the map needs a resolution",
+                             {"output": "vda5050"})
+
+
+def vda_order(grid: Grid, path_poses: list[dict], params: dict, map_id: str | None,
+              serial: str | None = None, released: int | None = None) -> dict:
+    """A VDA 5050 order through ``path_poses`` from a request's ``vda5050`` fields."""
+    metric_map(grid)
+    serial = serial or params.get("serialNumber")
+    if not serial:
+        raise InvalidRequest("vda5050.serialNumber is needed for a single robot's order",
+                             {"field": "vda5050.serialNumber"})
+    deviation = params.get("allowedDeviationXY")
+    return order(path_poses, manufacturer=params["manufacturer"], serial_number=serial,
+                 order_id=params["orderId"], order_update_id=params.get("orderUpdateId", 0),
+                 map_id=params.get("mapId") or map_id or "map",
+                 version=params.get("version", "2.0.0"),
+                 allowed_deviation_xy=grid.resolution / 2 if deviation is None else deviation,
+                 released=released)

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal, Union
 
 from fastapi import UploadFile
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator, with_config
-from typing_extensions import TypedDict
+from typing_extensions import NotRequired, TypedDict
 
 from planner_core import ALGORITHMS
 from planner_core.formats.image import DEFAULT_COST_SCALE, FREE_THRESH, MODES, OCCUPIED_THRESH
@@ -44,10 +44,55 @@ class WorldPoint(TypedDict):
     y: float
 
 
-class Origin(Strict):
-    """World pose (m) of the lower-left corner of the map."""
+@with_config(ConfigDict(extra="forbid"))
+class PointIn(TypedDict):
+    """A request's point: a cell (whole numbers: ``x`` column, ``y`` row from the top) in
+    frame ``cell``, metres (ROS map frame, y up) in frame ``map``. ``theta``: the heading
+    wanted at a goal (radians, map frame), carried to the last pose."""
     x: float
     y: float
+    theta: NotRequired[float]
+
+
+class Pose(TypedDict):
+    """A pose in the map frame: metres and a heading (radians, counter-clockwise from x)."""
+    x: float
+    y: float
+    theta: float
+
+
+class SnappedPoint(BaseModel):
+    """A point given in metres and the cell it snapped to."""
+    point: str = Field(..., description="start, goal, sources[3], robots[r1].goal, ...")
+    requested: WorldPoint
+    cell: Point
+    distance_m: float = Field(..., description="from the requested point to the cell's centre")
+
+
+Frame = Annotated[Literal["cell", "map"], Field(description="cell: points are cells; "
+                                                 "map: metres in the map frame (the map "
+                                                 "needs a resolution)")]
+
+
+class Vda5050Request(Strict):
+    """Header fields of the VDA 5050 order(s) to return."""
+    manufacturer: str = Field(..., min_length=1, max_length=200)
+    serialNumber: str | None = Field(None, min_length=1, max_length=200,
+                                     description="the AGV's (plan; a fleet uses each "
+                                                 "robot's id)")
+    orderId: str = Field(..., min_length=1, max_length=200)
+    orderUpdateId: int = Field(0, ge=0)
+    mapId: str | None = Field(None, max_length=200, description="default: the map's id")
+    version: Literal["2.0.0", "2.1.0"] = "2.0.0"
+    allowedDeviationXY: float | None = Field(None, ge=0, description="metres (default: half "
+                                             "a cell)")
+
+
+class Origin(Strict):
+    """World pose of the lower-left corner of the map: metres, and ``yaw`` (radians)."""
+    x: float
+    y: float
+    yaw: float = 0.0
 
 
 class _MapBase(Strict):
@@ -140,10 +185,14 @@ class PlanRequest(_MapRef):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "map": EXAMPLE_MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4},
         "algorithm": "adaptive_astar", "options": {}, "render": False}]})
-    start: Point
-    goal: Point
+    start: PointIn
+    goal: PointIn
+    frame: Frame = "cell"
     algorithm: AlgorithmId = "adaptive_astar"
     options: Options
+    output: Literal["json", "vda5050"] = Field("json", description="vda5050: add the VDA "
+                                               "5050 order (needs vda5050 and a resolution)")
+    vda5050: Vda5050Request | None = None
     render: bool = Field(False, description="add overlay_png (base64) to the answer")
     include_expanded: bool = Field(False, description="add the expanded cells as a bitmask")
     compress_path: bool = Field(False, description="send only the points where the path "
@@ -151,31 +200,46 @@ class PlanRequest(_MapRef):
                                 "same path, far fewer points")
 
 
-class PlanForm(Strict):
-    """``POST /v1/plan/upload``: a map file and the query as form fields."""
+class _UploadFields(Strict):
+    """A map file, optionally with its ROS map YAML, and the frame and image options as
+    form fields (which override the YAML's)."""
     map: UploadFile = Field(..., description="PNG, PGM or MovingAI .map")
-    start: str = Field(..., pattern=r"^\s*-?\d+\s*,\s*-?\d+\s*$", examples=["0,0"],
-                       description="x,y")
-    goal: str = Field(..., pattern=r"^\s*-?\d+\s*,\s*-?\d+\s*$", examples=["9,4"],
-                      description="x,y")
+    map_yaml: UploadFile | None = Field(None, description="its ROS map YAML (resolution, "
+                                        "origin with yaw, negate, thresholds, mode); its "
+                                        "'image' entry is ignored: the image is 'map'")
+    resolution: float | None = Field(None, gt=0, description="m/cell")
+    origin: str | None = Field(None, pattern=r"^\s*-?[\d.eE+-]+\s*,\s*-?[\d.eE+-]+\s*"
+                               r"(,\s*-?[\d.eE+-]+\s*)?$", examples=["-15.1,-25,0"],
+                               description="x,y[,yaw]: world pose (m, rad) of the map's "
+                                           "lower-left corner")
+    negate: bool | None = Field(None, description="map_server negate (default false)")
+    occupied_thresh: float | None = Field(None, ge=0, le=1, description="default 0.65")
+    free_thresh: float | None = Field(None, ge=0, le=1, description="default 0.196")
+    mode: Literal[MODES] | None = Field(None, description="map_server mode (default trinary)")
+
+
+class PlanForm(_UploadFields):
+    """``POST /v1/plan/upload``: a map file and the query as form fields."""
+    start: str = Field(..., pattern=r"^\s*-?[\d.eE+-]+\s*,\s*-?[\d.eE+-]+\s*(,\s*-?[\d.eE+-]+\s*)?$",
+                       examples=["0,0"], description="x,y (cells; metres with frame=map), "
+                       "and an optional heading theta (rad)")
+    goal: str = Field(..., pattern=r"^\s*-?[\d.eE+-]+\s*,\s*-?[\d.eE+-]+\s*(,\s*-?[\d.eE+-]+\s*)?$",
+                      examples=["9,4"], description="x,y[,theta], as start")
+    frame: Literal["cell", "map"] = "cell"
     algorithm: AlgorithmId = "adaptive_astar"
     options: str = Field("{}", description="JSON object of options")
     render: bool = False
     include_expanded: bool = False
     compress_path: bool = False
-    resolution: float | None = Field(None, gt=0, description="m/cell")
-    negate: bool = False
-    occupied_thresh: float = Field(OCCUPIED_THRESH, ge=0, le=1)
-    free_thresh: float = Field(FREE_THRESH, ge=0, le=1)
-    mode: Literal[MODES] = "trinary"
 
 
 class CompareRequest(_MapRef):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "map": EXAMPLE_MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4},
         "algorithms": ["astar", "dijkstra", "adaptive_astar"]}]})
-    start: Point
-    goal: Point
+    start: PointIn
+    goal: PointIn
+    frame: Frame = "cell"
     algorithms: list[AlgorithmId] | None = Field(None, max_length=32,
                                                  description="default: the paper's rows")
     options: Options
@@ -185,8 +249,8 @@ class CompareRequest(_MapRef):
 
 
 class Query(Strict):
-    start: Point
-    goal: Point
+    start: PointIn
+    goal: PointIn
 
 
 class BatchRequest(_MapRef):
@@ -196,6 +260,7 @@ class BatchRequest(_MapRef):
                     {"start": {"x": 9, "y": 0}, "goal": {"x": 0, "y": 4}}]}]})
     algorithm: AlgorithmId = "adaptive_astar"
     options: Options
+    frame: Frame = "cell"
     queries: list[Query] = Field(..., min_length=1)
     compress_path: bool = False
 
@@ -209,8 +274,9 @@ class CostRequest(_MapRef):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "map": EXAMPLE_MAP, "sources": [{"x": 0, "y": 0}, {"x": 9, "y": 0}],
         "targets": [{"x": 9, "y": 4}, {"x": 0, "y": 4}, {"x": 5, "y": 2}]}]})
-    sources: list[Point] = Field(..., min_length=1, description="e.g. robots")
-    targets: list[Point] = Field(..., min_length=1, description="e.g. tasks")
+    sources: list[PointIn] = Field(..., min_length=1, description="e.g. robots")
+    targets: list[PointIn] = Field(..., min_length=1, description="e.g. tasks")
+    frame: Frame = "cell"
     options: Options = Field(description="connectivity, corner_cutting, allow_unknown, "
                              "unknown_cost, inflation_radius, robot_radius_m, "
                              "max_expansions, timeout_ms")
@@ -251,8 +317,10 @@ class CostResponse(BaseModel):
         "the same in metres (maps with a resolution, no cost layer)")
     reasons: list[list[Literal["unreachable", "source_outside", "source_occupied",
                                "target_outside", "target_occupied"] | None]]
-    sources: list[Point]
-    targets: list[Point]
+    sources: list[PointIn] = Field(..., description="as given")
+    targets: list[PointIn]
+    snapped: list[SnappedPoint] | None = optional("points given in metres and the cells "
+                                                  "they snapped to")
     source_errors: list[ErrorInfo | None] = Field(..., description="per source: why it "
                                                   "cannot take part (null when it can)")
     target_errors: list[ErrorInfo | None]
@@ -268,15 +336,9 @@ class MapUpload(Strict):
     name: str | None = Field(None, max_length=200)
 
 
-class MapForm(Strict):
-    """``POST /v1/maps/upload``: a map file and its frame as form fields."""
-    map: UploadFile = Field(..., description="PNG, PGM or MovingAI .map")
+class MapForm(_UploadFields):
+    """``POST /v1/maps/upload``: a map file (with its YAML) and its frame as form fields."""
     name: str | None = Field(None, max_length=200)
-    resolution: float | None = Field(None, gt=0, description="m/cell")
-    negate: bool = False
-    occupied_thresh: float = Field(OCCUPIED_THRESH, ge=0, le=1)
-    free_thresh: float = Field(FREE_THRESH, ge=0, le=1)
-    mode: Literal[MODES] = "trinary"
 
 
 class Metrics(BaseModel):
@@ -307,6 +369,11 @@ class PlanAnswer(BaseModel):
                               "only where the path turns)")
     world_path: list[WorldPoint] | None = optional(
         "path in metres, ROS map frame (maps with a resolution)")
+    poses: list[Pose] | None = optional(
+        "the path as poses (nav_msgs/Path): metres and the heading toward the next "
+        "waypoint; the last takes the goal's theta when given (maps with a resolution)")
+    snapped: list[SnappedPoint] | None = optional("points given in metres and the cells "
+                                                  "they snapped to")
     grid_path: list[Point] | None = optional(
         "the cell path before smoothing, present when smoothing or any-angle planning "
         "changed it")
@@ -330,6 +397,8 @@ class PlanResponse(PlanAnswer):
         "optimal": True, "suboptimality_bound": 1.0, "options": {"connectivity": 8}}]})
     map_id: str | None = optional("the stored or bundled map planned on")
     overlay_png: str | None = optional("base64 PNG (with render)")
+    vda5050: dict[str, Any] | None = optional("with output vda5050: {\"order\": a VDA 5050 "
+                                              "order message}")
 
 
 class ErrorRow(BaseModel):
@@ -432,3 +501,35 @@ class AlgorithmsResponse(BaseModel):
 class Status(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{"status": "ok"}]})
     status: Literal["ok", "ready", "warming"]
+
+
+class JobRequest(Strict):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "kind": "batch", "request": {"map_id": "paper-maze-60", "algorithm": "astar",
+                                     "queries": [{"start": {"x": 1, "y": 1},
+                                                  "goal": {"x": 57, "y": 57}}]}}]})
+    kind: Literal["plan", "batch", "costs", "fleet_plan", "fleet_assign"]
+    request: dict[str, Any] = Field(..., description="the body the endpoint takes "
+                                    "(POST /v1/plan, /v1/plan/batch, /v1/costs, "
+                                    "/v1/fleet/plan, /v1/fleet/assign)")
+
+
+class JobProgress(BaseModel):
+    done: int
+    total: int
+
+
+class JobInfo(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "job_id": "j1-3f2a9c81d0e4", "kind": "batch", "status": "running",
+        "progress": {"done": 120, "total": 1000}, "created_at": 1765600000.0,
+        "started_at": 1765600000.1}]})
+    job_id: str
+    kind: str
+    status: Literal["queued", "running", "done", "failed", "cancelled"]
+    progress: JobProgress
+    created_at: float = Field(..., description="Unix time, seconds")
+    started_at: float | None = optional()
+    finished_at: float | None = optional()
+    result: dict[str, Any] | None = optional("the endpoint's answer (status done)")
+    error: ErrorInfo | None = optional("why it failed (status failed)")

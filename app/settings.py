@@ -66,6 +66,11 @@ class Settings(BaseSettings):
     max_cost_pairs: int = Field(250_000, ge=1)
     #: robots in one fleet request (TOO_MANY_ROBOTS, 413, past it)
     max_fleet_robots: int = Field(1000, ge=1)
+    #: asynchronous jobs one replica keeps (running, queued and finished), and how long a
+    #: finished one is kept (seconds); jobs run this many at a time
+    max_jobs: int = Field(64, ge=1)
+    job_ttl_s: float = Field(3600.0, gt=0)
+    job_workers: int = Field(1, ge=1)
     #: path points (waypoints and cell paths, over all results) in one answer (~25 bytes
     #: each in JSON); longer paths can be asked for with compress_path
     max_answer_points: int = Field(100_000, ge=1000)

@@ -42,15 +42,15 @@ def _error(e, as_json: bool) -> int:
 
 
 def cmd_plan(args) -> int:
-    from planner_core import Grid, PlanningError, plan
+    from planner_core import PlanningError, plan
     from planner_core.answers import plan_json
     from planner_core.formats import load_map_file
     try:
         grid = load_map_file(args.mapfile)
         if args.resolution is not None or args.origin is not None:
-            origin = args.origin or grid.origin
-            grid = Grid(grid.blocked, unknown=grid.unknown, cost=grid.cost,
-                        resolution=args.resolution or grid.resolution, origin=origin[:2])
+            origin = args.origin or (*grid.origin, grid.yaw)
+            grid = grid.with_frame(resolution=args.resolution, origin=origin[:2],
+                                   yaw=origin[2] if len(origin) > 2 else 0.0)
         res = plan(grid, args.start, args.goal, args.algorithm,
                    expanded_mask=bool(args.overlay), **args.options)
     except PlanningError as e:

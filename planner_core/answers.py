@@ -8,6 +8,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .frames import poses
 from .grid import Grid
 from .metrics import turning_points
 from .planning import PlanResult
@@ -21,9 +22,7 @@ def points(xy: np.ndarray) -> list[dict]:
 def world_points(grid: Grid, xy: np.ndarray) -> list[dict]:
     """Cell centres in metres, ROS map frame (y up); the map must have a resolution."""
     xy = np.asarray(xy)
-    r, (ox, oy) = grid.resolution, grid.origin
-    wx = ox + (xy[:, 0] + 0.5) * r
-    wy = oy + (grid.height - 1 - xy[:, 1] + 0.5) * r
+    wx, wy = grid.to_world(xy[:, 0] + 0.5, xy[:, 1] + 0.5)
     return [{"x": x, "y": y} for x, y in zip(wx.tolist(), wy.tolist())]
 
 
@@ -35,10 +34,12 @@ def expanded_json(mask: np.ndarray) -> dict[str, Any]:
 
 
 def plan_json(res: PlanResult, grid: Grid, *, compress: bool = False, expanded: bool = False,
-              take: Callable[[int], None] | None = None) -> dict[str, Any]:
+              take: Callable[[int], None] | None = None,
+              goal_theta: float | None = None) -> dict[str, Any]:
     """The answer for a found path. With ``compress`` the paths keep only the points where
     they turn; ``take(n)`` is told how many path points the answer will carry before any
-    is built (a service's limit)."""
+    is built (a service's limit); on a map with a resolution the path also comes as poses
+    (the last one heading ``goal_theta`` when given)."""
     path = turning_points(res.path_xy) if compress else res.path_xy
     grid_path = None
     if res.smoothed:
@@ -53,6 +54,7 @@ def plan_json(res: PlanResult, grid: Grid, *, compress: bool = False, expanded: 
         out["grid_path"] = points(grid_path)
     if grid.resolution is not None:
         out["world_path"] = world_points(grid, path)
+        out["poses"] = poses(grid, path, goal_theta)
     if res.requested_goal is not None:
         out["goal"] = {"x": res.goal[0], "y": res.goal[1]}
         out["requested_goal"] = {"x": res.requested_goal[0], "y": res.requested_goal[1]}

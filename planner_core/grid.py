@@ -178,12 +178,15 @@ class Grid:
     cost : optional 2-D float array of step-cost multipliers ≥ 1 (1 = free space). A step
         between two cells costs its length times the mean of their multipliers.
     resolution : metres per cell (1e-6 to 1e4), or None when the map has no scale.
-    origin : world pose ``(x, y)`` in metres of the lower-left corner of the map (ROS);
+    origin : world position ``(x, y)`` in metres of the lower-left corner of the map (ROS);
         each coordinate within ±1e9.
+    yaw : the map's rotation in the world (radians, counter-clockwise; ROS ``origin``'s
+        third value): a cell's world position is ``origin + R(yaw) · (its offset from the
+        lower-left corner)``.
     """
 
     def __init__(self, blocked, *, unknown=None, cost=None, resolution: float | None = None,
-                 origin: tuple[float, float] = (0.0, 0.0)):
+                 origin: tuple[float, float] = (0.0, 0.0), yaw: float = 0.0):
         blocked = np.asarray(blocked)
         if blocked.ndim != 2 or blocked.shape[0] == 0 or blocked.shape[1] == 0:
             raise InvalidMap("a map must be a non-empty 2-D array",
@@ -199,8 +202,18 @@ class Grid:
             self.cost = c
         self.resolution = None if resolution is None else _resolution(resolution)
         self.origin = _origin(origin)
+        self.yaw = _yaw(yaw)
         self._cache: OrderedDict[tuple, SearchGrid] = OrderedDict()
         self._lock = threading.Lock()
+
+    def with_frame(self, *, resolution: float | None = None,
+                   origin: tuple[float, float] | None = None,
+                   yaw: float | None = None) -> "Grid":
+        """The same layers in another world frame (what is not given is kept)."""
+        return Grid(self.blocked, unknown=self.unknown, cost=self.cost,
+                    resolution=self.resolution if resolution is None else resolution,
+                    origin=self.origin if origin is None else origin,
+                    yaw=self.yaw if yaw is None else yaw)
 
     def _layer(self, a, dtype, name: str) -> np.ndarray:
         a = np.asarray(a, dtype=dtype)
@@ -291,12 +304,36 @@ class Grid:
             grids = list(self._cache.values())
         return sum(a.nbytes for a in layers if a is not None) + sum(g.nbytes for g in grids)
 
-    def cell_to_world(self, x: float, y: float) -> tuple[float, float]:
-        """World coordinates (m) of a cell centre, ROS map_server convention (y up)."""
+    def to_world(self, px, py):
+        """World coordinates (m, ROS map frame) of positions in cells measured from the
+        map's top-left corner (``px`` right, ``py`` down; a cell's centre is ``x + 0.5,
+        y + 0.5``); scalars or arrays. The ROS map_server transform: ``origin +
+        R(yaw) · (px, height - py) · resolution``."""
         if self.resolution is None:
             raise ValueError("the map has no resolution")
         r = self.resolution
-        return (self.origin[0] + (x + 0.5) * r, self.origin[1] + (self.height - 1 - y + 0.5) * r)
+        lx = np.asarray(px, dtype=np.float64) * r
+        ly = (self.height - np.asarray(py, dtype=np.float64)) * r
+        if self.yaw == 0.0:
+            return self.origin[0] + lx, self.origin[1] + ly
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return self.origin[0] + c * lx - s * ly, self.origin[1] + s * lx + c * ly
+
+    def from_world(self, wx, wy):
+        """The inverse of :meth:`to_world`: positions in cells from the top-left corner."""
+        if self.resolution is None:
+            raise ValueError("the map has no resolution")
+        dx = np.asarray(wx, dtype=np.float64) - self.origin[0]
+        dy = np.asarray(wy, dtype=np.float64) - self.origin[1]
+        if self.yaw != 0.0:
+            c, s = math.cos(self.yaw), math.sin(self.yaw)
+            dx, dy = c * dx + s * dy, -s * dx + c * dy
+        return dx / self.resolution, self.height - dy / self.resolution
+
+    def cell_to_world(self, x: float, y: float) -> tuple[float, float]:
+        """World coordinates (m) of a cell centre."""
+        wx, wy = self.to_world(x + 0.5, y + 0.5)
+        return float(wx), float(wy)
 
     def __repr__(self) -> str:
         return f"Grid({self.width}x{self.height}, blocked={int(self.blocked.sum())})"
@@ -308,6 +345,18 @@ def _resolution(v) -> float:
         raise InvalidMap(f"resolution must be a number of m/cell in [{MIN_RESOLUTION:g}, "
                          f"{MAX_RESOLUTION:g}]", {"resolution": repr(v)[:40]})
     return float(v)
+
+
+def _yaw(v) -> float:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        raise InvalidMap("the origin's yaw must be a number (radians)",
+                         {"yaw": repr(v)[:40]}) from None
+    if not math.isfinite(v) or abs(v) > 100.0:
+        raise InvalidMap("the origin's yaw must be finite radians (|yaw| <= 100)",
+                         {"yaw": repr(v)[:40]})
+    return math.remainder(v, 2 * math.pi) if abs(v) > math.pi else v
 
 
 def _origin(o) -> tuple[float, float]:

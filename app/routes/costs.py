@@ -23,4 +23,5 @@ async def costs(req: CostRequest, svc: ServiceDep):
     targets past the limit) or out of budget (TIMEOUT)."""
     async with svc.scheduler.admit("bulk"):
         return await svc.scheduler.orchestrate(lambda: as_response(svc.planner.costs(
-            MapSource.of(req), req.sources, req.targets, req.options, svc.scheduler.bulk.map)))
+            MapSource.of(req), req.sources, req.targets, req.frame, req.options,
+            svc.scheduler.bulk.map)))

@@ -10,6 +10,7 @@ from ..fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanR
                              FleetPlanResponse)
 from ..planner import MapSource, as_response
 from ..schemas import ErrorBody
+from .plan import vda_fields
 
 router = APIRouter(prefix="/v1/fleet", tags=["fleet"], route_class=BodyRoute)
 
@@ -32,9 +33,10 @@ FLEET_ERRORS = ("Errors (422 unless noted): ROBOTS_SHARE_CELL (two robots start 
                          "Graph that keeps robots that run late or early apart. "
                          + FLEET_ERRORS)
 async def fleet_plan(req: FleetPlanRequest, svc: ServiceDep):
+    vda = vda_fields(req)
     async with svc.scheduler.admit("bulk"):
         return await svc.scheduler.bulk.run(
-            lambda: as_response(svc.fleet.plan(MapSource.of(req), req)))
+            lambda: as_response(svc.fleet.plan(MapSource.of(req), req, vda)))
 
 
 @router.post("/assign", response_model=FleetAssignResponse, responses=ERRORS,

@@ -10,6 +10,7 @@ from ..bodies import UPLOAD, BodyRoute
 from ..dependencies import ServiceDep, WriteAccess
 from ..map_store import MAX_PAGE, PAGE
 from ..planner import MapSource
+from ..uploads import upload_source
 from ..schemas import ErrorBody, MapForm, MapInfo, MapList, MapUpload
 
 router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute)
@@ -22,13 +23,10 @@ PNG = {200: {"content": {"image/png": {}},
              dependencies=[WriteAccess], summary="Store an uploaded map file",
              operation_id="store_map_upload")
 async def create_map_upload(form: Annotated[MapForm, Form(media_type="multipart/form-data")], svc: ServiceDep):
-    """Store an uploaded PNG, PGM or MovingAI `.map` (multipart form); the id is derived
-    from the content."""
-    src = MapSource(upload=await form.map.read(), filename=form.map.filename or "",
-                    image_options={"negate": form.negate, "mode": form.mode,
-                                   "occupied_thresh": form.occupied_thresh,
-                                   "free_thresh": form.free_thresh},
-                    resolution=form.resolution)
+    """Store an uploaded PNG, PGM or MovingAI `.map` (multipart form), optionally with its
+    ROS map YAML (`map_yaml`: resolution, origin and yaw, negate, thresholds, mode; form
+    fields override it); the id is derived from the content and frame."""
+    src = await upload_source(form)
     async with svc.scheduler.admit():
         return await svc.scheduler.run(svc.planner.store_map, src, form.name)
 

@@ -13,6 +13,7 @@ from planner_core.errors import InvalidRequest
 from ..bodies import UPLOAD, BodyRoute
 from ..dependencies import ServiceDep
 from ..planner import MapSource, as_response
+from ..uploads import upload_source
 from ..schemas import (BatchRequest, CompareRequest, ErrorBody, PlanForm, PlanRequest,
                        PlanResponse, ResultsResponse)
 
@@ -31,28 +32,45 @@ PLAN_RESPONSES = {**ERRORS, 200: {
 AcceptHeader = Annotated[str | None, Header(description="image/png for the overlay itself")]
 
 
-def _xy(p) -> tuple[int, int]:
-    return p["x"], p["y"]
+def _point(text: str, name: str) -> dict:
+    """A form field ``x,y[,theta]``."""
+    values = [float(v) for v in text.split(",")]
+    point = {"x": values[0], "y": values[1]}
+    if len(values) == 3:
+        point["theta"] = values[2]
+    return point
+
+
+def vda_fields(req) -> dict | None:
+    """The ``vda5050`` fields when the request asks for VDA 5050 output."""
+    if req.output != "vda5050":
+        return None
+    if req.vda5050 is None:
+        raise InvalidRequest("output 'vda5050' needs the vda5050 fields (manufacturer, "
+                             "serialNumber, orderId)", {"field": "vda5050"})
+    return req.vda5050.model_dump(exclude_none=True)
 
 
 def _wants_png(accept: str | None) -> bool:
     return bool(accept) and "image/png" in accept.lower()
 
 
-def _planned(svc, src: MapSource, start, goal, algorithm: str, options: dict, render: bool,
-             include_expanded: bool, compress: bool, png_only: bool) -> Response:
+def _planned(svc, src: MapSource, start: dict, goal: dict, frame: str, algorithm: str,
+             options: dict, render: bool, include_expanded: bool, compress: bool,
+             png_only: bool, vda: dict | None) -> Response:
     """One plan as its answer: the overlay PNG itself, or the JSON (made on the planner
     thread)."""
-    body, png = svc.planner.plan(src, start, goal, algorithm, options, render,
-                                 include_expanded, compress)
+    body, png = svc.planner.plan(src, start, goal, frame, algorithm, options, render,
+                                 include_expanded, compress, vda)
     return Response(png, media_type="image/png") if png_only else as_response(body)
 
 
 @router.post("/plan/upload", response_model=PlanResponse, responses=PLAN_RESPONSES,
              summary="Plan one path on an uploaded map file", operation_id="plan_upload",
              description="Plan on an uploaded PNG, PGM or MovingAI `.map` (a multipart "
-                         "form). The image options (`negate`, thresholds, `mode`) follow ROS "
-                         "map_server. " + PLAN_ERRORS)
+                         "form), optionally with its ROS map YAML (`map_yaml`). The image "
+                         "options (`negate`, thresholds, `mode`) follow ROS map_server; "
+                         "form fields override the YAML's. " + PLAN_ERRORS)
 async def plan_upload(form: Annotated[PlanForm, Form(media_type="multipart/form-data")], svc: ServiceDep,
                       accept: AcceptHeader = None):
     try:
@@ -61,27 +79,24 @@ async def plan_upload(form: Annotated[PlanForm, Form(media_type="multipart/form-
         raise InvalidRequest("form field 'options' must be a JSON object", {}) from None
     if not isinstance(options, dict):
         raise InvalidRequest("form field 'options' must be a JSON object", {})
-    src = MapSource(upload=await form.map.read(), filename=form.map.filename or "",
-                    image_options={"negate": form.negate, "mode": form.mode,
-                                   "occupied_thresh": form.occupied_thresh,
-                                   "free_thresh": form.free_thresh},
-                    resolution=form.resolution)
-    start, goal = (tuple(int(v) for v in f.split(",")) for f in (form.start, form.goal))
+    src = await upload_source(form)
+    start, goal = (_point(f, name) for f, name in ((form.start, "start"), (form.goal, "goal")))
     png = _wants_png(accept)
     async with svc.scheduler.admit():
         return await svc.scheduler.run(
-            _planned, svc, src, start, goal, form.algorithm, options, form.render or png,
-            form.include_expanded, form.compress_path, png)
+            _planned, svc, src, start, goal, form.frame, form.algorithm, options,
+            form.render or png, form.include_expanded, form.compress_path, png, None)
 
 
 async def plan(req: PlanRequest, svc: ServiceDep, accept: AcceptHeader = None):
     src = MapSource.of(req)
     png = _wants_png(accept)
     render = req.render or png
+    vda = vda_fields(req)
     async with svc.scheduler.admit():
         return await svc.scheduler.run(
-            _planned, svc, src, _xy(req.start), _xy(req.goal), req.algorithm, req.options,
-            render, req.include_expanded, req.compress_path, png,
+            _planned, svc, src, req.start, req.goal, req.frame, req.algorithm, req.options,
+            render, req.include_expanded, req.compress_path, png, vda,
             inline=not render and svc.scheduler.idle() and svc.planner.is_small(src))
 
 
@@ -107,7 +122,7 @@ async def compare(req: CompareRequest, svc: ServiceDep):
     the whole request, the overlay included."""
     async with svc.scheduler.admit():
         return await svc.scheduler.run(lambda: as_response(svc.planner.compare(
-            MapSource.of(req), _xy(req.start), _xy(req.goal), req.algorithms, req.options,
+            MapSource.of(req), req.start, req.goal, req.frame, req.algorithms, req.options,
             req.render, req.include_expanded, req.compress_path)))
 
 
@@ -120,5 +135,5 @@ async def batch(req: BatchRequest, svc: ServiceDep):
     async with svc.scheduler.admit("bulk"):
         grid = await svc.scheduler.run(svc.planner.resolve, MapSource.of(req))
         return await svc.scheduler.orchestrate(lambda: as_response(svc.planner.batch(
-            grid, req.algorithm, req.options, req.queries, req.compress_path,
+            grid, req.algorithm, req.options, req.queries, req.frame, req.compress_path,
             svc.scheduler.bulk.map)))

@@ -64,10 +64,8 @@ class FleetGrid:
 
     def world(self, xy: np.ndarray) -> np.ndarray:
         """Metres (ROS map frame) of the centres of fleet cells ``(..., 2)``."""
-        g, k = self.grid, self.factor
-        r = g.resolution
-        wx = g.origin[0] + (xy[..., 0] * k + k / 2.0) * r
-        wy = g.origin[1] + (g.height - (xy[..., 1] * k + k / 2.0)) * r
+        k = self.factor
+        wx, wy = self.grid.to_world(xy[..., 0] * k + k / 2.0, xy[..., 1] * k + k / 2.0)
         return np.stack([wx, wy], axis=-1)
 
 

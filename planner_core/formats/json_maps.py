@@ -31,7 +31,7 @@ def _bad(msg: str, **details) -> InvalidMap:
     return InvalidMap(msg, details)
 
 
-def _frame(m: dict) -> tuple[float | None, tuple[float, float]]:
+def _frame(m: dict) -> tuple[float | None, tuple[float, float], float]:
     res = m.get("resolution")
     if res is not None and (isinstance(res, bool) or not isinstance(res, (int, float))
                             or not math.isfinite(res) or res <= 0):
@@ -39,11 +39,13 @@ def _frame(m: dict) -> tuple[float | None, tuple[float, float]]:
     origin = m.get("origin") or {"x": 0.0, "y": 0.0}
     try:
         ox, oy = float(origin["x"]), float(origin["y"])
-        if not (math.isfinite(ox) and math.isfinite(oy)):
+        yaw = float(origin.get("yaw") or 0.0)
+        if not (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(yaw)):
             raise ValueError
-    except (TypeError, KeyError, ValueError):
-        raise _bad("origin must be {'x': metres, 'y': metres}", origin=repr(origin)[:80]) from None
-    return (None if res is None else float(res)), (ox, oy)
+    except (TypeError, KeyError, ValueError, AttributeError):
+        raise _bad("origin must be {'x': metres, 'y': metres, 'yaw': radians (optional)}",
+                   origin=repr(origin)[:80]) from None
+    return (None if res is None else float(res)), (ox, oy), yaw
 
 
 def _cells(cells: Any, max_cells: int) -> np.ndarray:
@@ -118,8 +120,13 @@ def grid_from_input(m: Any, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
     """Build a Grid from a MapInput dict."""
     if not isinstance(m, dict):
         raise _bad("map must be an object with a 'format'")
+    res, origin, yaw = _frame(m)
+    grid = _layers(m, max_cells, res, origin)
+    return grid.with_frame(yaw=yaw) if yaw else grid
+
+
+def _layers(m: dict, max_cells: int, res, origin) -> Grid:
     fmt = m.get("format")
-    res, origin = _frame(m)
     if fmt == "rows":
         rows = m.get("rows")
         if not isinstance(rows, list) or not all(isinstance(r, str) for r in rows):

@@ -1,39 +1,145 @@
-"""ROS map_server YAML (``image``, ``resolution``, ``origin: [x, y, yaw]``, ``negate``,
-``occupied_thresh``, ``free_thresh``, ``mode``). Read from files only: the image path is
-resolved next to the YAML file, never taken from a network request."""
+"""ROS map_server map YAML (``image``, ``resolution``, ``origin: [x, y, yaw]``, ``negate``,
+``occupied_thresh``, ``free_thresh``, ``mode``) with its image, read and written.
+
+A YAML file's image path is resolved next to the file; a YAML received over the network
+(a multipart upload's ``map_yaml``) comes with its image in the same request and its
+``image`` entry is ignored, never opened. The origin's yaw is honoured (the Grid's world
+transform rotates by it).
+"""
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ..errors import InvalidMap
 from ..grid import Grid
-from .image import FREE_THRESH, OCCUPIED_THRESH, decode_image
+from .image import FREE_THRESH, MODES, OCCUPIED_THRESH, decode_image
 from .limits import DEFAULT_MAX_CELLS
+
+#: a map YAML larger than this is not a map YAML
+MAX_YAML_BYTES = 64 * 1024
+
+
+@dataclass(frozen=True)
+class RosMapMeta:
+    """What a map YAML says."""
+    image: str
+    resolution: float
+    origin: tuple[float, float]
+    yaw: float = 0.0
+    negate: bool = False
+    occupied_thresh: float = OCCUPIED_THRESH
+    free_thresh: float = FREE_THRESH
+    mode: str = "trinary"
+
+    def image_options(self) -> dict:
+        return {"negate": self.negate, "occupied_thresh": self.occupied_thresh,
+                "free_thresh": self.free_thresh, "mode": self.mode}
+
+
+def parse_ros_yaml(text: str | bytes, name: str = "map.yaml") -> RosMapMeta:
+    """Read a map YAML's fields (INVALID_MAP naming the field when one is wrong)."""
+    if len(text) > MAX_YAML_BYTES:
+        raise InvalidMap(f"{name} is larger than {MAX_YAML_BYTES} bytes: not a map YAML",
+                         {"bytes": len(text)})
+    try:
+        meta = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise InvalidMap(f"cannot parse {name}: {str(e)[:200]}", {"file": name}) from None
+    if not isinstance(meta, dict) or "resolution" not in meta:
+        raise InvalidMap(f"{name} needs at least 'resolution' (and 'origin')", {"file": name})
+
+    def number(key, default=None):
+        v = meta.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InvalidMap(f"{name}: {key} must be a number", {"field": key,
+                                                                 "value": repr(v)[:40]})
+        return float(v)
+
+    origin = meta.get("origin", [0.0, 0.0, 0.0])
+    if not isinstance(origin, list) or len(origin) not in (2, 3) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin):
+        raise InvalidMap(f"{name}: origin must be [x, y, yaw]", {"field": "origin",
+                                                                 "value": repr(origin)[:80]})
+    mode = meta.get("mode", "trinary")
+    if mode not in MODES:
+        raise InvalidMap(f"{name}: mode must be one of {', '.join(MODES)}",
+                         {"field": "mode", "value": repr(mode)[:40]})
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1, True, False):
+        raise InvalidMap(f"{name}: negate must be 0 or 1", {"field": "negate"})
+    return RosMapMeta(image=str(meta.get("image", "")), resolution=number("resolution"),
+                      origin=(float(origin[0]), float(origin[1])),
+                      yaw=float(origin[2]) if len(origin) == 3 else 0.0,
+                      negate=bool(negate),
+                      occupied_thresh=number("occupied_thresh", OCCUPIED_THRESH),
+                      free_thresh=number("free_thresh", FREE_THRESH), mode=mode)
+
+
+def decode_with_meta(image: bytes, meta: RosMapMeta,
+                     max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
+    """The image read as the YAML says, in the YAML's frame."""
+    grid = decode_image(image, resolution=meta.resolution, origin=meta.origin,
+                        max_cells=max_cells, **meta.image_options())
+    return grid.with_frame(yaw=meta.yaw) if meta.yaw else grid
 
 
 def load_ros_yaml(path: str | Path, max_cells: int = DEFAULT_MAX_CELLS) -> Grid:
-    """Load a ROS map YAML and its image."""
+    """Load a ROS map YAML and its image (next to it)."""
     path = Path(path)
     try:
-        meta = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise InvalidMap(f"cannot read map YAML {path.name}: {e}",
-                            {"path": str(path)}) from None
-    if not isinstance(meta, dict) or "image" not in meta or "resolution" not in meta:
-        raise InvalidMap("map YAML needs 'image' and 'resolution'",
-                            {"path": str(path)})
-    mode = meta.get("mode", "trinary")
-    origin = meta.get("origin", [0.0, 0.0, 0.0])
-    try:
-        ox, oy = float(origin[0]), float(origin[1])
-        image = (path.parent / str(meta["image"])).read_bytes()
-    except (TypeError, ValueError, IndexError, OSError) as e:
-        raise InvalidMap(f"bad map YAML {path.name}: {e}",
-                            {"path": str(path)}) from None
-    return decode_image(image, negate=bool(meta.get("negate", 0)),
-                        occupied_thresh=meta.get("occupied_thresh", OCCUPIED_THRESH),
-                        free_thresh=meta.get("free_thresh", FREE_THRESH), mode=mode,
-                        resolution=float(meta["resolution"]), origin=(ox, oy),
-                        max_cells=max_cells)
+        meta = parse_ros_yaml(path.read_bytes(), path.name)
+        image = (path.parent / meta.image).read_bytes()
+    except OSError as e:
+        raise InvalidMap(f"cannot read {path.name} or its image: {e.strerror}",
+                         {"path": str(path)}) from None
+    return decode_with_meta(image, meta, max_cells)
+
+
+def save_ros_map(grid: Grid, stem: str | Path, *, mode: str = "trinary", negate: bool = False,
+                 occupied_thresh: float = OCCUPIED_THRESH,
+                 free_thresh: float = FREE_THRESH) -> tuple[Path, Path]:
+    """Write ``stem.pgm`` and ``stem.yaml`` as map_saver would, so that map_server (and
+    :func:`load_ros_yaml`) read ``grid`` back: obstacles, free and unknown cells and, in
+    ``scale`` and ``raw`` modes, its cost layer (multipliers of ``1 + 2 · v / 100``, v the
+    occupancy value; ``raw`` keeps whole values). Returns the two paths."""
+    if mode not in MODES:
+        raise InvalidMap(f"mode must be one of {', '.join(MODES)}", {"mode": mode})
+    stem = Path(stem)
+    occ = np.zeros(grid.shape)                       # occupancy in [0, 1] per cell
+    occ[grid.blocked] = 1.0
+    if mode == "raw":
+        value = np.zeros(grid.shape)
+        if grid.cost is not None:     # below the obstacle threshold, or it reads as one
+            top = math.ceil(occupied_thresh * 100.0) - 1
+            value = np.clip(np.rint((grid.cost - 1.0) * 50.0), 0, top)
+        value[grid.blocked] = 100
+        if grid.unknown is not None:
+            value[grid.unknown] = 255
+        pixels = value.astype(np.uint8)
+        if negate:
+            raise InvalidMap("raw mode is written without negate", {"mode": mode})
+    else:
+        if mode == "scale" and grid.cost is not None:
+            v = np.clip((grid.cost - 1.0) * 50.0, 0, 100) / 100.0    # the map_server value
+            graded = ~grid.blocked & (grid.cost > 1.0)
+            occ[graded] = free_thresh + v[graded] * (occupied_thresh - free_thresh)
+        if grid.unknown is not None:
+            occ[grid.unknown] = (occupied_thresh + free_thresh) / 2.0
+        shade = occ if negate else 1.0 - occ
+        pixels = np.clip(np.rint(shade * 255.0), 0, 255).astype(np.uint8)
+        if mode == "scale" and grid.unknown is not None:
+            pixels = np.stack([pixels, np.where(grid.unknown, 0, 255).astype(np.uint8)], -1)
+    pgm = stem.with_suffix(".png" if pixels.ndim == 3 else ".pgm")
+    from PIL import Image
+    Image.fromarray(pixels, "LA" if pixels.ndim == 3 else "L").save(pgm)
+    doc = {"image": pgm.name, "mode": mode, "resolution": grid.resolution or 1.0,
+           "origin": [grid.origin[0], grid.origin[1], grid.yaw], "negate": int(negate),
+           "occupied_thresh": occupied_thresh, "free_thresh": free_thresh}
+    yml = stem.with_suffix(".yaml")
+    yml.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return pgm, yml

@@ -63,6 +63,12 @@ def calls(mid: str):
             "map": {**MAP, "resolution": 0.5}, "plan": True, "include_paths": False,
             "robots": [{"id": "a", "start": Q["start"]}, {"id": "z", "start": {"x": 3, "y": 1}}],
             "tasks": [{"id": "t", "goal": Q["goal"]}], "options": {"time_limit_ms": 100}}}),
+        ("create_job", "post", "/v1/jobs", {"json": {"kind": "plan", "request": {
+            "map": {**MAP, "resolution": 0.5}, **Q, "output": "vda5050", "vda5050": {
+                "manufacturer": "m", "serialNumber": "s", "orderId": "o"}}}}),
+        ("create_job", "post", "/v1/jobs", {"json": {"kind": "plan", "request": {}}}),  # 422
+        ("get_job", "get", "/v1/jobs/j0-none", {}),                                       # 404
+        ("cancel_job", "delete", "/v1/jobs/j0-none", {}),                                 # 404
         ("list_algorithms", "get", "/v1/algorithms", {}),
         ("healthz", "get", "/healthz", {}),
         ("readyz", "get", "/readyz", {}),
@@ -78,7 +84,17 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
         api = validator(spec)
         mid = c.post("/v1/maps", json={"map": {"format": "rows", "rows": ["...", ".@."]}}).json()["map_id"]
         seen = set()
-        for op, method, path, kw in calls(mid):
+        job = c.post("/v1/jobs", json={"kind": "batch", "request": {"map": MAP, "queries": [Q]}})
+        for _ in range(500):
+            if c.get(job.headers["location"]).json()["status"] == "done":
+                break
+        extra = [("get_job", "get", job.headers["location"], {}),
+                 ("cancel_job", "delete", job.headers["location"], {}),
+                 ("plan", "post", "/v1/plan", {"json": {
+                     "map": {**MAP, "resolution": 0.5, "origin": {"x": 1, "y": 2, "yaw": 0.3}},
+                     "frame": "map", "start": {"x": 1.3, "y": 4.2},
+                     "goal": {"x": 4.0, "y": 3.9, "theta": 1.0}}})]
+        for op, method, path, kw in calls(mid) + extra:
             r = c.request(method.upper(), path, **kw)
             assert r.status_code < 500, (op, r.text[:300])
             try:

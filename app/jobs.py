@@ -1,0 +1,185 @@
+"""Asynchronous jobs: large work (a batch, a cost matrix, a fleet plan or assignment, a
+slow plan) accepted at once and answered later.
+
+A job's request is checked when it is posted (bad input is refused then, as the endpoint
+would refuse it); it then runs on the service's job threads, its rows on the bulk planner
+threads, and its status, progress and result are kept in this replica's memory: at most
+``max_jobs`` jobs, finished ones for ``job_ttl_s`` seconds. Cancelling stops a batch or
+matrix between rows and discards any result.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import secrets
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from pydantic import BaseModel, ValidationError
+
+from planner_core.errors import InvalidRequest, PlanningError
+
+from .errors import ApiError, NotFound, Overloaded, error_of, validation_details
+from .fleet_schemas import FleetAssignRequest, FleetPlanRequest
+from .schemas import BatchRequest, CostRequest, PlanRequest
+
+KINDS: dict[str, type[BaseModel]] = {
+    "plan": PlanRequest, "batch": BatchRequest, "costs": CostRequest,
+    "fleet_plan": FleetPlanRequest, "fleet_assign": FleetAssignRequest}
+
+
+class Cancelled(Exception):
+    """The job was cancelled while it ran."""
+
+
+@dataclass
+class Job:
+    id: str
+    kind: str
+    request: BaseModel
+    created_at: float = field(default_factory=time.time)
+    status: str = "queued"
+    done: int = 0
+    total: int = 0
+    started_at: float | None = None
+    finished_at: float | None = None
+    result: bytes | None = None
+    error: dict | None = None
+    cancel: threading.Event = field(default_factory=threading.Event)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def info(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"job_id": self.id, "kind": self.kind, "status": self.status,
+                               "progress": {"done": self.done, "total": self.total},
+                               "created_at": self.created_at}
+        if self.started_at is not None:
+            out["started_at"] = self.started_at
+        if self.finished_at is not None:
+            out["finished_at"] = self.finished_at
+        if self.result is not None:
+            out["result"] = json.loads(self.result)
+        if self.error is not None:
+            out["error"] = self.error
+        return out
+
+    def tracked(self, map_items: Callable) -> Callable:
+        """A row mapper that counts the rows done and stops once the job is cancelled."""
+        def run(fn, items):
+            items = list(items)
+            with self.lock:
+                self.total += len(items)
+
+            def one(item):
+                if self.cancel.is_set():
+                    raise Cancelled()
+                out = fn(item)
+                with self.lock:
+                    self.done += 1
+                return out
+            return map_items(one, items)
+        return run
+
+
+class JobStore:
+    def __init__(self, svc, max_jobs: int, ttl_s: float, workers: int):
+        self.svc, self.max_jobs, self.ttl_s = svc, max_jobs, ttl_s
+        self._jobs: dict[str, Job] = {}
+        self._lock = threading.Lock()
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="job")
+        self._seq = itertools.count(1)
+
+    def submit(self, kind: str, request: dict) -> Job:
+        model = KINDS[kind]
+        try:
+            req = model.model_validate(request, context={"settings": self.svc.settings})
+        except ValidationError as e:
+            raise InvalidRequest("the job's request does not match its kind's schema",
+                                 validation_details(e.errors())) from None
+        with self._lock:
+            self._prune()
+            live = [j for j in self._jobs.values() if j.finished_at is None]
+            if len(self._jobs) >= self.max_jobs:
+                raise Overloaded(f"{len(self._jobs)} jobs are kept ({len(live)} running or "
+                                 f"queued), the most this replica holds; retry later",
+                                 {"max_jobs": self.max_jobs}, retry_after=5)
+            job = Job(f"j{next(self._seq)}-{secrets.token_hex(6)}", kind, req)
+            self._jobs[job.id] = job
+        self._pool.submit(self._run, job)
+        return job
+
+    def get(self, job_id: str) -> Job:
+        with self._lock:
+            self._prune()
+            job = self._jobs.get(job_id)
+        if job is None:
+            raise NotFound(f"no job {job_id[:80]!r} (jobs live in one replica's memory and "
+                           f"are kept {self.ttl_s:g} s after they finish)", {"job_id": job_id[:80]})
+        return job
+
+    def cancel(self, job_id: str) -> Job:
+        job = self.get(job_id)
+        with job.lock:
+            if job.finished_at is None:
+                job.cancel.set()
+                job.status = "cancelled"
+                job.finished_at = time.time()
+        return job
+
+    def _prune(self) -> None:
+        now = time.time()
+        for jid in [j.id for j in self._jobs.values()
+                    if j.finished_at is not None and now - j.finished_at > self.ttl_s]:
+            del self._jobs[jid]
+
+    def _run(self, job: Job) -> None:
+        with job.lock:
+            if job.cancel.is_set():
+                return
+            job.status, job.started_at = "running", time.time()
+        try:
+            body = self._execute(job)
+            status, result, error = "done", body, None
+        except Cancelled:
+            status, result, error = "cancelled", None, None
+        except (PlanningError, ApiError) as e:
+            status, result, error = "failed", None, error_of(e)["error"]
+        except Exception as e:                      # never lose a job silently
+            status, result, error = "failed", None, {
+                "code": "INTERNAL", "message": "internal error",
+                "details": {"type": type(e).__name__}}
+        with job.lock:
+            if job.cancel.is_set():
+                job.status, job.result = "cancelled", None
+                return
+            job.status, job.result, job.error = status, result, error
+            job.finished_at = time.time()
+
+    def _execute(self, job: Job) -> bytes:
+        from .planner import MapSource
+        from .routes.plan import vda_fields
+        svc, req = self.svc, job.request
+        bulk = job.tracked(svc.scheduler.bulk.map)
+        if job.kind == "plan":
+            job.total = 1
+            body, _ = svc.planner.plan(MapSource.of(req), req.start, req.goal, req.frame,
+                                       req.algorithm, req.options, req.render,
+                                       req.include_expanded, req.compress_path,
+                                       vda_fields(req))
+            job.done = 1
+        elif job.kind == "batch":
+            grid = svc.planner.resolve(MapSource.of(req))
+            body = svc.planner.batch(grid, req.algorithm, req.options, req.queries, req.frame,
+                                     req.compress_path, bulk)
+        elif job.kind == "costs":
+            body = svc.planner.costs(MapSource.of(req), req.sources, req.targets, req.frame,
+                                     req.options, bulk)
+        elif job.kind == "fleet_plan":
+            job.total = 1
+            body = svc.fleet.plan(MapSource.of(req), req, vda_fields(req))
+            job.done = 1
+        else:
+            body = svc.fleet.assign(MapSource.of(req), req, bulk)
+        return body.__pydantic_serializer__.to_json(body)

@@ -1,0 +1,91 @@
+"""Asynchronous jobs: accepted at once, polled, cancelled, bounded."""
+import time
+
+import numpy as np
+
+from tests.helpers.api import ROWS, assert_error, client
+
+MAP = {"format": "rows", "rows": ROWS}
+
+
+def wait(c, location, statuses=("done", "failed", "cancelled"), timeout=60):
+    end = time.time() + timeout
+    while time.time() < end:
+        body = c.get(location).json()
+        if body["status"] in statuses:
+            return body
+        time.sleep(0.02)
+    raise AssertionError(f"job still {body['status']}")
+
+
+def test_batch_job_gives_the_batch_answer(c):
+    queries = [{"start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}},
+               {"start": {"x": 0, "y": 4}, "goal": {"x": 9, "y": 0}}]
+    req = {"map": MAP, "algorithm": "astar", "queries": queries}
+    r = c.post("/v1/jobs", json={"kind": "batch", "request": req})
+    assert r.status_code == 202, r.text
+    assert r.headers["location"] == f"/v1/jobs/{r.json()['job_id']}"
+    body = wait(c, r.headers["location"])
+    assert body["status"] == "done" and body["progress"] == {"done": 2, "total": 2}
+    direct = c.post("/v1/plan/batch", json=req).json()
+    assert [row["path"] for row in body["result"]["results"]] == \
+        [row["path"] for row in direct["results"]]
+
+
+def test_every_kind_runs(c):
+    for kind, req in [
+        ("plan", {"map": MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}),
+        ("costs", {"map": MAP, "sources": [{"x": 0, "y": 0}], "targets": [{"x": 9, "y": 4}]}),
+        ("fleet_plan", {"map": MAP, "options": {"time_limit_ms": 100}, "robots": [
+            {"id": "a", "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}]}),
+        ("fleet_assign", {"map": MAP, "robots": [{"id": "a", "start": {"x": 0, "y": 0}}],
+                          "tasks": [{"id": "t", "goal": {"x": 9, "y": 4}}]}),
+    ]:
+        r = c.post("/v1/jobs", json={"kind": kind, "request": req})
+        assert r.status_code == 202, (kind, r.text)
+        body = wait(c, r.headers["location"])
+        assert body["status"] == "done", (kind, body)
+        assert body["result"], kind
+
+
+def test_job_errors(c):
+    r = c.post("/v1/jobs", json={"kind": "batch", "request": {"map": MAP, "queries": []}})
+    assert_error(r, 422, "INVALID_REQUEST")
+    assert_error(c.post("/v1/jobs", json={"kind": "paint", "request": {}}), 422,
+                 "INVALID_REQUEST")
+    assert_error(c.get("/v1/jobs/j0-000"), 404, "NOT_FOUND")
+    r = c.post("/v1/jobs", json={"kind": "plan", "request": {
+        "map": MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 3, "y": 1}}})
+    body = wait(c, r.headers["location"])
+    assert body["status"] == "failed" and body["error"]["code"] == "GOAL_OCCUPIED"
+
+
+def test_cancel_stops_a_batch(tmp_path):
+    with client(tmp_path, planner_concurrency=1) as c:
+        rng = np.random.default_rng(0)
+        rows = ["".join("@" if v else "." for v in r) for r in rng.random((300, 300)) < 0.2]
+        rows[0] = "." * 300
+        rows[-1] = "." * 300
+        queries = [{"start": {"x": 0, "y": 0}, "goal": {"x": 299, "y": 299}}] * 400
+        r = c.post("/v1/jobs", json={"kind": "batch", "request": {
+            "map": {"format": "rows", "rows": rows}, "algorithm": "dijkstra",
+            "queries": queries}})
+        loc = r.headers["location"]
+        wait(c, loc, statuses=("running",))
+        assert c.delete(loc).status_code == 204
+        body = c.get(loc).json()
+        assert body["status"] == "cancelled" and "result" not in body
+        time.sleep(0.5)
+        later = c.get(loc).json()
+        assert later["status"] == "cancelled" and later["progress"]["done"] < 400
+
+
+def test_jobs_are_bounded(tmp_path):
+    with client(tmp_path, max_jobs=2) as c:
+        req = {"kind": "plan", "request": {"map": MAP, "start": {"x": 0, "y": 0},
+                                           "goal": {"x": 9, "y": 4}}}
+        for _ in range(2):
+            assert c.post("/v1/jobs", json=req).status_code == 202
+        r = c.post("/v1/jobs", json=req)
+        assert_error(r, 503, "OVERLOADED")
+        assert r.headers["retry-after"] == "5"
