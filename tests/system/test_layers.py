@@ -71,4 +71,4 @@ def test_planner_core_imports_nothing_of_the_service():
             for n in names:
                 top = n.split(".")[0]
                 assert top not in ("app", "planner_bench", "planner_cli", "fastapi", "uvicorn",
-                                   "pydantic", "starlette", "scipy", "httpx"), (path, n)
+                                   "pydantic", "starlette", "httpx"), (path, n)

@@ -1,0 +1,352 @@
+"""The clients: every endpoint is one method of :class:`_Endpoints`, which builds the
+request; :class:`PlannerClient` sends it with ``httpx.Client``, :class:`AsyncPlannerClient`
+with ``httpx.AsyncClient`` (its methods are coroutines)."""
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Literal
+
+import httpx
+
+from .types import (Assignment, CostMatrix, FleetPlan, Job, MapInfo, MapList, PlanAnswer,
+                    Results)
+
+PointLike = tuple[float, float] | tuple[float, float, float] | dict[str, float]
+FileLike = bytes | str | Path
+
+
+class PlannerError(Exception):
+    """A non-2xx answer: ``code`` (the service's error code), ``details``, ``status`` (HTTP)
+    and ``request_id``."""
+
+    def __init__(self, status: int, code: str, message: str, details: dict[str, Any],
+                 request_id: str | None):
+        super().__init__(f"{code}: {message}")
+        self.status, self.code, self.message = status, code, message
+        self.details, self.request_id = details, request_id
+
+
+def point(p: PointLike) -> dict[str, float]:
+    """``(x, y)``, ``(x, y, theta)`` or a dict, as the API's point."""
+    if isinstance(p, dict):
+        return dict(p)
+    out = {"x": p[0], "y": p[1]}
+    if len(p) == 3:
+        out["theta"] = p[2]
+    return out
+
+
+def _file(f: FileLike, name: str) -> tuple[str, bytes]:
+    if isinstance(f, bytes):
+        return name, f
+    path = Path(f)
+    return path.name, path.read_bytes()
+
+
+def _form_point(p: PointLike) -> str:
+    q = point(p)
+    return ",".join(str(q[k]) for k in ("x", "y", "theta") if k in q)
+
+
+def _map(map: dict | None, map_id: str | None) -> dict[str, Any]:
+    if (map is None) == (map_id is None):
+        raise ValueError("give exactly one of map and map_id")
+    return {"map": map} if map is not None else {"map_id": map_id}
+
+
+@dataclass
+class _Call:
+    method: str
+    path: str
+    json: Any = None
+    params: dict[str, Any] | None = None
+    files: dict[str, tuple[str, bytes]] | None = None
+    data: dict[str, str] | None = None
+    headers: dict[str, str] = field(default_factory=dict)
+    answer: Literal["json", "bytes", "text", "none"] = "json"
+
+
+class _Endpoints:
+    """One method per endpoint; ``_send`` is the transport's."""
+
+    def _send(self, call: _Call):  # pragma: no cover - the transports define it
+        raise NotImplementedError
+
+    # ---- planning ----------------------------------------------------------------------
+    def plan(self, *, start: PointLike, goal: PointLike, map: dict | None = None,
+             map_id: str | None = None, algorithm: str = "adaptive_astar",
+             options: dict | None = None, frame: str = "cell", render: bool = False,
+             include_expanded: bool = False, compress_path: bool = False,
+             vda5050: dict | None = None) -> PlanAnswer:
+        """POST /v1/plan (``vda5050``: the order's header fields; adds the order)."""
+        body = {**_map(map, map_id), "start": point(start), "goal": point(goal),
+                "algorithm": algorithm, "options": options or {}, "frame": frame,
+                "render": render, "include_expanded": include_expanded,
+                "compress_path": compress_path}
+        if vda5050 is not None:
+            body.update(output="vda5050", vda5050=vda5050)
+        return self._send(_Call("POST", "/v1/plan", json=body))
+
+    def plan_png(self, *, start: PointLike, goal: PointLike, map: dict | None = None,
+                 map_id: str | None = None, algorithm: str = "adaptive_astar",
+                 options: dict | None = None, frame: str = "cell") -> bytes:
+        """POST /v1/plan with ``Accept: image/png``: the overlay picture."""
+        body = {**_map(map, map_id), "start": point(start), "goal": point(goal),
+                "algorithm": algorithm, "options": options or {}, "frame": frame}
+        return self._send(_Call("POST", "/v1/plan", json=body,
+                                headers={"Accept": "image/png"}, answer="bytes"))
+
+    def plan_upload(self, map_file: FileLike, *, start: PointLike, goal: PointLike,
+                    map_yaml: FileLike | None = None, png: bool = False,
+                    **fields: Any) -> PlanAnswer | bytes:
+        """POST /v1/plan/upload: a map file (and its ROS YAML); ``fields`` are the form's
+        (algorithm, frame, resolution, origin="x,y,yaw", negate, mode, options=...)."""
+        files = {"map": _file(map_file, "map.png")}
+        if map_yaml is not None:
+            files["map_yaml"] = _file(map_yaml, "map.yaml")
+        data = {"start": _form_point(start), "goal": _form_point(goal)}
+        for k, v in fields.items():
+            data[k] = json.dumps(v) if k == "options" else (
+                str(v).lower() if isinstance(v, bool) else str(v))
+        return self._send(_Call("POST", "/v1/plan/upload", files=files, data=data,
+                                headers={"Accept": "image/png"} if png else {},
+                                answer="bytes" if png else "json"))
+
+    def compare(self, *, start: PointLike, goal: PointLike, map: dict | None = None,
+                map_id: str | None = None, algorithms: list[str] | None = None,
+                options: dict | None = None, frame: str = "cell",
+                render: bool = False) -> Results:
+        body = {**_map(map, map_id), "start": point(start), "goal": point(goal),
+                "algorithms": algorithms, "options": options or {}, "frame": frame,
+                "render": render}
+        return self._send(_Call("POST", "/v1/compare", json=body))
+
+    def batch(self, queries: list[tuple[PointLike, PointLike]], *, map: dict | None = None,
+              map_id: str | None = None, algorithm: str = "adaptive_astar",
+              options: dict | None = None, frame: str = "cell",
+              compress_path: bool = False) -> Results:
+        body = {**_map(map, map_id), "algorithm": algorithm, "options": options or {},
+                "frame": frame, "compress_path": compress_path,
+                "queries": [{"start": point(s), "goal": point(g)} for s, g in queries]}
+        return self._send(_Call("POST", "/v1/plan/batch", json=body))
+
+    def costs(self, sources: list[PointLike], targets: list[PointLike], *,
+              map: dict | None = None, map_id: str | None = None,
+              options: dict | None = None, frame: str = "cell") -> CostMatrix:
+        body = {**_map(map, map_id), "sources": [point(p) for p in sources],
+                "targets": [point(p) for p in targets], "options": options or {},
+                "frame": frame}
+        return self._send(_Call("POST", "/v1/costs", json=body))
+
+    # ---- fleets ------------------------------------------------------------------------
+    def fleet_plan(self, robots: list[tuple[str, PointLike, PointLike]], *,
+                   map: dict | None = None, map_id: str | None = None,
+                   algorithm: str = "lacam", options: dict | None = None,
+                   frame: str = "cell", include_paths: bool = True,
+                   vda5050: dict | None = None) -> FleetPlan:
+        """POST /v1/fleet/plan; ``robots``: ``(id, start, goal)``."""
+        body = {**_map(map, map_id), "algorithm": algorithm, "options": options or {},
+                "frame": frame, "include_paths": include_paths,
+                "robots": [{"id": r, "start": point(s), "goal": point(g)}
+                           for r, s, g in robots]}
+        if vda5050 is not None:
+            body.update(output="vda5050", vda5050=vda5050)
+        return self._send(_Call("POST", "/v1/fleet/plan", json=body))
+
+    def fleet_assign(self, robots: list[tuple[str, PointLike]],
+                     tasks: list[tuple[str, PointLike]], *, map: dict | None = None,
+                     map_id: str | None = None, plan: bool = False,
+                     algorithm: str = "lacam", options: dict | None = None,
+                     frame: str = "cell", include_paths: bool = True) -> Assignment:
+        body = {**_map(map, map_id), "plan": plan, "algorithm": algorithm,
+                "options": options or {}, "frame": frame, "include_paths": include_paths,
+                "robots": [{"id": r, "start": point(s)} for r, s in robots],
+                "tasks": [{"id": t, "goal": point(g)} for t, g in tasks]}
+        return self._send(_Call("POST", "/v1/fleet/assign", json=body))
+
+    # ---- maps --------------------------------------------------------------------------
+    def store_map(self, map: dict, name: str | None = None) -> MapInfo:
+        return self._send(_Call("POST", "/v1/maps", json={"map": map, "name": name}))
+
+    def store_map_upload(self, map_file: FileLike, *, map_yaml: FileLike | None = None,
+                         **fields: Any) -> MapInfo:
+        files = {"map": _file(map_file, "map.png")}
+        if map_yaml is not None:
+            files["map_yaml"] = _file(map_yaml, "map.yaml")
+        data = {k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in fields.items()}
+        return self._send(_Call("POST", "/v1/maps/upload", files=files, data=data))
+
+    def list_maps(self, *, cursor: str | None = None, limit: int = 100) -> MapList:
+        params: dict[str, Any] = {"limit": limit}
+        if cursor is not None:
+            params["cursor"] = cursor
+        return self._send(_Call("GET", "/v1/maps", params=params))
+
+    def get_map(self, map_id: str) -> MapInfo:
+        return self._send(_Call("GET", f"/v1/maps/{map_id}"))
+
+    def map_image(self, map_id: str) -> bytes:
+        return self._send(_Call("GET", f"/v1/maps/{map_id}/image", answer="bytes"))
+
+    def delete_map(self, map_id: str) -> None:
+        return self._send(_Call("DELETE", f"/v1/maps/{map_id}", answer="none"))
+
+    # ---- jobs --------------------------------------------------------------------------
+    def create_job(self, kind: str, request: dict) -> Job:
+        """POST /v1/jobs: ``kind`` plan, batch, costs, fleet_plan or fleet_assign, with the
+        body that endpoint takes."""
+        return self._send(_Call("POST", "/v1/jobs", json={"kind": kind, "request": request}))
+
+    def get_job(self, job_id: str) -> Job:
+        return self._send(_Call("GET", f"/v1/jobs/{job_id}"))
+
+    def cancel_job(self, job_id: str) -> None:
+        return self._send(_Call("DELETE", f"/v1/jobs/{job_id}", answer="none"))
+
+    # ---- service -----------------------------------------------------------------------
+    def algorithms(self) -> dict[str, Any]:
+        return self._send(_Call("GET", "/v1/algorithms"))
+
+    def healthz(self) -> dict[str, str]:
+        return self._send(_Call("GET", "/healthz"))
+
+    def readyz(self) -> dict[str, str]:
+        return self._send(_Call("GET", "/readyz"))
+
+    def metrics(self) -> str:
+        """Prometheus text."""
+        return self._send(_Call("GET", "/metrics", answer="text"))
+
+
+def _error(r: httpx.Response) -> PlannerError:
+    try:
+        e = r.json()["error"]
+        return PlannerError(r.status_code, e["code"], e["message"], e.get("details", {}),
+                            e.get("request_id") or r.headers.get("x-request-id"))
+    except (ValueError, KeyError, TypeError):
+        return PlannerError(r.status_code, f"HTTP_{r.status_code}", r.text[:200], {},
+                            r.headers.get("x-request-id"))
+
+
+def _answer(r: httpx.Response, call: _Call):
+    if r.status_code >= 400:
+        raise _error(r)
+    if call.answer == "json":
+        return r.json()
+    if call.answer == "bytes":
+        return r.content
+    if call.answer == "text":
+        return r.text
+    return None
+
+
+def _retry_after(r: httpx.Response, attempt: int, retries: int, cap: float) -> float | None:
+    """Seconds to wait before retrying a 503, or None to give up."""
+    if r.status_code != 503 or attempt >= retries:
+        return None
+    try:
+        return min(cap, float(r.headers.get("retry-after", "1")))
+    except ValueError:
+        return min(cap, 1.0)
+
+
+def _kwargs(call: _Call) -> dict[str, Any]:
+    return {k: v for k, v in (("json", call.json), ("params", call.params),
+                              ("files", call.files), ("data", call.data),
+                              ("headers", call.headers or None)) if v is not None}
+
+
+class PlannerClient(_Endpoints):
+    """The synchronous client. ``api_key`` is sent as ``X-API-Key`` (map writes);
+    ``retries``: how many times a 503 is retried after its ``Retry-After`` (at most
+    ``max_wait`` seconds each)."""
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, api_key: str | None = None,
+                 timeout: float = 60.0, retries: int = 3, max_wait: float = 30.0,
+                 transport: httpx.BaseTransport | None = None):
+        headers = {"X-API-Key": api_key} if api_key else {}
+        self._http = httpx.Client(base_url=base_url, headers=headers, timeout=timeout,
+                                  transport=transport)
+        self.retries, self.max_wait = retries, max_wait
+
+    def _send(self, call: _Call):
+        attempt = 0
+        while True:
+            r = self._http.request(call.method, call.path, **_kwargs(call))
+            wait = _retry_after(r, attempt, self.retries, self.max_wait)
+            if wait is None:
+                return _answer(r, call)
+            time.sleep(wait)
+            attempt += 1
+
+    def wait_job(self, job_id: str, *, timeout: float = 600.0, poll: float = 0.2) -> Job:
+        """Poll a job until it is done, failed or cancelled."""
+        end = time.monotonic() + timeout
+        while True:
+            job = self.get_job(job_id)
+            if job["status"] in ("done", "failed", "cancelled") or time.monotonic() > end:
+                return job
+            time.sleep(poll)
+
+    def iter_maps(self, limit: int = 100) -> Iterator[MapInfo]:
+        """Every map, following the pages."""
+        cursor = None
+        while True:
+            page = self.list_maps(cursor=cursor, limit=limit)
+            yield from page["maps"]
+            cursor = page["next_cursor"]
+            if cursor is None:
+                return
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> "PlannerClient":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class AsyncPlannerClient(_Endpoints):
+    """The asyncio client: the same methods, as coroutines."""
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, api_key: str | None = None,
+                 timeout: float = 60.0, retries: int = 3, max_wait: float = 30.0,
+                 transport: httpx.AsyncBaseTransport | None = None):
+        headers = {"X-API-Key": api_key} if api_key else {}
+        self._http = httpx.AsyncClient(base_url=base_url, headers=headers, timeout=timeout,
+                                       transport=transport)
+        self.retries, self.max_wait = retries, max_wait
+
+    async def _send(self, call: _Call):
+        attempt = 0
+        while True:
+            r = await self._http.request(call.method, call.path, **_kwargs(call))
+            wait = _retry_after(r, attempt, self.retries, self.max_wait)
+            if wait is None:
+                return _answer(r, call)
+            await asyncio.sleep(wait)
+            attempt += 1
+
+    async def wait_job(self, job_id: str, *, timeout: float = 600.0,
+                       poll: float = 0.2) -> Job:
+        end = time.monotonic() + timeout
+        while True:
+            job = await self.get_job(job_id)
+            if job["status"] in ("done", "failed", "cancelled") or time.monotonic() > end:
+                return job
+            await asyncio.sleep(poll)
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def __aenter__(self) -> "AsyncPlannerClient":
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.aclose()
