@@ -27,6 +27,8 @@ from .pibt import NONE, step, workspace
 from .rng import rand
 
 FOUND, TIMED_OUT, UNSOLVABLE, OUT_OF_NODES = 0, 1, 2, 3
+#: columns of a low-level node
+PARENT, WHO, WHERE, DEPTH, NEXT = 0, 1, 2, 3, 4
 #: probability that a revisited configuration sends the search back to the initial one
 RESTART = 0.1
 
@@ -117,12 +119,8 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
     hashes = np.empty(cap, np.uint64)
     lq_head = np.empty(cap, np.int32)
     lq_tail = np.empty(cap, np.int32)
-    lcap = 1024
-    l_parent = np.empty(lcap, np.int32)
-    l_who = np.empty(lcap, np.int32)
-    l_where = np.empty(lcap, np.int32)
-    l_depth = np.empty(lcap, np.int32)
-    l_next = np.empty(lcap, np.int32)
+    # low-level nodes: parent, robot constrained, its vertex, depth, next in H's queue
+    lnode = np.empty((1024, 5), np.int32)
     table = np.full(1024, -1, np.int32)
     stack = np.empty(cap, np.int32)
 
@@ -148,9 +146,9 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
     hashes[0] = _hash(starts, nv)
     table[np.int64(hashes[0] & np.uint64(table.shape[0] - 1))] = 0
     n_l = 1
-    l_parent[0] = -1
-    l_depth[0] = 0
-    l_next[0] = -1
+    lnode[0, PARENT] = -1
+    lnode[0, DEPTH] = 0
+    lnode[0, NEXT] = -1
     lq_head[0] = 0
     lq_tail[0] = 0
     stack[0] = 0
@@ -172,11 +170,11 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
         if L < 0:
             sp -= 1
             continue
-        lq_head[H] = l_next[L]
+        lq_head[H] = lnode[L, NEXT]
         if order_of != H:
             order = np.argsort(-pri[H])
             order_of = H
-        depth = l_depth[L]
+        depth = lnode[L, DEPTH]
         if depth < n:  # grow the constraint tree by the next robot in priority order
             i = order[depth]
             v = cfg[H, i]
@@ -192,31 +190,27 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
                 t = cands[a]
                 cands[a] = cands[b]
                 cands[b] = t
-            if n_l + k > l_parent.shape[0]:
-                l_parent = _grow1(l_parent, n_l)
-                l_who = _grow1(l_who, n_l)
-                l_where = _grow1(l_where, n_l)
-                l_depth = _grow1(l_depth, n_l)
-                l_next = _grow1(l_next, n_l)
+            if n_l + k > lnode.shape[0]:
+                lnode = _grow2(lnode, n_l)
             for a in range(k):
                 c = n_l
                 n_l += 1
-                l_parent[c] = L
-                l_who[c] = i
-                l_where[c] = cands[a]
-                l_depth[c] = depth + 1
-                l_next[c] = -1
+                lnode[c, PARENT] = L
+                lnode[c, WHO] = i
+                lnode[c, WHERE] = cands[a]
+                lnode[c, DEPTH] = depth + 1
+                lnode[c, NEXT] = -1
                 if lq_head[H] < 0:
                     lq_head[H] = c
                 else:
-                    l_next[lq_tail[H]] = c
+                    lnode[lq_tail[H], NEXT] = c
                 lq_tail[H] = c
         # the constraints of L, then the best PIBT completion
         Q_con[:] = NONE
         x = L
-        while x >= 0 and l_depth[x] > 0:
-            Q_con[l_who[x]] = l_where[x]
-            x = l_parent[x]
+        while x >= 0 and lnode[x, DEPTH] > 0:
+            Q_con[lnode[x, WHO]] = lnode[x, WHERE]
+            x = lnode[x, PARENT]
         best_f = -1
         for r in range(rngs.shape[0]):
             Q_try[:] = Q_con
@@ -262,15 +256,11 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
         parent[X] = H
         hval[X] = hv
         hashes[X] = h
-        if n_l >= l_parent.shape[0]:
-            l_parent = _grow1(l_parent, n_l)
-            l_who = _grow1(l_who, n_l)
-            l_where = _grow1(l_where, n_l)
-            l_depth = _grow1(l_depth, n_l)
-            l_next = _grow1(l_next, n_l)
-        l_parent[n_l] = -1
-        l_depth[n_l] = 0
-        l_next[n_l] = -1
+        if n_l >= lnode.shape[0]:
+            lnode = _grow2(lnode, n_l)
+        lnode[n_l, PARENT] = -1
+        lnode[n_l, DEPTH] = 0
+        lnode[n_l, NEXT] = -1
         lq_head[X] = n_l
         lq_tail[X] = n_l
         n_l += 1

@@ -81,25 +81,33 @@ def has_rotation(Q_from, Q_to, occ_now, mark):
 
 
 @njit(cache=True)
+def _way_on(v_puller, v_pusher, nbrs, goals, occ_now):
+    """From ``v_puller``, the neighbours a pull could continue to: not ``v_pusher`` and
+    not a dead end held by a robot on its goal. Returns ``(count, one of them)``."""
+    n = 0
+    last = NONE
+    for k in range(nbrs.shape[1]):
+        u = nbrs[v_puller, k]
+        if u < 0:
+            continue
+        a = occ_now[u]
+        if u == v_pusher or (_degree(nbrs, u) == 1 and a != NONE and goals[a] == u):
+            continue
+        n += 1
+        last = u
+    return n, last
+
+
+@njit(cache=True)
 def _swap_required(pusher, puller, v_pusher, v_puller, nbrs, D, goals, occ_now):
     while D[pusher, v_puller] < D[pusher, v_pusher]:
-        n = 0
-        tmp = NONE
-        for k in range(nbrs.shape[1]):
-            u = nbrs[v_puller, k]
-            if u < 0:
-                continue
-            a = occ_now[u]
-            if u == v_pusher or (_degree(nbrs, u) == 1 and a != NONE and goals[a] == u):
-                continue
-            n += 1
-            tmp = u
+        n, nxt = _way_on(v_puller, v_pusher, nbrs, goals, occ_now)
         if n >= 2:
             return False
         if n <= 0:
             break
         v_pusher = v_puller
-        v_puller = tmp
+        v_puller = nxt
     return (D[puller, v_pusher] < D[puller, v_puller]
             and (D[pusher, v_pusher] == 0 or D[pusher, v_puller] < D[pusher, v_pusher]))
 
@@ -109,23 +117,13 @@ def _swap_possible(v_pusher_origin, v_puller_origin, nbrs, goals, occ_now):
     v_pusher = v_pusher_origin
     v_puller = v_puller_origin
     while v_puller != v_pusher_origin:
-        n = 0
-        tmp = NONE
-        for k in range(nbrs.shape[1]):
-            u = nbrs[v_puller, k]
-            if u < 0:
-                continue
-            a = occ_now[u]
-            if u == v_pusher or (_degree(nbrs, u) == 1 and a != NONE and goals[a] == u):
-                continue
-            n += 1
-            tmp = u
+        n, nxt = _way_on(v_puller, v_pusher, nbrs, goals, occ_now)
         if n >= 2:
             return True
         if n <= 0:
             return False
         v_pusher = v_puller
-        v_puller = tmp
+        v_puller = nxt
     return False
 
 

@@ -14,7 +14,8 @@ from numba import njit
 
 from ..search.moves import now
 from .rng import rand
-from .spacetime import EMPTY, heap_pop, heap_push, slot
+from ..search.heap import heap_pop, heap_push
+from .spacetime import EMPTY, lookup, slot
 
 #: extra steps a scatter path may take over the robot's shortest (LaCAM3's default)
 MARGIN = 10
@@ -31,16 +32,7 @@ def empty_map():
 @njit(cache=True)
 def next_vertex(smap, key):
     """The vertex after ``key = robot * V + v`` on the robot's scatter path, or -1."""
-    keys, vals = smap
-    mask = keys.shape[0] - 1
-    s = slot(key, mask)
-    while True:
-        k = keys[s]
-        if k == key:
-            return vals[s]
-        if k == EMPTY:
-            return -1
-        s = (s + 1) & mask
+    return lookup(smap[0], smap[1], key)
 
 
 @njit(cache=True)
@@ -157,8 +149,7 @@ def build(nbrs, D, starts, goals, rng, deadline, margin):
             heap = 1
             found = -1
             while heap > 0:
-                x = heap_pop(hk, hn, heap)
-                heap -= 1
+                x, _, heap = heap_pop(hk, hn, heap)
                 v = pool_v[x]
                 if closed[v] != -2:
                     continue
@@ -206,9 +197,8 @@ def build(nbrs, D, starts, goals, rng, deadline, margin):
                     pool_g[n_pool] = g + 1
                     pool_c[n_pool] = c
                     pool_p[n_pool] = v
-                    heap_push(hk, hn, heap, (np.int64(min(c, 1 << 20)) << 42)
-                              | (np.int64(g + 1 + D[i, u]) << 22), n_pool)
-                    heap += 1
+                    heap = heap_push(hk, hn, heap, (np.int64(min(c, 1 << 20)) << 42)
+                                     | (np.int64(g + 1 + D[i, u]) << 22), n_pool)
                     n_pool += 1
             if found >= 0:
                 length = pool_g[found] + 1

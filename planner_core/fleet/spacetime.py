@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..search.heap import heap_pop, heap_push
 from ..search.moves import now
 
 LOSS, SOC = 0, 1
@@ -45,6 +46,13 @@ def slot(key, mask):
     steps then share cache lines, and a table at most half full is loaded evenly (keys of
     one step fill a run of slots no denser than robots fill the graph)."""
     return key & mask
+
+
+@njit(cache=True, inline="always")
+def lookup(keys, values, key):
+    """The value stored under ``key`` in an open-addressing table (``keys``, ``values``),
+    or -1."""
+    return _get(keys, values, key)
 
 
 @njit(cache=True, inline="always")
@@ -225,45 +233,6 @@ def _pos(paths, arrivals, j, t):
 
 
 @njit(cache=True, inline="always")
-def heap_push(hk, hn, size, key, node):
-    i = size
-    while i > 0:
-        p = (i - 1) >> 1
-        if hk[p] <= key:
-            break
-        hk[i] = hk[p]
-        hn[i] = hn[p]
-        i = p
-    hk[i] = key
-    hn[i] = node
-
-
-@njit(cache=True, inline="always")
-def heap_pop(hk, hn, size):
-    """The top node; the heap then holds ``size - 1`` entries."""
-    top = hn[0]
-    size -= 1
-    key = hk[size]
-    node = hn[size]
-    i = 0
-    while True:
-        c = 2 * i + 1
-        if c >= size:
-            break
-        if c + 1 < size and hk[c + 1] < hk[c]:
-            c += 1
-        if hk[c] >= key:
-            break
-        hk[i] = hk[c]
-        hn[i] = hn[c]
-        i = c
-    if size > 0:
-        hk[i] = key
-        hn[i] = node
-    return top
-
-
-@njit(cache=True, inline="always")
 def _order_key(f, conflicts, t):
     """Heap order: lower f, then fewer soft conflicts, then later steps."""
     return ((np.int64(f) << 40) | (np.int64(min(conflicts, 4095)) << 28)
@@ -329,8 +298,7 @@ def plan(nbrs, dist, start, goal, table, paths, arrivals, soft, cons_v, cons_e, 
     result = NO_PATH
     expanded = 0
     while size > 0:
-        x = heap_pop(hk, hn, size)
-        size -= 1
+        x, _, size = heap_pop(hk, hn, size)
         u = node_v[x]
         t = node_t[x]
         key = min(t, horizon + 1) * nv + u
@@ -428,8 +396,7 @@ def plan(nbrs, dist, start, goal, table, paths, arrivals, soft, cons_v, cons_e, 
             node_g[n_nodes] = ng
             node_c[n_nodes] = c
             node_p[n_nodes] = x
-            heap_push(hk, hn, size, _order_key(f, c, t + 1), n_nodes)
-            size += 1
+            size = heap_push(hk, hn, size, _order_key(f, c, t + 1), n_nodes)
             n_nodes += 1
     stamp[1] += expanded
     if result < 0:
