@@ -9,7 +9,7 @@ import threading
 from fastapi import Depends, Header, Request
 
 from .errors import Unauthorized
-from .map_store import MapStore
+from .store import MapStore
 from .metrics import ServiceMetrics
 from .fleet import FleetService
 from .jobs import JobStore

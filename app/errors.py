@@ -81,6 +81,19 @@ class StorageFull(ApiError):
     code = "STORAGE_FULL"
 
 
+class MapVersionConflict(ApiError):
+    """An edit made on a version that is no longer the latest (``if_version``)."""
+    code = "MAP_VERSION_CONFLICT"
+
+
+class StoreUnavailable(ApiError):
+    """The shared map store cannot be reached (writes, and reads of maps not in memory)."""
+    code = "STORE_UNAVAILABLE"
+
+    def __init__(self, message: str, details: dict[str, Any] | None = None):
+        super().__init__(message, details, {"Retry-After": "2"})
+
+
 class QuotaExceeded(ApiError):
     """The map store's count or byte quota is reached."""
     code = "QUOTA_EXCEEDED"
@@ -99,6 +112,8 @@ STATUS: dict[str, int] = {
     AnswerTooLarge.code: 422,
     UnknownMap.code: 404,
     ReadOnlyMap.code: 409,
+    MapVersionConflict.code: 409,
+    StoreUnavailable.code: 503,
     Unauthorized.code: 401,
     Overloaded.code: 503,
     NotFound.code: 404,

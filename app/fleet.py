@@ -64,8 +64,8 @@ class FleetService:
         return plan_fleet(grid, robots, algorithm, max_robots=self.settings.max_fleet_robots,
                           **self._options(options))
 
-    def _answer(self, fp: FleetPlan, grid: Grid, include_paths: bool,
-                map_id: str | None, thetas: list[float | None], points: _Cells,
+    def _answer(self, fp: FleetPlan, grid: Grid, include_paths: bool, src: MapSource,
+                thetas: list[float | None], points: _Cells,
                 vda5050: dict | None) -> FleetPlanResponse:
         budget = AnswerBudget(self.settings.max_answer_points)
         ex = fp.execution
@@ -94,7 +94,8 @@ class FleetService:
                 if world:
                     row["world_path"] = _timed(fg.world(cells), steps)
             robots.append(row)
-        body: dict[str, Any] = {}
+        map_id = src.map_id
+        body: dict[str, Any] = {"map_version": src.version} if src.version else {}
         if points.snapped:
             body["snapped"] = [x.as_dict() for x in points.snapped]
         if vda5050 is not None:
@@ -145,7 +146,7 @@ class FleetService:
                    cells(r.goal, f"robots[{r.id}].goal")) for r in req.robots]
         thetas = [check_theta(r.goal.get("theta"), f"robots[{r.id}].goal") for r in req.robots]
         fp = self._plan(grid, robots, req.algorithm, req.options)
-        return self._answer(fp, grid, req.include_paths, src.map_id, thetas, cells, vda5050)
+        return self._answer(fp, grid, req.include_paths, src, thetas, cells, vda5050)
 
     def assign(self, src: MapSource, req: FleetAssignRequest, map_rows) -> FleetAssignResponse:
         limit = self.settings.max_fleet_robots
@@ -190,6 +191,6 @@ class FleetService:
             thetas = [check_theta(req.tasks[goal_of[i]].goal.get("theta"), "tasks.goal")
                       if i in goal_of else None for i in range(len(req.robots))]
             fp = self._plan(grid, robots, req.algorithm, options)
-            body["plan"] = self._answer(fp, grid, req.include_paths, src.map_id, thetas,
+            body["plan"] = self._answer(fp, grid, req.include_paths, src, thetas,
                                         _Cells(grid, req.frame), None)
         return FleetAssignResponse(**body)

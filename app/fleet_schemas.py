@@ -129,6 +129,7 @@ class FleetPlanResponse(BaseModel):
     stats: dict[str, int] = Field(..., description="solver counters (nodes, refinement "
                                   "iterations)")
     map_id: str | None = optional()
+    map_version: str | None = optional("the version of a named map planned on (name@3)")
     snapped: list[SnappedPoint] | None = optional("points given in metres and the cells "
                                                   "they snapped to")
     vda5050: dict[str, Any] | None = optional(

@@ -140,7 +140,11 @@ class JobStore:
                 return
             job.status, job.started_at = "running", time.time()
         try:
-            body = self._execute(job)
+            ref = getattr(job.request, "map_id", None)
+            with self.svc.store.pinned(ref, self.svc.settings.max_timeout_ms / 1000 + 60) as used:
+                if used is not None and used != ref:
+                    job.request = job.request.model_copy(update={"map_id": used})
+                body = self._execute(job)
             status, result, error = "done", body, None
         except Cancelled:
             status, result, error = "cancelled", None, None
@@ -170,8 +174,7 @@ class JobStore:
                                        vda_fields(req))
             job.done = 1
         elif job.kind == "batch":
-            grid = svc.planner.resolve(MapSource.of(req))
-            body = svc.planner.batch(grid, req.algorithm, req.options, req.queries, req.frame,
+            body = svc.planner.batch(MapSource.of(req), req.algorithm, req.options, req.queries, req.frame,
                                      req.compress_path, bulk)
         elif job.kind == "costs":
             body = svc.planner.costs(MapSource.of(req), req.sources, req.targets, req.frame,

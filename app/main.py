@@ -16,7 +16,7 @@ from planner_core.search.workspace import POOL
 
 from . import errors
 from .dependencies import Service
-from .map_store import MapStore
+from .store import MapStore, backend_for
 from .metrics import ServiceMetrics
 from .middleware import ServiceMiddleware
 from .planner import PlanningService
@@ -43,7 +43,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         log.warning("PLANNER_API_KEY is not set: map writes are open to every client")
     store = MapStore(settings.data_dir, [settings.maps_dir, *settings.extra_maps_dirs],
                      settings.map_cache_bytes, settings.max_cells, settings.max_stored_maps,
-                     settings.max_stored_bytes)
+                     settings.max_stored_bytes,
+                     backend=backend_for(settings.store_url, settings.data_dir),
+                     keep_versions=settings.map_versions_kept,
+                     max_age_s=settings.map_version_max_age_s)
     metrics = ServiceMetrics(store)
     planner = PlanningService(store, settings, metrics)
     svc = Service(settings, store, Scheduler(settings.planner_concurrency, settings.queue_limit),

@@ -22,10 +22,17 @@ class _StoreCollector:
 
     def collect(self):
         s = self.store
-        yield GaugeMetricFamily("planner_map_store_maps", "stored maps (not bundled)",
-                                value=len(s._metas))
-        yield GaugeMetricFamily("planner_map_store_bytes", "bytes of stored maps on disk",
-                                value=s.stored_bytes())
+        try:
+            count, used = s.backend.usage()
+        except Exception:       # the shared store is away: say nothing rather than fail
+            count = used = None
+        if count is not None:
+            yield GaugeMetricFamily("planner_map_store_maps", "stored map contents (not "
+                                    "bundled; every version's content counts)", value=count)
+            yield GaugeMetricFamily("planner_map_store_bytes", "bytes of stored map contents",
+                                    value=used)
+        yield GaugeMetricFamily("planner_map_store_up", "1 when the map store is reachable",
+                                value=1.0 if s.healthy() else 0.0)
         cache = s.cache_stats()
         yield GaugeMetricFamily("planner_map_cache_maps", "parsed maps in memory",
                                 value=cache["maps"])

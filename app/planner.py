@@ -27,7 +27,7 @@ from fastapi.responses import Response
 from pydantic import BaseModel
 
 from .errors import AnswerTooLarge, error_of
-from .map_store import MapStore
+from .store import MapStore
 from .metrics import ServiceMetrics
 from .schemas import CostResponse, ErrorRow, PlanAnswer, PlanResponse, ResultsResponse
 from .settings import Settings
@@ -47,6 +47,8 @@ class MapSource:
     filename: str = ""
     image_options: dict = field(default_factory=dict)
     frame: dict = field(default_factory=dict)
+    #: set when the map is resolved: the version planned on (``name@3``), for a named map
+    version: str | None = None
 
     @classmethod
     def of(cls, req) -> "MapSource":
@@ -148,7 +150,10 @@ class PlanningService:
 
     def resolve(self, src: MapSource) -> Grid:
         if src.map_id is not None:
-            return self.store.grid(src.map_id)
+            grid, label = self.store.resolve(src.map_id)
+            if label != src.map_id or "@" in label:
+                src.version = label
+            return grid
         if src.upload is not None:
             with self.decodes:
                 grid = decode_map_bytes(src.upload, src.filename, max_cells=self.settings.max_cells,
@@ -227,6 +232,8 @@ class PlanningService:
             body["overlay_png"] = b64(png)
         if src.map_id:
             body["map_id"] = src.map_id
+        if src.version:
+            body["map_version"] = src.version
         if vda5050 is not None:
             body["vda5050"] = {"order": vda_order(
                 grid, poses(grid, turning_points(res.path_xy), q.goal_theta), vda5050,
@@ -258,12 +265,14 @@ class PlanningService:
             titles.append(f"{algo}: {res.metrics.length:.2f} cells, "
                           f"{res.metrics.expanded_nodes} expanded")
         png = render_overlay(grid, shown, titles, deadline=end) if render else None
-        return ResultsResponse(results=rows, overlay_png=None if png is None else b64(png))
+        return ResultsResponse(results=rows, overlay_png=None if png is None else b64(png),
+                               map_version=src.version)
 
-    def batch(self, grid: Grid, algorithm: str, options: dict, queries: Sequence,
+    def batch(self, src: MapSource, algorithm: str, options: dict, queries: Sequence,
               frame: str, compress: bool, map_queries) -> ResultsResponse:
         """Every query of a batch (``map_queries(fn, items)`` runs them in parallel)."""
         end = self.request_end(options)
+        grid = self.resolve(src)
         base = self.budgeted(options)
         limit = AnswerBudget(self.settings.max_answer_points)
 
@@ -280,7 +289,8 @@ class PlanningService:
                 return error_row(e if q is None else in_metres(e, q))
             return PlanAnswer(**answer(res, grid, compress, limit, query=q))
 
-        return ResultsResponse(results=map_queries(one, list(enumerate(queries))))
+        return ResultsResponse(results=map_queries(one, list(enumerate(queries))),
+                               map_version=src.version)
 
     def costs(self, src: MapSource, sources, targets, frame: str, options: dict,
               map_rows: RowMapper) -> CostResponse:
@@ -308,6 +318,8 @@ class PlanningService:
             "planning_time_ms": (time.perf_counter() - t0) * 1000.0}
         if snapped:
             body["snapped"] = [x.as_dict() for x in snapped]
+        if src.version:
+            body["map_version"] = src.version
         if grid.resolution is not None and grid.cost is None:
             body["costs_m"] = [[None if c is None else c * grid.resolution for c in r]
                                for r in m.costs]

@@ -321,6 +321,7 @@ class CostResponse(BaseModel):
     targets: list[PointIn]
     snapped: list[SnappedPoint] | None = optional("points given in metres and the cells "
                                                   "they snapped to")
+    map_version: str | None = optional("the version of a named map used (name@3)")
     source_errors: list[ErrorInfo | None] = Field(..., description="per source: why it "
                                                   "cannot take part (null when it can)")
     target_errors: list[ErrorInfo | None]
@@ -396,6 +397,7 @@ class PlanResponse(PlanAnswer):
                     "turns_ge_45": 0},
         "optimal": True, "suboptimality_bound": 1.0, "options": {"connectivity": 8}}]})
     map_id: str | None = optional("the stored or bundled map planned on")
+    map_version: str | None = optional("the version of a named map planned on (name@3)")
     overlay_png: str | None = optional("base64 PNG (with render)")
     vda5050: dict[str, Any] | None = optional("with output vda5050: {\"order\": a VDA 5050 "
                                               "order message}")
@@ -423,6 +425,7 @@ class ResultsResponse(BaseModel):
             "details": {"algorithm": "nope"}}}]}]})
     results: list[RowResult]
     overlay_png: str | None = optional("base64 PNG of the rows side by side (with render)")
+    map_version: str | None = optional("the version of a named map used (name@3)")
 
 
 class MapInfo(BaseModel):
@@ -442,6 +445,75 @@ class MapInfo(BaseModel):
     cost_layer: bool | None = None
     description: str | None = optional()
     created: bool | None = optional("POST /v1/maps: whether the map is new")
+    version: int | None = optional("a named map's version described (or made)")
+    latest_version: int | None = optional("a named map's latest version")
+    content_id: str | None = optional("the content id of this version")
+    zones: list[str] | None = optional("the keep-out zones applied to this version")
+    kind: str | None = optional("how the version was made: put, patch, zone, zone-removed")
+    created_at: str | None = optional()
+
+
+class MapPut(Strict):
+    """PUT /v1/maps/{name}: the map's next version."""
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map": EXAMPLE_MAP}]})
+    map: MapInput
+    if_version: int | None = Field(None, ge=0, description="only if the latest version "
+                                   "is this one (0: the name must be new); else 409")
+
+
+class MapOperation(Strict):
+    """One edit: an op over one region (rect, circle or polygon; cells or metres)."""
+    op: Literal["block", "clear", "unknown", "cost"]
+    rect: dict[str, float] | None = Field(None, description="{x0, y0, x1, y1}: both "
+                                          "corners included")
+    circle: dict[str, float] | None = Field(None, description="{x, y, r}")
+    polygon: list[list[float]] | None = Field(None, description="[[x, y], ...]")
+    value: float | None = Field(None, ge=1, description="cost: the step multiplier")
+
+
+class MapPatch(Strict):
+    """PATCH /v1/maps/{name}: operations on the latest version make the next one."""
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "operations": [{"op": "block", "rect": {"x0": 3, "y0": 0, "x1": 4, "y1": 1}},
+                       {"op": "cost", "value": 3, "circle": {"x": 8, "y": 2, "r": 1.5}}],
+        "frame": "cell", "if_version": 2}]})
+    operations: list[MapOperation] = Field(..., min_length=1, max_length=1000)
+    frame: Frame = "cell"
+    if_version: int | None = Field(None, ge=1, description="only on this version, else 409 "
+                                   "MAP_VERSION_CONFLICT (without it an edit that loses a "
+                                   "race is applied again on the new latest)")
+
+
+class Zone(Strict):
+    """A keep-out zone: a region kept blocked (or unknown, or slow) across new versions."""
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "op": "block", "rect": {"x0": 2, "y0": 1, "x1": 5, "y1": 3}}]})
+    op: Literal["block", "unknown", "cost"] = "block"
+    rect: dict[str, float] | None = None
+    circle: dict[str, float] | None = None
+    polygon: list[list[float]] | None = None
+    value: float | None = Field(None, ge=1)
+    frame: Frame = "cell"
+
+
+class VersionInfo(BaseModel):
+    version: int
+    map_id: str = Field(..., description="name@version")
+    content_id: str
+    kind: str
+    zones: list[str]
+    created_at: str
+
+
+class VersionList(BaseModel):
+    name: str
+    versions: list[VersionInfo]
+
+
+class ZoneList(BaseModel):
+    name: str
+    zones: dict[str, dict[str, Any]]
 
 
 class MapList(BaseModel):
@@ -500,7 +572,7 @@ class AlgorithmsResponse(BaseModel):
 
 class Status(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{"status": "ok"}]})
-    status: Literal["ok", "ready", "warming"]
+    status: Literal["ok", "ready", "warming", "store_unavailable"]
 
 
 class JobRequest(Strict):

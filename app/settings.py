@@ -22,6 +22,13 @@ class Settings(BaseSettings):
     workers: int = 1
     #: where stored maps live (created if missing)
     data_dir: Path = Path("data")
+    #: the shared map store: redis://host:6379/0 for every replica to share maps, versions
+    #: and zones; unset, maps live in data_dir (one machine)
+    store_url: str | None = None
+    #: versions kept per named map (older ones pruned, unless a running job uses them),
+    #: and the age (seconds) past which a version that is not the latest is pruned
+    map_versions_kept: int = Field(20, ge=1)
+    map_version_max_age_s: float = Field(7 * 86400.0, gt=0)
     #: read-only bundled maps (PNG + JSON metadata)
     maps_dir: Path = REPO_MAPS
     #: more read-only map folders (JSON list): PNG + JSON metadata, or MovingAI .map files,

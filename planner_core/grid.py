@@ -141,6 +141,77 @@ class SearchGrid:
         mask[~free] = 0
         return mask.ravel()
 
+    def patched(self, grid: "Grid", allow_unknown: bool, unknown_cost: float,
+                box: tuple[int, int, int, int]) -> "SearchGrid":
+        """These arrays for ``grid``, an edit of the grid they were built from whose cells
+        changed only inside ``box`` (x0, y0, x1, y1): copied, with the clearance, costs and
+        move masks recomputed around the box; connected regions and bitsets are dropped
+        (rebuilt on first use)."""
+        x0, y0, x1, y1 = box
+        h, w = self.height, self.width
+        reach = int(math.ceil(self.radius + 0.5)) if self.radius > 0 else 0
+        # A: cells whose clearance may change; B: the obstacles that decide it
+        ax0, ay0 = max(0, x0 - reach), max(0, y0 - reach)
+        ax1, ay1 = min(w - 1, x1 + reach), min(h - 1, y1 + reach)
+        bx0, by0 = max(0, ax0 - reach), max(0, ay0 - reach)
+        bx1, by1 = min(w - 1, ax1 + reach), min(h - 1, ay1 + reach)
+        obstacles = grid.impassable(allow_unknown)
+        sub = obstacles[by0:by1 + 1, bx0:bx1 + 1]
+        inflated = inflate(sub, self.radius) if self.radius > 0 else sub
+        padded = self.blocked.reshape(h + 2, w + 2).copy()
+        padded[ay0 + 1:ay1 + 2, ax0 + 1:ax1 + 2] = \
+            inflated[ay0 - by0:ay1 - by0 + 1, ax0 - bx0:ax1 - bx0 + 1]
+        raw = None
+        if self.radius > 0:
+            raw = self.obstacles.reshape(h + 2, w + 2).copy()
+            raw[y0 + 1:y1 + 2, x0 + 1:x1 + 2] = obstacles[y0:y1 + 1, x0:x1 + 1]
+            raw = raw.ravel()
+        cost = self.cost
+        layer = grid.cost
+        if allow_unknown and grid.unknown is not None and unknown_cost != 1.0:
+            layer = np.ones(grid.shape) if layer is None else layer.copy()
+            layer[grid.unknown] = np.maximum(layer[grid.unknown], unknown_cost)
+        if layer is None:
+            cost = np.empty(0, dtype=np.float64)
+        else:
+            pc = (np.ones((h + 2, w + 2)) if self.cost.size == 0
+                  else self.cost.reshape(h + 2, w + 2).copy())
+            if self.cost.size == 0:
+                pc[1:-1, 1:-1] = layer
+            else:
+                pc[y0 + 1:y1 + 2, x0 + 1:x1 + 2] = layer[y0:y1 + 1, x0:x1 + 1]
+            cost = pc.ravel()
+        blocked = padded.ravel()
+        out = SearchGrid(blocked, cost, w, h, self.radius, blocked if raw is None else raw)
+        # move masks change where a cell or one of its neighbours changed: A grown by one
+        cx0, cy0, cx1, cy1 = max(0, ax0 - 1), max(0, ay0 - 1), min(w - 1, ax1 + 1), \
+            min(h - 1, ay1 + 1)
+        for key, mask in self._derived.items():
+            if not (isinstance(key, tuple) and len(key) == 2):
+                continue
+            fresh = out._window_moves(key[0], key[1], cx0, cy0, cx1, cy1)
+            m = mask.reshape(h + 2, w + 2).copy()
+            m[cy0 + 1:cy1 + 2, cx0 + 1:cx1 + 2] = fresh
+            out._derived[key] = m.ravel()
+        return out
+
+    def _window_moves(self, connectivity: int, corner_cutting: bool, x0: int, y0: int,
+                      x1: int, y1: int) -> np.ndarray:
+        """The move masks of cells ``x0..x1, y0..y1`` (as :meth:`_build_moves` makes them)."""
+        full_w = self.width + 2
+        free = self.blocked.reshape(self.height + 2, full_w) == 0
+        # padded coordinates of the window, with one cell of neighbours around it
+        py0, py1, px0, px1 = y0 + 1, y1 + 2, x0 + 1, x1 + 2
+        mask = np.zeros((py1 - py0, px1 - px0), np.uint8)
+        for d in range(connectivity):
+            dx, dy = int(DX[d]), int(DY[d])
+            ok = free[py0 + dy:py1 + dy, px0 + dx:px1 + dx].copy()
+            if dx and dy and not corner_cutting:
+                ok &= free[py0:py1, px0 + dx:px1 + dx] & free[py0 + dy:py1 + dy, px0:px1]
+            mask |= ok.astype(np.uint8) << d
+        mask[~free[py0:py1, px0:px1]] = 0
+        return mask
+
     @property
     def stride(self) -> int:
         return self.width + 2
@@ -205,6 +276,19 @@ class Grid:
         self.yaw = _yaw(yaw)
         self._cache: OrderedDict[tuple, SearchGrid] = OrderedDict()
         self._lock = threading.Lock()
+
+    def edited(self, blocked: np.ndarray, unknown: np.ndarray | None,
+               cost: np.ndarray | None, box: tuple[int, int, int, int] | None) -> "Grid":
+        """A new grid with these layers, which differ from this grid's only inside ``box``
+        (x0, y0, x1, y1; None: nowhere); its search arrays are this grid's, patched
+        around the box instead of rebuilt."""
+        g = Grid(blocked, unknown=unknown, cost=cost, resolution=self.resolution,
+                 origin=self.origin, yaw=self.yaw)
+        with self._lock:
+            cached = list(self._cache.items())
+        for key, sg in cached:
+            g._cache[key] = sg if box is None else sg.patched(g, key[0], key[1], box)
+        return g
 
     def with_frame(self, *, resolution: float | None = None,
                    origin: tuple[float, float] | None = None,

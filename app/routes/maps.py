@@ -8,10 +8,12 @@ from fastapi.responses import Response
 
 from ..bodies import UPLOAD, BodyRoute
 from ..dependencies import ServiceDep, WriteAccess
-from ..map_store import MAX_PAGE, PAGE
+from ..errors import UnknownMap
+from ..store import MAX_PAGE, PAGE
 from ..planner import MapSource
 from ..uploads import upload_source
-from ..schemas import ErrorBody, MapForm, MapInfo, MapList, MapUpload
+from ..schemas import (ErrorBody, MapForm, MapInfo, MapList, MapPatch, MapPut, MapUpload,
+                       VersionList, Zone, ZoneList)
 
 router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute)
 ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 409, 413, 415, 422, 503, 507)}
@@ -59,7 +61,87 @@ async def list_maps(svc: ServiceDep,
 @router.get("/{map_id}", response_model=MapInfo, responses=ERRORS,
             summary="One map's metadata", operation_id="get_map")
 async def get_map(map_id: str, svc: ServiceDep):
+    """A bundled map, a content id, a named map (its latest version) or ``name@3``."""
     return await svc.scheduler.run(svc.store.meta, map_id)
+
+
+@router.put("/{name}", response_model=MapInfo, responses=ERRORS, dependencies=[WriteAccess],
+            summary="Store a named map's next version", operation_id="put_map",
+            openapi_extra={UPLOAD: "/v1/maps/{name}/upload"})
+async def put_map(name: str, req: MapPut, svc: ServiceDep):
+    """The map becomes the name's next version (the name's keep-out zones stay on top).
+    With ``if_version``, only if the latest is that version (0: a new name), else 409
+    MAP_VERSION_CONFLICT. Plans then take ``"map_id": name`` (the latest) or
+    ``"name@version"``."""
+    src = MapSource(inline=req.map.model_dump(exclude_none=True))
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(
+            lambda: svc.store.put_version(name, svc.planner.resolve(src), req.if_version))
+
+
+@router.put("/{name}/upload", response_model=MapInfo, responses=ERRORS,
+            dependencies=[WriteAccess], summary="Store a named map's next version (a file)",
+            operation_id="put_map_upload")
+async def put_map_upload(name: str,
+                         form: Annotated[MapForm, Form(media_type="multipart/form-data")],
+                         svc: ServiceDep):
+    """As ``PUT /v1/maps/{name}``, with a map file (and its ROS YAML) as a form."""
+    src = await upload_source(form)
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(
+            lambda: svc.store.put_version(name, svc.planner.resolve(src)))
+
+
+@router.patch("/{name}", response_model=MapInfo, responses=ERRORS, dependencies=[WriteAccess],
+              summary="Edit a named map: the next version", operation_id="patch_map")
+async def patch_map(name: str, req: MapPatch, svc: ServiceDep):
+    """Operations (block, clear, unknown, cost over a rect, circle or polygon; in cells,
+    or metres with ``frame: map``) on the latest version make the next one, answered
+    here. Every replica plans on it from its very next request."""
+    ops = [o.model_dump(exclude_none=True) for o in req.operations]
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(svc.store.patch, name, ops, req.frame, req.if_version)
+
+
+@router.get("/{name}/versions", response_model=VersionList, responses=ERRORS,
+            summary="A named map's versions", operation_id="list_map_versions")
+async def list_versions(name: str, svc: ServiceDep):
+    return VersionList(name=name, versions=await svc.scheduler.run(svc.store.versions, name))
+
+
+@router.get("/{name}/zones", response_model=ZoneList, responses=ERRORS,
+            summary="A named map's keep-out zones", operation_id="list_zones")
+async def list_zones(name: str, svc: ServiceDep):
+    return ZoneList(name=name, zones=await svc.scheduler.run(svc.store.zones, name))
+
+
+@router.get("/{name}/zones/{zone}", response_model=Zone, responses=ERRORS,
+            summary="One keep-out zone", operation_id="get_zone")
+async def get_zone(name: str, zone: str, svc: ServiceDep):
+    zones = await svc.scheduler.run(svc.store.zones, name)
+    if zone not in zones:
+        raise UnknownMap("no such zone", {"name": name, "zone": zone[:100]})
+    return zones[zone]
+
+
+@router.put("/{name}/zones/{zone}", response_model=MapInfo, responses=ERRORS,
+            dependencies=[WriteAccess], summary="Set a keep-out zone: the next version",
+            operation_id="put_zone")
+async def put_zone(name: str, zone: str, req: Zone, svc: ServiceDep):
+    """A named region kept blocked (or unknown, or at a cost) in this and every later
+    version, new uploads included, until it is deleted; answers the version it makes."""
+    spec = req.model_dump(exclude_none=True)
+    frame = spec.pop("frame", "cell")
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(svc.store.put_zone, name, zone[:100], spec, frame)
+
+
+@router.delete("/{name}/zones/{zone}", response_model=MapInfo, responses=ERRORS,
+               dependencies=[WriteAccess], summary="Remove a keep-out zone: the next version",
+               operation_id="delete_zone")
+async def delete_zone(name: str, zone: str, svc: ServiceDep):
+    async with svc.scheduler.admit():
+        return await svc.scheduler.run(svc.store.delete_zone, name, zone)
 
 
 @router.get("/{map_id}/image", response_class=Response, responses={**ERRORS, **PNG},
@@ -70,8 +152,8 @@ async def map_image(map_id: str, svc: ServiceDep):
 
 
 @router.delete("/{map_id}", status_code=204, response_class=Response, responses=ERRORS,
-               dependencies=[WriteAccess], summary="Delete a stored map",
-               operation_id="delete_map")
+               dependencies=[WriteAccess], summary="Delete a stored map, or a name with all "
+               "its versions", operation_id="delete_map")
 async def delete_map(map_id: str, svc: ServiceDep):
     await svc.scheduler.run(svc.store.delete, map_id)
     return Response(status_code=204)

@@ -39,12 +39,16 @@ async def healthz():
 
 
 @router.get("/readyz", response_model=Status,
-            responses={503: {"model": Status, "description": "still warming up"}},
+            responses={503: {"model": Status, "description": "still warming up, or the "
+                             "shared map store is unreachable"}},
             summary="Readiness: kernels compiled and warmed", operation_id="readyz")
 async def readyz(svc: ServiceDep):
     if not svc.ready.is_set():
         return JSONResponse({"status": "warming"}, status_code=503,
                             headers={"Retry-After": "1"})
+    if not await svc.scheduler.run(svc.store.healthy):
+        return JSONResponse({"status": "store_unavailable"}, status_code=503,
+                            headers={"Retry-After": "2"})
     return Status(status="ready")
 
 

@@ -133,7 +133,6 @@ async def batch(req: BatchRequest, svc: ServiceDep):
     with other requests); results in query order, each a plan or that query's error.
     ``timeout_ms`` bounds the whole batch: queries left when it is spent answer TIMEOUT."""
     async with svc.scheduler.admit("bulk"):
-        grid = await svc.scheduler.run(svc.planner.resolve, MapSource.of(req))
         return await svc.scheduler.orchestrate(lambda: as_response(svc.planner.batch(
-            grid, req.algorithm, req.options, req.queries, req.frame, req.compress_path,
+            MapSource.of(req), req.algorithm, req.options, req.queries, req.frame, req.compress_path,
             svc.scheduler.bulk.map)))

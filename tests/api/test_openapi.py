@@ -73,6 +73,21 @@ def calls(mid: str):
         ("healthz", "get", "/healthz", {}),
         ("readyz", "get", "/readyz", {}),
         ("metrics", "get", "/metrics", {}),
+        ("put_map", "put", "/v1/maps/aisle-7", {"json": {"map": MAP}}),
+        ("put_map", "put", "/v1/maps/aisle-7", {"json": {"map": MAP, "if_version": 9}}),  # 409
+        ("put_map_upload", "put", "/v1/maps/aisle-7/upload", up),
+        ("patch_map", "patch", "/v1/maps/aisle-7", {"json": {"operations": [
+            {"op": "block", "rect": {"x0": 1, "y0": 1, "x1": 2, "y1": 2}}]}}),
+        ("patch_map", "patch", "/v1/maps/aisle-7", {"json": {"operations": [
+            {"op": "paint", "rect": {"x0": 1, "y0": 1, "x1": 2, "y1": 2}}]}}),          # 422
+        ("put_zone", "put", "/v1/maps/aisle-7/zones/dock", {"json": {
+            "op": "block", "circle": {"x": 5, "y": 2, "r": 1}}}),
+        ("get_zone", "get", "/v1/maps/aisle-7/zones/dock", {}),
+        ("list_zones", "get", "/v1/maps/aisle-7/zones", {}),
+        ("delete_zone", "delete", "/v1/maps/aisle-7/zones/dock", {}),
+        ("delete_zone", "delete", "/v1/maps/aisle-7/zones/dock", {}),                  # 404
+        ("list_map_versions", "get", "/v1/maps/aisle-7/versions", {}),
+        ("get_map", "get", "/v1/maps/aisle-7@1", {}),
         ("delete_map", "delete", f"/v1/maps/{mid}", {}),
         ("delete_map", "delete", "/v1/maps/paper-maze-60", {}),                        # 409
     ]

@@ -1,0 +1,202 @@
+"""Live map edits: operations that block, clear, mark unknown or set a step cost over a
+region (a rectangle, a circle or a polygon), in cells or in metres.
+
+A region covers the cells whose centres it contains (rectangles in cells include both
+corners). Applying operations gives a new :class:`~planner_core.grid.Grid`; the search
+arrays the old grid had built are carried over and recomputed only around the edited cells
+(:meth:`Grid.edited`), so an edit of a few cells on a large map costs a copy, not a rebuild.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidRequest
+from .grid import Grid
+
+OPS = ("block", "clear", "unknown", "cost")
+SHAPES = ("rect", "circle", "polygon")
+#: operations one request may hold
+MAX_OPERATIONS = 1000
+#: vertices one polygon may hold
+MAX_VERTICES = 1000
+
+
+@dataclass(frozen=True)
+class Operation:
+    op: str
+    shape: str
+    #: rect: (x0, y0, x1, y1); circle: (x, y, r); polygon: ((x, y), ...)
+    points: tuple
+    value: float | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"op": self.op}
+        if self.shape == "rect":
+            out["rect"] = dict(zip(("x0", "y0", "x1", "y1"), self.points))
+        elif self.shape == "circle":
+            out["circle"] = dict(zip(("x", "y", "r"), self.points))
+        else:
+            out["polygon"] = [list(p) for p in self.points]
+        if self.value is not None:
+            out["value"] = self.value
+        return out
+
+
+def _bad(k: int, msg: str, **details) -> InvalidRequest:
+    return InvalidRequest(f"operations[{k}]: {msg}", {"operation": k, **details})
+
+
+def _number(k: int, v: Any, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise _bad(k, f"{name} must be a finite number", field=name)
+    return float(v)
+
+
+def parse_operations(raw: Any) -> list[Operation]:
+    """Check a request's operations (INVALID_REQUEST naming the operation otherwise)."""
+    if not isinstance(raw, list) or not raw:
+        raise InvalidRequest("operations must be a non-empty list", {})
+    if len(raw) > MAX_OPERATIONS:
+        raise InvalidRequest(f"at most {MAX_OPERATIONS} operations per edit",
+                             {"count": len(raw), "max": MAX_OPERATIONS})
+    out = []
+    for k, o in enumerate(raw):
+        if not isinstance(o, dict):
+            raise _bad(k, "must be an object")
+        op = o.get("op")
+        if op not in OPS:
+            raise _bad(k, f"op must be one of {', '.join(OPS)}", op=str(op)[:40])
+        shapes = [s for s in SHAPES if s in o]
+        extra = set(o) - {"op", "value", *SHAPES}
+        if len(shapes) != 1 or extra:
+            raise _bad(k, "give exactly one of rect, circle, polygon (and op, value)",
+                       fields=sorted(map(str, o))[:10])
+        shape = shapes[0]
+        s = o[shape]
+        if shape == "rect":
+            if not isinstance(s, dict) or set(s) != {"x0", "y0", "x1", "y1"}:
+                raise _bad(k, "rect is {x0, y0, x1, y1}")
+            pts = tuple(_number(k, s[n], n) for n in ("x0", "y0", "x1", "y1"))
+        elif shape == "circle":
+            if not isinstance(s, dict) or set(s) != {"x", "y", "r"}:
+                raise _bad(k, "circle is {x, y, r}")
+            pts = tuple(_number(k, s[n], n) for n in ("x", "y", "r"))
+            if pts[2] < 0:
+                raise _bad(k, "circle r must be >= 0", field="r")
+        else:
+            if not isinstance(s, list) or not 3 <= len(s) <= MAX_VERTICES or not all(
+                    isinstance(p, list) and len(p) == 2 for p in s):
+                raise _bad(k, f"polygon is a list of 3 to {MAX_VERTICES} [x, y] points")
+            pts = tuple((_number(k, p[0], "x"), _number(k, p[1], "y")) for p in s)
+        value = None
+        if op == "cost":
+            value = _number(k, o.get("value"), "value")
+            if value < 1.0:
+                raise _bad(k, "a cost (step multiplier) must be >= 1", field="value")
+        elif "value" in o:
+            raise _bad(k, "only a cost operation takes a value", field="value")
+        out.append(Operation(op, shape, pts, value))
+    return out
+
+
+def _in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd rule, points on an edge counted in (within 1e-9)."""
+    inside = np.zeros(px.shape, bool)
+    edge = np.zeros(px.shape, bool)
+    n = len(poly)
+    for i in range(n):
+        (ax, ay), (bx, by) = poly[i], poly[(i + 1) % n]
+        crosses = (ay > py) != (by > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xcross = ax + (py - ay) * (bx - ax) / (by - ay)
+        inside ^= crosses & (px < xcross)
+        cross = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+        within = ((np.minimum(ax, bx) - 1e-9 <= px) & (px <= np.maximum(ax, bx) + 1e-9)
+                  & (np.minimum(ay, by) - 1e-9 <= py) & (py <= np.maximum(ay, by) + 1e-9))
+        edge |= within & (np.abs(cross) <= 1e-9 * max(1.0, math.hypot(bx - ax, by - ay)))
+    return inside | edge
+
+
+def region(grid: Grid, o: Operation, frame: str) -> tuple[np.ndarray, tuple[int, int, int, int]] | None:
+    """The cells an operation covers: a bool mask of its bounding box and the box
+    ``(x0, y0, x1, y1)`` (inclusive, within the map), or None when it covers none."""
+    if frame == "map" and grid.resolution is None:
+        raise InvalidRequest("frame 'map' needs a map with a resolution", {"frame": frame})
+    if o.shape == "rect":
+        x0, y0, x1, y1 = o.points
+        if frame == "cell":           # cells, both corners included
+            xa, xb = sorted((x0, x1))
+            ya, yb = sorted((y0, y1))
+            bx0, by0, bx1, by1 = math.ceil(xa), math.ceil(ya), math.floor(xb), math.floor(yb)
+            poly = None
+        else:                         # metres: the rectangle is a polygon in cells
+            corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+            poly = np.array([grid.from_world(x, y) for x, y in corners]) - 0.5
+    elif o.shape == "circle":
+        cx, cy, r = o.points
+        if frame == "map":
+            px, py = grid.from_world(cx, cy)
+            cx, cy, r = float(px) - 0.5, float(py) - 0.5, r / grid.resolution
+        bx0, by0 = math.ceil(cx - r - 1e-9), math.ceil(cy - r - 1e-9)
+        bx1, by1 = math.floor(cx + r + 1e-9), math.floor(cy + r + 1e-9)
+        poly = None
+    else:
+        pts = np.array(o.points, dtype=np.float64)
+        if frame == "map":
+            pts = np.stack(grid.from_world(pts[:, 0], pts[:, 1]), -1) - 0.5
+        poly = pts
+    if poly is not None:
+        bx0, by0 = math.ceil(poly[:, 0].min() - 1e-9), math.ceil(poly[:, 1].min() - 1e-9)
+        bx1, by1 = math.floor(poly[:, 0].max() + 1e-9), math.floor(poly[:, 1].max() + 1e-9)
+    bx0, by0 = max(bx0, 0), max(by0, 0)
+    bx1, by1 = min(bx1, grid.width - 1), min(by1, grid.height - 1)
+    if bx0 > bx1 or by0 > by1:
+        return None
+    ys, xs = np.mgrid[by0:by1 + 1, bx0:bx1 + 1].astype(np.float64)
+    if o.shape == "circle":
+        mask = (xs - cx) ** 2 + (ys - cy) ** 2 <= r * r + 1e-9
+    elif poly is not None:
+        mask = _in_polygon(xs, ys, poly)
+    else:
+        mask = np.ones(xs.shape, bool)
+    return (mask, (bx0, by0, bx1, by1)) if mask.any() else None
+
+
+def apply_operations(grid: Grid, ops: list[Operation], frame: str = "cell") -> Grid:
+    """A new grid with ``ops`` applied in order (``grid`` is left as it was)."""
+    blocked = grid.blocked.copy()
+    unknown = None if grid.unknown is None else grid.unknown.copy()
+    cost = None if grid.cost is None else grid.cost.copy()
+    box = None
+    for o in ops:
+        hit = region(grid, o, frame)
+        if hit is None:
+            continue
+        mask, (x0, y0, x1, y1) = hit
+        win = (slice(y0, y1 + 1), slice(x0, x1 + 1))
+        if o.op == "unknown" and unknown is None:
+            unknown = np.zeros(grid.shape, bool)
+        if o.op == "cost" and cost is None:
+            cost = np.ones(grid.shape)
+        if o.op in ("block", "clear", "unknown"):
+            blocked[win][mask] = o.op == "block"
+            if unknown is not None:
+                unknown[win][mask] = o.op == "unknown"
+            if cost is not None:
+                cost[win][mask] = 1.0
+        else:                           # a cost over free cells: a slow zone
+            blocked[win][mask] = False
+            if unknown is not None:
+                unknown[win][mask] = False
+            cost[win][mask] = o.value
+        box = (x0, y0, x1, y1) if box is None else (min(box[0], x0), min(box[1], y0),
+                                                    max(box[2], x1), max(box[3], y1))
+    if unknown is not None and not unknown.any():
+        unknown = None
+    if cost is not None and np.all(cost == 1.0):
+        cost = None
+    return grid.edited(blocked, unknown, cost, box)

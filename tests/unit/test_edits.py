@@ -1,0 +1,121 @@
+"""Live map edits: regions cover the cells whose centres they hold (checked here cell by
+cell), and an edited grid's patched search arrays equal arrays built from scratch."""
+import math
+
+import numpy as np
+import pytest
+
+from planner_core import Grid, plan
+from planner_core.edits import apply_operations, parse_operations
+from planner_core.errors import InvalidRequest
+
+MODELS = [(8, False), (8, True), (4, False)]
+
+
+def _grid(rng, h=40, w=50):
+    blocked = rng.random((h, w)) < 0.15
+    unknown = ~blocked & (rng.random((h, w)) < 0.05)
+    cost = np.where(rng.random((h, w)) < 0.1, 2.5, 1.0)
+    return Grid(blocked, unknown=unknown, cost=cost, resolution=0.1, origin=(3.0, -1.0),
+                yaw=0.6)
+
+
+def test_rect_circle_polygon_in_cells():
+    g = Grid(np.zeros((20, 30), bool))
+    e = apply_operations(g, parse_operations([
+        {"op": "block", "rect": {"x0": 12, "y0": 3, "x1": 2, "y1": 5}},
+        {"op": "block", "circle": {"x": 20, "y": 10, "r": 3}},
+        {"op": "unknown", "polygon": [[5, 10], [9, 10], [9, 16]]},
+        {"op": "cost", "value": 3.0, "rect": {"x0": 0, "y0": 19, "x1": 29, "y1": 19}},
+    ]))
+    want = np.zeros((20, 30), bool)
+    want[3:6, 2:13] = True                                  # both corners included
+    ys, xs = np.mgrid[0:20, 0:30]
+    want |= (xs - 20) ** 2 + (ys - 10) ** 2 <= 9
+    assert np.array_equal(e.blocked, want)
+    tri = (ys >= 10) & (xs <= 9) & (ys - 10 <= (xs - 5) * 6 / 4 + 1e-9)
+    assert np.array_equal(e.unknown, tri)
+    assert np.array_equal(e.cost == 3.0, ys == 19) and g.blocked.sum() == 0
+
+
+def test_shapes_in_metres_follow_the_map_frame():
+    g = Grid(np.zeros((30, 40), bool), resolution=0.5, origin=(10.0, 20.0), yaw=0.5)
+    cx, cy = g.cell_to_world(15, 12)
+    e = apply_operations(g, parse_operations([
+        {"op": "block", "circle": {"x": cx, "y": cy, "r": 2.0}}]), frame="map")
+    for y in range(30):
+        for x in range(40):
+            wx, wy = g.cell_to_world(x, y)
+            assert e.blocked[y, x] == (math.hypot(wx - cx, wy - cy) <= 2.0 + 1e-9), (x, y)
+    # a rectangle in metres on a rotated map is a rotated region of cells
+    e = apply_operations(g, parse_operations([
+        {"op": "block", "rect": {"x0": cx - 1, "y0": cy - 3, "x1": cx + 1, "y1": cy + 3}}]),
+        frame="map")
+    for y in range(30):
+        for x in range(40):
+            wx, wy = g.cell_to_world(x, y)
+            inside = cx - 1 - 1e-9 <= wx <= cx + 1 + 1e-9 and cy - 3 - 1e-9 <= wy <= cy + 3 + 1e-9
+            assert e.blocked[y, x] == inside, (x, y)
+
+
+@pytest.mark.parametrize("radius", [0.0, 1.5, 3.0])
+def test_patched_search_arrays_equal_fresh_ones(radius):
+    rng = np.random.default_rng(int(radius * 10))
+    for _ in range(6):
+        g = _grid(rng)
+        for allow in (False, True):
+            sg = g.search_grid(allow_unknown=allow, unknown_cost=2.0 if allow else 1.0,
+                               inflation_radius=radius)
+            for c, cc in MODELS:
+                sg.moves(c, cc)
+        ops = []
+        for _ in range(int(rng.integers(1, 4))):
+            x, y = int(rng.integers(0, 50)), int(rng.integers(0, 40))
+            op = str(rng.choice(["block", "clear", "unknown", "cost"]))
+            o = {"op": op, "rect": {"x0": x, "y0": y, "x1": min(49, x + int(rng.integers(0, 5))),
+                                    "y1": min(39, y + int(rng.integers(0, 5)))}}
+            if op == "cost":
+                o["value"] = 1.75
+            ops.append(o)
+        e = apply_operations(g, parse_operations(ops))
+        fresh = Grid(e.blocked, unknown=e.unknown, cost=e.cost, resolution=e.resolution,
+                     origin=e.origin, yaw=e.yaw)
+        for allow in (False, True):
+            kw = dict(allow_unknown=allow, unknown_cost=2.0 if allow else 1.0,
+                      inflation_radius=radius)
+            a, b = e.search_grid(**kw), fresh.search_grid(**kw)
+            assert np.array_equal(a.blocked, b.blocked)
+            assert np.array_equal(a.obstacles, b.obstacles)
+            assert np.array_equal(a.cost, b.cost)
+            for c, cc in MODELS:
+                assert np.array_equal(a.moves(c, cc), b.moves(c, cc)), (c, cc)
+        # and the plans agree
+        free = np.argwhere(~fresh.impassable())
+        s, t = free[0], free[-1]
+        for algo in ("astar", "jps"):
+            try:
+                p1 = plan(e, (int(s[1]), int(s[0])), (int(t[1]), int(t[0])), algo,
+                          inflation_radius=radius)
+                p2 = plan(fresh, (int(s[1]), int(s[0])), (int(t[1]), int(t[0])), algo,
+                          inflation_radius=radius)
+            except Exception as err:
+                with pytest.raises(type(err)):
+                    plan(fresh, (int(s[1]), int(s[0])), (int(t[1]), int(t[0])), algo,
+                         inflation_radius=radius)
+                continue
+            assert p1.metrics.length == pytest.approx(p2.metrics.length)
+
+
+def test_bad_operations_name_the_operation():
+    for ops in ([{"op": "paint", "rect": {"x0": 0, "y0": 0, "x1": 1, "y1": 1}}],
+                [{"op": "block"}],
+                [{"op": "block", "rect": {"x0": 0, "y0": 0}}],
+                [{"op": "cost", "rect": {"x0": 0, "y0": 0, "x1": 1, "y1": 1}, "value": 0.5}],
+                [{"op": "block", "circle": {"x": 0, "y": 0, "r": -1}}],
+                [{"op": "block", "polygon": [[0, 0], [1, 1]]}],
+                [{"op": "clear", "value": 2, "rect": {"x0": 0, "y0": 0, "x1": 1, "y1": 1}}]):
+        with pytest.raises(InvalidRequest) as e:
+            parse_operations(ops)
+        assert e.value.details["operation"] == 0
+    with pytest.raises(InvalidRequest):
+        parse_operations([])
