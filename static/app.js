@@ -16,6 +16,8 @@ const MESSAGES = {
   NO_VALID_PATH: "There is no path between the start and the goal.",
   TIMEOUT: "Planning ran out of its budget before finding a path.",
   MAP_TOO_LARGE: "The map is too large for this service.",
+  MAP_VERSION_CONFLICT: "Someone saved this map since you loaded it.",
+  STORE_UNAVAILABLE: "The map store cannot be reached right now.",
   PAYLOAD_TOO_LARGE: "The request is too large for this service.",
   UNAUTHORIZED: "Storing maps needs an API key on this server.",
   OVERLOADED: "The planner is busy; try again in a moment.",
@@ -33,6 +35,8 @@ const state = {
   start: { x: 0, y: 0 }, goal: { x: 0, y: 0 },
   algorithms: [], paper: [], results: [], expanded: null, lastResponse: null, lastKind: null,
   drag: null,
+  // the loaded map's metadata (a named map's version) and its cells as loaded
+  meta: null, base: null,
   // the fleet: robots placed (start, goal), a start waiting for its goal, the plan, and
   // the animation's time (steps)
   fleet: { robots: [], pending: null, plan: null, solvers: [], t: 0, playing: false },
@@ -103,12 +107,24 @@ async function loadMapImage(mapId) {
   setGrid(bmp.width, bmp.height, cells, mapId);
 }
 
+function showVersion(label) {
+  const m = state.meta;
+  let text = "";
+  if (label) text = `Planned on ${label}.`;
+  else if (m && m.version) text = `${m.name} version ${m.version} of ${m.latest_version}.`;
+  $("map-version").textContent = text;
+}
+
 async function chooseMap(meta) {
   say(`Loading ${meta.name || meta.map_id}…`);
   try {
     if (meta.start) state.start = { ...meta.start };
     if (meta.goal) state.goal = { ...meta.goal };
     await loadMapImage(meta.map_id);
+    state.meta = meta;
+    state.base = state.cells.slice();
+    if (meta.version) $("save-name").value = meta.name;
+    showVersion();
     if (!meta.start) {
       state.start = firstFree(0);
       state.goal = firstFree(state.w * state.h - 1, -1);
@@ -129,6 +145,11 @@ function firstFree(from, step = 1) {
 
 function mapPayload() {
   if (state.mapId && !state.edited) return { map_id: state.mapId };
+  return { map: mapContent() };
+}
+
+/** The cells as drawn, as a map_saver PNG (0 occupied, 205 unknown, 254 free). */
+function mapContent() {
   const off = document.createElement("canvas");
   off.width = state.w;
   off.height = state.h;
@@ -139,7 +160,7 @@ function mapPayload() {
     img.data.set([v, v, v, 255], 4 * i);
   }
   octx.putImageData(img, 0, 0);
-  return { map: { format: "png_base64", data: off.toDataURL("image/png").split(",")[1] } };
+  return { format: "png_base64", data: off.toDataURL("image/png").split(",")[1] };
 }
 
 // ---------------------------------------------------------------- drawing
@@ -498,6 +519,7 @@ async function runPlan() {
   try {
     const res = await post("/v1/plan", body({ algorithm, include_expanded: true }));
     state.results = [res];
+    showVersion(res.map_version);
     state.expanded = res.expanded ? decodeMask(res.expanded) : null;
     state.lastResponse = res;
     state.lastKind = "plan";
@@ -608,6 +630,68 @@ $("dl-png").addEventListener("click", async () => {
   }
 });
 
+// ---------------------------------------------------------------- saving a version
+/** The changed cells as operations: runs of one row with one new state each. */
+function editOperations() {
+  const ops = [];
+  const op = { [BLOCKED]: "block", [FREE]: "clear", [UNKNOWN]: "unknown" };
+  for (let y = 0; y < state.h; y++) {
+    let x = 0;
+    while (x < state.w) {
+      const i = y * state.w + x;
+      if (state.cells[i] === state.base[i]) { x++; continue; }
+      let x1 = x;
+      while (x1 + 1 < state.w && state.cells[i + x1 + 1 - x] === state.cells[i] &&
+             state.cells[i + x1 + 1 - x] !== state.base[i + x1 + 1 - x]) x1++;
+      ops.push({ op: op[state.cells[i]], rect: { x0: x, y0: y, x1, y1: y } });
+      x = x1 + 1;
+    }
+  }
+  return ops;
+}
+
+async function saveVersion() {
+  const name = $("save-name").value.trim();
+  if (!name || !state.cells) { say("Give the map a name.", "error"); return; }
+  const key = $("save-key").value;
+  const headers = { "Content-Type": "application/json", ...(key ? { "X-API-Key": key } : {}) };
+  const m = state.meta;
+  const editing = m && m.version && m.name === name && state.base && state.base.length ===
+    state.cells.length;
+  const ops = editing ? editOperations() : null;
+  try {
+    let res;
+    if (editing && ops.length === 0) { say("Nothing changed since this version."); return; }
+    if (editing && ops.length <= 1000) {
+      res = await api(`/v1/maps/${encodeURIComponent(name)}`, { method: "PATCH", headers,
+        body: JSON.stringify({ operations: ops, if_version: m.version }) });
+    } else {
+      const map = mapContent();
+      if (m && m.resolution) Object.assign(map, { resolution: m.resolution, origin: m.origin });
+      res = await api(`/v1/maps/${encodeURIComponent(name)}`, { method: "PUT", headers,
+        body: JSON.stringify({ map }) });
+    }
+    Object.assign(state, { meta: res, mapId: name, edited: false, base: state.cells.slice() });
+    await refreshMaps(name);
+    showVersion();
+    say(`Saved ${name} version ${res.version}.`, "ok");
+  } catch (e) {
+    say(errorText(e), "error");
+  }
+}
+
+async function refreshMaps(selected) {
+  const { maps } = await api("/v1/maps?limit=1000");
+  const select = $("map-select");
+  select.innerHTML = maps.map((m) => {
+    const v = m.version ? ` v${m.version}` : "";
+    return `<option value="${m.map_id}">${m.name || m.map_id}${v} (${m.width}×${m.height})</option>`;
+  }).join("");
+  select.onchange = () => chooseMap(maps.find((m) => m.map_id === select.value));
+  if (selected) select.value = selected;
+  return maps;
+}
+
 // ---------------------------------------------------------------- setup
 async function uploadMap(file) {
   const form = new FormData();
@@ -627,7 +711,8 @@ function newGrid() {
   state.start = { x: 0, y: 0 };
   state.goal = { x: w - 1, y: h - 1 };
   setGrid(w, h, new Uint8Array(w * h));
-  state.edited = true;
+  Object.assign(state, { edited: true, meta: null, base: null });
+  showVersion();
   say(`Empty ${w}×${h} grid: draw obstacles with the mouse.`);
 }
 
@@ -674,11 +759,7 @@ async function init() {
     $("fleet-algorithm").innerHTML = cat.fleet_algorithms
       .map((a) => `<option value="${a.name}">${a.name}</option>`).join("");
     describeFleetSolver();
-    const { maps } = await api("/v1/maps?limit=1000");
-    const select = $("map-select");
-    select.innerHTML = maps.map((m) =>
-      `<option value="${m.map_id}">${m.name || m.map_id} (${m.width}×${m.height})</option>`).join("");
-    select.onchange = () => chooseMap(maps.find((m) => m.map_id === select.value));
+    const maps = await refreshMaps();
     if (maps.length) await chooseMap(maps[0]); else newGrid();
   } catch (e) {
     say(errorText(e), "error");
@@ -696,6 +777,7 @@ $("fleet-algorithm").addEventListener("change", describeFleetSolver);
 $("fleet-random").addEventListener("click", randomFleet);
 $("fleet-clear").addEventListener("click", () => { clearFleet(); showMetrics([]); draw(); });
 $("fleet-plan").addEventListener("click", planFleet);
+$("save").addEventListener("click", saveVersion);
 $("play").addEventListener("click", () => (state.fleet.playing ? stopPlaying() : startPlaying()));
 $("time").addEventListener("input", () => {
   stopPlaying();

@@ -24,6 +24,7 @@ import hashlib
 import io
 import json
 import logging
+import random
 import threading
 import time
 from collections import OrderedDict
@@ -46,8 +47,9 @@ from .files import CONTENT_ID, NAME, FileBackend
 log = logging.getLogger("planner")
 #: a page of GET /v1/maps
 PAGE, MAX_PAGE = 100, 1000
-#: compare-and-set attempts of one edit before MAP_VERSION_CONFLICT
-CAS_ATTEMPTS = 8
+#: compare-and-set attempts of one edit before MAP_VERSION_CONFLICT (another replica's
+#: edit landed each time), with a random pause of up to 2^k ms between them
+CAS_ATTEMPTS = 12
 #: a content no version uses is dropped only once it is this old (a version being
 #: committed right now may be about to use it)
 GRACE_S = 600.0
@@ -112,6 +114,7 @@ class MapStore:
         self._lock = threading.Lock()
         #: the latest version of each name seen here: (version, content id)
         self._latest: dict[str, tuple[int, str]] = {}
+        self._name_locks: dict[str, threading.Lock] = {}
         #: map lookups served from the cache, and those that decoded a map
         self.hits = self.misses = 0
         self.bundled = self._scan_bundled(bundled_dirs)
@@ -254,7 +257,15 @@ class MapStore:
         """Commit the version ``make(latest record or None, zones)`` builds as
         ``(base grid, zones)``, with compare-and-set retries."""
         self._check_name(name)
-        for _ in range(CAS_ATTEMPTS):
+        with self._lock:
+            local = self._name_locks.setdefault(name, threading.Lock())
+        with local:                       # this replica's edits of a name, one at a time
+            return self._commit_cas(name, make, if_version, kind)
+
+    def _commit_cas(self, name: str, make, if_version: int | None, kind: str) -> dict:
+        for attempt in range(CAS_ATTEMPTS):
+            if attempt:
+                time.sleep(random.uniform(0, 2 ** min(attempt, 9)) / 1000.0)
             record = self.backend.record(name)
             latest = 0 if record is None else record["latest"]
             if if_version is not None and if_version != latest:

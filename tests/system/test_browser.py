@@ -272,6 +272,42 @@ def test_fleet_robots_placed_by_hand_and_errors(page):
     page.screenshot(path=str(ARTIFACTS / "fleet-error.png"))
 
 
+def test_save_a_drawn_map_as_versions(page, server):
+    """Draw on a bundled map, save it under a name (version 1, the map as drawn), draw
+    again and save (version 2: the edit, sent as operations on version 1), and see the
+    version planned on."""
+    choose_map(page, "paper-outdoor-30")
+    for x in range(5, 9):
+        click_cell(page, x, 15, 30, 30, tool="draw")
+    page.click("#save-map summary")
+    page.fill("#save-name", "drawn-bay")
+    page.click("#save")
+    page.wait_for_function("document.getElementById('message').textContent.includes('version 1')")
+    v1 = httpx.get(server + "/v1/maps/drawn-bay").json()
+    base = httpx.get(server + "/v1/maps/paper-outdoor-30").json()
+    assert v1["version"] == 1 and v1["resolution"] == base["resolution"]
+    click_cell(page, 20, 20, 30, 30, tool="draw")
+    click_cell(page, 21, 20, 30, 30)
+    page.click("#save")
+    page.wait_for_function("document.getElementById('message').textContent.includes('version 2')")
+    v2 = httpx.get(server + "/v1/maps/drawn-bay").json()
+    assert v2["kind"] == "patch" and v2["blocked_cells"] >= v1["blocked_cells"] + 1
+    assert "drawn-bay version 2 of 2" in page.inner_text("#map-version")
+    page.select_option("#map-select", "drawn-bay")
+    page.wait_for_function("document.getElementById('message').textContent.includes('Set start')")
+    page.click("#plan")
+    page.wait_for_selector("#metrics tr[data-algorithm]")
+    assert page.inner_text("#map-version") == "Planned on drawn-bay@2."
+    # someone else saves meanwhile: the page's edit is refused, not lost silently
+    httpx.patch(server + "/v1/maps/drawn-bay", json={"operations": [
+        {"op": "block", "rect": {"x0": 0, "y0": 0, "x1": 0, "y1": 0}}]})
+    click_cell(page, 22, 22, 30, 30, tool="draw")
+    page.click("#save")
+    page.wait_for_function("document.getElementById('message').className === 'error'")
+    assert "Someone saved this map since you loaded it" in page.inner_text("#message")
+    page.screenshot(path=str(ARTIFACTS / "versions.png"))
+
+
 def _requests(browser, server, path, ready_selector):
     """Load ``path`` and wait for ``ready_selector``; return every URL the page asked for
     and, per URL, how it failed (None when it was answered)."""
