@@ -1,7 +1,7 @@
-# Stateless replicas of the planning service. Stored maps are per replica (an emptyDir);
-# clients re-post a map when a replica answers UNKNOWN_MAP (ids are content-derived, so the
-# same map gets the same id everywhere). For a shared store, mount a ReadWriteMany volume
-# at /data instead (see docs/DEPLOY.md).
+# Stateless replicas of the planning service. Maps, their versions and zones live in the
+# shared Redis (redis.yaml; PLANNER_STORE_URL), so every replica plans on the same latest
+# version. Without PLANNER_STORE_URL each replica keeps its own maps in /data (an
+# emptyDir here): see docs/DEPLOY.md.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -31,6 +31,7 @@ spec:
             - {name: PLANNER_PLANNER_CONCURRENCY, value: "2"}   # = the CPU limit
             - {name: PLANNER_QUEUE_LIMIT, value: "32"}
             - {name: PLANNER_MAX_TIMEOUT_MS, value: "30000"}
+            - {name: PLANNER_STORE_URL, value: "redis://gridplanner-redis:6379/0"}
             - name: PLANNER_API_KEY
               valueFrom: {secretKeyRef: {name: gridplanner, key: api-key, optional: true}}
           resources:

@@ -1,4 +1,4 @@
-"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet``.
+"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps``.
 
 They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
 peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
@@ -30,6 +30,8 @@ def run_bench(args) -> int:
                   "directory (give --movingai DIR)", file=sys.stderr)
             return 2
         from .fleet import run
+    elif args.suite == "maps":
+        from .maps import run
     elif args.suite == "load":
         from .mixed_load import run
         result = run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,

@@ -59,3 +59,13 @@ def test_bench_fleet_small(tmp_path, movingai_dir):
                 assert row[other]["soc"] >= row["cbs"]["soc"]
     assert data["memory"][0]["peak_delta_kb"] >= 0
     assert "random-32-32-10" in out and "LaCAM3" in out
+
+
+def test_bench_maps_small(tmp_path):
+    out = bench(tmp_path, "maps")
+    data = json.loads((tmp_path / "maps.json").read_text())
+    [edit] = data["edits"]
+    assert edit["edit_ms"] > 0 and edit["rebuild_ms"] > 0
+    rep = data["replicas"]
+    assert rep is not None and rep["rounds"] == 4 and rep["visible_ms_max"] < 1000
+    assert "replica B" in out

@@ -44,3 +44,18 @@ def test_deployment_is_locked_down_and_sized():
     for value in (res["requests"]["memory"], res["limits"]["memory"], res["limits"]["cpu"]):
         assert f"`{value}`" in text, f"DEPLOY.md does not state {value}"
     assert pod["terminationGracePeriodSeconds"] > 30     # > uvicorn's graceful drain
+
+
+def test_replicas_share_the_redis_store_with_durable_writes():
+    docs = [doc for _, doc in documents()]
+    redis = next(d for d in docs if d["kind"] == "StatefulSet")
+    service = next(d for d in docs if d["kind"] == "Service"
+                   and d["metadata"]["name"] == redis["spec"]["serviceName"])
+    port = service["spec"]["ports"][0]["port"]
+    env = {e["name"]: e.get("value") for e in kinds()["Deployment"]["spec"]["template"]
+           ["spec"]["containers"][0]["env"]}
+    assert env["PLANNER_STORE_URL"] == f"redis://{service['metadata']['name']}:{port}/0"
+    args = redis["spec"]["template"]["spec"]["containers"][0]["args"]
+    assert args[args.index("--appendonly") + 1] == "yes"
+    assert args[args.index("--appendfsync") + 1] == "always"
+    assert redis["spec"]["volumeClaimTemplates"]
