@@ -360,9 +360,10 @@ class MapStore:
                 "created_at": v["created_at"]}
 
     def describe_version(self, name: str, v: dict, grid: Grid | None = None) -> dict:
-        meta = self.backend.content_meta(v["map_id"]) or {}
-        if grid is not None:
-            meta = {**meta, **describe(grid)}
+        meta = self.backend.content_meta(v["map_id"])
+        if meta is None and grid is None:
+            raise self._unknown(f"{name}@{v['version']}")
+        meta = {**(meta or {}), **(describe(grid) if grid is not None else {})}
         record = self.backend.record(name) or {}
         return {**{k: meta[k] for k in ("width", "height", "resolution", "origin",
                                         "blocked_cells", "unknown_cells", "cost_layer")
@@ -500,6 +501,11 @@ class MapStore:
         meta = self.backend.content_meta(ref)
         if meta is None or not meta.get("anonymous"):
             raise self._unknown(ref)
+        used = any(ref in (v["map_id"], v["base_id"]) for name in self.backend.names()
+                   for v in self.backend.versions(name))
+        if used:                     # a version still plans on it: only unlist it
+            self.backend.set_meta(ref, {**meta, "anonymous": False})
+            return
         self.backend.delete_content(ref)
         with self._lock:
             self._cache.pop(ref, None)

@@ -34,7 +34,10 @@ def _validate(body, blocked, robots):
 def test_fleet_plan_swaps_an_aisle(c, algorithm):
     r = c.post("/v1/fleet/plan", json={"map": {**MAP, "resolution": 0.5}, "robots": SWAP,
                                        "algorithm": algorithm,
-                                       "options": {"time_limit_ms": 300}})
+                                       # LaCAM refines until the limit; CBS stops once optimal,
+                                       # and a fresh clone compiles its kernels on this call
+                                       "options": {"time_limit_ms": 300 if algorithm == "lacam"
+                                                   else 60_000}})
     assert r.status_code == 200, r.text
     body = r.json()
     assert body["status"] == "ok" and body["algorithm"] == algorithm

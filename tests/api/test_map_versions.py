@@ -124,3 +124,13 @@ def test_edit_writes_need_the_key(tmp_path):
         assert c.put("/v1/maps/bay", json={"map": MAP}, headers={"X-API-Key": "k"}).status_code == 200
         assert_error(c.patch("/v1/maps/bay", json={"operations": [
             {"op": "block", "rect": {"x0": 0, "y0": 0, "x1": 0, "y1": 0}}]}), 401, "UNAUTHORIZED")
+
+
+def test_deleting_an_anonymous_map_a_version_uses_keeps_the_version(c):
+    r = c.post("/v1/maps", json={"map": MAP, "name": "bay"})
+    mid = r.json()["map_id"]
+    assert c.delete(f"/v1/maps/{mid}").status_code == 204
+    assert all(m["map_id"] != mid for m in c.get("/v1/maps").json()["maps"])
+    assert c.get("/v1/maps/bay").json()["content_id"] == mid
+    assert length(c, "bay")[1] == "bay@1"
+    assert_error(c.delete(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")

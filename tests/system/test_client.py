@@ -155,7 +155,9 @@ def test_generated_client_works_unchanged(server, tmp_path):
             rows_png(ROWS)), file_name="m.png"), start="0,0", goal="9,4")
         planned = api("planning.plan_upload").sync(client=client, body=upload)
         assert planned.path[-1].x == 9
-        maps = api("maps.list_maps").sync(client=client)
+        listed = api("maps.list_maps").sync_detailed(client=client)
+        assert listed.status_code == 200, listed.content[:500]
+        maps = listed.parsed
         assert any(m.map_id == "paper-maze-60" for m in maps.maps)
         image = api("maps.get_map_image").sync_detailed(client=client, map_id="paper-maze-60")
         assert image.status_code == 200 and image.content[:8] == PNG_MAGIC

@@ -322,7 +322,8 @@ def test_a_full_disk_is_507_and_leaves_nothing_behind(tmp_path):
             "format": "cells", "cells": (noisy // 255).tolist()}}, timeout=60), 507, "STORAGE_FULL")
         assert_error(httpx.post(base + "/v1/maps/upload", files={"map": ("n.png", png(noisy))},
                                 timeout=60), 507, "STORAGE_FULL")
-        leftovers = [p.name for p in (tmp_path / "maps").iterdir() if p.name != ".locks"]
+        leftovers = [str(p) for p in (tmp_path / "maps").rglob("*")
+                     if p.is_file() and ".locks" not in p.parts]
         assert leftovers == [], leftovers
         assert httpx.post(base + "/v1/maps", json={"map": MAP}).status_code == 201
     finally:
