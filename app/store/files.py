@@ -151,12 +151,6 @@ class FileBackend:
             self._metas[mid] = meta
         return meta, True
 
-    def set_meta(self, mid: str, meta: dict) -> None:
-        with self.locked(mid):
-            if self.content_meta(mid) is not None:
-                atomic_write(self._files(mid)[2], json.dumps(meta).encode())
-                self._metas[mid] = meta
-
     def delete_content(self, mid: str) -> bool:
         png, cost, meta_path = self._files(mid)
         with self.locked(mid):

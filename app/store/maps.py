@@ -501,11 +501,11 @@ class MapStore:
         meta = self.backend.content_meta(ref)
         if meta is None or not meta.get("anonymous"):
             raise self._unknown(ref)
-        used = any(ref in (v["map_id"], v["base_id"]) for name in self.backend.names()
-                   for v in self.backend.versions(name))
-        if used:                     # a version still plans on it: only unlist it
-            self.backend.set_meta(ref, {**meta, "anonymous": False})
-            return
+        used = [f"{name}@{v['version']}" for name in self.backend.names()
+                for v in self.backend.versions(name) if ref in (v["map_id"], v["base_id"])]
+        if used:
+            raise ReadOnlyMap("this map is a version of a named map: delete the name first",
+                              {"map_id": ref, "used_by": used[:20]})
         self.backend.delete_content(ref)
         with self._lock:
             self._cache.pop(ref, None)

@@ -99,10 +99,6 @@ class RedisBackend:
         self._call(write)
         return meta, True
 
-    def set_meta(self, mid: str, meta: dict) -> None:
-        if self.content_meta(mid) is not None:
-            self._call(self.r.hset, P + "c:" + mid, "meta", json.dumps(meta))
-
     def delete_content(self, mid: str) -> bool:
         def delete():
             pipe = self.r.pipeline(transaction=True)

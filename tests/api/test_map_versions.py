@@ -126,11 +126,13 @@ def test_edit_writes_need_the_key(tmp_path):
             {"op": "block", "rect": {"x0": 0, "y0": 0, "x1": 0, "y1": 0}}]}), 401, "UNAUTHORIZED")
 
 
-def test_deleting_an_anonymous_map_a_version_uses_keeps_the_version(c):
-    r = c.post("/v1/maps", json={"map": MAP, "name": "bay"})
-    mid = r.json()["map_id"]
-    assert c.delete(f"/v1/maps/{mid}").status_code == 204
-    assert all(m["map_id"] != mid for m in c.get("/v1/maps").json()["maps"])
+def test_deleting_an_anonymous_map_a_version_uses_is_refused(c):
+    mid = c.post("/v1/maps", json={"map": MAP, "name": "bay"}).json()["map_id"]
+    r = c.delete(f"/v1/maps/{mid}")
+    assert_error(r, 409, "READ_ONLY_MAP")
+    assert r.json()["error"]["details"]["used_by"] == ["bay@1"]
     assert c.get("/v1/maps/bay").json()["content_id"] == mid
     assert length(c, "bay")[1] == "bay@1"
-    assert_error(c.delete(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")
+    assert c.delete("/v1/maps/bay").status_code == 204
+    assert c.delete(f"/v1/maps/{mid}").status_code == 204
+    assert_error(c.get(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")

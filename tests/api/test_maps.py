@@ -30,6 +30,8 @@ def test_maps_lifecycle_and_restart(tmp_path):
     with client(tmp_path) as c:   # a new app over the same data dir
         assert c.get(f"/v1/maps/{mid}").status_code == 200
         assert plan(c, map=None, map_id=mid).status_code == 200
+        assert_error(c.delete(f"/v1/maps/{mid}"), 409, "READ_ONLY_MAP")   # demo@1 uses it
+        assert c.delete("/v1/maps/demo").status_code == 204
         assert c.delete(f"/v1/maps/{mid}").status_code == 204
         assert_error(c.get(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")
         assert_error(c.delete(f"/v1/maps/{mid}"), 404, "UNKNOWN_MAP")
