@@ -5,9 +5,10 @@ rows the paper lacks so the comparison is fair (A* with the same redundant point
 and every catalogue algorithm), many seeded random start-goal pairs per map, and the same
 on the MovingAI maps. Times are medians of repeated runs after a warm-up.
 
-The seed gives the paper's headline claims but not its per-table figures, nor the
-references [29] and [31]: those rows are printed as not reproducible and no other
-algorithm is passed off under their names.
+Every figure the paper's text states (``planner_bench.paper_figures``) is printed beside
+the same change measured here, with a verdict and the counts. The references [29] and
+[31] are not given: those rows are printed as not reproducible and no other algorithm is
+passed off under their names.
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from planner_core.formats.image import decode_image
 from planner_core.grid import Grid
 from planner_core.planning import plan
 from planner_core.render import render_overlay
+from . import paper_figures as pf
 from .report import machine, markdown_table, median
 
 MAPS_DIR = Path(__file__).resolve().parents[1] / "maps"
@@ -35,7 +37,6 @@ MAPS_DIR = Path(__file__).resolve().parents[1] / "maps"
 PAPER_CLAIMS = {"time_reduction_pct": 69.0, "length_reduction_m": 2.66,
                 "turn_reduction_pct": 38.1}
 NOT_REPRODUCIBLE = "not reproducible (reference not given)"
-UNAVAILABLE = "the paper's per-table figures are not in the seed material"
 
 
 @dataclass(frozen=True)
@@ -124,18 +125,43 @@ def random_pairs(grid: Grid, n: int, seed: int) -> list[tuple[tuple[int, int], t
     return pairs
 
 
+def nearest_free(grid: Grid, p: tuple[int, int], other: tuple[int, int]) -> tuple[int, int]:
+    """``p`` if it is free, else the nearest free cell (Euclidean; ties: smallest y, then x)
+    that a path joins to ``other`` when ``other`` is free."""
+    x, y = min(max(p[0], 0), grid.width - 1), min(max(p[1], 0), grid.height - 1)
+    if not grid.blocked[y, x]:
+        return x, y
+    free = ~grid.blocked
+    if not grid.blocked[other[1], other[0]]:
+        sg = grid.search_grid()
+        labels = sg.components(8, False)
+        inner = labels.reshape(sg.height + 2, sg.width + 2)[1:-1, 1:-1]
+        free &= inner == labels[sg.index(*other)]
+    ys, xs = np.nonzero(free)
+    i = np.lexsort((xs, ys, (xs - x) ** 2 + (ys - y) ** 2))[0]
+    return int(xs[i]), int(ys[i])
+
+
 class Runner:
     def __init__(self, repeats: int):
         self.repeats = repeats
         self.rows: list[dict] = []
+        #: (map, pair name, row label) -> measurement, for the paper's figures
+        self.measured: dict[tuple[str, str, str], dict] = {}
 
     def table(self, table: str, pm_name: str, grid: Grid, pairs, rows: list[Row],
-              progress: str) -> dict[str, list[dict]]:
-        """Measure ``rows`` on every pair; returns label -> per-pair results."""
+              progress: str, names: list[str] | None = None) -> dict[str, list[dict]]:
+        """Measure ``rows`` on every pair; returns label -> per-pair results. With
+        ``names`` (one per pair), the paper's figures can look the measurements up."""
         out: dict[str, list[dict]] = {r.label: [] for r in rows}
-        for (s, g) in tqdm(pairs, desc=progress, leave=False):
+        for k, (s, g) in enumerate(tqdm(pairs, desc=progress, leave=False)):
             for r in rows:
-                m = measure(grid, s, g, r, self.repeats)
+                key = (pm_name, names[k], r.label) if names else None
+                m = self.measured.get(key) if key else None
+                if m is None:
+                    m = measure(grid, s, g, r, self.repeats)
+                if key:
+                    self.measured[key] = m
                 out[r.label].append(m)
                 rec = {"table": table, "map": pm_name, "start": list(s), "goal": list(g),
                        "label": r.label, "algorithm": r.algorithm, "options": r.options,
@@ -258,6 +284,98 @@ def figures(fig_dir: Path, pm: PaperMap, results: dict[str, list[dict]]) -> list
     return [paths, bars]
 
 
+def _pair_cells(res: dict[str, list[dict]], i: int, rows: list[Row]) -> list[str]:
+    cells = []
+    for r in rows:
+        m = res[r.label][i]
+        cells.append(m["status"] if m["status"] != "ok" else
+                     f"{m['time_ms']:.3f} ms, {m['length']:.2f} m, "
+                     f"{m['expanded_nodes']} exp, {m['turns_ge_45']} turns")
+    return cells
+
+
+def _table5(runner: Runner, pm: PaperMap, size: str, label: str) -> list[str]:
+    """Table 5 on the paper's own pairs (mapped to our cells; a blocked cell moved to the
+    nearest free one, and said so), then seeded random pairs as an extra table."""
+    pairs, names, notes = [], [], []
+    for name, (ps, pg) in pf.TABLE5_PAIRS[size].items():
+        s, g = pf.to_cell(ps), pf.to_cell(pg)
+        s2 = nearest_free(pm.grid, s, g)
+        g2 = nearest_free(pm.grid, g, s2)
+        for was, now in ((s, s2), (g, g2)):
+            if was != now:
+                notes.append(f"{was} is blocked on our map: moved to the nearest free cell "
+                             f"{now}.")
+        pairs.append((s2, g2))
+        names.append(name)
+    res = runner.table("table5", pm.id, pm.grid, pairs, PAPER_ROWS, f"table 5 {pm.id}",
+                       names)
+    paper_pairs = [f"{name}: paper {ps} → {pg}, ours {s} → {g}"
+                   for (name, (ps, pg)), (s, g) in zip(pf.TABLE5_PAIRS[size].items(), pairs)]
+    md = [f"### Table 5, {label}: the paper's pairs (its 1-based (i, j) is our 0-based "
+          "(i − 1, j − 1), the rule that makes its start (2, 2) our (1, 1))", ""]
+    md += [" ".join(notes), ""] if notes else []
+    md += [markdown_table(["pair", *[r.label for r in PAPER_ROWS]],
+                          [[paper_pairs[i]] + _pair_cells(res, i, PAPER_ROWS)
+                           for i in range(len(pairs))]), ""]
+    extra = random_pairs(pm.grid, 4, seed=5)
+    res = runner.table("table5_seeded", pm.id, pm.grid, extra, PAPER_ROWS,
+                       f"table 5 seeded {pm.id}")
+    md += [f"### Table 5 (extra), {label}: 4 seeded random pairs", "",
+           markdown_table(["pair", *[r.label for r in PAPER_ROWS]],
+                          [[f"{s} → {g}"] + _pair_cells(res, i, PAPER_ROWS)
+                           for i, (s, g) in enumerate(extra)]), ""]
+    return md
+
+
+TIME_NOTE = ("The paper times MATLAB, where a search's time roughly follows the nodes it "
+             "expands; our kernels are compiled, so a query's fixed cost and the open list's "
+             "kind (adaptive A* needs a binary heap, A* runs on a radix heap) weigh as much as "
+             "the expansions, and our change in expansions is the like-for-like comparison "
+             "for the paper's time figures.")
+
+
+def figures_markdown(records: list[dict], totals: dict[str, int]) -> list[str]:
+    """The side-by-side tables, one per paper table, and the counts."""
+    md = ["### The paper's figures beside ours", "",
+          f"Each figure is the change the paper states, set beside the same change here "
+          f"(same rows, same kind of pair). Direction: the same sign (\"unchanged\" and "
+          f"\"similar\": ours within ±{pf.SAME_PCT:g} %). Size: the same sign and within a "
+          f"factor of {pf.SIZE_FACTOR:g} of the paper's. Times in seconds, lengths in "
+          "metres. " + TIME_NOTE, "",
+          f"**{totals['direction']} of {totals['judged']} of the paper's figures reproduced "
+          f"in direction, {totals['size']} of {totals['with_size']} in size.** Its "
+          f"{totals['time_figures']} time figures against our change in expansions: "
+          f"{totals['time_vs_expansions_direction']} in direction, "
+          f"{totals['time_vs_expansions_size']} in size.", ""]
+    head = ["figure", "maps, pair", "compared", "paper", "paper change", "ours",
+            "our change", "direction", "size", "our change in expansions (time figures)"]
+    for table in dict.fromkeys(r["table"] for r in records):
+        body = []
+        for r in records:
+            if r["table"] != table:
+                continue
+            pc = r["paper_change"]
+            pc = ("–" if pc is None else " or ".join(
+                pf._fmt_change(r["kind"], r["metric"], v)
+                for v in (pc if isinstance(pc, (list, tuple)) else (pc,))))
+            if r["kind"] in ("same", "down", "up", "claim"):
+                pc = {"same": "≈ 0", "down": "decrease", "up": "increase",
+                      "claim": "holds"}[r["kind"]]
+            exp = r.get("our_expansion_change")
+            body.append([r["metric"], f"{', '.join(r['maps'])} ({r['pair']})",
+                         f"{r['test']} vs {r['base']}", r["paper"], pc,
+                         r["ours"] or "not measured", r.get("our_change_text", "–"),
+                         pf.verdict(r["direction"]), pf.verdict(r["size"]),
+                         "–" if exp is None else
+                         f"{exp:+.1f} % ({pf.verdict(r['expansion_direction'])}, "
+                         f"{pf.verdict(r['expansion_size'])})"])
+        md += [f"#### {table}", "", markdown_table(head, body), ""]
+    md += ["Rows the paper compares with but does not identify: " + ", ".join(
+        f"{p} — {NOT_REPRODUCIBLE}" for p in PHANTOMS) + ".", ""]
+    return md
+
+
 def run(out: Path, movingai: Path, queries: int | None, quick: bool,
         figures_dir: Path | None = None) -> int:
     n_random = queries or (10 if quick else 100)
@@ -266,12 +384,12 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
     runner = Runner(repeats)
     report = {"machine": machine(), "repeats": repeats, "random_pairs": n_random,
               "paper_claims": PAPER_CLAIMS, "claims": {}, "stats": {},
-              "shortest_smoothest": {}}
+              "shortest_smoothest": {},
+              "phantom_rows": [{"label": p, "status": NOT_REPRODUCIBLE} for p in PHANTOMS]}
     md = ["## Paper reproduction (`planner bench paper`)", "",
           f"Times: median of {repeats} runs after a warm-up (ms; random pairs: median of "
-          f"{min(3, repeats)}). Lengths in metres "
-          "(1 m cells). Note: " + UNAVAILABLE + ", so only its headline claims are set "
-          "beside ours (last table).", ""]
+          f"{min(3, repeats)}). Lengths in metres (1 m cells). The paper's own figures "
+          "stand beside ours in the side-by-side tables below.", ""]
     # warm-up: compile every kernel once before anything is timed
     for pm in maps.values():
         for r in COMPARISON + ABLATION:
@@ -281,7 +399,7 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
     for mid in ("paper-outdoor-30", "paper-maze-60"):
         pm = maps[mid]
         res = runner.table("table1", mid, pm.grid, [(pm.start, pm.goal)], ABLATION,
-                           f"table 1 {mid}")
+                           f"table 1 {mid}", ["main"])
         md += [f"### Table 1 (ablation), {kinds[mid]} {pm.name}, {pm.start} → {pm.goal}", "",
                _single_table(res, False), ""]
     fig_dir = figures_dir or (out / "figures")
@@ -289,29 +407,18 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
     for k, mid in enumerate(("paper-outdoor-30", "paper-maze-60", "paper-solar-100")):
         pm = maps[mid]
         res = runner.table(f"table{2 + k}", mid, pm.grid, [(pm.start, pm.goal)], COMPARISON,
-                           f"table {2 + k} {mid}")
+                           f"table {2 + k} {mid}", ["main"])
         report["claims"][mid] = _claims(res)
         report["shortest_smoothest"][mid] = _shortest_smoothest(res)
         md += [f"### Table {2 + k}, {kinds[mid]} {pm.name}, {pm.start} → {pm.goal}", "",
                _single_table(res, True), ""]
         written += figures(fig_dir, pm, res)
-    for mid in ("paper-outdoor-30", "paper-maze-60"):
-        pm = maps[mid]
-        pairs = [(pm.goal, pm.start)] + random_pairs(pm.grid, 4, seed=5)
-        res = runner.table("table5", mid, pm.grid, pairs, PAPER_ROWS, f"table 5 {mid}")
-        md += [f"### Table 5, {kinds[mid]}: swapped start-goal, then 4 seeded random pairs",
-               ""]
-        head = ["pair", *[r.label for r in PAPER_ROWS]]
-        body = []
-        for i, (s, g) in enumerate(pairs):
-            cells = []
-            for r in PAPER_ROWS:
-                m = res[r.label][i]
-                cells.append(m["status"] if m["status"] != "ok" else
-                             f"{m['time_ms']:.3f} ms, {m['length']:.2f} m, "
-                             f"{m['expanded_nodes']} exp, {m['turns_ge_45']} turns")
-            body.append([f"{s} → {g}"] + cells)
-        md += [markdown_table(head, body), ""]
+    for size, mid in (("30", "paper-outdoor-30"), ("60", "paper-maze-60")):
+        md += _table5(runner, maps[mid], size, kinds[mid])
+    records = pf.evaluate(runner.measured, [r.label for r in PAPER_ROWS])
+    totals = pf.counts(records)
+    report["paper_figures"], report["paper_figure_counts"] = records, totals
+    md += figures_markdown(records, totals)
     many = dict(maps)
     if movingai.is_dir() and not quick:
         for p in sorted(movingai.glob("*.map")):
@@ -328,15 +435,27 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
         report["claims"][f"{mid} (random pairs)"] = _claims(res)
         md += [f"### {mid}: {n_random} seeded random pairs ({pm.grid.width}×{pm.grid.height})",
                "", table, ""]
-    md += ["### The paper's claims against ours (adaptive A* vs Euclidean A*)", "",
+    abstract = {f.metric: f for f in pf.FIGURES if f.table == "Abstract"}
+
+    def against(metric: str, change: float | None) -> str:
+        d, z = pf._agrees(abstract[metric], change)
+        return f"{pf.verdict(d)}, {pf.verdict(z)}"
+
+    claim_rows = [["paper (abstract, mean of its three maps)", -PAPER_CLAIMS["time_reduction_pct"],
+                   "", -PAPER_CLAIMS["length_reduction_m"], "",
+                   -PAPER_CLAIMS["turn_reduction_pct"], "", None]]
+    for k, v in report["claims"].items():
+        if v:
+            t, ln, tu = (-v["time_reduction_pct"], -v["length_reduction_m"],
+                         -v["turn_reduction_pct"])
+            claim_rows.append([k, t, against("time", t), ln, against("length", ln), tu,
+                               against("turns", tu), -v["expansion_reduction_pct"]])
+    md += ["### The paper's claims against ours (adaptive A* vs Euclidean A*, change against "
+           "change)", "",
+           "Changes: negative is a reduction. Agrees: direction, size (as above).", "",
            markdown_table(
-               ["map / setting", "time reduction (%)", "length reduction (m)",
-                "≥45° turn reduction (%)", "expansion reduction (%)"],
-               [["paper (its own maps)", PAPER_CLAIMS["time_reduction_pct"],
-                 PAPER_CLAIMS["length_reduction_m"], PAPER_CLAIMS["turn_reduction_pct"], None]] +
-               [[k, v.get("time_reduction_pct"), v.get("length_reduction_m"),
-                 v.get("turn_reduction_pct"), v.get("expansion_reduction_pct")]
-                for k, v in report["claims"].items() if v]), "",
+               ["map / setting", "time change (%)", "agrees", "length change (m)", "agrees",
+                "≥45° turn change (%)", "agrees", "expansion change (%)"], claim_rows), "",
            "Shortest and smoothest rows per map (single pair): " + "; ".join(
                f"{k}: shortest {v['shortest']}, smoothest {v['smoothest']}"
                for k, v in report["shortest_smoothest"].items()), ""]

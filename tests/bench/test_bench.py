@@ -1,9 +1,11 @@
 """The benchmarks run end to end at a small size (their numbers are for docs, not asserts
 on speed: machines here are shared and noisy)."""
-import pytest
 import json
+import re
 import subprocess
 import sys
+
+import pytest
 
 pytestmark = pytest.mark.slow
 
@@ -69,3 +71,49 @@ def test_bench_maps_small(tmp_path):
     rep = data["replicas"]
     assert rep is not None and rep["rounds"] == 4 and rep["visible_ms_max"] < 1000
     assert "replica B" in out
+
+
+def _numbers(text: str) -> set[float]:
+    return {float(n) for n in re.findall(r"\d+(?:\.\d+)?", text)}
+
+
+def _paper_figures(path) -> set[float]:
+    """Every number ../shared/paper-figures.md states in its abstract and table sections,
+    less map sizes (30 × 30), section and reference numbers ((4.3), [29]), "≥ 45°", "1-based"
+    and the "1 −" of its arithmetic note."""
+    keep, out = False, set()
+    for line in path.read_text().splitlines():
+        if line.startswith("## "):
+            keep = line.startswith(("## Abstract", "## Table 1", "## Table 2", "## Table 5"))
+            continue
+        if keep:
+            line = re.sub(r"\d+ × \d+|\(4\.\d\)|\[\d+\]|≥ 45°|1-based|\b1 − ", " ", line)
+            out |= _numbers(line)
+    return out
+
+
+def test_bench_paper_sets_every_figure_beside_ours(tmp_path, movingai_dir):
+    bench(tmp_path, "paper")
+    md = (tmp_path / "paper.md").read_text()
+    beside = md[md.index("### The paper's figures beside ours"):]
+    beside = beside[:beside.index("\n### ")]
+    table5 = [ln for ln in md.splitlines() if ln.startswith(("| swapped:", "| random:"))]
+    shown: set[float] = set()
+    for line in beside.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if line.startswith("| figure"):
+            paper, ours = cells.index("paper"), cells.index("ours")
+        elif line.startswith("| ") and len(cells) > ours:
+            assert cells[ours] and cells[ours] != "not measured", line
+            shown |= _numbers(cells[paper])
+    for line in table5:        # the paper's pairs, each beside our measurements
+        assert line.count(" ms, ") == 4, line
+        shown |= _numbers(line.split("|")[1].split(", ours")[0])
+    missing = _paper_figures(movingai_dir.parent / "paper-figures.md") - shown
+    assert not missing, sorted(missing)
+    data = json.loads((tmp_path / "results.json").read_text())
+    counts = data["paper_figure_counts"]
+    assert f"{counts['direction']} of {counts['judged']} of the paper's figures reproduced " \
+           f"in direction, {counts['size']} of {counts['with_size']} in size" in md
+    assert {r["status"] for r in data["phantom_rows"]} == {"not reproducible (reference not given)"}
+    assert all(r["direction"] is not None for r in data["paper_figures"])
