@@ -12,14 +12,16 @@ from typing import Any
 from .errors import InvalidRequest
 from .options import HEURISTICS, PlanOptions
 from .search.bidirectional import bidirectional
-from .search.kernel import ANY_ANGLE, GRID, HEAP, JUMP, RADIX, KernelResult, search
+from .search.kernel import (ANY_ANGLE, GRID, HEAP, JUMP, JUMP_TABLE, RADIX, KernelResult,
+                            search)
 
 PAPER = ("Cao, Guo, Zhang, Lu, Jiang. An Adaptive A* Algorithm for Mobile Robots Global "
          "Path Planning. Electronics 2026, 15, 2807")
 
 #: the successor generators of the kernels (``planner_core.search.kernel``), plus the
 #: two-sided search of ``planner_core.search.bidirectional``
-SUCCESSORS = {"grid": GRID, "jump": JUMP, "any_angle": ANY_ANGLE, "two_sided": None}
+SUCCESSORS = {"grid": GRID, "jump": JUMP, "jump_table": JUMP_TABLE, "any_angle": ANY_ANGLE,
+              "two_sided": None}
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ class Algorithm:
                                  max_expansions=max_expansions, deadline=deadline,
                                  expanded_mask=expanded_mask)
         succ = SUCCESSORS[self.successors]
-        queue = RADIX if succ == JUMP or (succ == GRID and o.monotone) else HEAP
+        queue = RADIX if succ in (JUMP, JUMP_TABLE) or (succ == GRID and o.monotone) else HEAP
         return search(sg, start, goal, succ=succ, queue=queue, connectivity=o.connectivity,
                       corner_cutting=o.corner_cutting, hkind=HEURISTICS[o.heuristic_name],
                       weight=1.0 if o.adaptive else float(o.weight), adaptive=o.adaptive,
@@ -155,6 +157,17 @@ _ENTRIES = [
         "counts those). Rules for the no-corner-cutting model; no cost layers.",
         "Harabor, Grastien. Online Graph Pruning for Pathfinding on Grid Maps. AAAI 2011",
         "jump", fixed={"heuristic": "octile", "weight": 1.0},
+        requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
+        requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
+                     "cutting; use astar"),
+    Algorithm(
+        "jps_plus", "JPS+ (precomputed jumps)",
+        "Jump Point Search with every jump read from a table built once per map (16 bytes "
+        "a cell, built when a map is stored, or on first use): the same optimal paths as "
+        "jps, with no scanning at query time. Same rules and limits as jps.",
+        "Harabor, Grastien. Improving Jump Point Search. ICAPS 2014; Rabin, Silva. JPS+: "
+        "An Extreme A* Speed Optimization for Static Uniform Cost Grids. Game AI Pro 2, 2015",
+        "jump_table", fixed={"heuristic": "octile", "weight": 1.0},
         requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
         requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
                      "cutting; use astar"),

@@ -9,6 +9,7 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 from numba import njit
@@ -16,6 +17,7 @@ from numba import njit
 from . import budget
 from .clearance import inflate
 from .errors import InvalidMap
+from .search.jump_table import build as build_jump_table
 from .search.moves import DX, DY, TIMED_OUT, now
 
 #: the accepted map frame: metres per cell, and the largest |origin| coordinate (m); with
@@ -92,40 +94,51 @@ class SearchGrid:
     radius: float = 0.0
     obstacles: np.ndarray | None = None
     _derived: dict = field(default_factory=dict, repr=False, compare=False)
+    #: called (no arguments) after a derived array was built (see :attr:`Grid.on_growth`)
+    on_growth: Callable[[], None] | None = field(default=None, repr=False, compare=False)
+
+    def _derive(self, key, build: Callable[[], Any]) -> Any:
+        """The derived array(s) under ``key``, built by ``build()`` on first use."""
+        v = self._derived.get(key)
+        if v is None:
+            v = self._derived[key] = build()
+            if self.on_growth is not None:
+                self.on_growth()
+        return v
 
     def moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
         """Flat ``uint8`` legal-move mask: bit ``d`` of cell ``i`` is set when the step from
         ``i`` in direction ``d`` is legal (target free; for a diagonal without corner
         cutting, both orthogonal neighbours free too). Built once per movement model."""
         key = (connectivity, bool(corner_cutting))
-        m = self._derived.get(key)
-        if m is None:
-            m = self._derived[key] = self._build_moves(*key)
-        return m
+        return self._derive(key, lambda: self._build_moves(*key))
 
     def components(self, connectivity: int, corner_cutting: bool,
                    deadline: float = 0.0) -> np.ndarray:
         """Flat ``int32`` labels of the connected free regions under a movement model
         (0 = blocked): two cells have the same label exactly when a path joins them.
         Raises TIMEOUT when ``deadline`` passes before they are built."""
-        key = ("components", connectivity, bool(corner_cutting))
-        c = self._derived.get(key)
-        if c is None:
+        def build():
             c, done = _label(self.moves(connectivity, corner_cutting), self.stride, deadline)
             if not done:
                 raise _spent("connected regions for goal_tolerance")
-            self._derived[key] = c
-        return c
+            return c
+        return self._derive(("components", connectivity, bool(corner_cutting)), build)
 
     def bitsets(self) -> tuple[np.ndarray, np.ndarray]:
         """The blocked cells as bits, ``uint64 [line, word]``: rows (bit x of row y) and
         columns (bit y of column x), padded with blocked bits to whole words; for
         block-based jump scans."""
-        b = self._derived.get("bitsets")
-        if b is None:
+        def build():
             grid = self.blocked.reshape(self.height + 2, self.width + 2).astype(bool)
-            b = self._derived["bitsets"] = (_pack_bits(grid), _pack_bits(grid.T))
-        return b
+            return _pack_bits(grid), _pack_bits(grid.T)
+        return self._derive("bitsets", build)
+
+    def jump_table(self) -> np.ndarray:
+        """The JPS+ jump table (``int16 [cell, direction]``, :mod:`.search.jump_table`),
+        built on first use; an edit's search arrays start without one."""
+        return self._derive("jump_table",
+                            lambda: build_jump_table(self.blocked, self.width, self.height))
 
     def _build_moves(self, connectivity: int, corner_cutting: bool) -> np.ndarray:
         h, w = self.height + 2, self.width + 2
@@ -182,7 +195,8 @@ class SearchGrid:
                 pc[y0 + 1:y1 + 2, x0 + 1:x1 + 2] = layer[y0:y1 + 1, x0:x1 + 1]
             cost = pc.ravel()
         blocked = padded.ravel()
-        out = SearchGrid(blocked, cost, w, h, self.radius, blocked if raw is None else raw)
+        out = SearchGrid(blocked, cost, w, h, self.radius, blocked if raw is None else raw,
+                         on_growth=grid._grown)
         # move masks change where a cell or one of its neighbours changed: A grown by one
         cx0, cy0, cx1, cy1 = max(0, ax0 - 1), max(0, ay0 - 1), min(w - 1, ax1 + 1), \
             min(h - 1, ay1 + 1)
@@ -234,6 +248,8 @@ class SearchGrid:
         return sum(a.nbytes for a in arrays)
 
 
+#: the largest map (padded cells) whose JPS+ table :meth:`Grid.prepare` builds (64 MB)
+PREPARED_TABLE_CELLS = 1 << 22
 #: option sets (unknown space, clearance) whose search arrays a Grid keeps, newest first
 SEARCH_GRIDS_PER_MAP = 4
 
@@ -276,6 +292,9 @@ class Grid:
         self.yaw = _yaw(yaw)
         self._cache: OrderedDict[tuple, SearchGrid] = OrderedDict()
         self._lock = threading.Lock()
+        #: called (no arguments) after new search arrays were built: a cache that holds
+        #: this grid to a byte budget re-counts it then
+        self.on_growth: Callable[[], None] | None = None
 
     def edited(self, blocked: np.ndarray, unknown: np.ndarray | None,
                cost: np.ndarray | None, box: tuple[int, int, int, int] | None) -> "Grid":
@@ -344,7 +363,23 @@ class Grid:
             sg = self._cache.setdefault(key, sg)
             while len(self._cache) > SEARCH_GRIDS_PER_MAP:
                 self._cache.popitem(last=False)
+        self._grown()
         return sg
+
+    def _grown(self) -> None:
+        if self.on_growth is not None:
+            self.on_growth()
+
+    def prepare(self) -> None:
+        """Build what a plan with the default options reads, so the first one does not pay
+        for it: the search arrays, the 8-connected move mask, the jump scans' bitsets and,
+        without a cost layer, the JPS+ jump table (16 bytes a cell: up to
+        PREPARED_TABLE_CELLS cells; a larger map builds it when jps_plus first plans)."""
+        sg = self.search_grid()
+        sg.moves(8, False)
+        sg.bitsets()
+        if sg.cost.size == 0 and sg.blocked.size <= PREPARED_TABLE_CELLS:
+            sg.jump_table()
 
     def _build_search_grid(self, allow_unknown: bool, unknown_cost: float, radius: float,
                            deadline: float) -> SearchGrid:
@@ -372,7 +407,7 @@ class Grid:
             flat_cost = pc.ravel()
         blocked = padded.ravel()
         return SearchGrid(blocked, flat_cost, w, h, float(radius),
-                          blocked if raw is None else raw)
+                          blocked if raw is None else raw, on_growth=self._grown)
 
     def trim_search_grids(self, keep: int) -> None:
         """Drop all but the ``keep`` most recently used sets of search arrays."""

@@ -58,8 +58,9 @@ def path_stats(points, degrees: float = 45.0) -> tuple[float, int]:
     """``(length, turns)`` of a polyline ``points`` [(x, y), ...]: the sum of its segment
     lengths (cells) and the number of interior points where the heading changes by at
     least ``degrees``."""
-    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    return _stats(xy, float(degrees))
+    if not (isinstance(points, np.ndarray) and points.ndim == 2):
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    return _stats(points, float(degrees))
 
 
 def path_length(points) -> float:

@@ -28,6 +28,7 @@ import random
 import threading
 import time
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -118,6 +119,7 @@ class MapStore:
         #: map lookups served from the cache, and those that decoded a map
         self.hits = self.misses = 0
         self.bundled = self._scan_bundled(bundled_dirs)
+        self._preparer = ThreadPoolExecutor(1, thread_name_prefix="map-prepare")
         self.backend.listen(self._on_notice)
 
     # ---- references --------------------------------------------------------------------
@@ -206,7 +208,10 @@ class MapStore:
                             origin=(origin["x"], origin["y"]), max_cells=self.max_cells)
 
     # ---- contents ----------------------------------------------------------------------
-    def _store_content(self, grid: Grid, meta_extra: dict) -> tuple[str, dict, bool]:
+    def _store_content(self, grid: Grid, meta_extra: dict,
+                       prepare: bool = True) -> tuple[str, dict, bool]:
+        """Store ``grid``; with ``prepare`` its search caches are built before this returns
+        (else in the background)."""
         mid = content_id(grid)
         png = encode_png(grid)
         cost = None
@@ -218,8 +223,25 @@ class MapStore:
                 "bytes": len(png) + (len(cost) if cost else 0), **describe(grid), **meta_extra}
         meta, created = self.backend.put_content(mid, meta, png, cost,
                                                  lambda size: self._check_quota(mid, size))
-        self._remember(mid, grid)
+        if prepare:
+            grid.prepare()
+            self._remember(mid, grid)
+        else:
+            self._remember(mid, grid)
+            self._prepare_later(mid, grid)
         return mid, meta, created
+
+    def _prepare_later(self, mid: str, grid: Grid) -> None:
+        """Build ``grid``'s search caches off the request path (one thread: the kernels
+        release the GIL, so requests go on meanwhile), then hold the cache to its budget
+        with them counted."""
+        def job():
+            grid.prepare()
+            with self._lock:
+                cached = self._cache.get(mid) is grid
+            if cached:
+                self._remember(mid, grid)
+        self._preparer.submit(job)
 
     def _check_quota(self, mid: str, size: int) -> None:
         count, used = self.backend.usage()
@@ -275,9 +297,12 @@ class MapStore:
             zones = {} if record is None else dict(record.get("zones") or {})
             prev = None if record is None else self.backend.version(name, latest)
             base, effective, zones, parent = make(prev, zones)
-            base_id = self._store_content(base, {"anonymous": False})[0]
+            # a new upload is ready to plan on when PUT answers; an edit's caches follow
+            now = kind == "put"
+            base_id = self._store_content(base, {"anonymous": False},
+                                          now and effective is base)[0]
             mid = (base_id if effective is base
-                   else self._store_content(effective, {"anonymous": False})[0])
+                   else self._store_content(effective, {"anonymous": False}, now)[0])
             version = {"version": latest + 1, "map_id": mid, "base_id": base_id,
                        "zones": sorted(zones), "kind": kind, "created_at": _now(),
                        "parent": None if prev is None else prev["version"]}
@@ -448,6 +473,7 @@ class MapStore:
             return
         if content_id(grid) == mid:
             self._remember(mid, grid)
+            self._prepare_later(mid, grid)
 
     # ---- reads -------------------------------------------------------------------------
     def meta(self, ref: str) -> dict:
@@ -538,6 +564,7 @@ class MapStore:
         if g is None:
             g = self._load(ref)
             self.misses += 1
+            self._prepare_later(ref, g)
         self._remember(ref, g)
         return g
 
@@ -569,12 +596,21 @@ class MapStore:
         return encode_png(self.grid(ref))
 
     def _remember(self, mid: str, grid: Grid) -> None:
-        """Keep ``grid`` as the newest entry and trim the cache to its byte budget,
-        counting each grid's search arrays: the oldest maps go first, and a map alone over
-        the budget keeps only its newest search arrays."""
+        """Keep ``grid`` as the newest entry and hold the cache to its byte budget (again
+        whenever the grid builds new search arrays)."""
         with self._lock:
             self._cache[mid] = grid
             self._cache.move_to_end(mid)
+        grid.on_growth = lambda: self._trim(mid, grid)
+        self._trim(mid, grid)
+
+    def _trim(self, mid: str, grid: Grid) -> None:
+        """Trim the cache to its byte budget, counting each grid's search arrays: the
+        oldest maps go first, and a map alone over the budget keeps only its newest
+        search arrays."""
+        with self._lock:
+            if self._cache.get(mid) is not grid:
+                return
             sizes = {k: g.nbytes for k, g in self._cache.items()}
             total = sum(sizes.values())
             while total > self.cache_bytes and len(self._cache) > 1:

@@ -11,8 +11,10 @@ own straight-line code (numba inlines :func:`_loop` into each entry, and the bra
 constants fold away):
 
 - the **successors**: ``GRID`` (the legal moves of the cell, from the grid's move mask),
-  ``JUMP`` (jump points, :mod:`.jumps`) or ``ANY_ANGLE`` (Theta*: a successor takes its
-  grandparent as parent when the segment has line of sight, :mod:`.line_of_sight`);
+  ``JUMP`` (jump points, :mod:`.jumps`), ``JUMP_TABLE`` (the same jump points read from a
+  precomputed table, :mod:`.jump_table`; ``rows`` carries the table) or ``ANY_ANGLE``
+  (Theta*: a successor takes its grandparent as parent when the segment has line of sight,
+  :mod:`.line_of_sight`);
 - the **open list**: ``RADIX`` (:mod:`.radix`) when keys never decrease (weight 1 and a
   consistent heuristic), several times faster than a binary heap, popping equal keys newest
   first; or ``HEAP`` (:mod:`.heap`) plus a LIFO stack for successors whose f equals that of
@@ -33,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from .heap import EPS, heap_pop, heap_push
+from .jump_table import jump_plus
 from .jumps import jump, successor_dirs, octile
 from .line_of_sight import visible_kernel
 from .moves import (DX, DY, FOUND, H_EUCLIDEAN, H_OCTILE, H_ZERO, NEED_SPACE, NO_PATH,
@@ -41,7 +44,7 @@ from .moves import (DX, DY, FOUND, H_EUCLIDEAN, H_OCTILE, H_ZERO, NEED_SPACE, NO
 from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import POOL, Workspace
 
-GRID, JUMP, ANY_ANGLE = 0, 1, 2
+GRID, JUMP, ANY_ANGLE, JUMP_TABLE = 0, 1, 2, 3
 RADIX, HEAP = 0, 1
 #: which array a kernel asks :func:`run_with_growth` to grow
 GROW_QUEUE, GROW_STACK = 0, 1
@@ -142,11 +145,14 @@ def _loop(queue, succ, moves, blocked, cost, obstacles, rows, cols, stride, radi
         pu = parent[u]
         legal = moves[u]
         n = 8
-        if succ == JUMP:
+        if succ == JUMP or succ == JUMP_TABLE:
             n = successor_dirs(blocked, stride, u, pu, dirs)
         for k in range(n):
-            if succ == JUMP:
-                v = jump(blocked, rows, cols, stride, u, dirs[k, 0], dirs[k, 1], goal)
+            if succ == JUMP or succ == JUMP_TABLE:
+                if succ == JUMP:
+                    v = jump(blocked, rows, cols, stride, u, dirs[k, 0], dirs[k, 1], goal)
+                else:
+                    v = jump_plus(rows, stride, u, dirs[k, 0], dirs[k, 1], goal)
                 if v < 0 or mark[v] == closed:
                     continue
                 vx, vy = v % stride, v // stride
@@ -219,6 +225,15 @@ def _jump_radix(blocked, rows, cols, stride, start, goal, max_expansions, deadli
     return _loop(RADIX, JUMP, blocked, blocked, no_f, blocked, rows, cols, stride, 0.0, False,
                  start, goal, no_i, no_f, H_OCTILE, 1.0, False, 1.0, max_expansions, deadline,
                  g, mark, parent, gen, (no_f, no_i, no_i), (rkeys, rnodes, rnexts))
+
+
+@njit(cache=True, nogil=True)
+def _jump_table_radix(blocked, table, stride, start, goal, max_expansions, deadline, g, mark,
+                      parent, gen, rkeys, rnodes, rnexts):
+    no_f, no_i = np.empty(0, np.float64), np.empty(0, np.int64)
+    return _loop(RADIX, JUMP_TABLE, blocked, blocked, no_f, blocked, table, table, stride, 0.0,
+                 False, start, goal, no_i, no_f, H_OCTILE, 1.0, False, 1.0, max_expansions,
+                 deadline, g, mark, parent, gen, (no_f, no_i, no_i), (rkeys, rnodes, rnexts))
 
 
 @njit(cache=True, nogil=True)
@@ -299,6 +314,13 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
                 return _jump_radix(sg.blocked, rows, cols, sg.stride, start, goal,
                                    max_expansions, deadline, ws.g, ws.mark, ws.parent,
                                    ws.next_generation(), *ws.radix)
+        elif succ == JUMP_TABLE:
+            table = sg.jump_table()
+
+            def call():
+                return _jump_table_radix(sg.blocked, table, sg.stride, start, goal,
+                                         max_expansions, deadline, ws.g, ws.mark, ws.parent,
+                                         ws.next_generation(), *ws.radix)
         elif succ == ANY_ANGLE:
             moves = sg.moves(connectivity, corner_cutting)
 
@@ -325,7 +347,8 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
         status, expanded = run_with_growth(call, _grower(ws, queue))
         path = None
         if status == FOUND:
-            path = (trace_lines(ws.parent, sg.stride, start, goal) if succ == JUMP
+            path = (trace_lines(ws.parent, sg.stride, start, goal)
+                    if succ in (JUMP, JUMP_TABLE)
                     else trace(ws.parent, start, goal))
         return KernelResult(status, expanded, path, ws.expanded_mask() if expanded_mask else None)
 

@@ -12,7 +12,6 @@ searches never share one.
 from __future__ import annotations
 
 import threading
-from contextlib import contextmanager
 
 import numpy as np
 
@@ -91,30 +90,48 @@ class _Pool:
         self.held = 0
         self.lock = threading.Lock()
 
-    @contextmanager
-    def take(self, n: int):
-        """A workspace for ``n`` cells, returned to the pool afterwards if there is room."""
+    def take(self, n: int) -> "_Lease":
+        """A workspace for ``n`` cells, for one ``with`` block; returned to the pool
+        afterwards if there is room."""
+        return _Lease(self, n)
+
+    def _get(self, n: int) -> Workspace:
         with self.lock:
             free = self.idle.get(n)
-            ws = free.pop() if free else None
-            if ws is not None:
+            if free:
+                ws = free.pop()
                 self.held -= ws.pooled_bytes
-        if ws is None:
-            ws = Workspace(n)
-        try:
-            yield ws
-        finally:
-            size = ws.nbytes
-            with self.lock:
-                if self.held + size <= self.limit:
-                    ws.pooled_bytes = size
-                    self.idle.setdefault(n, []).append(ws)
-                    self.held += size
+                return ws
+        return Workspace(n)
+
+    def _give(self, ws: Workspace) -> None:
+        size = ws.nbytes
+        with self.lock:
+            if self.held + size <= self.limit:
+                ws.pooled_bytes = size
+                self.idle.setdefault(ws.n, []).append(ws)
+                self.held += size
 
     def clear(self) -> None:
         with self.lock:
             self.idle.clear()
             self.held = 0
+
+
+class _Lease:
+    """The context manager of :meth:`_Pool.take` (a class: a generator-based one costs
+    more than a small search)."""
+    __slots__ = ("pool", "n", "ws")
+
+    def __init__(self, pool: _Pool, n: int):
+        self.pool, self.n = pool, n
+
+    def __enter__(self) -> Workspace:
+        self.ws = self.pool._get(self.n)
+        return self.ws
+
+    def __exit__(self, *exc) -> None:
+        self.pool._give(self.ws)
 
 
 POOL = _Pool()

@@ -92,7 +92,7 @@ def test_patched_search_arrays_equal_fresh_ones(radius):
         # and the plans agree
         free = np.argwhere(~fresh.impassable())
         s, t = free[0], free[-1]
-        for algo in ("astar", "jps"):
+        for algo in ("astar", "jps", "jps_plus"):
             try:
                 p1 = plan(e, (int(s[1]), int(s[0])), (int(t[1]), int(t[0])), algo,
                           inflation_radius=radius)

@@ -170,7 +170,11 @@ def err(fn, *a, **kw):
 
 
 # ------------------------------------------------------------------------------ JPS
-def test_jps_optimal_on_random_grids():
+JUMPERS = ["jps", "jps_plus"]
+
+
+@pytest.mark.parametrize("algorithm", JUMPERS)
+def test_jps_optimal_on_random_grids(algorithm):
     rng = np.random.default_rng(21)
     checked = 0
     for _ in range(40):
@@ -182,7 +186,7 @@ def test_jps_optimal_on_random_grids():
             for goal in free_cells(blocked, rng, 5):
                 want = dist[goal[1], goal[0]]
                 try:
-                    r = plan(grid, start, goal, "jps")
+                    r = plan(grid, start, goal, algorithm)
                 except PlanningError as e:
                     assert e.code == "NO_VALID_PATH" and math.isinf(want), (start, goal)
                     continue
@@ -193,16 +197,18 @@ def test_jps_optimal_on_random_grids():
     assert checked > 300
 
 
-def test_jps_scenario_published_lengths(movingai_dir):
+@pytest.mark.parametrize("algorithm", JUMPERS)
+def test_jps_scenario_published_lengths(movingai_dir, algorithm):
     grid = load_map_file(movingai_dir / "random-32-32-10.map")
     for start, goal, optimal in read_scen(movingai_dir / "random-32-32-10-random-1.scen"):
-        r = plan(grid, start, goal, "jps")
+        r = plan(grid, start, goal, algorithm)
         assert check_path(grid.blocked, r.grid_path, start, goal) == pytest.approx(optimal, abs=1e-4)
 
 
+@pytest.mark.parametrize("algorithm", JUMPERS)
 @pytest.mark.parametrize("name", ["den520d", "brc202d", "Berlin_1_256", "maze-128-128-1",
-                                  "warehouse-10-20-10-2-1"])
-def test_jps_optimal_on_movingai(movingai_dir, name):
+                                  "warehouse-10-20-10-2-1", "warehouse-20-40-10-2-2"])
+def test_jps_optimal_on_movingai(movingai_dir, name, algorithm):
     grid = load_map_file(movingai_dir / f"{name}.map")
     rng = np.random.default_rng(4)
     for start in free_cells(grid.blocked, rng, 2):
@@ -210,18 +216,33 @@ def test_jps_optimal_on_movingai(movingai_dir, name):
         reach = np.argwhere(np.isfinite(dist))
         for i in rng.choice(len(reach), size=6):
             gy, gx = (int(v) for v in reach[i])
-            r = plan(grid, start, (gx, gy), "jps")
+            r = plan(grid, start, (gx, gy), algorithm)
             assert check_path(grid.blocked, r.grid_path, start, (gx, gy)) == pytest.approx(
                 dist[gy, gx], abs=1e-6)
 
 
-def test_jps_refuses_what_it_cannot_honour():
+@pytest.mark.parametrize("algorithm", JUMPERS)
+def test_jps_refuses_what_it_cannot_honour(algorithm):
     g = Grid(np.zeros((4, 4), bool))
-    assert err(plan, g, (0, 0), (3, 3), "jps", connectivity=4).details["option"] == "connectivity"
-    assert err(plan, g, (0, 0), (3, 3), "jps", corner_cutting=True).code == "INVALID_REQUEST"
+    assert err(plan, g, (0, 0), (3, 3), algorithm, connectivity=4).details["option"] == \
+        "connectivity"
+    assert err(plan, g, (0, 0), (3, 3), algorithm, corner_cutting=True).code == "INVALID_REQUEST"
     gc = Grid(np.zeros((4, 4), bool), cost=np.full((4, 4), 2.0))
-    assert err(plan, gc, (0, 0), (3, 3), "jps").details["option"] == "uniform_cost"
-    assert err(plan, g, (0, 0), (3, 3), "jps", heuristic="manhattan").code == "INVALID_REQUEST"
+    assert err(plan, gc, (0, 0), (3, 3), algorithm).details["option"] == "uniform_cost"
+    assert err(plan, g, (0, 0), (3, 3), algorithm, heuristic="manhattan").code == \
+        "INVALID_REQUEST"
+
+
+def test_jps_plus_after_an_edit_uses_a_new_table():
+    g = Grid(np.zeros((20, 20), bool))
+    assert plan(g, (0, 10), (19, 10), "jps_plus").metrics.length == 19
+    wall = g.blocked.copy()
+    wall[0:19, 10] = True
+    e = g.edited(wall, None, None, (10, 0, 10, 18))
+    r = plan(e, (0, 10), (19, 10), "jps_plus")
+    want = distances(wall, (0, 10))[10, 19]
+    assert check_path(wall, r.grid_path, (0, 10), (19, 10)) == pytest.approx(want)
+    assert r.metrics.length == pytest.approx(want) and want > 19
 
 
 # ------------------------------------------------------------------------------ Theta*
