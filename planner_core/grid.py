@@ -134,6 +134,21 @@ class SearchGrid:
             return _pack_bits(grid), _pack_bits(grid.T)
         return self._derive("bitsets", build)
 
+    def clearance_field(self) -> np.ndarray:
+        """Flat ``uint8`` of the padded cells for exact segment clearance: bit 0 an
+        obstacle (before inflation), bit 1 a cell whose centre is closer than radius + √2/2
+        to an obstacle (:func:`.search.line_of_sight.visible_kernel`). Without a radius:
+        the blocked cells."""
+        if self.radius <= 0:
+            return self.blocked
+
+        def build():
+            h, w = self.height + 2, self.width + 2
+            raw = self.obstacles.reshape(h, w).astype(bool)
+            near = inflate(raw, self.radius + MARGIN)
+            return (raw.astype(np.uint8) | (near.astype(np.uint8) << 1)).ravel()
+        return self._derive("clearance_field", build)
+
     def jump_table(self) -> np.ndarray:
         """The JPS+ jump table (``int16 [cell, direction]``, :mod:`.search.jump_table`),
         built on first use; an edit's search arrays start without one."""
@@ -248,6 +263,8 @@ class SearchGrid:
         return sum(a.nbytes for a in arrays)
 
 
+#: a point of a cell is at most this far from the cell's centre (cells)
+MARGIN = math.sqrt(0.5) + 1e-9
 #: the largest map (padded cells) whose JPS+ table :meth:`Grid.prepare` builds (64 MB)
 PREPARED_TABLE_CELLS = 1 << 22
 #: option sets (unknown space, clearance) whose search arrays a Grid keeps, newest first

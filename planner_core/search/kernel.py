@@ -75,7 +75,7 @@ def run_with_growth(call: Callable[[], tuple[int, int, int]],
 
 
 @njit(cache=True, inline="always")
-def _loop(queue, succ, moves, blocked, cost, obstacles, rows, cols, stride, radius,
+def _loop(queue, succ, moves, blocked, cost, field, rows, cols, stride, radius,
           corner_cutting, start, goal, targets, out, hkind, weight, adaptive, hscale,
           max_expansions, deadline, g, mark, parent, gen, heap, radix):
     # (numba inlines functions of at most 30 arguments: the open lists come as tuples)
@@ -165,7 +165,7 @@ def _loop(queue, succ, moves, blocked, cost, obstacles, rows, cols, stride, radi
                 vx, vy = ux + DX[k], uy + DY[k]
                 par = u
                 if succ == ANY_ANGLE:
-                    if pu >= 0 and visible_kernel(blocked, obstacles, radius, stride, pu, v,
+                    if pu >= 0 and visible_kernel(blocked, field, radius, stride, pu, v,
                                                   corner_cutting):
                         par = pu
                         ng = g[pu] + distance(pu % stride, pu // stride, vx, vy)
@@ -237,10 +237,10 @@ def _jump_table_radix(blocked, table, stride, start, goal, max_expansions, deadl
 
 
 @njit(cache=True, nogil=True)
-def _any_angle_heap(moves, blocked, obstacles, radius, stride, corner_cutting, start, goal,
+def _any_angle_heap(moves, blocked, field, radius, stride, corner_cutting, start, goal,
                     max_expansions, deadline, g, mark, parent, gen, hkeys, hnodes, stack):
     bits, no_f, no_i = np.empty((0, 0), np.uint64), np.empty(0, np.float64), np.empty(0, np.int64)
-    return _loop(HEAP, ANY_ANGLE, moves, blocked, no_f, obstacles, bits, bits, stride, radius,
+    return _loop(HEAP, ANY_ANGLE, moves, blocked, no_f, field, bits, bits, stride, radius,
                  corner_cutting, start, goal, no_i, no_f, H_EUCLIDEAN, 1.0, False, 1.0,
                  max_expansions, deadline, g, mark, parent, gen, (hkeys, hnodes, stack),
                  (np.empty(0, np.uint64), no_i, no_i))
@@ -323,9 +323,10 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
                                          ws.next_generation(), *ws.radix)
         elif succ == ANY_ANGLE:
             moves = sg.moves(connectivity, corner_cutting)
+            field = sg.clearance_field()
 
             def call():
-                return _any_angle_heap(moves, sg.blocked, sg.obstacles, sg.radius, sg.stride,
+                return _any_angle_heap(moves, sg.blocked, field, sg.radius, sg.stride,
                                        corner_cutting, start, goal, max_expansions, deadline,
                                        ws.g, ws.mark, ws.parent, ws.next_generation(),
                                        *ws.heap, ws.stack)

@@ -11,9 +11,10 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
-def line_of_sight(blocked, stride, a, b, corner_cutting):
-    """True when the segment between flat cells ``a`` and ``b`` is clear."""
+@njit(cache=True, nogil=True, inline="always")
+def _walk(blocked, field, stride, a, b, corner_cutting):
+    """Walk the segment between flat cells ``a`` and ``b``: 0 when it enters a blocked
+    cell, else 2 when it passes a cell whose ``field`` has the margin bit (2), else 1."""
     x, y = a % stride, a // stride
     bx, by = b % stride, b // stride
     nx, ny = abs(bx - x), abs(by - y)
@@ -21,13 +22,14 @@ def line_of_sight(blocked, stride, a, b, corner_cutting):
     sy = 1 if by > y else -1
     ix = 0
     iy = 0
+    near = field[a] & 2
     while ix < nx or iy < ny:
         # compare the parameters of the next vertical and horizontal grid-line crossings
         t = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx
         if t == 0:
             if not corner_cutting and (blocked[y * stride + x + sx]
                                        or blocked[(y + sy) * stride + x]):
-                return False
+                return 0
             x += sx
             y += sy
             ix += 1
@@ -38,9 +40,17 @@ def line_of_sight(blocked, stride, a, b, corner_cutting):
         else:
             y += sy
             iy += 1
-        if blocked[y * stride + x]:
-            return False
-    return True
+        c = y * stride + x
+        if blocked[c]:
+            return 0
+        near |= field[c] & 2
+    return 2 if near else 1
+
+
+@njit(cache=True, nogil=True)
+def line_of_sight(blocked, stride, a, b, corner_cutting):
+    """True when the segment between flat cells ``a`` and ``b`` is clear."""
+    return _walk(blocked, blocked, stride, a, b, corner_cutting) != 0
 
 
 @njit(cache=True)
@@ -53,7 +63,8 @@ def _point_box_d2(px, py, x0, y0, x1, y1):
 @njit(cache=True)
 def _point_segment_d2(px, py, ax, ay, bx, by):
     vx, vy = bx - ax, by - ay
-    t = ((px - ax) * vx + (py - ay) * vy) / (vx * vx + vy * vy)
+    n2 = vx * vx + vy * vy
+    t = ((px - ax) * vx + (py - ay) * vy) / n2 if n2 > 0.0 else 0.0
     t = min(1.0, max(0.0, t))
     ex, ey = ax + t * vx - px, ay + t * vy - py
     return ex * ex + ey * ey
@@ -84,17 +95,15 @@ def _segment_box_d2(ax, ay, bx, by, x0, y0, x1, y1):
 
 
 @njit(cache=True, nogil=True)
-def segment_clear_of(obstacles, stride, a, b, radius):
-    """True when no point of the segment between the centres of flat cells ``a`` and
-    ``b`` comes closer than ``radius`` (cells) to a blocked cell of ``obstacles``."""
+def _clear_between(obstacles, stride, px, py, qx, qy, radius):
+    """True when no point of the segment (px, py)-(qx, qy) (cell units, the padded grid's
+    frame) comes closer than ``radius`` to a cell of ``obstacles`` with bit 0 set."""
     k = int(np.ceil(radius + 1.0))
-    x, y = a % stride, a // stride
-    ex, ey = b % stride, b // stride
-    px, py, qx, qy = x + 0.5, y + 0.5, ex + 0.5, ey + 0.5
     r2 = radius * radius - 1e-9
+    near2 = (radius + 0.7072) ** 2
     n = obstacles.shape[0] // stride
-    lo_x, hi_x = max(0, min(x, ex) - k), min(stride - 1, max(x, ex) + k)
-    lo_y, hi_y = max(0, min(y, ey) - k), min(n - 1, max(y, ey) + k)
+    lo_x, hi_x = max(0, int(min(px, qx)) - k), min(stride - 1, int(max(px, qx)) + k)
+    lo_y, hi_y = max(0, int(min(py, qy)) - k), min(n - 1, int(max(py, qy)) + k)
     # per row, only the cells within k of where the segment runs in that row's band
     for cy in range(lo_y, hi_y + 1):
         if py == qy:
@@ -108,17 +117,73 @@ def segment_clear_of(obstacles, stride, a, b, radius):
             xa = min(px + t0 * (qx - px), px + t1 * (qx - px))
             xb = max(px + t0 * (qx - px), px + t1 * (qx - px))
         for cx in range(max(lo_x, int(xa) - k), min(hi_x, int(xb) + k) + 1):
-            if obstacles[cy * stride + cx] and _segment_box_d2(
+            # the box is at least (distance of its centre) - √2/2 away: test it exactly
+            # only when its centre is within radius + √2/2
+            if obstacles[cy * stride + cx] & 1 and _point_segment_d2(
+                    cx + 0.5, cy + 0.5, px, py, qx, qy) < near2 and _segment_box_d2(
                     px, py, qx, qy, float(cx), float(cy), cx + 1.0, cy + 1.0) < r2:
                 return False
     return True
 
 
 @njit(cache=True, nogil=True)
-def visible_kernel(blocked, obstacles, radius, stride, a, b, corner_cutting):
+def segment_clear_of(obstacles, stride, a, b, radius):
+    """True when no point of the segment between the centres of flat cells ``a`` and
+    ``b`` comes closer than ``radius`` (cells) to a blocked cell of ``obstacles`` (a cell
+    is blocked when bit 0 is set)."""
+    return _clear_between(obstacles, stride, a % stride + 0.5, a // stride + 0.5,
+                          b % stride + 0.5, b // stride + 0.5, radius)
+
+
+@njit(cache=True, nogil=True)
+def _clear_near_margin(field, stride, a, b, radius):
+    """The exact clearance test, on the parts of the segment a-b that cross margin cells
+    (bit 1 of ``field``) only: a run of them from where it is entered to where it is
+    left (the walk of :func:`_walk`)."""
+    x, y = a % stride, a // stride
+    bx, by = b % stride, b // stride
+    px, py, qx, qy = x + 0.5, y + 0.5, bx + 0.5, by + 0.5
+    nx, ny = abs(bx - x), abs(by - y)
+    sx = 1 if bx > x else -1
+    sy = 1 if by > y else -1
+    ix = 0
+    iy = 0
+    run = 0.0 if field[a] & 2 else -1.0      # where the current run of margin cells began
+    while ix < nx or iy < ny:
+        t = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx
+        if t <= 0:
+            tc = (1 + 2 * ix) / (2.0 * nx)
+            x += sx
+            ix += 1
+            if t == 0:
+                y += sy
+                iy += 1
+        else:
+            tc = (1 + 2 * iy) / (2.0 * ny)
+            y += sy
+            iy += 1
+        m = field[y * stride + x] & 2
+        if m and run < 0.0:
+            run = tc
+        elif not m and run >= 0.0:
+            if not _clear_between(field, stride, px + run * (qx - px), py + run * (qy - py),
+                                  px + tc * (qx - px), py + tc * (qy - py), radius):
+                return False
+            run = -1.0
+    return run < 0.0 or _clear_between(field, stride, px + run * (qx - px),
+                                       py + run * (qy - py), qx, qy, radius)
+
+
+@njit(cache=True, nogil=True)
+def visible_kernel(blocked, field, radius, stride, a, b, corner_cutting):
     """The one segment test of smoothing and any-angle search: line of sight on the
     (inflated) grid and, with a clearance radius, no point of the segment closer than
-    ``radius`` to an obstacle."""
-    if not line_of_sight(blocked, stride, a, b, corner_cutting):
-        return False
-    return radius <= 0.0 or segment_clear_of(obstacles, stride, a, b, radius)
+    ``radius`` to an obstacle. ``field`` is the clearance field
+    (:meth:`planner_core.grid.SearchGrid.clearance_field`): bit 0 an obstacle, bit 1 a cell
+    whose centre is closer than radius + √2/2 to one. A segment that passes no such cell
+    is clear (each of its points is within √2/2 of a cell centre at least that far from
+    every obstacle); only the others get the exact test."""
+    if radius <= 0.0:
+        return _walk(blocked, blocked, stride, a, b, corner_cutting) != 0
+    seen = _walk(blocked, field, stride, a, b, corner_cutting)
+    return seen == 1 or (seen == 2 and _clear_near_margin(field, stride, a, b, radius))

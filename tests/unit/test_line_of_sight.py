@@ -30,3 +30,24 @@ def test_line_of_sight_never_squeezes_between_diagonal_blocks():
     with pytest.raises(PlanningError) as e:
         plan(Grid(blocked), (0, 0), (1, 1), "adaptive_astar")
     assert e.value.code == "NO_VALID_PATH"
+
+
+@pytest.mark.parametrize("radius", [0.4, 1.0, 1.7, 3.2])
+def test_clearance_checked_only_near_obstacles_equals_the_full_test(radius):
+    """visible() tests segments exactly only where they cross the margin of radius + √2/2;
+    the answer must be that of the exact test along the whole segment."""
+    from planner_core.search.line_of_sight import line_of_sight, segment_clear_of
+    rng = np.random.default_rng(int(radius * 10))
+    checked = 0
+    for _ in range(12):
+        blocked = random_grid(rng, 24, 24, 0.08)
+        sg = Grid(blocked).search_grid(inflation_radius=radius)
+        free = [c for c in free_cells(blocked, rng, 40) if not sg.blocked[sg.index(*c)]]
+        for a in free:
+            for b in free:
+                ia, ib = sg.index(*a), sg.index(*b)
+                full = bool(line_of_sight(sg.blocked, sg.stride, ia, ib, False) and
+                            segment_clear_of(sg.obstacles, sg.stride, ia, ib, radius))
+                assert visible(sg, a, b, False) == full, (a, b)
+                checked += full
+    assert checked > 20
