@@ -3,6 +3,7 @@ on the MovingAI maps, same queries, same process; lengths checked against the or
 each planner's own movement rule."""
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -11,8 +12,10 @@ import numpy as np
 from tqdm import tqdm
 
 from planner_core.errors import PlanningError
+from planner_core.formats import load_map_file
 from planner_core.metrics import path_length
 from planner_core.planning import plan
+from . import speed
 from .memory import measure as measure_memory
 from .queries import CUT, CUT_UNIT, NO_CUT, movingai_queries
 from .report import machine, markdown_table, median, write
@@ -29,7 +32,7 @@ class Ours:
 
     def prepare(self, grid):
         self.grid = grid
-        grid.search_grid()
+        grid.prepare()             # as a stored map: search arrays, bitsets, JPS+ table
 
     def query(self, s, g):
         r = plan(self.grid, s, g, self.algorithm, **self.options)
@@ -85,7 +88,7 @@ def rule_length(path, rule: str) -> float:
 
 
 def planners():
-    return [Ours("astar"), Ours("jps"), Ours("dijkstra"), Ours("bidirectional_astar"),
+    return [Ours("astar"), Ours("jps"), Ours("jps_plus"), Ours("dijkstra"), Ours("bidirectional_astar"),
             Ours("adaptive_astar"), Ours("theta_star"),
             Ours("astar", "astar (corner cutting)", corner_cutting=True),
             Tcod(), PyAstar2d(), PythonPathfinding()]
@@ -158,16 +161,19 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool) -> int:
         opt_len = np.array(qs_lengths[name])
         shortening = -t["mean_excess_cells"] / float(opt_len.mean()) * 100.0
         summary.append([name, a["median_ratio_vs_tcod"], r["jps"]["median_ratio_vs_tcod"],
+                        r["jps_plus"]["median_ratio_vs_tcod"],
                         r["astar (corner cutting)"]["median_ratio_vs_tcod"],
                         f"{a['optimal_lengths']}/{a['queries']}",
-                        f"{r['jps']['optimal_lengths']}/{r['jps']['queries']}", shortening])
+                        f"{r['jps']['optimal_lengths']}/{r['jps']['queries']}",
+                        f"{r['jps_plus']['optimal_lengths']}/{r['jps_plus']['queries']}",
+                        shortening])
         results["maps"][name]["theta_star_shortening_pct"] = shortening
-    lines += ["#### Targets: optimal A* (no corner cutting) ≤ 0.5× tcod, JPS ≤ 0.1× tcod "
-              "(median of per-query time ratios)", "",
-              markdown_table(["map", "astar / tcod", "jps / tcod",
+    lines += ["#### Targets: optimal A* (no corner cutting) ≤ 0.5× tcod, JPS ≤ 0.1× tcod, "
+              "JPS+ on a stored map ≤ 0.05× tcod (median of per-query time ratios)", "",
+              markdown_table(["map", "astar / tcod", "jps / tcod", "jps_plus / tcod",
                               "astar (corner cutting) / tcod", "astar oracle-length",
-                              "jps oracle-length", "Theta* shorter than grid-optimal (%)"],
-                             summary)]
+                              "jps oracle-length", "jps_plus oracle-length",
+                              "Theta* shorter than grid-optimal (%)"], summary)]
     size = 1024 if quick else 4096
     mem = [measure_memory(size, a) for a in ("dijkstra", "astar", "jps", "theta_star")]
     results["memory"] = mem
@@ -177,5 +183,60 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool) -> int:
                               "length"],
                              [[m["algorithm"], m["peak_bytes"] / 2 ** 20, m["bytes_per_cell"],
                                m["seconds"], m["expanded_nodes"], m["length"]] for m in mem])]
+    results["speed"], more = _speed(movingai, maps, quick)
+    lines += more
     write(out, "peers", results, "\n".join(lines))
     return 0
+
+
+def _speed(movingai: Path, maps: list[str], quick: bool) -> tuple[dict, list[str]]:
+    """The figures of :mod:`.speed`, as results and markdown."""
+    fixed = speed.fixed_cost(2000 if quick else 20000)
+    index = {name: speed.index_cost(load_map_file(movingai / f"{name}.map")) for name in maps}
+    big = speed.warehouse(2 if quick else 5)
+    index["warehouse ×5"] = speed.index_cost(big)
+    theta = speed.theta_clearance(big, 3 if quick else 20)
+    cold = speed.cold_first_plan(big, 2 if quick else 5)
+    matrix = speed.cost_matrix_cores(big, *((4, 10) if quick else (20, 50)))
+    queue = speed.adaptive_queue(movingai, ["random-64-64-20"] if quick else
+                                 ["maze-128-128-1", "den520d", "brc202d", "room-64-64-8",
+                                  "warehouse-20-40-10-2-2"])
+    lines = ["", "#### Fixed cost of a query: an empty 2×2 map, corner to corner (µs per "
+             "plan(), median of 5 rounds)", "",
+             markdown_table(["astar", "jps", "jps_plus", "dijkstra", "the compiled search alone"],
+                            [[fixed["astar"], fixed["jps"], fixed["jps_plus"],
+                              fixed["dijkstra"], fixed["kernel_only"]]]),
+             "", "#### The JPS+ index: built once per stored map (16-bit jump distances, 8 "
+             "directions)", "",
+             markdown_table(["map", "cells", "build ms", "MB", "bytes per cell"],
+                            [[k, int(v["bytes"] / v["bytes_per_cell"]), v["build_ms"],
+                              v["bytes"] / 2 ** 20, v["bytes_per_cell"]]
+                             for k, v in index.items()]),
+             "", f"#### Theta* with robot_radius_m {speed.ROBOT_RADIUS_M} against Theta* "
+             f"without, {theta['map']} warehouse at {speed.RESOLUTION} m "
+             f"(target ≤ 3×; best of 3 per query)", "",
+             markdown_table(["queries", "median ratio", "max ratio",
+                             "median ms without", "median ms with"],
+                            [[theta["queries"], theta["median_ratio"], theta["max_ratio"],
+                              median([r["plain_ms"] for r in theta["rows"]]),
+                              median([r["radius_ms"] for r in theta["rows"]])]]),
+             "", f"#### First plan on a newly stored {cold['map']} map, fresh `planner serve` "
+             f"(ready in {cold['ready_s']:.1f} s; PUT {cold['put_ms']:.0f} ms; target ≤ 2× warm)",
+             "",
+             markdown_table(["algorithm", "options", "first ms", "warm ms (median)", "ratio"],
+                            [[r["algorithm"], json.dumps(r["options"]) if r["options"] else "",
+                              r["first_ms"], r["warm_ms"], r["ratio"]] for r in cold["rows"]]),
+             "", f"#### Cost matrix {matrix['sources']}×{matrix['targets']} on the "
+             f"{matrix['map']} warehouse, {matrix['cores']} cores (target ≤ 0.6× one core)", "",
+             markdown_table(["rows one after another (ms)", "rows on all cores (ms)", "ratio"],
+                            [[matrix["serial_ms"], matrix["parallel_ms"], matrix["ratio"]]]),
+             "", "#### Adaptive A*'s open list: binary heap against a 4-ary heap (40 queries "
+             "per map, best of 3; \"same order\": equal expansions and lengths)", "",
+             markdown_table(["map", "binary median ms", "4-ary median ms",
+                             "4-ary ÷ binary (total)", "expanded (binary)", "expanded (4-ary)",
+                             "same order"],
+                            [[r["map"], r["binary_median_ms"], r["quaternary_median_ms"],
+                              r["total_ratio"], r["binary_expanded"], r["quaternary_expanded"],
+                              "yes" if r["same_order"] else "no"] for r in queue["rows"]])]
+    return {"fixed_cost_us": fixed, "jps_plus_index": index, "theta_clearance": theta,
+            "cold_first_plan": cold, "cost_matrix": matrix, "adaptive_queue": queue}, lines

@@ -18,6 +18,7 @@ from . import budget
 from .clearance import inflate
 from .errors import InvalidMap
 from .search.jump_table import build as build_jump_table
+from .search.workspace import POOL
 from .search.moves import DX, DY, TIMED_OUT, now
 
 #: the accepted map frame: metres per cell, and the largest |origin| coordinate (m); with
@@ -389,10 +390,12 @@ class Grid:
 
     def prepare(self) -> None:
         """Build what a plan with the default options reads, so the first one does not pay
-        for it: the search arrays, the 8-connected move mask, the jump scans' bitsets and,
-        without a cost layer, the JPS+ jump table (16 bytes a cell: up to
-        PREPARED_TABLE_CELLS cells; a larger map builds it when jps_plus first plans)."""
+        for it: the search arrays, the 8-connected move mask, the jump scans' bitsets,
+        without a cost layer the JPS+ jump table (16 bytes a cell: up to
+        PREPARED_TABLE_CELLS cells; a larger map builds it when jps_plus first plans), and
+        an idle search workspace of the map's size."""
         sg = self.search_grid()
+        POOL.reserve(sg.blocked.shape[0])
         sg.moves(8, False)
         sg.bitsets()
         if sg.cost.size == 0 and sg.blocked.size <= PREPARED_TABLE_CELLS:

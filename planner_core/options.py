@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 from .clearance import MAX_RADIUS
@@ -61,17 +61,26 @@ class PlanOptions:
     max_expansions: int | None = None
     timeout_ms: float | None = None
 
-    @property
+    # options are immutable and asked for these on every query: each is computed once
+    # (cached_property writes the instance's __dict__, which a frozen dataclass allows)
+    def __hash__(self) -> int:
+        return self._hash
+
+    @cached_property
+    def _hash(self) -> int:
+        return hash(tuple(getattr(self, n) for n in OPTION_NAMES))
+
+    @cached_property
     def heuristic_name(self) -> str:
         if self.heuristic is not None:
             return self.heuristic
         return "octile" if self.connectivity == 8 else "manhattan"
 
-    @property
+    @cached_property
     def adaptive(self) -> bool:
         return self.weight == "adaptive"
 
-    @property
+    @cached_property
     def monotone(self) -> bool:
         """Keys never decrease along a search (weight 1 and a consistent heuristic): the
         radix heap applies."""
@@ -82,6 +91,10 @@ class PlanOptions:
 
         ≤ 1 means admissible (and, for these heuristics, consistent).
         """
+        return self._ratio
+
+    @cached_property
+    def _ratio(self) -> float:
         name = self.heuristic_name
         if self.connectivity == 4:
             return 1.0 if name != "zero" else 0.0

@@ -16,6 +16,8 @@ import numpy as np
 from numba import njit
 from numba.cpython.unsafe.numbers import leading_zeros
 
+from .heap import GROWTH
+
 BUCKETS = 65
 #: keys are compared on their top 52 bits: values equal to 1e-12 relative (rounding noise)
 #: share a key, so the LIFO bucket breaks their tie; no distinct path costs merge
@@ -30,11 +32,11 @@ def new_pool(capacity: int = 4096):
 
 @njit(cache=True)
 def grow_pool(keys, nodes, nexts):
-    """The pool at twice the capacity."""
+    """The pool at four times the capacity (as :func:`.heap.grow`)."""
     n = keys.shape[0]
-    k2 = np.empty(2 * n, np.uint64)
-    n2 = np.empty(2 * n, np.int64)
-    x2 = np.empty(2 * n, np.int64)
+    k2 = np.empty(GROWTH * n, np.uint64)
+    n2 = np.empty(GROWTH * n, np.int64)
+    x2 = np.empty(GROWTH * n, np.int64)
     k2[:n] = keys
     n2[:n] = nodes
     x2[:n] = nexts

@@ -31,7 +31,7 @@ class Workspace:
         self.g = np.empty(n, np.float64)
         self.mark = np.zeros(n, np.uint32)
         self.parent = np.empty(n, np.int32)
-        self.heap = new_heap(4096)
+        self.heap = new_heap(self.open_capacity)
         self.stack = np.empty(1024, np.int64)
         self.gen = 1
         self.pooled_bytes = 0
@@ -42,9 +42,15 @@ class Workspace:
     def radix(self) -> tuple:
         """The radix-heap pool (``radix.new_pool``), allocated on first use."""
         if self._radix is None:
-            self._radix = new_pool()
+            self._radix = new_pool(self.open_capacity)
             self._count()
         return self._radix
+
+    @property
+    def open_capacity(self) -> int:
+        """The open lists' first size: 1/64 of the cells (at least 4096), so a search on a
+        large map seldom starts again for want of room."""
+        return max(4096, self.n >> 6)
 
     @property
     def nbytes(self) -> int:
@@ -95,22 +101,17 @@ class _Pool:
         afterwards if there is room."""
         return _Lease(self, n)
 
-    def _get(self, n: int) -> Workspace:
+    def reserve(self, n: int) -> None:
+        """Make sure a workspace for ``n`` cells is idle here, its memory touched (so the
+        first search on a new map does not pay for allocating and faulting it in)."""
         with self.lock:
-            free = self.idle.get(n)
-            if free:
-                ws = free.pop()
-                self.held -= ws.pooled_bytes
-                return ws
-        return Workspace(n)
-
-    def _give(self, ws: Workspace) -> None:
-        size = ws.nbytes
-        with self.lock:
-            if self.held + size <= self.limit:
-                ws.pooled_bytes = size
-                self.idle.setdefault(ws.n, []).append(ws)
-                self.held += size
+            if self.idle.get(n):
+                return
+        with self.take(n) as ws:
+            ws.g.fill(0.0)
+            ws.parent.fill(0)
+            ws.mark.fill(0)
+            ws.radix[0].fill(0)
 
     def clear(self) -> None:
         with self.lock:
@@ -127,11 +128,23 @@ class _Lease:
         self.pool, self.n = pool, n
 
     def __enter__(self) -> Workspace:
-        self.ws = self.pool._get(self.n)
-        return self.ws
+        pool = self.pool
+        with pool.lock:
+            free = pool.idle.get(self.n)
+            ws = free.pop() if free else None
+            if ws is not None:
+                pool.held -= ws.pooled_bytes
+        self.ws = ws = ws or Workspace(self.n)
+        return ws
 
     def __exit__(self, *exc) -> None:
-        self.pool._give(self.ws)
+        pool, ws = self.pool, self.ws
+        size = ws.nbytes
+        with pool.lock:
+            if pool.held + size <= pool.limit:
+                ws.pooled_bytes = size
+                pool.idle.setdefault(ws.n, []).append(ws)
+                pool.held += size
 
 
 POOL = _Pool()
