@@ -137,9 +137,9 @@ class SearchGrid:
 
     def clearance_field(self) -> np.ndarray:
         """Flat ``uint8`` of the padded cells for exact segment clearance: bit 0 an
-        obstacle (before inflation), bit 1 a cell whose centre is closer than radius + √2/2
-        to an obstacle (:func:`.search.line_of_sight.visible_kernel`). Without a radius:
-        the blocked cells."""
+        obstacle (before inflation) beside a free cell, bit 1 a cell whose centre is closer
+        than radius + √2/2 to an obstacle (:func:`.search.line_of_sight.visible_kernel`).
+        Without a radius: the blocked cells."""
         if self.radius <= 0:
             return self.blocked
 
@@ -147,8 +147,21 @@ class SearchGrid:
             h, w = self.height + 2, self.width + 2
             raw = self.obstacles.reshape(h, w).astype(bool)
             near = inflate(raw, self.radius + MARGIN)
-            return (raw.astype(np.uint8) | (near.astype(np.uint8) << 1)).ravel()
+            # the nearest point of the obstacles to a free point lies on a box of an
+            # obstacle with a free 4-neighbour: only those are tested exactly
+            edge = raw.copy()
+            edge[1:-1, 1:-1] &= ~(raw[:-2, 1:-1] & raw[2:, 1:-1] & raw[1:-1, :-2] & raw[1:-1, 2:])
+            return (edge.astype(np.uint8) | (near.astype(np.uint8) << 1)).ravel()
         return self._derive("clearance_field", build)
+
+    def clearance_edges(self) -> np.ndarray:
+        """Bit 0 of :meth:`clearance_field` as ``uint64 [row, word]`` row bitsets (for the
+        exact segment test); an empty array without a radius."""
+        if self.radius <= 0:
+            return NO_EDGES
+        field = self.clearance_field()
+        return self._derive("clearance_edges", lambda: _pack_bits(
+            (field & 1).reshape(self.height + 2, self.width + 2).astype(bool)))
 
     def jump_table(self) -> np.ndarray:
         """The JPS+ jump table (``int16 [cell, direction]``, :mod:`.search.jump_table`),
@@ -264,6 +277,7 @@ class SearchGrid:
         return sum(a.nbytes for a in arrays)
 
 
+NO_EDGES = np.zeros((0, 1), np.uint64)
 #: a point of a cell is at most this far from the cell's centre (cells)
 MARGIN = math.sqrt(0.5) + 1e-9
 #: the largest map (padded cells) whose JPS+ table :meth:`Grid.prepare` builds (64 MB)

@@ -24,7 +24,7 @@ def _collinear(a, b, c, stride):
 
 
 @njit(cache=True, nogil=True)
-def _delete_redundant(blocked, field, radius, stride, path, corner_cutting, deadline):
+def _delete_redundant(blocked, field, edges, radius, stride, path, corner_cutting, deadline):
     pts = path.copy()
     n = pts.shape[0]
     changed = True
@@ -39,7 +39,7 @@ def _delete_redundant(blocked, field, radius, stride, path, corner_cutting, dead
                 return pts, False
             nxt = pts[i + 1]
             if _collinear(anchor, pts[i], nxt, stride) or visible_kernel(
-                    blocked, field, radius, stride, anchor, nxt, corner_cutting):
+                    blocked, field, edges, radius, stride, anchor, nxt, corner_cutting):
                 changed = True
             else:
                 out[m] = pts[i]
@@ -57,7 +57,8 @@ def redundant_point_deletion(sg, path, corner_cutting: bool,
     TIMEOUT when ``deadline`` (a perf_counter value, 0 = none) passes first."""
     if len(path) <= 2:
         return np.asarray(path, np.int64)
-    pts, done = _delete_redundant(sg.blocked, sg.clearance_field(), sg.radius, sg.stride,
+    pts, done = _delete_redundant(sg.blocked, sg.clearance_field(), sg.clearance_edges(),
+                                  sg.radius, sg.stride,
                                   np.asarray(path, np.int64), bool(corner_cutting), deadline)
     if not done:
         raise budget.spent(TIMED_OUT, {"stage": "redundant point deletion"})
@@ -67,5 +68,6 @@ def redundant_point_deletion(sg, path, corner_cutting: bool,
 def visible(sg, a: tuple[int, int], b: tuple[int, int], corner_cutting: bool) -> bool:
     """Line of sight between the centres of cells ``a`` and ``b`` (``(x, y)``) on ``sg``,
     honouring its robot clearance."""
-    return bool(visible_kernel(sg.blocked, sg.clearance_field(), sg.radius, sg.stride,
+    return bool(visible_kernel(sg.blocked, sg.clearance_field(), sg.clearance_edges(),
+                               sg.radius, sg.stride,
                                sg.index(*a), sg.index(*b), bool(corner_cutting)))

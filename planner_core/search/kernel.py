@@ -14,7 +14,7 @@ constants fold away):
   ``JUMP`` (jump points, :mod:`.jumps`), ``JUMP_TABLE`` (the same jump points read from a
   precomputed table, :mod:`.jump_table`; ``rows`` carries the table) or ``ANY_ANGLE``
   (Theta*: a successor takes its grandparent as parent when the segment has line of sight,
-  :mod:`.line_of_sight`);
+  :mod:`.line_of_sight`; ``rows`` carries the clearance edges);
 - the **open list**: ``RADIX`` (:mod:`.radix`) when keys never decrease (weight 1 and a
   consistent heuristic), several times faster than a binary heap, popping equal keys newest
   first; or ``HEAP`` (:mod:`.heap`) plus a LIFO stack for successors whose f equals that of
@@ -165,7 +165,7 @@ def _loop(queue, succ, moves, blocked, cost, field, rows, cols, stride, radius,
                 vx, vy = ux + DX[k], uy + DY[k]
                 par = u
                 if succ == ANY_ANGLE:
-                    if pu >= 0 and visible_kernel(blocked, field, radius, stride, pu, v,
+                    if pu >= 0 and visible_kernel(blocked, field, rows, radius, stride, pu, v,
                                                   corner_cutting):
                         par = pu
                         ng = g[pu] + distance(pu % stride, pu // stride, vx, vy)
@@ -237,10 +237,10 @@ def _jump_table_radix(blocked, table, stride, start, goal, max_expansions, deadl
 
 
 @njit(cache=True, nogil=True)
-def _any_angle_heap(moves, blocked, field, radius, stride, corner_cutting, start, goal,
+def _any_angle_heap(moves, blocked, field, edges, radius, stride, corner_cutting, start, goal,
                     max_expansions, deadline, g, mark, parent, gen, hkeys, hnodes, stack):
     bits, no_f, no_i = np.empty((0, 0), np.uint64), np.empty(0, np.float64), np.empty(0, np.int64)
-    return _loop(HEAP, ANY_ANGLE, moves, blocked, no_f, field, bits, bits, stride, radius,
+    return _loop(HEAP, ANY_ANGLE, moves, blocked, no_f, field, edges, bits, stride, radius,
                  corner_cutting, start, goal, no_i, no_f, H_EUCLIDEAN, 1.0, False, 1.0,
                  max_expansions, deadline, g, mark, parent, gen, (hkeys, hnodes, stack),
                  (np.empty(0, np.uint64), no_i, no_i))
@@ -323,10 +323,10 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
                                          ws.next_generation(), *ws.radix)
         elif succ == ANY_ANGLE:
             moves = sg.moves(connectivity, corner_cutting)
-            field = sg.clearance_field()
+            field, edges = sg.clearance_field(), sg.clearance_edges()
 
             def call():
-                return _any_angle_heap(moves, sg.blocked, field, sg.radius, sg.stride,
+                return _any_angle_heap(moves, sg.blocked, field, edges, sg.radius, sg.stride,
                                        corner_cutting, start, goal, max_expansions, deadline,
                                        ws.g, ws.mark, ws.parent, ws.next_generation(),
                                        *ws.heap, ws.stack)

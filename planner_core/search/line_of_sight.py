@@ -9,6 +9,10 @@ touching blocked cells.
 """
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros
+
+ONE = np.uint64(1)
+ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -95,13 +99,16 @@ def _segment_box_d2(ax, ay, bx, by, x0, y0, x1, y1):
 
 
 @njit(cache=True, nogil=True)
-def _clear_between(obstacles, stride, px, py, qx, qy, radius):
+def _clear_between(edges, stride, px, py, qx, qy, radius):
     """True when no point of the segment (px, py)-(qx, qy) (cell units, the padded grid's
-    frame) comes closer than ``radius`` to a cell of ``obstacles`` with bit 0 set."""
+    frame) comes closer than ``radius`` to an obstacle cell of ``edges`` (``uint64 [row,
+    word]`` bits: the obstacles beside a free cell; the nearest obstacle point of any free
+    point lies on one of those). Rows near the segment are read 64 cells a word, and only
+    their obstacles are measured."""
     k = int(np.ceil(radius + 1.0))
     r2 = radius * radius - 1e-9
     near2 = (radius + 0.7072) ** 2
-    n = obstacles.shape[0] // stride
+    n = edges.shape[0]
     lo_x, hi_x = max(0, int(min(px, qx)) - k), min(stride - 1, int(max(px, qx)) + k)
     lo_y, hi_y = max(0, int(min(py, qy)) - k), min(n - 1, int(max(py, qy)) + k)
     # per row, only the cells within k of where the segment runs in that row's band
@@ -116,27 +123,39 @@ def _clear_between(obstacles, stride, px, py, qx, qy, radius):
                 continue
             xa = min(px + t0 * (qx - px), px + t1 * (qx - px))
             xb = max(px + t0 * (qx - px), px + t1 * (qx - px))
-        for cx in range(max(lo_x, int(xa) - k), min(hi_x, int(xb) + k) + 1):
-            # the box is at least (distance of its centre) - √2/2 away: test it exactly
-            # only when its centre is within radius + √2/2
-            if obstacles[cy * stride + cx] & 1 and _point_segment_d2(
-                    cx + 0.5, cy + 0.5, px, py, qx, qy) < near2 and _segment_box_d2(
-                    px, py, qx, qy, float(cx), float(cy), cx + 1.0, cy + 1.0) < r2:
-                return False
+        x0, x1 = max(lo_x, int(xa) - k), min(hi_x, int(xb) + k)
+        if x0 > x1:
+            continue
+        w0, w1 = x0 >> 6, x1 >> 6
+        for w in range(w0, w1 + 1):
+            bits = edges[cy, w]
+            if w == w0:
+                bits &= ALL << np.uint64(x0 & 63)
+            if w == w1:
+                bits &= ALL >> np.uint64(63 - (x1 & 63))
+            while bits != 0:
+                cx = (w << 6) + int(trailing_zeros(bits))
+                bits &= bits - ONE
+                # the box is at least (distance of its centre) - √2/2 away: test it
+                # exactly only when its centre is within radius + √2/2
+                if _point_segment_d2(cx + 0.5, cy + 0.5, px, py, qx, qy) < near2 and \
+                        _segment_box_d2(px, py, qx, qy, float(cx), float(cy), cx + 1.0,
+                                        cy + 1.0) < r2:
+                    return False
     return True
 
 
 @njit(cache=True, nogil=True)
-def segment_clear_of(obstacles, stride, a, b, radius):
+def segment_clear_of(edges, stride, a, b, radius):
     """True when no point of the segment between the centres of flat cells ``a`` and
-    ``b`` comes closer than ``radius`` (cells) to a blocked cell of ``obstacles`` (a cell
-    is blocked when bit 0 is set)."""
-    return _clear_between(obstacles, stride, a % stride + 0.5, a // stride + 0.5,
+    ``b`` comes closer than ``radius`` (cells) to an obstacle (``edges`` as in
+    :func:`_clear_between`)."""
+    return _clear_between(edges, stride, a % stride + 0.5, a // stride + 0.5,
                           b % stride + 0.5, b // stride + 0.5, radius)
 
 
 @njit(cache=True, nogil=True)
-def _clear_near_margin(field, stride, a, b, radius):
+def _clear_near_margin(field, edges, stride, a, b, radius):
     """The exact clearance test, on the parts of the segment a-b that cross margin cells
     (bit 1 of ``field``) only: a run of them from where it is entered to where it is
     left (the walk of :func:`_walk`)."""
@@ -166,24 +185,25 @@ def _clear_near_margin(field, stride, a, b, radius):
         if m and run < 0.0:
             run = tc
         elif not m and run >= 0.0:
-            if not _clear_between(field, stride, px + run * (qx - px), py + run * (qy - py),
+            if not _clear_between(edges, stride, px + run * (qx - px), py + run * (qy - py),
                                   px + tc * (qx - px), py + tc * (qy - py), radius):
                 return False
             run = -1.0
-    return run < 0.0 or _clear_between(field, stride, px + run * (qx - px),
+    return run < 0.0 or _clear_between(edges, stride, px + run * (qx - px),
                                        py + run * (qy - py), qx, qy, radius)
 
 
 @njit(cache=True, nogil=True)
-def visible_kernel(blocked, field, radius, stride, a, b, corner_cutting):
+def visible_kernel(blocked, field, edges, radius, stride, a, b, corner_cutting):
     """The one segment test of smoothing and any-angle search: line of sight on the
     (inflated) grid and, with a clearance radius, no point of the segment closer than
     ``radius`` to an obstacle. ``field`` is the clearance field
     (:meth:`planner_core.grid.SearchGrid.clearance_field`): bit 0 an obstacle, bit 1 a cell
-    whose centre is closer than radius + √2/2 to one. A segment that passes no such cell
+    whose centre is closer than radius + √2/2 to one; ``edges`` its obstacles beside a
+    free cell as row bitsets. A segment that passes no such cell
     is clear (each of its points is within √2/2 of a cell centre at least that far from
     every obstacle); only the others get the exact test."""
     if radius <= 0.0:
         return _walk(blocked, blocked, stride, a, b, corner_cutting) != 0
     seen = _walk(blocked, field, stride, a, b, corner_cutting)
-    return seen == 1 or (seen == 2 and _clear_near_margin(field, stride, a, b, radius))
+    return seen == 1 or (seen == 2 and _clear_near_margin(field, edges, stride, a, b, radius))
