@@ -209,10 +209,7 @@ class SearchGrid:
             raw[y0 + 1:y1 + 2, x0 + 1:x1 + 2] = obstacles[y0:y1 + 1, x0:x1 + 1]
             raw = raw.ravel()
         cost = self.cost
-        layer = grid.cost
-        if allow_unknown and grid.unknown is not None and unknown_cost != 1.0:
-            layer = np.ones(grid.shape) if layer is None else layer.copy()
-            layer[grid.unknown] = np.maximum(layer[grid.unknown], unknown_cost)
+        layer = grid.step_costs(allow_unknown, unknown_cost)
         if layer is None:
             cost = np.empty(0, dtype=np.float64)
         else:
@@ -378,6 +375,16 @@ class Grid:
             return self.blocked
         return self.blocked | self.unknown
 
+    def step_costs(self, allow_unknown: bool, unknown_cost: float) -> np.ndarray | None:
+        """The step-cost multipliers ``[row, col]`` a search uses: the cost layer, with
+        unknown cells at least ``unknown_cost`` when they are allowed; None when every
+        step costs its length."""
+        cost = self.cost
+        if allow_unknown and self.unknown is not None and unknown_cost != 1.0:
+            cost = np.ones(self.shape) if cost is None else cost.copy()
+            cost[self.unknown] = np.maximum(cost[self.unknown], unknown_cost)
+        return cost
+
     def search_grid(self, allow_unknown: bool = False, unknown_cost: float = 1.0,
                     inflation_radius: float = 0.0, deadline: float = 0.0) -> SearchGrid:
         """The padded kernel arrays for these options (unknown space, robot clearance in
@@ -429,10 +436,7 @@ class Grid:
             raw = np.zeros((h + 2, w + 2), dtype=np.uint8)
             raw[1:-1, 1:-1] = obstacles
             raw = raw.ravel()
-        cost = self.cost
-        if allow_unknown and self.unknown is not None and unknown_cost != 1.0:
-            cost = np.ones(self.shape) if cost is None else cost.copy()
-            cost[self.unknown] = np.maximum(cost[self.unknown], unknown_cost)
+        cost = self.step_costs(allow_unknown, unknown_cost)
         if cost is None:
             flat_cost = np.empty(0, dtype=np.float64)
         else:
