@@ -223,11 +223,11 @@ class MapStore:
                 "bytes": len(png) + (len(cost) if cost else 0), **describe(grid), **meta_extra}
         meta, created = self.backend.put_content(mid, meta, png, cost,
                                                  lambda size: self._check_quota(mid, size))
+        self._remember(mid, grid)
         if prepare:
             grid.prepare()
-            self._remember(mid, grid)
+            self._trim(mid, grid)          # counted with what preparing built
         else:
-            self._remember(mid, grid)
             self._prepare_later(mid, grid)
         return mid, meta, created
 
@@ -237,10 +237,7 @@ class MapStore:
         with them counted."""
         def job():
             grid.prepare()
-            with self._lock:
-                cached = self._cache.get(mid) is grid
-            if cached:
-                self._remember(mid, grid)
+            self._trim(mid, grid)
         self._preparer.submit(job)
 
     def _check_quota(self, mid: str, size: int) -> None:

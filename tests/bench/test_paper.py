@@ -70,7 +70,8 @@ def test_bench_paper_json_has_every_table(bench_out):
     data = json.loads((out / "results.json").read_text())
     rows = data["rows"]
     tables = {r["table"] for r in rows}
-    assert tables == {"table1", "table2", "table3", "table4", "table5", "random_pairs"}
+    assert tables == {"table1", "table2", "table3", "table4", "table5", "table5_seeded",
+                      "random_pairs"}
     for r in rows:
         assert {"table", "map", "start", "goal", "algorithm", "label", "status"} <= set(r)
         if r["status"] == "ok":
@@ -82,7 +83,8 @@ def test_bench_paper_json_has_every_table(bench_out):
     assert {"Dijkstra", "JPS", "Theta*", "A* (Euclidean) + redundant point deletion"} <= t2
     # the phantom rows are never filled with another algorithm's numbers
     assert not any("Chen" in r["label"] or "Zhang" in r["label"] for r in rows)
-    assert stdout.count("not reproducible (reference not given)") == 6
+    # two rows in each of Tables 2-4, and both again under the figures beside ours
+    assert stdout.count("not reproducible (reference not given)") == 8
     for name in ("paper-outdoor-30-paths.png", "paper-maze-60-metrics.png"):
         assert (out / "figures" / name).stat().st_size > 1000
     # random pairs: 5 per bundled map, every row planned

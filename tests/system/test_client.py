@@ -66,6 +66,10 @@ def test_sync_client_covers_every_endpoint(server, tmp_path):
             PNG_MAGIC
         ids = [m["map_id"] for m in c.iter_maps(limit=2)]
         assert info["map_id"] in ids and "paper-maze-60" in ids
+        with pytest.raises(PlannerError) as e:       # the named map "bay" plans on it
+            c.delete_map(info["map_id"])
+        assert e.value.code == "READ_ONLY_MAP"
+        c.delete_map("bay")
         c.delete_map(info["map_id"])
         # jobs
         job = c.create_job("batch", {"map": MAP, "queries": [
