@@ -185,8 +185,35 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool) -> int:
                                m["seconds"], m["expanded_nodes"], m["length"]] for m in mem])]
     results["speed"], more = _speed(movingai, maps, quick)
     lines += more
+    results["targets"] = _targets(results, maps)
+    lines += ["", "#### Each target: met, or the measured gap", "",
+              markdown_table(["target", "measured", "met", "gap (measured ÷ target)"],
+                             [[t["target"], t["measured"], "yes" if t["met"] else "no",
+                               t["gap"]] for t in results["targets"]])]
     write(out, "peers", results, "\n".join(lines))
     return 0
+
+
+def _targets(results: dict, maps: list[str]) -> list[dict]:
+    """The targets of design §5 and issue 14 against this run: the worst measured value
+    of each, whether it is within the target, and by what factor it is not."""
+    rows, sp = results["maps"], results["speed"]
+
+    def worst(label: str) -> float:
+        return max(rows[m]["rows"][label]["median_ratio_vs_tcod"] for m in maps)
+    cold = [r["ratio"] for r in sp["cold_first_plan"]["rows"] if not r["options"]]
+    found = [("optimal A* ≤ 0.5× tcod", worst("astar"), 0.5),
+             ("JPS ≤ 0.1× tcod", worst("jps"), 0.1),
+             ("JPS+ on a stored map ≤ 0.05× tcod", worst("jps_plus"), 0.05),
+             ("fixed cost of a query ≤ 5 µs", max(sp["fixed_cost_us"][a] for a in
+                                                  ("astar", "jps", "jps_plus")), 5.0),
+             ("Theta* with a robot radius ≤ 3× without", sp["theta_clearance"]["max_ratio"],
+              3.0),
+             ("first plan on a newly stored map ≤ 2× warm", max(cold), 2.0),
+             ("cost matrix on all cores ≤ 0.6× one core", sp["cost_matrix"]["ratio"], 0.6)]
+    return [{"target": name, "measured": value, "met": value <= limit + 1e-9,
+             "gap": None if value <= limit + 1e-9 else value / limit}
+            for name, value, limit in found]
 
 
 def _speed(movingai: Path, maps: list[str], quick: bool) -> tuple[dict, list[str]]:

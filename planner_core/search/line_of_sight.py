@@ -158,16 +158,20 @@ def segment_clear_of(edges, stride, a, b, radius):
 def _clear_near_margin(field, edges, stride, a, b, radius):
     """The exact clearance test, on the parts of the segment a-b that cross margin cells
     (bit 1 of ``field``) only: a run of them from where it is entered to where it is
-    left (the walk of :func:`_walk`)."""
+    left (the walk of :func:`_walk`). Runs closer than the band the exact test reads
+    around them (2·⌈radius + 1⌉ cells) are tested as one."""
     x, y = a % stride, a // stride
     bx, by = b % stride, b // stride
     px, py, qx, qy = x + 0.5, y + 0.5, bx + 0.5, by + 0.5
     nx, ny = abs(bx - x), abs(by - y)
     sx = 1 if bx > x else -1
     sy = 1 if by > y else -1
+    join = 2 * int(np.ceil(radius + 1.0))
     ix = 0
     iy = 0
-    run = 0.0 if field[a] & 2 else -1.0      # where the current run of margin cells began
+    run = 0.0 if field[a] & 2 else -1.0      # where the open run of margin cells began
+    end = 0.0                                 # where it last left the margin
+    gap = 0                                   # cells since then, none in the margin
     while ix < nx or iy < ny:
         t = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx
         if t <= 0:
@@ -181,16 +185,25 @@ def _clear_near_margin(field, edges, stride, a, b, radius):
             tc = (1 + 2 * iy) / (2.0 * ny)
             y += sy
             iy += 1
-        m = field[y * stride + x] & 2
-        if m and run < 0.0:
-            run = tc
-        elif not m and run >= 0.0:
-            if not _clear_between(edges, stride, px + run * (qx - px), py + run * (qy - py),
-                                  px + tc * (qx - px), py + tc * (qy - py), radius):
-                return False
-            run = -1.0
-    return run < 0.0 or _clear_between(edges, stride, px + run * (qx - px),
-                                       py + run * (qy - py), qx, qy, radius)
+        if field[y * stride + x] & 2:
+            if run < 0.0:
+                run = tc
+            gap = 0
+        elif run >= 0.0:
+            if gap == 0:
+                end = tc
+            gap += 1
+            if gap > join:
+                if not _clear_between(edges, stride, px + run * (qx - px),
+                                      py + run * (qy - py), px + end * (qx - px),
+                                      py + end * (qy - py), radius):
+                    return False
+                run = -1.0
+    if run < 0.0:
+        return True
+    stop = 1.0 if gap == 0 else end
+    return _clear_between(edges, stride, px + run * (qx - px), py + run * (qy - py),
+                          px + stop * (qx - px), py + stop * (qy - py), radius)
 
 
 @njit(cache=True, nogil=True)

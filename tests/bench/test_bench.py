@@ -27,7 +27,16 @@ def test_bench_peers_small(tmp_path, movingai_dir):
             assert rows[label]["optimal_lengths"] == rows[label]["queries"] == 3, (name, label)
         assert rows["theta_star"]["mean_excess_cells"] <= 1e-9
         assert rows["adaptive_astar"]["mean_excess_cells"] >= -1e-9
-    assert "jps / tcod" in out
+    assert "jps / tcod" in out and "Each target: met, or the measured gap" in out
+    assert len(data["targets"]) == 7
+    for t in data["targets"]:
+        assert t["measured"] > 0 and (t["gap"] is None) == t["met"], t
+    speed = data["speed"]
+    assert all(r["jps_plus"]["optimal_lengths"] == r["jps_plus"]["queries"]
+               for r in (m["rows"] for m in data["maps"].values()))
+    assert speed["jps_plus_index"]["den520d"]["bytes_per_cell"] >= 16
+    for r in speed["adaptive_queue"]["rows"]:       # both heaps searched every query
+        assert r["binary_expanded"] > 0 and r["quaternary_expanded"] > 0, r
     for m in data["memory"]:
         assert m["size"] == 1024 and m["peak_bytes"] > 0 and m["length"] > 0
 
