@@ -54,31 +54,35 @@ def free_pairs(grid: Grid, n: int, seed: int, radius: float = 0.0) -> list:
     return out
 
 
-def _per_call_us(f, n: int) -> float:
-    """Median over 5 rounds of the mean time of ``n`` calls (µs)."""
-    f()
-    rounds = []
+def _per_call_us(calls: dict, n: int) -> dict:
+    """For each of ``calls`` (name -> function), the median over 5 rounds of the mean time
+    of ``n`` calls (µs); the rounds go through every function in turn, so a pause of the
+    machine falls on all of them alike."""
+    for f in calls.values():
+        f()
+    rounds: dict = {k: [] for k in calls}
     for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            f()
-        rounds.append((time.perf_counter() - t0) / n * 1e6)
-    return statistics.median(rounds)
+        for k, f in calls.items():
+            t0 = time.perf_counter()
+            for _ in range(n):
+                f()
+            rounds[k].append((time.perf_counter() - t0) / n * 1e6)
+    return {k: statistics.median(v) for k, v in rounds.items()}
 
 
 def fixed_cost(n: int = 20000) -> dict:
-    """A plan on an empty 2×2 map, corner to corner (µs per call), and the parts that are
-    not Python: the compiled search alone, and the trace of its path."""
+    """A plan on an empty 2×2 map, corner to corner (µs per call), and the part that is not
+    Python: the compiled search alone."""
     g = Grid(np.zeros((2, 2), bool))
-    out = {a: _per_call_us(lambda a=a: plan(g, (0, 0), (1, 1), a), n)
-           for a in ("astar", "jps", "jps_plus", "dijkstra")}
+    calls = {a: (lambda a=a: plan(g, (0, 0), (1, 1), a))
+             for a in ("astar", "jps", "jps_plus", "dijkstra")}
     sg = g.search_grid()
     s, t = sg.index(0, 0), sg.index(1, 1)
     with POOL.take(sg.blocked.shape[0]) as ws:
         args = (sg.moves(8, False), sg.cost, sg.stride, s, t, _NO_TARGETS, _NO_FLOATS, 0, 1.0,
                 10 ** 9, 0.0, ws.g, ws.mark, ws.parent, ws.next_generation(), *ws.radix)
-        out["kernel_only"] = _per_call_us(lambda: _grid_radix(*args), n)
-    return out
+        calls["kernel_only"] = lambda: _grid_radix(*args)
+        return _per_call_us(calls, n)
 
 
 def index_cost(grid: Grid) -> dict:
