@@ -4,7 +4,7 @@ Distances are Euclidean, in cells, from a cell's centre to the nearest point of 
 cell's square: for offsets (dx, dy) between the cells, ``hypot(max(0, |dx| - ½),
 max(0, |dy| - ½))``. A cell is inflated (no path may use it) when that distance is below
 the radius. Segments are checked exactly by :func:`planner_core.search.line_of_sight.
-segment_clear_of`.
+visible_kernel`.
 """
 from __future__ import annotations
 

@@ -149,7 +149,8 @@ def _clear_between(edges, stride, px, py, qx, qy, radius):
 def segment_clear_of(edges, stride, a, b, radius):
     """True when no point of the segment between the centres of flat cells ``a`` and
     ``b`` comes closer than ``radius`` (cells) to an obstacle (``edges`` as in
-    :func:`_clear_between`)."""
+    :func:`_clear_between`): the exact test along the whole segment, which the margin
+    filter of :func:`visible_kernel` must agree with."""
     return _clear_between(edges, stride, a % stride + 0.5, a // stride + 0.5,
                           b % stride + 0.5, b // stride + 0.5, radius)
 
