@@ -15,48 +15,6 @@ ONE = np.uint64(1)
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _walk(blocked, field, stride, a, b, corner_cutting):
-    """Walk the segment between flat cells ``a`` and ``b``: 0 when it enters a blocked
-    cell, else 2 when it passes a cell whose ``field`` has the margin bit (2), else 1."""
-    x, y = a % stride, a // stride
-    bx, by = b % stride, b // stride
-    nx, ny = abs(bx - x), abs(by - y)
-    sx = 1 if bx > x else -1
-    sy = 1 if by > y else -1
-    ix = 0
-    iy = 0
-    near = field[a] & 2
-    while ix < nx or iy < ny:
-        # compare the parameters of the next vertical and horizontal grid-line crossings
-        t = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx
-        if t == 0:
-            if not corner_cutting and (blocked[y * stride + x + sx]
-                                       or blocked[(y + sy) * stride + x]):
-                return 0
-            x += sx
-            y += sy
-            ix += 1
-            iy += 1
-        elif t < 0:
-            x += sx
-            ix += 1
-        else:
-            y += sy
-            iy += 1
-        c = y * stride + x
-        if blocked[c]:
-            return 0
-        near |= field[c] & 2
-    return 2 if near else 1
-
-
-@njit(cache=True, nogil=True)
-def line_of_sight(blocked, stride, a, b, corner_cutting):
-    """True when the segment between flat cells ``a`` and ``b`` is clear."""
-    return _walk(blocked, blocked, stride, a, b, corner_cutting) != 0
-
-
 @njit(cache=True)
 def _point_box_d2(px, py, x0, y0, x1, y1):
     dx = max(x0 - px, 0.0, px - x1)
@@ -155,12 +113,15 @@ def segment_clear_of(edges, stride, a, b, radius):
                           b % stride + 0.5, b // stride + 0.5, radius)
 
 
-@njit(cache=True, nogil=True)
-def _clear_near_margin(field, edges, stride, a, b, radius):
-    """The exact clearance test, on the parts of the segment a-b that cross margin cells
-    (bit 1 of ``field``) only: a run of them from where it is entered to where it is
-    left (the walk of :func:`_walk`). Runs closer than the band the exact test reads
-    around them (2·⌈radius + 1⌉ cells) are tested as one."""
+@njit(cache=True, nogil=True, inline="always")
+def _walk(blocked, field, edges, stride, a, b, corner_cutting, radius, margin):
+    """Walk the segment between flat cells ``a`` and ``b`` cell by cell: False when it
+    enters a blocked cell, or passes a grid corner between two blocked side cells without
+    corner cutting. With ``margin`` (a constant at each call, so each caller compiles its
+    own loop) and a ``radius``, each run of margin cells it crosses (bit 1 of
+    ``field``) is measured exactly against ``edges`` when it ends, from where it was
+    entered to where it was left; runs closer than the band that test reads around them
+    (2·⌈radius + 1⌉ cells) are measured as one. False when one comes too close."""
     x, y = a % stride, a // stride
     bx, by = b % stride, b // stride
     px, py, qx, qy = x + 0.5, y + 0.5, bx + 0.5, by + 0.5
@@ -170,29 +131,41 @@ def _clear_near_margin(field, edges, stride, a, b, radius):
     join = 2 * int(np.ceil(radius + 1.0))
     ix = 0
     iy = 0
-    run = 0.0 if field[a] & 2 else -1.0      # where the open run of margin cells began
-    end = 0.0                                 # where it last left the margin
-    gap = 0                                   # cells since then, none in the margin
+    run = 0.0 if margin and field[a] & 2 else -1.0   # where the open margin run began
+    end = 0.0                                         # where it last left the margin
+    gap = 0                                           # cells since, none in the margin
     while ix < nx or iy < ny:
+        # compare the parameters of the next vertical and horizontal grid-line crossings
         t = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx
-        if t <= 0:
-            tc = (1 + 2 * ix) / (2.0 * nx)
+        across = t <= 0
+        if t == 0:
+            if not corner_cutting and (blocked[y * stride + x + sx]
+                                       or blocked[(y + sy) * stride + x]):
+                return False
+            x += sx
+            y += sy
+            ix += 1
+            iy += 1
+        elif across:
             x += sx
             ix += 1
-            if t == 0:
-                y += sy
-                iy += 1
         else:
-            tc = (1 + 2 * iy) / (2.0 * ny)
             y += sy
             iy += 1
-        if field[y * stride + x] & 2:
+        c = y * stride + x
+        if blocked[c]:
+            return False
+        if not margin:
+            continue
+        # the parameter where the walk entered this cell is computed only where a run
+        # begins or ends (a division per cell made the walk several times slower)
+        if field[c] & 2:
             if run < 0.0:
-                run = tc
+                run = (2 * ix - 1) / (2.0 * nx) if across else (2 * iy - 1) / (2.0 * ny)
             gap = 0
         elif run >= 0.0:
             if gap == 0:
-                end = tc
+                end = (2 * ix - 1) / (2.0 * nx) if across else (2 * iy - 1) / (2.0 * ny)
             gap += 1
             if gap > join:
                 if not _clear_between(edges, stride, px + run * (qx - px),
@@ -208,16 +181,22 @@ def _clear_near_margin(field, edges, stride, a, b, radius):
 
 
 @njit(cache=True, nogil=True)
+def line_of_sight(blocked, stride, a, b, corner_cutting):
+    """True when the segment between flat cells ``a`` and ``b`` is clear."""
+    return _walk(blocked, blocked, np.zeros((0, 1), np.uint64), stride, a, b,
+                 corner_cutting, 0.0, False)
+
+
+@njit(cache=True, nogil=True)
 def visible_kernel(blocked, field, edges, radius, stride, a, b, corner_cutting):
     """The one segment test of smoothing and any-angle search: line of sight on the
     (inflated) grid and, with a clearance radius, no point of the segment closer than
     ``radius`` to an obstacle. ``field`` is the clearance field
     (:meth:`planner_core.grid.SearchGrid.clearance_field`): bit 0 an obstacle, bit 1 a cell
     whose centre is closer than radius + √2/2 to one; ``edges`` its obstacles beside a
-    free cell as row bitsets. A segment that passes no such cell
-    is clear (each of its points is within √2/2 of a cell centre at least that far from
-    every obstacle); only the others get the exact test."""
+    free cell as row bitsets. A segment that passes no such cell is clear (each of its
+    points is within √2/2 of a cell centre at least that far from every obstacle); only
+    the runs that do get the exact test, as the walk meets them."""
     if radius <= 0.0:
-        return _walk(blocked, blocked, stride, a, b, corner_cutting) != 0
-    seen = _walk(blocked, field, stride, a, b, corner_cutting)
-    return seen == 1 or (seen == 2 and _clear_near_margin(field, edges, stride, a, b, radius))
+        return _walk(blocked, field, edges, stride, a, b, corner_cutting, 0.0, False)
+    return _walk(blocked, field, edges, stride, a, b, corner_cutting, radius, True)
