@@ -51,12 +51,7 @@ class FleetService:
 
     def _options(self, options: dict[str, Any]) -> dict[str, Any]:
         """Fleet options with the service's budget (default and maximum)."""
-        t = options.get("time_limit_ms")
-        if isinstance(t, (int, float)) and not isinstance(t, bool) and \
-                t > self.settings.max_timeout_ms:
-            raise InvalidRequest(f"time_limit_ms may be at most {self.settings.max_timeout_ms:g}",
-                                 {"option": "time_limit_ms", "value": t,
-                                  "max": self.settings.max_timeout_ms})
+        self.planner.check_limit(options, "time_limit_ms")
         return options
 
     def _plan(self, grid: Grid, robots: list[tuple], algorithm: str,

@@ -171,15 +171,21 @@ class PlanningService:
     # ---- budgets -----------------------------------------------------------------------
     def budgeted(self, options: dict[str, Any]) -> dict[str, Any]:
         """Options with the service's planning budget applied (default and maximum)."""
-        t = options.get("timeout_ms")
-        if t is None:
+        if options.get("timeout_ms") is None:
             return {**options, "timeout_ms": self.settings.default_timeout_ms}
+        self.check_limit(options, "timeout_ms")
+        return options
+
+    def check_limit(self, options: dict[str, Any], name: str) -> None:
+        """INVALID_REQUEST when the time budget ``options[name]`` (ms) exceeds the service's
+        maximum (``max_timeout_ms``); values of the wrong type are left to the options
+        parser."""
+        t = options.get(name)
         if isinstance(t, (int, float)) and not isinstance(t, bool) and \
                 t > self.settings.max_timeout_ms:
-            raise InvalidRequest(f"timeout_ms may be at most {self.settings.max_timeout_ms:g}",
-                                 {"option": "timeout_ms", "value": t,
+            raise InvalidRequest(f"{name} may be at most {self.settings.max_timeout_ms:g}",
+                                 {"option": name, "value": t,
                                   "max": self.settings.max_timeout_ms})
-        return options
 
     def request_end(self, options: dict[str, Any]) -> float:
         """The perf_counter deadline of a whole request (compare, batch, costs)."""

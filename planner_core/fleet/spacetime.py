@@ -56,16 +56,23 @@ def lookup(keys, values, key):
 
 
 @njit(cache=True, inline="always")
-def _get(keys, robots, key):
+def _find(keys, key):
+    """The slot holding ``key``, or -1."""
     mask = keys.shape[0] - 1
     s = slot(key, mask)
     while True:
         k = keys[s]
         if k == key:
-            return robots[s]
+            return s
         if k == EMPTY:
             return -1
         s = (s + 1) & mask
+
+
+@njit(cache=True, inline="always")
+def _get(keys, robots, key):
+    s = _find(keys, key)
+    return robots[s] if s >= 0 else -1
 
 
 @njit(cache=True)
@@ -82,17 +89,10 @@ def _put(keys, robots, used, key, robot):
 
 @njit(cache=True)
 def _delete(keys, robots, key):
-    mask = keys.shape[0] - 1
-    s = slot(key, mask)
-    while True:
-        k = keys[s]
-        if k == key:
-            keys[s] = TOMB
-            robots[s] = -1
-            return
-        if k == EMPTY:
-            return
-        s = (s + 1) & mask
+    s = _find(keys, key)
+    if s >= 0:
+        keys[s] = TOMB
+        robots[s] = -1
 
 
 @njit(cache=True, inline="always")
