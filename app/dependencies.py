@@ -4,7 +4,6 @@ from __future__ import annotations
 import hmac
 from dataclasses import dataclass
 from typing import Annotated
-import threading
 
 from fastapi import Depends, Header, Request
 
@@ -16,6 +15,7 @@ from .jobs import JobStore
 from .planner import PlanningService
 from .scheduler import Scheduler
 from .settings import Settings
+from .warmup import Warmup
 
 
 @dataclass
@@ -26,7 +26,7 @@ class Service:
     scheduler: Scheduler
     metrics: ServiceMetrics
     planner: PlanningService
-    ready: threading.Event
+    warmup: Warmup
     fleet: FleetService
     jobs: JobStore | None = None
 

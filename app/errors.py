@@ -59,6 +59,15 @@ class Overloaded(ApiError):
         super().__init__(message, details, {"Retry-After": str(retry_after)})
 
 
+class NotReady(ApiError):
+    """The kernels a request needs are still compiling (the service's warm-up)."""
+    code = "NOT_READY"
+
+    def __init__(self, message: str, details: dict[str, Any] | None = None,
+                 retry_after: int = 2):
+        super().__init__(message, details, {"Retry-After": str(retry_after)})
+
+
 class NotFound(ApiError):
     code = "NOT_FOUND"
 
@@ -116,6 +125,7 @@ STATUS: dict[str, int] = {
     StoreUnavailable.code: 503,
     Unauthorized.code: 401,
     Overloaded.code: 503,
+    NotReady.code: 503,
     NotFound.code: 404,
     MethodNotAllowed.code: 405,
     UnsupportedMediaType.code: 415,

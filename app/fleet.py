@@ -56,6 +56,7 @@ class FleetService:
 
     def _plan(self, grid: Grid, robots: list[tuple], algorithm: str,
               options: dict[str, Any]) -> FleetPlan:
+        self.planner.warmup.require("grid", "fleet")
         return plan_fleet(grid, robots, algorithm, max_robots=self.settings.max_fleet_robots,
                           **self._options(options))
 
@@ -150,6 +151,7 @@ class FleetService:
                                 {"robots": len(req.robots), "max_robots": limit})
         _unique([r.id for r in req.robots], "robots")
         _unique([t.id for t in req.tasks], "tasks")
+        self.planner.warmup.require("grid", *(("fleet",) if req.plan else ()))
         options = self._options(req.options)
         grid = self.planner.resolve(src)
         cost_opts = {k: options[k] for k in ("robot_radius_m", "allow_unknown")

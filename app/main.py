@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import threading
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
@@ -26,7 +25,7 @@ from .routes import costs, fleet, jobs, maps, meta, plan
 from .routes.meta import STATIC
 from .scheduler import Scheduler
 from .settings import Settings
-from .warmup import warm_up
+from .warmup import Warmup
 
 log = logging.getLogger("planner")
 
@@ -48,18 +47,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                      keep_versions=settings.map_versions_kept,
                      max_age_s=settings.map_version_max_age_s)
     metrics = ServiceMetrics(store)
-    planner = PlanningService(store, settings, metrics)
+    planner = PlanningService(store, settings, metrics, Warmup(settings.warm_up))
     svc = Service(settings, store, Scheduler(settings.planner_concurrency, settings.queue_limit),
-                  metrics, planner, threading.Event(), FleetService(planner))
+                  metrics, planner, planner.warmup, FleetService(planner))
     svc.jobs = JobStore(svc, settings.max_jobs, settings.job_ttl_s, settings.job_workers)
     metrics.scheduler = svc.scheduler
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        if settings.warm_up:
-            threading.Thread(target=warm_up, args=(svc.ready,), daemon=True).start()
-        else:
-            svc.ready.set()
+        svc.warmup.start()
         watcher = asyncio.create_task(metrics.watch_loop())
         yield
         watcher.cancel()

@@ -14,7 +14,8 @@
   re-raised, so the server keeps the connection straight (no input should get here; tests
   check that none does);
 - counts and times the request (labelled by route template) and writes one JSON line on
-  the ``planner.access`` logger.
+  the ``planner.access`` logger (method, path, route, status, code, duration, bytes sent,
+  client address, request id; ``planner serve`` prints it on stdout).
 
 One layer rather than five, because each ASGI layer costs a call per message.
 """
@@ -101,11 +102,13 @@ class ServiceMiddleware:
         extra = [(b"x-request-id", rid.encode())]
         if trace is not None:
             extra.append((b"traceparent", trace))
-        status, held = 0, [0]
+        status, held, sent = 0, [0], 0
 
         async def tagged(msg):
-            nonlocal status
-            if msg["type"] == "http.response.start":
+            nonlocal status, sent
+            if msg["type"] == "http.response.body":
+                sent += len(msg.get("body", b""))
+            elif msg["type"] == "http.response.start":
                 status = msg["status"]
                 headers = [*msg.get("headers", ()), *extra]
                 if any(k == b"content-type" and v.startswith(b"text/html") for k, v in headers):
@@ -133,7 +136,7 @@ class ServiceMiddleware:
                                  {"type": type(e).__name__})
         finally:
             self._release(held[0])
-            self._account(scope, status or 500, trace, time.perf_counter() - t0)
+            self._account(scope, status or 500, trace, time.perf_counter() - t0, sent)
 
     async def _read(self, scope, receive, send, length: bytes | None, held: list[int]):
         """The body, or None after answering an error; ``held[0]`` counts the bytes held
@@ -178,7 +181,7 @@ class ServiceMiddleware:
             if not msg.get("more_body", False):
                 return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
-    def _account(self, scope, status: int, trace, seconds: float) -> None:
+    def _account(self, scope, status: int, trace, seconds: float, sent: int) -> None:
         route = getattr(scope.get("route"), "path", "unmatched")
         m = self.metrics
         m.requests.labels(scope["method"], route, str(status)).inc()
@@ -192,6 +195,6 @@ class ServiceMiddleware:
                 "ts": round(time.time(), 6), "request_id": state["request_id"],
                 "method": scope["method"], "path": scope.get("path", "")[:200],
                 "route": route, "status": status, "code": code,
-                "duration_ms": round(seconds * 1000.0, 3),
+                "duration_ms": round(seconds * 1000.0, 3), "bytes": sent,
                 "client": (scope.get("client") or ("",))[0],
                 "traceparent": trace.decode() if trace else None}).decode())

@@ -31,6 +31,7 @@ from .store import MapStore
 from .metrics import ServiceMetrics
 from .schemas import CostResponse, ErrorRow, PlanAnswer, PlanResponse, ResultsResponse
 from .settings import Settings
+from .warmup import Warmup
 
 #: maps up to this many cells are planned on the event loop: a thread hand-off costs more
 #: than such a plan, which stays under a few ms whatever the algorithm
@@ -128,8 +129,11 @@ def error_row(e: PlanningError, algorithm: str | None = None) -> ErrorRow:
 
 
 class PlanningService:
-    def __init__(self, store: MapStore, settings: Settings, metrics: ServiceMetrics):
+    def __init__(self, store: MapStore, settings: Settings, metrics: ServiceMetrics,
+                 warmup: Warmup):
         self.store, self.settings, self.metrics = store, settings, metrics
+        #: refuses work whose kernels are still compiling (NOT_READY)
+        self.warmup = warmup
         #: large images decoded at once (decoding needs a few bytes per pixel)
         self.decodes = threading.BoundedSemaphore(settings.max_concurrent_decodes)
 
@@ -196,6 +200,7 @@ class PlanningService:
     def _plan(self, grid: Grid, start, goal, algorithm: str, options: dict,
               expanded_mask: bool = False) -> PlanResult:
         try:
+            self.warmup.require_algorithm(algorithm)
             res = plan(grid, start, goal, algorithm, expanded_mask=expanded_mask,
                        **self.budgeted(options))
         except PlanningError as e:
@@ -300,6 +305,7 @@ class PlanningService:
 
     def costs(self, src: MapSource, sources, targets, frame: str, options: dict,
               map_rows: RowMapper) -> CostResponse:
+        self.warmup.require("grid")
         t0 = time.perf_counter()
         grid = self.resolve(src)
         snapped: list[Snapped] = []

@@ -570,9 +570,21 @@ class AlgorithmsResponse(BaseModel):
                                                        "the first is the default")
 
 
+class KernelGroup(BaseModel):
+    """One group of compiled kernels (planner_core.compiled)."""
+    ready: bool
+    #: seconds it took to compile or load from numba's cache, once ready
+    seconds: float | None = None
+
+
 class Status(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{"status": "ok"}]})
     status: Literal["ok", "ready", "warming", "store_unavailable"]
+    #: (readyz) each kernel group: grid (every A*/Dijkstra variant, cost matrices), jump
+    #: (jps), jump_table (jps_plus), any_angle (theta_star), two_sided
+    #: (bidirectional_astar), fleet; a request that needs a group not ready yet gets 503
+    #: NOT_READY
+    kernels: dict[str, KernelGroup] | None = None
 
 
 class JobRequest(Strict):

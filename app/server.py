@@ -21,6 +21,7 @@ records (accept errors under a flood) are rate-limited to one a second per messa
 """
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import resource
@@ -150,13 +151,30 @@ def configure(s: Settings) -> None:
     GuardedProtocol.max_connections = min(s.max_connections, max(8, raise_fd_limit() - 64))
 
 
+def log_config(s: Settings) -> dict:
+    """uvicorn's logging configuration (applied in every worker) plus the service's: the
+    ``planner`` logger on stderr, and the access log (one JSON line per request, from
+    :mod:`app.middleware`) on stdout unless ``access_log`` is off. uvicorn's own access
+    log stays off: ours has the request id, the route and the error code."""
+    cfg = copy.deepcopy(uvicorn.config.LOGGING_CONFIG)
+    cfg["formatters"]["line"] = {"format": "%(message)s"}
+    cfg["handlers"]["planner"] = {"class": "logging.StreamHandler", "formatter": "default",
+                                  "stream": "ext://sys.stderr"}
+    cfg["handlers"]["planner_access"] = {"class": "logging.StreamHandler",
+                                         "formatter": "line", "stream": "ext://sys.stdout"}
+    cfg["loggers"]["planner"] = {"handlers": ["planner"], "level": "INFO", "propagate": False}
+    cfg["loggers"]["planner.access"] = {"handlers": ["planner_access"], "propagate": False,
+                                        "level": "INFO" if s.access_log else "WARNING"}
+    cfg["filters"] = {"rate_limit": {"()": RateLimit}}
+    for name in ("asyncio", "uvicorn.error"):
+        cfg["loggers"].setdefault(name, {})["filters"] = ["rate_limit"]
+    return cfg
+
+
 def serve(host: str | None = None, port: int | None = None, workers: int | None = None) -> int:
     s = Settings()
-    limiter = RateLimit()
-    for name in ("asyncio", "uvicorn.error"):
-        logging.getLogger(name).addFilter(limiter)
     uvicorn.run("app.main:create_app", factory=True, host=host or s.host, port=port or s.port,
                 workers=workers or s.workers, proxy_headers=True, timeout_graceful_shutdown=30,
                 timeout_keep_alive=s.keep_alive_s, http="app.server:GuardedProtocol",
-                log_level="info", access_log=False)
+                log_config=log_config(s), log_level="info", access_log=False)
     return 0

@@ -95,8 +95,10 @@ class Settings(BaseSettings):
 
     #: allowed CORS origins (JSON list); empty = CORS closed
     cors_origins: list[str] = []
-    #: compile and warm the kernels at startup (readyz waits for it)
+    #: compile and warm the kernels at startup (readyz waits for the grid kernels)
     warm_up: bool = True
+    #: one JSON line per request on stdout (the ``planner.access`` logger)
+    access_log: bool = True
 
     @field_validator("api_key")
     @classmethod

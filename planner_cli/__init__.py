@@ -1,5 +1,5 @@
-"""The ``planner`` command: ``plan`` (the library), ``bench`` (``planner_bench``), ``serve``
-(the service, ``app``). Each imports what it needs only when it runs, so ``planner plan``
+"""The ``planner`` command: ``plan`` and ``warm`` (the library), ``bench``
+(``planner_bench``), ``serve`` (the service, ``app``). Each imports what it needs only when it runs, so ``planner plan``
 works with the library alone, and ``planner serve`` says what to install when the web
 stack is missing."""
 from __future__ import annotations
@@ -70,6 +70,23 @@ def cmd_plan(args) -> int:
     return 0
 
 
+def cmd_warm(args) -> int:
+    """Compile every kernel group into numba's cache (a fresh install's first start then
+    loads them in seconds)."""
+    import time
+    from planner_core import warm
+    t0 = time.perf_counter()
+    try:
+        done = warm(args.groups or None)
+    except ValueError as e:
+        print(f"planner warm: {e}", file=sys.stderr)
+        return 2
+    for group, seconds in done.items():
+        print(f"{group}: {seconds:.1f} s", flush=True)
+    print(f"kernels warm in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def _extra(module: str, name: str, extra: str, command: str):
     """``module.name``, or None after saying which extra to install when it is missing."""
     try:
@@ -123,6 +140,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--figures", default=None,
                    help="paper: directory for the figures (default OUT/figures)")
     b.set_defaults(func=cmd_bench)
+
+    w = sub.add_parser("warm", help="compile every kernel into numba's cache ahead of time")
+    w.add_argument("groups", nargs="*",
+                   help="kernel groups (default all: grid jump any_angle two_sided "
+                        "jump_table fleet)")
+    w.set_defaults(func=cmd_warm)
 
     s = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
     s.add_argument("--host", default=None)

@@ -1,7 +1,15 @@
 """planner_core: grid path planning for mobile robots, usable without the web service.
 
+>>> import numpy as np
 >>> from planner_core import Grid, plan
+>>> blocked = np.zeros((10, 10), bool)
+>>> blocked[2:8, 5] = True
 >>> res = plan(Grid(blocked), start=(0, 0), goal=(9, 9), algorithm="astar")
+>>> res.path[0], res.path[-1], res.metrics.expanded_nodes > 0
+((0, 0), (9, 9), True)
+
+The first plan of a process compiles its kernels (seconds; less from numba's cache) before
+its budget starts; ``warm()`` compiles them all ahead of time.
 """
 from .algorithms import ALGORITHMS
 from .cost_matrix import CostMatrix, cost_matrix
@@ -10,8 +18,9 @@ from .errors import (GoalOccupied, GoalOutsideMap, InvalidMap, InvalidPlanner, I
                      Timeout)
 from .grid import Grid
 from .planning import PlanResult, plan
+from .warmers import warm
 
 __all__ = ["ALGORITHMS", "CostMatrix", "GoalOccupied", "GoalOutsideMap", "Grid", "InvalidMap",
            "InvalidPlanner", "InvalidRequest", "MapTooLarge", "NoValidPath", "PlanResult",
            "PlanningError", "StartOccupied", "StartOutsideMap", "Timeout", "cost_matrix",
-           "plan"]
+           "plan", "warm"]

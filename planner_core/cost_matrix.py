@@ -17,7 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-from . import budget
+from . import budget, compiled
 from .errors import InvalidRequest, PlanningError
 from .grid import Grid, SearchGrid
 from .options import PlanOptions, parse_options
@@ -93,8 +93,10 @@ def cost_matrix(grid: Grid, sources: Sequence, targets: Sequence, *,
     ``options`` are a subset of the planning options (:data:`MATRIX_OPTIONS`);
     ``timeout_ms`` bounds the whole matrix. Rows run on a thread per core, or through
     ``map_rows`` (a service passes its own scheduler). Raises TIMEOUT when the budget is
-    spent and INVALID_REQUEST for a malformed request.
+    spent and INVALID_REQUEST for a malformed request. Compiling the kernels (once per
+    process) comes before the budget starts.
     """
+    compiled.ensure("grid")
     t0 = time.perf_counter()
     unsupported = sorted(set(options) - set(MATRIX_OPTIONS))
     if unsupported:

@@ -14,7 +14,7 @@ from typing import Any, Callable
 import numpy as np
 from numba import njit
 
-from . import budget
+from . import budget, compiled
 from .clearance import inflate
 from .errors import InvalidMap
 from .search.jump_table import build as build_jump_table
@@ -414,12 +414,14 @@ class Grid:
         for it: the search arrays, the 8-connected move mask, the jump scans' bitsets,
         without a cost layer the JPS+ jump table (16 bytes a cell: up to
         PREPARED_TABLE_CELLS cells; a larger map builds it when jps_plus first plans), and
-        an idle search workspace of the map's size."""
+        an idle search workspace of the map's size. The jump table waits for its kernel to
+        be compiled (:mod:`.compiled`): preparing never compiles."""
         sg = self.search_grid()
         POOL.reserve(sg.blocked.shape[0])
         sg.moves(8, False)
         sg.bitsets()
-        if sg.cost.size == 0 and sg.blocked.size <= PREPARED_TABLE_CELLS:
+        if sg.cost.size == 0 and sg.blocked.size <= PREPARED_TABLE_CELLS and \
+                compiled.ready("jump_table"):
             sg.jump_table()
 
     def _build_search_grid(self, allow_unknown: bool, unknown_cost: float, radius: float,

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from . import budget
+from . import budget, compiled
 from .algorithms import ALGORITHMS, Algorithm
 from .clearance import MAX_RADIUS, clearance
 from .errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, InvalidRequest,
@@ -193,12 +193,15 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     ``options`` are those of :class:`planner_core.options.PlanOptions`; with
     ``expanded_mask`` the result carries the mask of expanded cells (for overlays).
     ``timeout_ms`` bounds all of it: building the search arrays for a new option set
-    (robot clearance, connected regions for goal tolerance), the search and the smoothing.
+    (robot clearance, connected regions for goal tolerance), the search and the smoothing;
+    compiling the kernels (the first plan of a process, :mod:`.compiled`) comes before it.
     Raises a :class:`PlanningError` subclass (``.code``, ``.details``) when no path can
     be given.
     """
-    t0 = time.perf_counter()
     spec = get_algorithm(algorithm)
+    compiled.ensure("grid")                  # inflation, labels, smoothing: every plan's
+    compiled.ensure(spec.successors)
+    t0 = time.perf_counter()
     opts = resolve_options(spec, options)
     start = check_point(grid, start, "start")
     requested = goal = check_point(grid, goal, "goal")

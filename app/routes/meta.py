@@ -33,7 +33,8 @@ async def algorithms():
     return CATALOGUE
 
 
-@router.get("/healthz", response_model=Status, summary="Liveness", operation_id="healthz")
+@router.get("/healthz", response_model=Status, response_model_exclude_none=True,
+            summary="Liveness", operation_id="healthz")
 async def healthz():
     return Status(status="ok")
 
@@ -43,13 +44,16 @@ async def healthz():
                              "shared map store is unreachable"}},
             summary="Readiness: kernels compiled and warmed", operation_id="readyz")
 async def readyz(svc: ServiceDep):
-    if not svc.ready.is_set():
-        return JSONResponse({"status": "warming"}, status_code=503,
+    """200 once the grid kernels are compiled (the rest go on compiling in the background:
+    `kernels` says which are ready) and the map store answers."""
+    kernels = svc.warmup.describe()
+    if not svc.warmup.ready.is_set():
+        return JSONResponse({"status": "warming", "kernels": kernels}, status_code=503,
                             headers={"Retry-After": "1"})
     if not await svc.scheduler.run(svc.store.healthy):
-        return JSONResponse({"status": "store_unavailable"}, status_code=503,
-                            headers={"Retry-After": "2"})
-    return Status(status="ready")
+        return JSONResponse({"status": "store_unavailable", "kernels": kernels},
+                            status_code=503, headers={"Retry-After": "2"})
+    return Status(status="ready", kernels=kernels)
 
 
 @router.get("/metrics", response_class=Response, summary="Prometheus metrics",

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import compiled
 from ..errors import (
     GoalOccupied,
     GoalOutsideMap,
@@ -218,8 +219,11 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
 
     Raises the library's errors naming the robot (START_OCCUPIED, NO_VALID_PATH, ...),
     ROBOTS_SHARE_CELL, TOO_MANY_ROBOTS, TIMEOUT, or FLEET_UNSOLVED from an incomplete
-    solver.
+    solver. Compiling the fleet kernels (once per process) comes before ``time_limit_ms``
+    starts.
     """
+    compiled.ensure("grid")
+    compiled.ensure("fleet")
     began = time.perf_counter()
     solver = FLEET_ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
     if solver is None:

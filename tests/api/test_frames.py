@@ -51,8 +51,9 @@ def test_plan_in_metres_snaps_and_returns_poses(c):
         assert (p["x"], p["y"]) == pytest.approx(world(w["x"], w["y"]))
         assert p["theta"] == pytest.approx(math.atan2(q["y"] - p["y"], q["x"] - p["x"]))
     assert poses[-1]["theta"] == pytest.approx(1.0)
-    assert [(w["x"], w["y"]) for w in body["world_path"]] == pytest.approx(
-        [(p["x"], p["y"]) for p in poses])
+    # pytest.approx compares flat sequences only (nested ones are refused from pytest 9)
+    assert [v for w in body["world_path"] for v in (w["x"], w["y"])] == pytest.approx(
+        [v for p in poses for v in (p["x"], p["y"])])
 
 
 def test_frame_errors(c):

@@ -30,8 +30,9 @@ def test_readyz_waits_for_warm_up(tmp_path):
     app = create_app(Settings(data_dir=tmp_path / "d", warm_up=True))
     with TestClient(app) as c:
         svc = app.state.svc
-        assert svc.ready.wait(120)
-        assert c.get("/readyz").status_code == 200
+        assert svc.warmup.ready.wait(120)
+        r = c.get("/readyz")
+        assert r.status_code == 200 and r.json()["kernels"]["grid"]["ready"] is True
 
 
 def test_openapi_documents_every_route(c):

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import httpx
 
@@ -26,20 +27,30 @@ def planner_command() -> list[str]:
 
 
 @contextmanager
-def running_server(data_dir, ready_timeout: float = 180.0, **env):
+def running_server(data_dir, ready_timeout: float = 300.0, all_kernels: bool = True, **env):
+    """``(base URL, process)`` of a server on ``data_dir``; ``env`` sets PLANNER_* settings.
+    Its stdout (the access log) and stderr go to files beside ``data_dir``, named by
+    ``proc.stdout_path`` and ``proc.stderr_path`` (a pipe nobody reads would stall it)."""
     port = free_port()
     e = {**os.environ, "PLANNER_DATA_DIR": str(data_dir), "PLANNER_HOST": "127.0.0.1",
          "PLANNER_PORT": str(port), **{f"PLANNER_{k.upper()}": str(v) for k, v in env.items()}}
-    proc = subprocess.Popen(planner_command() + ["serve"], env=e, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT)
+    logs = Path(data_dir).parent
+    logs.mkdir(parents=True, exist_ok=True)
+    out_path, err_path = logs / f"server-{port}.out", logs / f"server-{port}.err"
+    with open(out_path, "wb") as out, open(err_path, "wb") as err:
+        proc = subprocess.Popen(planner_command() + ["serve"], env=e, stdout=out, stderr=err)
+    proc.stdout_path, proc.stderr_path = out_path, err_path
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + ready_timeout
         while True:
             if proc.poll() is not None:
-                raise RuntimeError("server exited: " + proc.stdout.read().decode()[-2000:])
+                raise RuntimeError("server exited: " + err_path.read_text()[-2000:])
             try:
-                if httpx.get(base + "/readyz", timeout=1).status_code == 200:
+                r = httpx.get(base + "/readyz", timeout=1)
+                # ready, and (unless asked not to wait) every kernel group compiled
+                if r.status_code == 200 and (not all_kernels or all(
+                        k["ready"] for k in r.json()["kernels"].values())):
                     break
             except httpx.HTTPError:
                 pass

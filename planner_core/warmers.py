@@ -1,0 +1,101 @@
+"""What compiles each kernel group (:mod:`planner_core.compiled`), and :func:`warm`.
+
+A warmer plans once with every option set that selects a distinct compiled specialisation
+of its group (movement models, cost layers, clearance, goal tolerance, smoothing, the open
+lists' growth), and runs one search long enough to read the kernels' clock (numba's object
+mode compiles on first use, uncached). ``plan()`` and ``plan_fleet()`` call the warmer of
+their group once per process before their budget starts; ``warm()`` runs them all (what
+``planner warm`` and the container build do, to fill numba's cache ahead of time).
+
+>>> from planner_core import warm
+>>> sorted(warm(["grid"]))
+['grid']
+"""
+from __future__ import annotations
+
+from typing import Iterable
+
+import numpy as np
+
+from . import compiled
+from .cost_matrix import cost_matrix
+from .errors import InvalidRequest, PlanningError
+from .fleet import FLEET_ALGORITHMS, plan_fleet
+from .fleet.assign import assign_tasks
+from .grid import Grid
+from .planning import plan
+from .algorithms import ALGORITHMS
+from .render import render_overlay
+from .search.heap import grow, new_heap
+from .search.radix import grow_pool, new_pool
+
+#: option sets that compile apart: movement models, clearance with goal tolerance
+MODELS = ({}, {"connectivity": 4}, {"corner_cutting": True},
+          {"inflation_radius": 1.0, "goal_tolerance": 1.0})
+BUDGET = {"timeout_ms": 600_000}
+
+
+def _grids() -> tuple[Grid, Grid]:
+    blocked = np.zeros((12, 12), bool)
+    blocked[3:9, 6] = True
+    return Grid(blocked), Grid(blocked, cost=np.full((12, 12), 1.5))
+
+
+def _algorithms(successors: str) -> None:
+    """Every algorithm of one successor kind on every map kind and movement model, then one
+    search past the kernels' first clock reading (256 expansions)."""
+    algos = [a for a, spec in ALGORITHMS.items() if spec.successors == successors]
+    for algo in algos:
+        for g in _grids():
+            for opts in MODELS:
+                try:
+                    plan(g, (0, 0), (11, 11), algo, smoothing="redundant_point_deletion",
+                         **BUDGET, **opts)
+                except InvalidRequest:           # a combination it refuses
+                    pass
+        plan(Grid(np.zeros((40, 40), bool)), (0, 0), (39, 39), algo, **BUDGET,
+             **({} if successors in ("jump", "jump_table")
+                else {"inflation_radius": 0.5, "goal_tolerance": 1.0}))
+
+
+def _grid() -> None:
+    _algorithms("grid")
+    g = _grids()[0]
+    cost_matrix(g, [(0, 0)], [(11, 11)], **BUDGET)
+    render_overlay(g, [plan(g, (0, 0), (11, 11), "astar", expanded_mask=True)])
+    grow(*new_heap(2))
+    grow_pool(*new_pool(2))
+
+
+def _fleet() -> None:
+    """Every fleet solver, the refinement, the execution graph and the assignment once, on
+    robots that must give way to each other."""
+    blocked = np.zeros((6, 12), bool)
+    blocked[1:5, 3:9] = True
+    robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
+             [(f"s{i}", (11 - i, 5), (i, 0)) for i in range(4)]
+    grid = Grid(blocked)
+    for algo in FLEET_ALGORITHMS:
+        try:
+            plan_fleet(grid, robots, algo, time_limit_ms=600_000, refine=False).execution
+        except PlanningError:            # an incomplete solver may give up here
+            pass
+    plan_fleet(grid, robots, "lacam", time_limit_ms=300)
+    assign_tasks(grid, [(0, 0), (11, 5)], [(5, 0), (6, 5)], timeout_ms=600_000)
+
+
+for _kind in ("jump", "any_angle", "two_sided", "jump_table"):
+    compiled.register(_kind, lambda kind=_kind: _algorithms(kind))
+compiled.register("grid", _grid)
+compiled.register("fleet", _fleet)
+
+
+def warm(groups: Iterable[str] | None = None) -> dict[str, float]:
+    """Compile the kernels of ``groups`` (default: all of :data:`compiled.GROUPS`, commonest
+    first) unless warm; returns the seconds each took here (0 when already warm). Raises
+    ValueError for an unknown group."""
+    groups = compiled.GROUPS if groups is None else tuple(groups)
+    unknown = sorted(set(groups) - set(compiled.GROUPS))
+    if unknown:
+        raise ValueError(f"unknown kernel groups {unknown}; known: {list(compiled.GROUPS)}")
+    return {g: compiled.ensure(g) for g in groups}
