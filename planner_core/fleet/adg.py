@@ -13,11 +13,10 @@ plan's order of time and the absence of rotating cycles rule cycles out.)
 """
 from __future__ import annotations
 
-import itertools
-from collections import defaultdict, deque
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .graph import FleetGrid
 
@@ -31,70 +30,101 @@ class Execution:
     depends_on: list[list[list[tuple[int, int]]]]
 
 
-def _segments(cells: np.ndarray, fine: bool) -> tuple[np.ndarray, list[int]]:
+def _segments(cells: np.ndarray, fine: bool) -> tuple[np.ndarray, np.ndarray]:
     """For a path of flat cells: the waypoint index reached at the end of the run holding
-    the move at each step (``-1`` for waits), and the step of each waypoint."""
+    the move at each step (``-1`` for waits), and the step of each waypoint (the start,
+    then the end of each run; a wait or a turn ends a run, every move does when ``fine``)."""
     moves = cells[1:] != cells[:-1]
-    seg = np.full(len(cells) - 1, -1, np.int64)
-    steps = [0]
     delta = np.diff(cells.astype(np.int64))
-    for t in np.flatnonzero(moves):
-        t = int(t)
-        same_run = (not fine and t > 0 and moves[t - 1] and delta[t - 1] == delta[t])
-        if same_run:
-            steps[-1] = t + 1
-        else:
-            steps.append(t + 1)
-        seg[t] = len(steps) - 1
-    return seg, steps
+    same_run = np.zeros(len(moves), bool)
+    if not fine and len(moves) > 1:
+        same_run[1:] = moves[1:] & moves[:-1] & (delta[1:] == delta[:-1])
+    wid = np.cumsum(moves & ~same_run)
+    seg = np.where(moves, wid, -1)
+    at = np.flatnonzero(moves)
+    last = at[np.append(wid[at][1:] != wid[at][:-1], True)] if len(at) else at
+    return seg, np.concatenate(([0], last + 1))
 
 
-def _dependencies(paths: list[np.ndarray], segs: list[np.ndarray]):
-    """``deps[i][k]``: robot -> latest waypoint of it that robot i's waypoint k waits for."""
-    visits: dict[int, list[tuple[int, int, int, int]]] = defaultdict(list)
-    for i, p in enumerate(paths):
-        t = 0
-        T = len(p) - 1
-        while t <= T:
-            u = t
-            while u < T and p[u + 1] == p[t]:
-                u += 1
-            enter = 0 if t == 0 else int(segs[i][t - 1])
-            leave = int(segs[i][u]) if u < T else -1
-            visits[int(p[t])].append((t, i, enter, leave))
-            t = u + 1
-    deps: list[dict[int, dict[int, int]]] = [defaultdict(dict) for _ in paths]
-    for cell_visits in visits.values():
-        cell_visits.sort()
-        for (_, a, _, a_leave), (_, b, b_enter, _) in itertools.pairwise(cell_visits):
-            if a != b and a_leave >= 0:
-                d = deps[b][b_enter]
-                d[a] = max(d.get(a, -1), a_leave)
-    return deps
+def _stays(path: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A path's stays (maximal runs on one vertex): their vertex, first step, the waypoint
+    whose run entered it (0 at the start) and the one whose run leaves it (-1: never)."""
+    T = len(path) - 1
+    first = np.flatnonzero(np.concatenate(([True], path[1:] != path[:-1])))
+    last = np.append(first[1:] - 1, T)
+    enter = np.zeros(len(first), np.int64)
+    enter[1:] = seg[first[1:] - 1]
+    leave = np.full(len(first), -1, np.int64)
+    leave[:-1] = seg[last[:-1]]                     # only the last stay lasts to the end
+    return path[first], first, enter, leave
 
 
-def _cyclic_robots(counts: list[int], deps) -> set[int]:
+def _dependencies(paths: list[np.ndarray], segs: list[np.ndarray]) -> np.ndarray:
+    """``(E, 4)`` rows ``(robot b, waypoint k, robot a, waypoint m)``, sorted, one per
+    ``(b, k, a)``: before heading to its waypoint ``k``, ``b`` waits for ``a`` to have
+    reached ``m`` — ``a`` is the robot that held a cell of that run just before ``b`` (in
+    the plan's order) and ``m`` the latest waypoint at which it left one."""
+    parts = [_stays(p, s) for p, s in zip(paths, segs)]
+    vertex = np.concatenate([v for v, *_ in parts])
+    step = np.concatenate([t for _, t, *_ in parts])
+    robot = np.concatenate([np.full(len(v), i) for i, (v, *_) in enumerate(parts)])
+    enter = np.concatenate([e for *_, e, _ in parts])
+    leave = np.concatenate([lv for *_, lv in parts])
+    o = np.lexsort((step, vertex))
+    vertex, robot, enter, leave = vertex[o], robot[o], enter[o], leave[o]
+    nxt = (vertex[1:] == vertex[:-1]) & (robot[1:] != robot[:-1]) & (leave[:-1] >= 0)
+    b, k = robot[1:][nxt], enter[1:][nxt]
+    a, m = robot[:-1][nxt], leave[:-1][nxt]
+    o = np.lexsort((m, a, k, b))
+    rows = np.stack([b[o], k[o], a[o], m[o]], 1)
+    if len(rows) == 0:
+        return rows.reshape(0, 4)
+    keep = np.append(np.any(rows[1:, :3] != rows[:-1, :3], axis=1), True)   # max m per key
+    return rows[keep]
+
+
+@njit(cache=True)
+def _left_by_kahn(n, src, dst):
+    """Nodes ``0..n-1`` that Kahn's algorithm cannot order (those on or after a cycle) of
+    the graph with edges ``src[e] -> dst[e]``."""
+    indeg = np.zeros(n, np.int64)
+    count = np.zeros(n + 1, np.int64)
+    for e in range(src.shape[0]):
+        indeg[dst[e]] += 1
+        count[src[e] + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    out = np.empty(src.shape[0], np.int64)
+    for e in range(src.shape[0]):
+        out[fill[src[e]]] = dst[e]
+        fill[src[e]] += 1
+    queue = np.empty(n, np.int64)
+    head, tail = 0, 0
+    for v in range(n):
+        if indeg[v] == 0:
+            queue[tail] = v
+            tail += 1
+    while head < tail:
+        v = queue[head]
+        head += 1
+        for e in range(start[v], start[v + 1]):
+            w = out[e]
+            indeg[w] -= 1
+            if indeg[w] == 0:
+                queue[tail] = w
+                tail += 1
+    return indeg > 0
+
+
+def _cyclic_robots(counts: np.ndarray, deps: np.ndarray) -> set[int]:
     """Robots with a waypoint on a dependency cycle (Kahn's algorithm leaves them)."""
-    indeg: dict[tuple[int, int], int] = {}
-    out: dict[tuple[int, int], list[tuple[int, int]]] = defaultdict(list)
-    for i, k in enumerate(counts):
-        for w in range(k):
-            indeg[(i, w)] = 1 if w > 0 else 0
-            if w > 0:
-                out[(i, w - 1)].append((i, w))
-    for i, per in enumerate(deps):
-        for w, d in per.items():
-            for j, m in d.items():
-                out[(j, m)].append((i, w))
-                indeg[(i, w)] += 1
-    queue = deque(n for n, d in indeg.items() if d == 0)
-    while queue:
-        n = queue.popleft()
-        for m in out[n]:
-            indeg[m] -= 1
-            if indeg[m] == 0:
-                queue.append(m)
-    return {i for (i, _), d in indeg.items() if d > 0}
+    first = np.concatenate(([0], np.cumsum(counts)))
+    n = int(first[-1])
+    chain = np.setdiff1d(np.arange(n), first[:-1])            # (i, w-1) -> (i, w), w > 0
+    src = np.concatenate((chain - 1, first[deps[:, 2]] + deps[:, 3]))
+    dst = np.concatenate((chain, first[deps[:, 0]] + deps[:, 1]))
+    left = np.flatnonzero(_left_by_kahn(n, src.astype(np.int64), dst.astype(np.int64)))
+    return set(np.searchsorted(first, left, side="right").astype(int) - 1)
 
 
 def execution_plan(fleet: FleetGrid, paths: list[np.ndarray]) -> Execution:
@@ -102,17 +132,17 @@ def execution_plan(fleet: FleetGrid, paths: list[np.ndarray]) -> Execution:
     fine: set[int] = set()
     while True:
         cut = [_segments(fleet.cells[p], i in fine) for i, p in enumerate(paths)]
-        segs = [c[0] for c in cut]
-        deps = _dependencies(paths, segs)
-        cyclic = _cyclic_robots([len(c[1]) for c in cut], deps)
+        deps = _dependencies(paths, [c[0] for c in cut])
+        cyclic = _cyclic_robots(np.array([len(c[1]) for c in cut], np.int64), deps)
         if not cyclic:
             break
         if cyclic <= fine:
             raise AssertionError("dependency cycle at one waypoint per move: the plan "
                                  "rotates a cycle of robots")
         fine |= cyclic
-    waypoints = [np.array([(int(p[t]), t) for t in steps], np.int64).reshape(-1, 2)
+    waypoints = [np.stack([p[steps], steps], 1).astype(np.int64)
                  for p, (_, steps) in zip(paths, cut)]
-    depends_on = [[sorted(deps[i].get(k, {}).items()) for k in range(len(w))]
-                  for i, w in enumerate(waypoints)]
+    depends_on: list[list[list[tuple[int, int]]]] = [[[] for _ in w] for w in waypoints]
+    for b, k, a, m in deps.tolist():
+        depends_on[b][k].append((a, m))
     return Execution(waypoints, depends_on)
