@@ -18,8 +18,15 @@ from .fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRe
 from .planner import AnswerBudget, MapSource, PlanningService, metric_map, vda_order
 
 
+#: seconds per path step this service spends after the solver: the execution graph, the
+#: answer's points and their validation and JSON (measured by ``planner bench budgets``:
+#: about 10 µs a step on this 2-core machine; twice that leaves room for a busy one)
+ANSWER_S_PER_STEP = 20e-6
+
+
 def _timed(xy: np.ndarray, steps) -> list[dict]:
-    return [{"x": x, "y": y, "t": t} for (x, y), t in zip(xy.tolist(), steps)]
+    return [{"x": x, "y": y, "t": t} for x, y, t in zip(xy[:, 0].tolist(), xy[:, 1].tolist(),
+                                                         steps)]
 
 
 def _unique(ids: list[str], what: str) -> None:
@@ -58,7 +65,7 @@ class FleetService:
               options: dict[str, Any]) -> FleetPlan:
         self.planner.warmup.require("grid", "fleet")
         return plan_fleet(grid, robots, algorithm, max_robots=self.settings.max_fleet_robots,
-                          **self._options(options))
+                          reserve_s_per_step=ANSWER_S_PER_STEP, **self._options(options))
 
     def _answer(self, fp: FleetPlan, grid: Grid, include_paths: bool, src: MapSource,
                 thetas: list[float | None], points: _Cells,

@@ -1,4 +1,4 @@
-"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps``.
+"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup``.
 
 They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
 peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
@@ -30,6 +30,14 @@ def run_bench(args) -> int:
                   "directory (give --movingai DIR)", file=sys.stderr)
             return 2
         from .fleet import run
+    elif args.suite == "budgets":
+        if not movingai.is_dir():
+            print(f"planner bench budgets needs the MovingAI maps: {movingai} is not a "
+                  "directory (give --movingai DIR)", file=sys.stderr)
+            return 2
+        from .budgets import run
+    elif args.suite == "startup":
+        from .startup import run
     elif args.suite == "maps":
         from .maps import run
     elif args.suite == "load":

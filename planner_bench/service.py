@@ -40,16 +40,25 @@ def _peak_rss_mb(pid: int) -> float:
     return float("nan")
 
 
+def all_kernels_ready(r: httpx.Response) -> bool:
+    """A ``/readyz`` answer of ours once every kernel group is compiled (a peer's 200)."""
+    if r.status_code != 200:
+        return False
+    kernels = r.json().get("kernels") if "json" in r.headers.get("content-type", "") else None
+    return kernels is None or all(k["ready"] for k in kernels.values())
+
+
 @contextmanager
-def _serve(cmd: list[str], env: dict, port: int, ready: str):
+def _serve(cmd: list[str], env: dict, port: int, ready: str, timeout_s: float = 600):
+    """A server subprocess, once ``GET ready`` says so (ours: every kernel warm)."""
     proc = subprocess.Popen(cmd, env={**os.environ, **env}, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 180
+        deadline = time.monotonic() + timeout_s
         while True:
             try:
-                if httpx.get(base + ready, timeout=1).status_code == 200:
+                if all_kernels_ready(httpx.get(base + ready, timeout=1)):
                     break
             except httpx.HTTPError:
                 pass

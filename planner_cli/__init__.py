@@ -127,7 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
-    b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet", "maps"],
+    b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet", "maps",
+                                     "budgets", "startup"],
                    help="fleet: multi-robot solvers (LACAM3_BIN: a LaCAM3 binary to run "
                         "beside them)")
     b.add_argument("--out", default="bench-out", help="directory for results.json and figures")

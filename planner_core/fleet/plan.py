@@ -209,7 +209,7 @@ def _metrics(paths: list[np.ndarray], goals: np.ndarray, lower_bound: int, began
 
 def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
                time_limit_ms: float | None = None, max_robots: int = MAX_ROBOTS,
-               **options: Any) -> FleetPlan:
+               reserve_s_per_step: float = 0.0, **options: Any) -> FleetPlan:
     """Conflict-free timed paths for ``robots`` (:class:`FleetRobot` or ``(id, (x, y),
     (x, y))`` in map cells) on ``grid``.
 
@@ -220,7 +220,9 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     Raises the library's errors naming the robot (START_OCCUPIED, NO_VALID_PATH, ...),
     ROBOTS_SHARE_CELL, TOO_MANY_ROBOTS, TIMEOUT, or FLEET_UNSOLVED from an incomplete
     solver. Compiling the fleet kernels (once per process) comes before ``time_limit_ms``
-    starts.
+    starts. ``reserve_s_per_step``: seconds per path step the caller will spend after
+    planning (the execution graph, an answer); LaCAM's refinement stops that much before
+    ``time_limit_ms`` so that the whole answer comes within it.
     """
     compiled.ensure("grid")
     compiled.ensure("fleet")
@@ -251,7 +253,8 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
                           {"robot": r.id, "start": {"x": r.start[0], "y": r.start[1]},
                            "goal": {"x": r.goal[0], "y": r.goal[1]}})
     ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began,
-                   began + opts.time_limit_ms / 1000.0, opts.seed, opts.refine)
+                   began + opts.time_limit_ms / 1000.0, opts.seed, opts.refine,
+                   reserve_s_per_step)
     outcome = solver.run(ins)
     metrics = _metrics(outcome.paths, goals, int(lengths.sum()), began,
                        outcome.first_solution_ms, outcome.optimal)

@@ -28,7 +28,9 @@ MAX_STATES = 200_000
 @dataclass
 class Instance:
     """A fleet query on the fleet graph: ``starts``/``goals`` vertices, ``D`` the
-    ``[robot, vertex]`` distance tables, ``deadline`` a perf_counter value."""
+    ``[robot, vertex]`` distance tables, ``deadline`` a perf_counter value;
+    ``reserve_s_per_step`` the seconds per path step that the caller spends on the answer
+    after the solver (refinement stops early enough to leave them)."""
     nbrs: np.ndarray
     D: np.ndarray
     starts: np.ndarray
@@ -37,6 +39,7 @@ class Instance:
     deadline: float
     seed: int
     refine: bool
+    reserve_s_per_step: float = 0.0
 
     def elapsed_ms(self) -> float:
         return (time.perf_counter() - self.began) * 1000.0
@@ -88,11 +91,14 @@ def _as_arrays(paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _refined(ins: Instance, paths: list[np.ndarray], stats: dict) -> list[np.ndarray]:
-    if not ins.refine or time.perf_counter() >= ins.deadline:
+    """LNS on a first solution until the deadline, less the answer's reserve for paths of
+    this length (refinement only shortens them)."""
+    end = ins.deadline - ins.reserve_s_per_step * sum(len(p) for p in paths)
+    if not ins.refine or time.perf_counter() >= end:
         return paths
     arr, arrivals = _as_arrays(paths)
     arr, arrivals, iterations, accepted = refine.lns(
-        ins.nbrs, ins.D, ins.starts, ins.goals, arr, arrivals, ins.deadline,
+        ins.nbrs, ins.D, ins.starts, ins.goals, arr, arrivals, end,
         seed_state(ins.seed + 1), LNS_MAX_SIZE, MAX_STATES)
     stats.update(refine_iterations=int(iterations), refine_improvements=int(accepted))
     return [arr[i, :arrivals[i] + 1].copy() for i in range(len(paths))]

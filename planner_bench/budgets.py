@@ -1,0 +1,101 @@
+"""``planner bench budgets``: how long past its budget each kind of request answers, on a
+real server over loopback. Each request carries a budget (``timeout_ms`` or, for a fleet,
+``time_limit_ms``) that it is made to spend — large maps, long queries, many robots — and
+the overrun is the wall time from sending to the last byte of the answer, less the budget.
+The fleet rows are the production-readiness case: 300 robots on MovingAI's
+warehouse-20-40-10-2-2."""
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+from planner_core.formats import load_map_file
+from .report import machine, markdown_table, write
+from .service import _free_port, _serve
+
+WAREHOUSE = "warehouse-20-40-10-2-2"
+CITY = "Berlin_1_256"
+
+
+def _free_cells(movingai: Path, name: str) -> np.ndarray:
+    g = load_map_file(movingai / f"{name}.map")
+    return np.argwhere(~g.blocked)[:, ::-1]           # (x, y)
+
+
+def _fleet_body(free: np.ndarray, n: int, seed: int, limit_ms: float) -> dict:
+    rng = np.random.default_rng(seed)
+    cells = free[rng.choice(len(free), 2 * n, replace=False)]
+    robots = [{"id": f"r{i}", "start": {"x": int(cells[i, 0]), "y": int(cells[i, 1])},
+               "goal": {"x": int(cells[n + i, 0]), "y": int(cells[n + i, 1])}}
+              for i in range(n)]
+    return {"map_id": f"movingai-{WAREHOUSE}", "robots": robots, "include_paths": False,
+            "options": {"time_limit_ms": limit_ms, "seed": seed}}
+
+
+def _cases(movingai: Path, quick: bool) -> list[tuple[str, str, float, dict]]:
+    """``(case, path, budget_ms, body)`` for every timed request."""
+    wh, city = _free_cells(movingai, WAREHOUSE), _free_cells(movingai, CITY)
+    far = {"x": int(city[0, 0]), "y": int(city[0, 1])}, {"x": int(city[-1, 0]),
+                                                          "y": int(city[-1, 1])}
+    seeds = range(2 if quick else 5)
+    out = []
+    for limit in ((500,) if quick else (500, 2000)):
+        for s in seeds:
+            out.append((f"fleet 300 robots, time_limit_ms {limit}", "/v1/fleet/plan", limit,
+                        _fleet_body(wh, 300, s, limit)))
+    for t in (1, 5, 20):
+        for _ in seeds:
+            out.append((f"plan dijkstra {CITY}, timeout_ms {t}", "/v1/plan", t,
+                        {"map_id": f"movingai-{CITY}", "start": far[0], "goal": far[1],
+                         "algorithm": "dijkstra", "options": {"timeout_ms": t}}))
+    for _ in seeds:
+        out.append((f"compare 6 algorithms {CITY}, timeout_ms 20", "/v1/compare", 20,
+                    {"map_id": f"movingai-{CITY}", "start": far[0], "goal": far[1],
+                     "options": {"timeout_ms": 20}}))
+        out.append((f"batch 200 queries {CITY}, timeout_ms 50", "/v1/plan/batch", 50,
+                    {"map_id": f"movingai-{CITY}", "algorithm": "dijkstra",
+                     "queries": [{"start": far[0], "goal": far[1]}] * 200,
+                     "options": {"timeout_ms": 50}}))
+    return out
+
+
+def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = False) -> int:
+    tmp = Path(tempfile.mkdtemp(prefix="bench-budgets-"))
+    port = _free_port()
+    planner = shutil.which("planner")
+    cmd = ([planner] if planner else [sys.executable, "-m", "planner_cli"]) + ["serve"]
+    env = {"PLANNER_DATA_DIR": str(tmp / "data"), "PLANNER_PORT": str(port),
+           "PLANNER_HOST": "127.0.0.1", "PLANNER_EXTRA_MAPS_DIRS": f'["{movingai}"]',
+           "PLANNER_ACCESS_LOG": "false"}
+    runs = []
+    with _serve(cmd, env, port, "/readyz") as (base, _), httpx.Client(timeout=120) as c:
+        for case, path, budget, body in _cases(movingai, quick):
+            t0 = time.perf_counter()
+            r = c.post(base + path, json=body)
+            wall = (time.perf_counter() - t0) * 1000.0
+            code = r.json().get("error", {}).get("code") if r.status_code != 200 else None
+            runs.append({"case": case, "budget_ms": budget, "wall_ms": wall,
+                         "overrun_ms": wall - budget, "status": r.status_code, "code": code,
+                         "bytes": len(r.content)})
+            print(f"{case}: {r.status_code} {code or ''} {wall:.0f} ms", flush=True)
+    rows = []
+    for case in dict.fromkeys(r["case"] for r in runs):
+        over = np.array([r["overrun_ms"] for r in runs if r["case"] == case])
+        outcomes = sorted({f"{r['status']} {r['code'] or ''}".strip()
+                           for r in runs if r["case"] == case})
+        rows.append([case, len(over), float(np.median(over)), float(np.percentile(over, 99)),
+                     float(over.max()), ", ".join(outcomes)])
+    worst = max(r["overrun_ms"] for r in runs)
+    md = "\n".join([
+        "## Budgets: overrun past the request's budget (real server, loopback)", "",
+        markdown_table(["request", "runs", "median overrun ms", "p99 ms", "max ms",
+                        "answers"], rows), "",
+        f"Worst overrun over every request: {worst:.0f} ms."])
+    write(out, "budgets", {"machine": machine(), "runs": runs, "worst_overrun_ms": worst}, md)
+    return 0
