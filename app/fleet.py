@@ -11,11 +11,13 @@ from planner_core.fleet import FleetPlan, plan_fleet
 from planner_core.fleet.assign import assign_tasks
 from planner_core.frames import Snapped, check_theta, poses, to_cell
 from planner_core.grid import Grid
+from planner_core.vda5050 import order_update, released_through
 
 from .errors import error_of
 from .fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
-                            FleetPlanResponse)
-from .planner import AnswerBudget, MapSource, PlanningService, metric_map, vda_order
+                            FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
+from .planner import (AnswerBudget, MapSource, PlanningService, metric_map, vda_order,
+                      world_point)
 
 
 #: seconds per path step this service spends after the solver: the execution graph, the
@@ -69,7 +71,7 @@ class FleetService:
 
     def _answer(self, fp: FleetPlan, grid: Grid, include_paths: bool, src: MapSource,
                 thetas: list[float | None], points: _Cells,
-                vda5050: dict | None) -> FleetPlanResponse:
+                vda5050: dict | None, ends: list[tuple] | None = None) -> FleetPlanResponse:
         budget = AnswerBudget(self.settings.max_answer_points)
         ex = fp.execution
         fg = fp.fleet
@@ -102,7 +104,7 @@ class FleetService:
         if points.snapped:
             body["snapped"] = [x.as_dict() for x in points.snapped]
         if vda5050 is not None:
-            body["vda5050"] = {"orders": self._orders(fp, grid, robots, vda5050, map_id)}
+            body["vda5050"] = {"orders": self._orders(fp, grid, robots, vda5050, map_id, ends)}
         return FleetPlanResponse(
             algorithm=fp.algorithm, robots=robots, metrics=fp.metrics.as_dict(),
             grid={"width": fg.width, "height": fg.height, "cells_per_side": fg.factor,
@@ -117,27 +119,57 @@ class FleetService:
         fine = fg.grid.from_world(world[:, 0], world[:, 1])
         return poses(fg.grid, np.stack(fine, -1) - 0.5, theta)
 
-    @staticmethod
-    def _orders(fp: FleetPlan, grid: Grid, robots: list[dict], params: dict,
-                map_id: str | None) -> list[dict]:
-        """One VDA 5050 order per robot: the base runs up to the first waypoint that waits
-        on another robot; ``hold`` lists, per horizon node, the other robots' node
-        sequence ids (2 x waypoint) that release it."""
+    def _orders(self, fp: FleetPlan, grid: Grid, robots: list[dict], params: dict,
+                map_id: str | None, ends: list[tuple]) -> list[dict]:
+        """One VDA 5050 order per robot (``ends``: its real start and goal in metres): the
+        base runs up to the first waypoint that waits on another robot; ``hold`` lists, per
+        horizon node, the other robots' node sequence ids (2 x waypoint) that release it.
+        Actions with an ``actionId`` get the robot's id appended (ids are unique)."""
         out = []
-        for row in robots:
+        cell_m = fp.fleet.factor * grid.resolution
+        for row, (start, goal) in zip(robots, ends):
             deps = row["depends_on"]
             first = next((k for k, d in enumerate(deps) if d), len(deps))
             order_params = {**params, "orderId": f"{params['orderId']}-{row['id']}"}
+            for key in ("startActions", "goalActions"):
+                order_params[key] = [{**a, "actionId": f"{a['actionId']}-{row['id']}"}
+                                     if a.get("actionId") else a for a in params.get(key, ())]
             out.append({
                 "robot": row["id"],
                 "order": vda_order(grid, [{k: p[k] for k in ("x", "y", "theta")}
                                           for p in row["poses"]], order_params, map_id,
-                                   serial=row["id"], released=first - 1),
+                                   self.planner.header_id(params, row["id"]), start, goal,
+                                   serial=row["id"], released=first - 1, cell_m=cell_m),
                 "hold": [{"nodeSequenceId": 2 * k,
                           "until": [{"serialNumber": d["robot"],
                                      "nodeSequenceId": 2 * d["waypoint"]} for d in dk]}
                          for k, dk in enumerate(deps) if dk]})
         return out
+
+    def order_update(self, req: OrderUpdateRequest) -> OrderUpdateResponse:
+        """The order update that releases the horizon nodes whose holds ``progress`` meets."""
+        prev = req.order
+        try:
+            nodes = prev["nodes"]
+            base_end = max((int(n["sequenceId"]) for n in nodes if n["released"]), default=0)
+            last = max(int(n["sequenceId"]) for n in nodes)
+            serial, manufacturer = str(prev["serialNumber"]), str(prev["manufacturer"])
+            if type(prev["orderUpdateId"]) is not int:
+                raise TypeError
+        except (KeyError, TypeError, ValueError):
+            raise InvalidRequest("order must be a VDA 5050 order as the fleet answer gave it "
+                                 "(nodes with sequenceId and released, serialNumber, "
+                                 "manufacturer, orderUpdateId)", {"field": "order"}) from None
+        hold = [h.model_dump() for h in req.hold]
+        through = released_through(hold, req.progress, base_end, last)
+        update = None
+        if through > base_end:
+            update = order_update(prev, through, header_id=self.planner.header_id(
+                {"manufacturer": manufacturer}, serial))
+        waits = {h["nodeSequenceId"]: h["until"] for h in hold}
+        waiting = [u for u in waits.get(through + 2, ())
+                   if req.progress.get(u["serialNumber"], -1) < u["nodeSequenceId"]]
+        return OrderUpdateResponse(order=update, released_through=through, waiting_for=waiting)
 
     def plan(self, src: MapSource, req: FleetPlanRequest,
              vda5050: dict | None = None) -> FleetPlanResponse:
@@ -149,7 +181,10 @@ class FleetService:
                    cells(r.goal, f"robots[{r.id}].goal")) for r in req.robots]
         thetas = [check_theta(r.goal.get("theta"), f"robots[{r.id}].goal") for r in req.robots]
         fp = self._plan(grid, robots, req.algorithm, req.options)
-        return self._answer(fp, grid, req.include_paths, src, thetas, cells, vda5050)
+        ends = None if vda5050 is None else [
+            (world_point(grid, r.start, req.frame), world_point(grid, r.goal, req.frame))
+            for r in req.robots]
+        return self._answer(fp, grid, req.include_paths, src, thetas, cells, vda5050, ends)
 
     def assign(self, src: MapSource, req: FleetAssignRequest, map_rows) -> FleetAssignResponse:
         limit = self.settings.max_fleet_robots

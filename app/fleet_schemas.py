@@ -200,3 +200,42 @@ class FleetAssignResponse(BaseModel):
                                                   "they snapped to")
     task_errors: list[ErrorInfo | None]
     plan: FleetPlanResponse | None = optional("the fleet's plan (with plan: true)")
+
+
+class HoldRelease(Strict):
+    serialNumber: RobotId
+    nodeSequenceId: int = Field(..., ge=0, le=2 ** 31)
+
+
+class Hold(Strict):
+    """A horizon node and the other robots' nodes that must be reached before it is
+    released (a fleet answer's ``vda5050.orders[].hold``)."""
+    nodeSequenceId: int = Field(..., ge=0, le=2 ** 31)
+    until: list[HoldRelease] = Field(..., max_length=10_000)
+
+
+class OrderUpdateRequest(Strict):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "order": {"headerId": 0, "timestamp": "2026-12-17T10:00:00.000Z", "version": "2.0.0",
+                  "manufacturer": "acme", "serialNumber": "left", "orderId": "w-9-left",
+                  "orderUpdateId": 0, "nodes": [], "edges": []},
+        "hold": [{"nodeSequenceId": 4, "until": [{"serialNumber": "right",
+                                                   "nodeSequenceId": 6}]}],
+        "progress": {"right": 6}}]})
+    order: dict[str, Any] = Field(..., description="the order (or order update) last sent "
+                                  "to the robot, as the fleet answer gave it")
+    hold: list[Hold] = Field(..., max_length=100_000, description="the robot's hold list "
+                             "from the same fleet answer")
+    progress: dict[str, Annotated[int, Field(ge=-1, le=2 ** 31)]] = Field(
+        ..., max_length=100_000, description="each robot's lastNodeSequenceId (its VDA "
+        "5050 state); a robot not named has reached nothing")
+
+
+class OrderUpdateResponse(BaseModel):
+    order: dict[str, Any] | None = Field(..., description="the order update to send (same "
+                                         "orderId, orderUpdateId + 1, the previous base's "
+                                         "last node first), or null when nothing more may "
+                                         "be released yet")
+    released_through: int = Field(..., description="sequence id of the last released node")
+    waiting_for: list[HoldRelease] = Field(..., description="what the next node waits for "
+                                           "(empty once the whole route is released)")

@@ -4,6 +4,7 @@ and runs on a planner thread (or inline, for small maps)."""
 from __future__ import annotations
 
 import base64
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -172,6 +173,13 @@ class PlanningService:
         meta, created = self.store.put(self.resolve(src), name)
         return {**meta, "created": created}
 
+    def header_id(self, params: dict, serial: str | None) -> int:
+        """The next VDA 5050 ``headerId`` of a robot's order topic, from the map store (so
+        that replicas never reuse one)."""
+        if not serial:
+            return 0                 # vda_order refuses the order
+        return self.store.backend.next_id(f"vda5050/order/{params['manufacturer']}/{serial}")
+
     # ---- budgets -----------------------------------------------------------------------
     def budgeted(self, options: dict[str, Any]) -> dict[str, Any]:
         """Options with the service's planning budget applied (default and maximum)."""
@@ -248,7 +256,8 @@ class PlanningService:
         if vda5050 is not None:
             body["vda5050"] = {"order": vda_order(
                 grid, poses(grid, turning_points(res.path_xy), q.goal_theta), vda5050,
-                src.map_id)}
+                src.map_id, self.header_id(vda5050, vda5050.get("serialNumber")),
+                world_point(grid, start, frame), world_point(grid, goal, frame))}
         return PlanResponse(**body), png
 
     def compare(self, src: MapSource, start: dict, goal: dict, frame: str,
@@ -345,18 +354,41 @@ def metric_map(grid: Grid) -> None:
                              {"output": "vda5050"})
 
 
+def world_point(grid: Grid, point: dict, frame: str) -> tuple[float, float]:
+    """A request point in metres: as given in frame ``map``, a cell's centre in ``cell``."""
+    if frame == "map":
+        return float(point["x"]), float(point["y"])
+    x, y = grid.to_world(point["x"] + 0.5, point["y"] + 0.5)
+    return float(x), float(y)
+
+
 def vda_order(grid: Grid, path_poses: list[dict], params: dict, map_id: str | None,
-              serial: str | None = None, released: int | None = None) -> dict:
-    """A VDA 5050 order through ``path_poses`` from a request's ``vda5050`` fields."""
+              header_id: int, start: tuple[float, float], goal: tuple[float, float],
+              serial: str | None = None, released: int | None = None,
+              cell_m: float | None = None) -> dict:
+    """A VDA 5050 order through ``path_poses`` from a request's ``vda5050`` fields. Its
+    first node is the robot's real ``start`` (metres), heading for the next; every node's
+    ``allowedDeviationXY`` is at least half a cell (``cell_m``: a robot-sized one) and the
+    distance from the real ``goal`` to the last node."""
     metric_map(grid)
     serial = serial or params.get("serialNumber")
     if not serial:
         raise InvalidRequest("vda5050.serialNumber is needed for a single robot's order",
                              {"field": "vda5050.serialNumber"})
-    deviation = params.get("allowedDeviationXY")
+    path_poses = list(path_poses)
+    first = {"x": start[0], "y": start[1], "theta": path_poses[0]["theta"]}
+    if len(path_poses) > 1:
+        nxt = path_poses[1]
+        first["theta"] = math.atan2(nxt["y"] - start[1], nxt["x"] - start[0])
+    path_poses[0] = first
+    end = path_poses[-1]
+    least = max((cell_m or grid.resolution) / 2, math.hypot(goal[0] - end["x"],
+                                                            goal[1] - end["y"]))
+    deviation = max(params.get("allowedDeviationXY") or 0.0, least)
+    actions = {0: params.get("startActions") or [], -1: params.get("goalActions") or []}
     return order(path_poses, manufacturer=params["manufacturer"], serial_number=serial,
                  order_id=params["orderId"], order_update_id=params.get("orderUpdateId", 0),
-                 map_id=params.get("mapId") or map_id or "map",
-                 version=params.get("version", "2.0.0"),
-                 allowed_deviation_xy=grid.resolution / 2 if deviation is None else deviation,
-                 released=released)
+                 map_id=params.get("mapId") or map_id or "map", header_id=header_id,
+                 version=params.get("version", "2.0.0"), allowed_deviation_xy=deviation,
+                 released=released, actions=actions if len(path_poses) > 1 else
+                 {0: actions[0] + actions[-1]})

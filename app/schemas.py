@@ -74,8 +74,23 @@ Frame = Annotated[Literal["cell", "map"], Field(description="cell: points are ce
                                                  "needs a resolution)")]
 
 
+class Vda5050Parameter(Strict):
+    key: str = Field(..., min_length=1, max_length=200)
+    value: str | float | bool | list | dict
+
+
+class Vda5050Action(Strict):
+    """A VDA 5050 action to perform at a node (``actionId`` made when missing)."""
+    actionType: str = Field(..., min_length=1, max_length=200, examples=["pick"])
+    actionId: str | None = Field(None, min_length=1, max_length=200)
+    actionDescription: str | None = Field(None, max_length=1000)
+    blockingType: Literal["NONE", "SOFT", "HARD"] = "HARD"
+    actionParameters: list[Vda5050Parameter] | None = Field(None, max_length=50)
+
+
 class Vda5050Request(Strict):
-    """Header fields of the VDA 5050 order(s) to return."""
+    """Header fields of the VDA 5050 order(s) to return, and the actions at the ends.
+    ``headerId`` counts up per robot and topic in the map store (every replica shares it)."""
     manufacturer: str = Field(..., min_length=1, max_length=200)
     serialNumber: str | None = Field(None, min_length=1, max_length=200,
                                      description="the AGV's (plan; a fleet uses each "
@@ -84,8 +99,14 @@ class Vda5050Request(Strict):
     orderUpdateId: int = Field(0, ge=0)
     mapId: str | None = Field(None, max_length=200, description="default: the map's id")
     version: Literal["2.0.0", "2.1.0"] = "2.0.0"
-    allowedDeviationXY: float | None = Field(None, ge=0, description="metres (default: half "
-                                             "a cell)")
+    allowedDeviationXY: float | None = Field(
+        None, ge=0, le=1e6, description="metres (default: half a cell); never less than "
+        "how far a point snapped, nor half a robot-sized cell")
+    startActions: list[Vda5050Action] = Field(default_factory=list, max_length=20,
+                                              description="actions at the first node")
+    goalActions: list[Vda5050Action] = Field(default_factory=list, max_length=20,
+                                             description="actions at the last node (a "
+                                             "drop, a charge)")
 
 
 class Origin(Strict):

@@ -3,10 +3,10 @@
 
 Nodes are the path's waypoints (``nodePosition`` in metres and radians, map frame; even
 ``sequenceId``s from 0), edges join consecutive nodes (odd ``sequenceId``s, ``length`` in
-metres); every action list is empty. Nodes up to ``released`` are the base
-(``released: true``), the rest the horizon, which the fleet control releases with an
-order update when the robots they wait for have passed (see the fleet planner's
-dependencies).
+metres); nodes carry the actions a request names for them (pick at the start, drop at the
+goal, ...), edges none. Nodes up to ``released`` are the base (``released: true``), the
+rest the horizon, which :func:`order_update` releases when the robots they wait for have
+passed (the fleet planner's dependencies, as ``hold`` lists).
 """
 from __future__ import annotations
 
@@ -20,15 +20,20 @@ VERSIONS = ("2.0.0", "2.1.0")
 def order(poses: list[dict], *, manufacturer: str, serial_number: str, order_id: str,
           map_id: str, order_update_id: int = 0, header_id: int = 0,
           version: str = "2.0.0", allowed_deviation_xy: float = 0.0,
-          released: int | None = None, timestamp: datetime | None = None) -> dict[str, Any]:
+          released: int | None = None, timestamp: datetime | None = None,
+          actions: dict[int, list[dict]] | None = None) -> dict[str, Any]:
     """An order through ``poses`` (``[{"x", "y", "theta"}]``); ``released``: the index of
-    the last base node (default: all)."""
+    the last base node (default: all); ``actions``: node index (negative from the end) ->
+    VDA 5050 actions (``actionType``, ``blockingType``, ...; an ``actionId`` is made when
+    missing)."""
     last = len(poses) - 1 if released is None else released
+    at = {k % len(poses): v for k, v in (actions or {}).items()}
     nodes = []
     for k, p in enumerate(poses):
         nodes.append({
             "nodeId": f"{order_id}-n{k}", "sequenceId": 2 * k, "released": k <= last,
-            "actions": [],
+            "actions": [{**a, "actionId": a.get("actionId") or f"{order_id}-n{k}-a{j}"}
+                        for j, a in enumerate(at.get(k, ()))],
             "nodePosition": {"x": p["x"], "y": p["y"], "theta": p["theta"], "mapId": map_id,
                              "allowedDeviationXY": allowed_deviation_xy}})
     edges = []
@@ -43,3 +48,41 @@ def order(poses: list[dict], *, manufacturer: str, serial_number: str, order_id:
             "version": version, "manufacturer": manufacturer, "serialNumber": serial_number,
             "orderId": order_id, "orderUpdateId": order_update_id, "nodes": nodes,
             "edges": edges}
+
+
+def released_through(hold: list[dict], progress: dict[str, int], base_end: int,
+                     last_node: int) -> int:
+    """The sequence id of the last node that may be released: past ``base_end`` (the
+    current base's last node) up to the first node whose ``hold`` is not met yet.
+    ``hold``: ``[{"nodeSequenceId", "until": [{"serialNumber", "nodeSequenceId"}]}]`` (the
+    fleet answer's); ``progress``: each robot's ``lastNodeSequenceId`` (its VDA 5050
+    state)."""
+    waits = {h["nodeSequenceId"]: h["until"] for h in hold}
+    end = base_end
+    while end < last_node:
+        nxt = end + 2
+        if any(progress.get(u["serialNumber"], -1) < u["nodeSequenceId"]
+               for u in waits.get(nxt, ())):
+            break
+        end = nxt
+    return end
+
+
+def order_update(previous: dict[str, Any], released_to: int, *, header_id: int,
+                 timestamp: datetime | None = None) -> dict[str, Any] | None:
+    """The order update that extends ``previous``'s base to the node of sequence id
+    ``released_to``: the same ``orderId``, ``orderUpdateId`` + 1, and, as VDA 5050 asks,
+    the nodes and edges from the previous base's last node on (the stitching node first),
+    released up to ``released_to``. None when that releases nothing new."""
+    nodes, edges = previous["nodes"], previous["edges"]
+    base_end = max((n["sequenceId"] for n in nodes if n["released"]), default=0)
+    if released_to <= base_end:
+        return None
+    keep_nodes = [{**n, "released": n["sequenceId"] <= released_to}
+                  for n in nodes if n["sequenceId"] >= base_end]
+    keep_edges = [{**e, "released": e["sequenceId"] < released_to}
+                  for e in edges if e["sequenceId"] > base_end]
+    stamp = (timestamp or datetime.now(timezone.utc)).isoformat(timespec="milliseconds")
+    return {**previous, "headerId": header_id, "timestamp": stamp.replace("+00:00", "Z"),
+            "orderUpdateId": previous["orderUpdateId"] + 1, "nodes": keep_nodes,
+            "edges": keep_edges}

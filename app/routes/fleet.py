@@ -7,7 +7,7 @@ from fastapi import APIRouter
 from ..bodies import BodyRoute
 from ..dependencies import ServiceDep
 from ..fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
-                             FleetPlanResponse)
+                             FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
 from ..planner import MapSource, as_response
 from ..schemas import ErrorBody
 from .plan import vda_fields
@@ -51,3 +51,18 @@ async def fleet_assign(req: FleetAssignRequest, svc: ServiceDep):
     async with svc.scheduler.admit("bulk"):
         return await svc.scheduler.orchestrate(lambda: as_response(svc.fleet.assign(
             MapSource.of(req), req, svc.scheduler.bulk.map)))
+
+
+@router.post("/order-update", response_model=OrderUpdateResponse, responses=ERRORS,
+             summary="Release the next part of a robot's VDA 5050 order",
+             operation_id="fleet_order_update",
+             description="Given the order last sent to a robot, its `hold` list from the "
+                         "fleet answer and every robot's progress (`lastNodeSequenceId` of "
+                         "their VDA 5050 states), the order update that extends its base "
+                         "over every horizon node whose holds are met: the same `orderId`, "
+                         "`orderUpdateId` + 1, a new `headerId`, the previous base's last "
+                         "node first (VDA 5050's stitching). `order` is null while the next "
+                         "node still waits; `waiting_for` says for whom.")
+async def fleet_order_update(req: OrderUpdateRequest, svc: ServiceDep):
+    async with svc.scheduler.admit("bulk"):
+        return await svc.scheduler.bulk.run(lambda: as_response(svc.fleet.order_update(req)))

@@ -99,6 +99,18 @@ class FileBackend:
             finally:
                 os.close(fd)
 
+    # ---- counters ----------------------------------------------------------------------
+    def next_id(self, key: str) -> int:
+        """The next value (0, 1, 2, ...) of the counter ``key`` (VDA 5050 header ids),
+        kept in ``data_dir/maps/counters.json`` under the directory's lock."""
+        path = self.dir / "counters.json"
+        with self.locked("counters"):
+            counters = _read_json(path) or {}
+            value = int(counters.get(key, -1)) + 1
+            counters[key] = value
+            atomic_write(path, json.dumps(counters).encode())
+        return value
+
     # ---- contents ----------------------------------------------------------------------
     def _files(self, mid: str) -> tuple[Path, Path, Path]:
         return (self.dir / f"{mid}.png", self.dir / f"{mid}.cost.npy",

@@ -2,7 +2,8 @@
 
 Keys (under ``planner:``): ``c:<id>`` a content (hash: meta, png, cost), ``c:sizes`` the
 contents' sizes; ``n:<name>`` a named map's record (latest version, zones), ``n:<name>:v``
-its versions, ``n:<name>:pins`` versions in use (sorted by expiry), ``n:index`` the names.
+its versions, ``n:<name>:pins`` versions in use (sorted by expiry), ``n:index`` the names;
+``id:<key>`` counters (VDA 5050 header ids).
 A content is written in one HSET, before any version names it; a version is committed by a
 Lua script that checks the latest version and writes the version and the record at once
 (compare-and-set), so two replicas never lose an edit and a crash never leaves half a
@@ -61,6 +62,12 @@ class RedisBackend:
             return fn(*args)
         except redis.RedisError as e:
             raise _unavailable(e) from None
+
+    # ---- counters ----------------------------------------------------------------------
+    def next_id(self, key: str) -> int:
+        """The next value (0, 1, 2, ...) of the counter ``key`` (VDA 5050 header ids): one
+        INCR, so replicas never hand out the same value."""
+        return int(self._call(self.r.incr, P + "id:" + key)) - 1
 
     # ---- contents ----------------------------------------------------------------------
     def content_meta(self, mid: str) -> dict | None:

@@ -207,3 +207,74 @@ def test_fleet_in_metres(c):
     assert rob["path"][0] == {"x": 0, "y": 0, "t": 0} and rob["path"][-1]["x"] == 5
     assert rob["poses"][-1]["theta"] == pytest.approx(3.0)
     assert [s["point"] for s in body["snapped"]] == ["robots[a].goal"]
+
+
+def test_vda5050_ids_actions_start_and_deviation(c):
+    """headerId counts up per robot; the first node is the robot's real start; the
+    deviation covers the snapping and half a (robot-sized) cell; actions at the ends."""
+    schemas = validators()
+    sx, sy = world(0, 0)
+    body = {"map": MAP, "frame": "map", "start": {"x": sx + 0.02, "y": sy - 0.015},
+            "goal": {"x": world(9, 4)[0], "y": world(9, 4)[1] + 0.02}, "algorithm": "astar",
+            "output": "vda5050",
+            "vda5050": {"manufacturer": "acme", "serialNumber": "agv-9", "orderId": "o-9",
+                        "startActions": [{"actionType": "pick", "blockingType": "HARD"}],
+                        "goalActions": [{"actionType": "drop", "actionId": "d-1",
+                                         "actionParameters": [{"key": "lhd", "value": "x"}]}]}}
+    ids = []
+    for _ in range(3):
+        r = c.post("/v1/plan", json=body)
+        assert r.status_code == 200, r.text
+        order = r.json()["vda5050"]["order"]
+        assert not list(schemas["2.0.0"].iter_errors(order))
+        ids.append(order["headerId"])
+    assert ids == [ids[0], ids[0] + 1, ids[0] + 2]
+    nodes = order["nodes"]
+    first = nodes[0]["nodePosition"]
+    assert (first["x"], first["y"]) == pytest.approx((sx + 0.02, sy - 0.015))
+    assert first["allowedDeviationXY"] >= max(RES / 2, 0.02)
+    assert [a["actionType"] for a in nodes[0]["actions"]] == ["pick"]
+    assert nodes[-1]["actions"][0]["actionId"] == "d-1"
+    assert all(n["actions"] == [] for n in nodes[1:-1])
+    action_ids = [a["actionId"] for n in nodes for a in n["actions"]]
+    assert len(set(action_ids)) == len(action_ids)
+
+
+def test_fleet_order_update_releases_the_horizon(c):
+    """The robot that waits gets an update once the other has passed: same orderId,
+    orderUpdateId + 1, a new headerId, the stitching node first; valid VDA 5050."""
+    schemas = validators()
+    aisle = {"format": "rows", "rows": ["@@@@@@@@@", "@.......@", "@@@@.@@@@", "@@@@@@@@@"],
+             "resolution": 0.5}
+    robots = [{"id": "left", "start": {"x": 1, "y": 1}, "goal": {"x": 7, "y": 1}},
+              {"id": "right", "start": {"x": 7, "y": 1}, "goal": {"x": 1, "y": 1}}]
+    r = c.post("/v1/fleet/plan", json={"map": aisle, "robots": robots, "output": "vda5050",
+                                       "vda5050": {"manufacturer": "acme", "orderId": "w-1"},
+                                       "options": {"time_limit_ms": 300, "cell_size_m": 0.5}})
+    assert r.status_code == 200, r.text
+    waiting = next(o for o in r.json()["vda5050"]["orders"] if o["hold"])
+    order, hold = waiting["order"], waiting["hold"]
+    assert all(n["nodePosition"]["allowedDeviationXY"] >= 0.25 for n in order["nodes"])
+    base_end = max(n["sequenceId"] for n in order["nodes"] if n["released"])
+    blocker = hold[0]["until"][0]
+    # nobody moved: nothing to release, and it says what it waits for
+    r = c.post("/v1/fleet/order-update", json={"order": order, "hold": hold, "progress": {}})
+    assert r.status_code == 200, r.text
+    assert r.json()["order"] is None and r.json()["released_through"] == base_end
+    assert blocker in r.json()["waiting_for"]
+    # everyone arrived: the whole route is released
+    r = c.post("/v1/fleet/order-update", json={"order": order, "hold": hold, "progress": {
+        b["serialNumber"]: 10 ** 6 for h in hold for b in h["until"]}})
+    body = r.json()
+    update = body["order"]
+    assert r.status_code == 200 and update is not None, r.text
+    assert not list(schemas["2.0.0"].iter_errors(update))
+    assert update["orderId"] == order["orderId"]
+    assert update["orderUpdateId"] == order["orderUpdateId"] + 1
+    assert update["headerId"] > order["headerId"]
+    assert update["nodes"][0]["sequenceId"] == base_end
+    assert all(n["released"] for n in update["nodes"]) and body["waiting_for"] == []
+    assert body["released_through"] == max(n["sequenceId"] for n in order["nodes"])
+    assert_error(c.post("/v1/fleet/order-update", json={"order": {"nodes": "x"}, "hold": [],
+                                                        "progress": {}}),
+                 422, "INVALID_REQUEST")

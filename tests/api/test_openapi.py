@@ -63,6 +63,18 @@ def calls(mid: str):
             "map": {**MAP, "resolution": 0.5}, "plan": True, "include_paths": False,
             "robots": [{"id": "a", "start": Q["start"]}, {"id": "z", "start": {"x": 3, "y": 1}}],
             "tasks": [{"id": "t", "goal": Q["goal"]}], "options": {"time_limit_ms": 100}}}),
+        ("fleet_order_update", "post", "/v1/fleet/order-update", {"json": {
+            "order": {"headerId": 0, "timestamp": "2026-12-17T10:00:00.000Z",
+                      "version": "2.0.0", "manufacturer": "m", "serialNumber": "a",
+                      "orderId": "o", "orderUpdateId": 0, "edges": [], "nodes": [
+                          {"nodeId": "n0", "sequenceId": 0, "released": True, "actions": []},
+                          {"nodeId": "n1", "sequenceId": 2, "released": False,
+                           "actions": []}]},
+            "hold": [{"nodeSequenceId": 2, "until": [{"serialNumber": "b",
+                                                      "nodeSequenceId": 4}]}],
+            "progress": {"b": 4}}}),
+        ("fleet_order_update", "post", "/v1/fleet/order-update", {"json": {
+            "order": {}, "hold": [], "progress": {}}}),                                 # 422
         ("create_job", "post", "/v1/jobs", {"json": {"kind": "plan", "request": {
             "map": {**MAP, "resolution": 0.5}, **Q, "output": "vda5050", "vda5050": {
                 "manufacturer": "m", "serialNumber": "s", "orderId": "o"}}}}),
