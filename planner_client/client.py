@@ -52,10 +52,28 @@ def _form_point(p: PointLike) -> str:
     return ",".join(str(q[k]) for k in ("x", "y", "theta") if k in q)
 
 
+def _upload(map_file: FileLike, map_yaml: FileLike | None, fields: dict) -> dict:
+    """The multipart files and form fields of a map upload."""
+    files = {"map": _file(map_file, "map.png")}
+    if map_yaml is not None:
+        files["map_yaml"] = _file(map_yaml, "map.yaml")
+    data = {k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in fields.items()}
+    return {"files": files, "data": data}
+
+
 def _map(map: dict | None, map_id: str | None) -> dict[str, Any]:
     if (map is None) == (map_id is None):
         raise ValueError("give exactly one of map and map_id")
     return {"map": map} if map is not None else {"map_id": map_id}
+
+
+def operation(op_id: str):
+    """Marks a method as the client's call of the OpenAPI operation ``op_id`` (a test
+    checks that every operation of /openapi.json has one)."""
+    def mark(fn):
+        fn.operation_id = op_id
+        return fn
+    return mark
 
 
 @dataclass
@@ -77,6 +95,7 @@ class _Endpoints:
         raise NotImplementedError
 
     # ---- planning ----------------------------------------------------------------------
+    @operation("plan")
     def plan(self, *, start: PointLike, goal: PointLike, map: dict | None = None,
              map_id: str | None = None, algorithm: str = "adaptive_astar",
              options: dict | None = None, frame: str = "cell", render: bool = False,
@@ -91,6 +110,7 @@ class _Endpoints:
             body.update(output="vda5050", vda5050=vda5050)
         return self._send(_Call("POST", "/v1/plan", json=body))
 
+    @operation("plan")
     def plan_png(self, *, start: PointLike, goal: PointLike, map: dict | None = None,
                  map_id: str | None = None, algorithm: str = "adaptive_astar",
                  options: dict | None = None, frame: str = "cell") -> bytes:
@@ -100,6 +120,7 @@ class _Endpoints:
         return self._send(_Call("POST", "/v1/plan", json=body,
                                 headers={"Accept": "image/png"}, answer="bytes"))
 
+    @operation("plan_upload")
     def plan_upload(self, map_file: FileLike, *, start: PointLike, goal: PointLike,
                     map_yaml: FileLike | None = None, png: bool = False,
                     **fields: Any) -> PlanAnswer | bytes:
@@ -116,6 +137,7 @@ class _Endpoints:
                                 headers={"Accept": "image/png"} if png else {},
                                 answer="bytes" if png else "json"))
 
+    @operation("compare")
     def compare(self, *, start: PointLike, goal: PointLike, map: dict | None = None,
                 map_id: str | None = None, algorithms: list[str] | None = None,
                 options: dict | None = None, frame: str = "cell",
@@ -125,6 +147,7 @@ class _Endpoints:
                 "render": render}
         return self._send(_Call("POST", "/v1/compare", json=body))
 
+    @operation("plan_batch")
     def batch(self, queries: list[tuple[PointLike, PointLike]], *, map: dict | None = None,
               map_id: str | None = None, algorithm: str = "adaptive_astar",
               options: dict | None = None, frame: str = "cell",
@@ -134,6 +157,7 @@ class _Endpoints:
                 "queries": [{"start": point(s), "goal": point(g)} for s, g in queries]}
         return self._send(_Call("POST", "/v1/plan/batch", json=body))
 
+    @operation("cost_matrix")
     def costs(self, sources: list[PointLike], targets: list[PointLike], *,
               map: dict | None = None, map_id: str | None = None,
               options: dict | None = None, frame: str = "cell") -> CostMatrix:
@@ -143,6 +167,7 @@ class _Endpoints:
         return self._send(_Call("POST", "/v1/costs", json=body))
 
     # ---- fleets ------------------------------------------------------------------------
+    @operation("fleet_plan")
     def fleet_plan(self, robots: list[tuple[str, PointLike, PointLike]], *,
                    map: dict | None = None, map_id: str | None = None,
                    algorithm: str = "lacam", options: dict | None = None,
@@ -157,6 +182,7 @@ class _Endpoints:
             body.update(output="vda5050", vda5050=vda5050)
         return self._send(_Call("POST", "/v1/fleet/plan", json=body))
 
+    @operation("fleet_assign")
     def fleet_assign(self, robots: list[tuple[str, PointLike]],
                      tasks: list[tuple[str, PointLike]], *, map: dict | None = None,
                      map_id: str | None = None, plan: bool = False,
@@ -168,55 +194,122 @@ class _Endpoints:
                 "tasks": [{"id": t, "goal": point(g)} for t, g in tasks]}
         return self._send(_Call("POST", "/v1/fleet/assign", json=body))
 
+    @operation("fleet_order_update")
+    def fleet_order_update(self, order: dict, hold: list[dict],
+                           progress: dict[str, int]) -> dict[str, Any]:
+        """POST /v1/fleet/order-update: the VDA 5050 order update releasing the horizon
+        nodes of ``order`` whose ``hold`` the robots' ``progress`` (lastNodeSequenceId per
+        robot) meets; ``order`` is None in the answer while the next node still waits."""
+        return self._send(_Call("POST", "/v1/fleet/order-update",
+                                json={"order": order, "hold": hold, "progress": progress}))
+
     # ---- maps --------------------------------------------------------------------------
+    @operation("store_map")
     def store_map(self, map: dict, name: str | None = None) -> MapInfo:
         return self._send(_Call("POST", "/v1/maps", json={"map": map, "name": name}))
 
+    @operation("store_map_upload")
     def store_map_upload(self, map_file: FileLike, *, map_yaml: FileLike | None = None,
                          **fields: Any) -> MapInfo:
-        files = {"map": _file(map_file, "map.png")}
-        if map_yaml is not None:
-            files["map_yaml"] = _file(map_yaml, "map.yaml")
-        data = {k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in fields.items()}
-        return self._send(_Call("POST", "/v1/maps/upload", files=files, data=data))
+        return self._send(_Call("POST", "/v1/maps/upload",
+                                **_upload(map_file, map_yaml, fields)))
 
+    @operation("list_maps")
     def list_maps(self, *, cursor: str | None = None, limit: int = 100) -> MapList:
         params: dict[str, Any] = {"limit": limit}
         if cursor is not None:
             params["cursor"] = cursor
         return self._send(_Call("GET", "/v1/maps", params=params))
 
+    @operation("get_map")
     def get_map(self, map_id: str) -> MapInfo:
         return self._send(_Call("GET", f"/v1/maps/{map_id}"))
 
+    @operation("get_map_image")
     def map_image(self, map_id: str) -> bytes:
         return self._send(_Call("GET", f"/v1/maps/{map_id}/image", answer="bytes"))
 
+    @operation("delete_map")
     def delete_map(self, map_id: str) -> None:
         return self._send(_Call("DELETE", f"/v1/maps/{map_id}", answer="none"))
 
+    @operation("put_map")
+    def put_map(self, name: str, map: dict, *, if_version: int | None = None) -> MapInfo:
+        """PUT /v1/maps/{name}: the map's next version (``if_version``: only if the latest
+        is this one; 0: the name must be new)."""
+        body: dict[str, Any] = {"map": map}
+        if if_version is not None:
+            body["if_version"] = if_version
+        return self._send(_Call("PUT", f"/v1/maps/{name}", json=body))
+
+    @operation("put_map_upload")
+    def put_map_upload(self, name: str, map_file: FileLike, *,
+                       map_yaml: FileLike | None = None, **fields: Any) -> MapInfo:
+        """PUT /v1/maps/{name}/upload: the next version from a file (and its ROS YAML)."""
+        return self._send(_Call("PUT", f"/v1/maps/{name}/upload",
+                                **_upload(map_file, map_yaml, fields)))
+
+    @operation("patch_map")
+    def patch_map(self, name: str, operations: list[dict], *, frame: str = "cell",
+                  if_version: int | None = None) -> MapInfo:
+        """PATCH /v1/maps/{name}: edits (block, clear, unknown, cost over rects, circles,
+        polygons) of the latest version make the next one."""
+        body: dict[str, Any] = {"operations": operations, "frame": frame}
+        if if_version is not None:
+            body["if_version"] = if_version
+        return self._send(_Call("PATCH", f"/v1/maps/{name}", json=body))
+
+    @operation("list_map_versions")
+    def map_versions(self, name: str) -> dict[str, Any]:
+        return self._send(_Call("GET", f"/v1/maps/{name}/versions"))
+
+    @operation("list_zones")
+    def zones(self, name: str) -> dict[str, Any]:
+        return self._send(_Call("GET", f"/v1/maps/{name}/zones"))
+
+    @operation("get_zone")
+    def get_zone(self, name: str, zone: str) -> dict[str, Any]:
+        return self._send(_Call("GET", f"/v1/maps/{name}/zones/{zone}"))
+
+    @operation("put_zone")
+    def put_zone(self, name: str, zone: str, region: dict) -> MapInfo:
+        """PUT /v1/maps/{name}/zones/{zone}: a keep-out zone (``{"op", "rect" | "circle" |
+        "polygon", "frame"}``) kept across versions; answers the new version."""
+        return self._send(_Call("PUT", f"/v1/maps/{name}/zones/{zone}", json=region))
+
+    @operation("delete_zone")
+    def delete_zone(self, name: str, zone: str) -> MapInfo:
+        return self._send(_Call("DELETE", f"/v1/maps/{name}/zones/{zone}"))
+
     # ---- jobs --------------------------------------------------------------------------
+    @operation("create_job")
     def create_job(self, kind: str, request: dict) -> Job:
         """POST /v1/jobs: ``kind`` plan, batch, costs, fleet_plan or fleet_assign, with the
         body that endpoint takes."""
         return self._send(_Call("POST", "/v1/jobs", json={"kind": kind, "request": request}))
 
+    @operation("get_job")
     def get_job(self, job_id: str) -> Job:
         return self._send(_Call("GET", f"/v1/jobs/{job_id}"))
 
+    @operation("cancel_job")
     def cancel_job(self, job_id: str) -> None:
         return self._send(_Call("DELETE", f"/v1/jobs/{job_id}", answer="none"))
 
     # ---- service -----------------------------------------------------------------------
+    @operation("list_algorithms")
     def algorithms(self) -> dict[str, Any]:
         return self._send(_Call("GET", "/v1/algorithms"))
 
+    @operation("healthz")
     def healthz(self) -> dict[str, str]:
         return self._send(_Call("GET", "/healthz"))
 
+    @operation("readyz")
     def readyz(self) -> dict[str, str]:
         return self._send(_Call("GET", "/readyz"))
 
+    @operation("metrics")
     def metrics(self) -> str:
         """Prometheus text."""
         return self._send(_Call("GET", "/metrics", answer="text"))

@@ -71,6 +71,22 @@ def test_sync_client_covers_every_endpoint(server, tmp_path):
         assert e.value.code == "READ_ONLY_MAP"
         c.delete_map("bay")
         c.delete_map(info["map_id"])
+        # named maps: versions, edits, zones
+        assert c.put_map("aisle", {"format": "rows", "rows": ROWS}, if_version=0)[
+            "version"] == 1
+        assert c.put_map_upload("aisle", rows_png(ROWS))["version"] == 2
+        edited = c.patch_map("aisle", [{"op": "block", "rect": {"x0": 1, "y0": 0, "x1": 1,
+                                                                 "y1": 0}}], if_version=2)
+        assert edited["version"] == 3 and edited["blocked_cells"] == 9
+        assert [v["version"] for v in c.map_versions("aisle")["versions"]][-1] == 3
+        zoned = c.put_zone("aisle", "dock", {"op": "block", "circle": {"x": 8, "y": 0, "r": 0.5}})
+        assert zoned["version"] == 4 and c.get_zone("aisle", "dock")["op"] == "block"
+        assert "dock" in c.zones("aisle")["zones"]
+        assert c.delete_zone("aisle", "dock")["version"] == 5
+        # VDA 5050 order updates
+        with pytest.raises(PlannerError) as e:
+            c.fleet_order_update({}, [], {})
+        assert e.value.code == "INVALID_REQUEST"
         # jobs
         job = c.create_job("batch", {"map": MAP, "queries": [
             {"start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}]})
