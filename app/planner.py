@@ -105,6 +105,8 @@ class Points:
     snapped: list[Snapped]
     goal_theta: float | None
     frame: str
+    #: the points as given (metres in frame ``map``)
+    given: dict[str, dict] = field(default_factory=dict)
 
     @classmethod
     def of(cls, grid: Grid, start: dict, goal: dict, frame: str,
@@ -112,17 +114,29 @@ class Points:
         s, ss = to_cell(grid, start["x"], start["y"], frame, prefix + "start")
         g, gs = to_cell(grid, goal["x"], goal["y"], frame, prefix + "goal")
         return cls(s, g, [x for x in (ss, gs) if x is not None and x.distance_m > 1e-9],
-                   check_theta(goal.get("theta"), prefix + "goal"), frame)
+                   check_theta(goal.get("theta"), prefix + "goal"), frame,
+                   {"start": {"x": start["x"], "y": start["y"]},
+                    "goal": {"x": goal["x"], "y": goal["y"]}})
 
 
 def in_metres(e: PlanningError, points: Points) -> PlanningError:
-    """An outside-the-map error of a metre query, saying so in metres."""
-    if points.frame != "map" or not isinstance(e, (StartOutsideMap, GoalOutsideMap)):
+    """An error of a metre query about its start or goal, saying so in metres: the point
+    as given (``details.start_m`` / ``goal_m``) beside the cell it fell in."""
+    if points.frame != "map":
         return e
-    which = "start" if isinstance(e, StartOutsideMap) else "goal"
-    cell = points.start if which == "start" else points.goal
-    return type(e)(f"the {which} is outside the map (it falls in cell {cell})",
-                   {**e.details, "frame": "map"})
+    which = [w for w in ("start", "goal") if w in e.details]
+    if isinstance(e, (StartOutsideMap, GoalOutsideMap)):
+        w = "start" if isinstance(e, StartOutsideMap) else "goal"
+        cell = points.start if w == "start" else points.goal
+        return type(e)(f"the {w} is outside the map (it falls in cell {cell})",
+                       {**e.details, "frame": "map", f"{w}_m": points.given[w]})
+    if not which:
+        return e
+    metres = "; ".join(f"the {w} ({points.given[w]['x']:g}, {points.given[w]['y']:g}) m "
+                       f"falls in cell {points.start if w == 'start' else points.goal}"
+                       for w in which)
+    return type(e)(f"{e.message} ({metres})",
+                   {**e.details, "frame": "map", **{f"{w}_m": points.given[w] for w in which}})
 
 
 def error_row(e: PlanningError, algorithm: str | None = None) -> ErrorRow:

@@ -407,6 +407,9 @@ class PlanAnswer(BaseModel):
     goal: Point | None = optional("the goal planned to, when goal_tolerance replaced a "
                                   "blocked or unreachable one")
     requested_goal: Point | None = optional()
+    start: Point | None = optional("the start planned from, when start_tolerance moved a "
+                                   "start that lay inside the robot clearance")
+    requested_start: Point | None = optional()
     expanded: ExpandedMask | None = optional("the expanded cells (with include_expanded)")
 
 

@@ -55,6 +55,9 @@ def plan_json(res: PlanResult, grid: Grid, *, compress: bool = False, expanded: 
     if grid.resolution is not None:
         out["world_path"] = world_points(grid, path)
         out["poses"] = poses(grid, path, goal_theta)
+    if res.requested_start is not None:
+        out["start"] = {"x": res.start[0], "y": res.start[1]}
+        out["requested_start"] = {"x": res.requested_start[0], "y": res.requested_start[1]}
     if res.requested_goal is not None:
         out["goal"] = {"x": res.goal[0], "y": res.goal[1]}
         out["requested_goal"] = {"x": res.requested_goal[0], "y": res.requested_goal[1]}

@@ -44,6 +44,9 @@ class PlanOptions:
     robot_radius_m : the same clearance in metres (maps with a resolution).
     goal_tolerance : cells; when the goal is blocked or unreachable, plan to the nearest
         reachable free cell within this distance of it instead.
+    start_tolerance : cells; when the start lies inside the robot clearance (free, but
+        closer than ``inflation_radius`` to an obstacle: a robot localised there), plan
+        from the nearest cell within this distance that the clearance leaves free.
     max_expansions : stop with TIMEOUT after this many expanded nodes (None = no limit).
     timeout_ms : stop with TIMEOUT after this much planning time in ms (None = no limit).
     """
@@ -58,6 +61,7 @@ class PlanOptions:
     inflation_radius: float = 0.0
     robot_radius_m: float | None = None
     goal_tolerance: float = 0.0
+    start_tolerance: float = 0.0
     max_expansions: int | None = None
     timeout_ms: float | None = None
 
@@ -193,6 +197,7 @@ _PARSERS = {
     "unknown_cost": lambda n, v: number(n, v, minimum=1.0),
     "inflation_radius": lambda n, v: number(n, v, minimum=0.0, maximum=MAX_RADIUS),
     "goal_tolerance": lambda n, v: number(n, v, minimum=0.0, maximum=MAX_GOAL_TOLERANCE),
+    "start_tolerance": lambda n, v: number(n, v, minimum=0.0, maximum=MAX_GOAL_TOLERANCE),
     "robot_radius_m": optional(lambda n, v: number(n, v, minimum=0.0)),
     "max_expansions": optional(lambda n, v: number(n, v, minimum=1, maximum=MAX_EXPANSIONS,
                                                      integer=True)),
@@ -229,6 +234,10 @@ OPTIONS_SCHEMA: dict[str, Any] = {
         "goal_tolerance": {"type": "number", "minimum": 0, "maximum": MAX_GOAL_TOLERANCE,
                            "description": "cells: plan to the nearest reachable free cell "
                                           "this close to a blocked or unreachable goal"},
+        "start_tolerance": {"type": "number", "minimum": 0, "maximum": MAX_GOAL_TOLERANCE,
+                            "description": "cells: plan from the nearest cell the robot "
+                                           "clearance leaves free, this close to a start "
+                                           "inside the clearance"},
         "max_expansions": _nullable({"type": "integer", "minimum": 1,
                                      "maximum": MAX_EXPANSIONS}),
         "timeout_ms": _nullable({"type": "number", "exclusiveMinimum": 0,

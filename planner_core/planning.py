@@ -47,6 +47,8 @@ class PlanResult:
     expanded_mask: np.ndarray | None = field(repr=False, default=None)
     #: the goal asked for, when goal_tolerance replaced it by ``goal``
     requested_goal: Point | None = None
+    #: the start asked for, when start_tolerance replaced it by ``start``
+    requested_start: Point | None = None
 
     @cached_property
     def path(self) -> list[Point]:
@@ -148,6 +150,26 @@ def occupied_error(grid: Grid, sg: SearchGrid, p: Point, which: str,
                     f"({sg.radius:g} cells) to an obstacle", details)
 
 
+def substitute_start(grid: Grid, sg: SearchGrid, start: Point, tolerance: float,
+                     allow_unknown: bool) -> Point | None:
+    """The nearest cell within ``tolerance`` of a ``start`` that only the robot clearance
+    blocks (ties: smallest y, then x) that the search may enter, or None (also for a start
+    on an obstacle or in unknown space, which no tolerance excuses)."""
+    x, y = start
+    if grid.impassable(allow_unknown)[y, x]:
+        return None
+    r = int(math.floor(tolerance))
+    ys, xs = np.mgrid[max(0, y - r):min(sg.height, y + r + 1),
+                      max(0, x - r):min(sg.width, x + r + 1)]
+    xs, ys = xs.ravel(), ys.ravel()
+    d = np.hypot(xs - x, ys - y)
+    ok = (d <= tolerance) & ~sg.blocked[(ys + 1) * sg.stride + xs + 1].astype(bool)
+    if not ok.any():
+        return None
+    i = np.lexsort((xs[ok], ys[ok], d[ok]))[0]
+    return int(xs[ok][i]), int(ys[ok][i])
+
+
 def substitute_goal(sg: SearchGrid, labels: np.ndarray, start: Point, goal: Point,
                     tolerance: float) -> Point | None:
     """The nearest free cell within ``tolerance`` of ``goal`` that a path from ``start``
@@ -203,11 +225,14 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     compiled.ensure(spec.successors)
     t0 = time.perf_counter()
     opts = resolve_options(spec, options)
-    start = check_point(grid, start, "start")
+    asked_start = start = check_point(grid, start, "start")
     requested = goal = check_point(grid, goal, "goal")
     end = budget.deadline(opts.timeout_ms, t0)
     sg = search_grid(grid, opts, end)
     spec.check(opts, sg.cost.size == 0)
+    if sg.blocked[sg.index(*start)] and opts.start_tolerance > 0:
+        start = substitute_start(grid, sg, start, opts.start_tolerance,
+                                 opts.allow_unknown) or start
     if sg.blocked[sg.index(*start)]:
         raise occupied_error(grid, sg, start, "start", opts.allow_unknown)
     if opts.goal_tolerance > 0:
@@ -246,4 +271,5 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
                 closed.reshape(sg.height + 2, sg.width + 2)[1:-1, 1:-1].copy())
     optimal, bound = spec.promise(opts)
     return PlanResult(spec.id, opts, start, goal, final_xy, grid_xy, metrics, optimal, bound,
-                      mask, None if goal == requested else requested)
+                      mask, None if goal == requested else requested,
+                      None if start == asked_start else asked_start)

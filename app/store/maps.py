@@ -250,9 +250,12 @@ class MapStore:
     def put(self, grid: Grid, name: str | None = None) -> tuple[dict, bool]:
         """Store ``grid`` anonymously (its content id); with a ``name`` that is free or
         names a map already, it also becomes that map's next version. Returns the
-        metadata and whether the content was new."""
-        mid, meta, created = self._store_content(grid, {"anonymous": True,
-                                                        "name": (name or "")[:200] or None})
+        metadata and whether the content was new. The answer names only this request's
+        ``name``: a content that another request stored under a name is not labelled
+        with it."""
+        label = (name or "")[:200] or None
+        mid, meta, created = self._store_content(grid, {"anonymous": True, "name": label})
+        meta = {**meta, "name": label}
         if name is not None and NAME.match(name) and name not in self.bundled:
             info = self.put_version(name, grid)
             meta = {**meta, "version": info["version"], "name": name}

@@ -61,10 +61,11 @@ def parse_ros_yaml(text: str | bytes, name: str = "map.yaml") -> RosMapMeta:
         return float(v)
 
     origin = meta.get("origin", [0.0, 0.0, 0.0])
-    if not isinstance(origin, list) or len(origin) not in (2, 3) or not all(
+    # map_server reads exactly three numbers (a shorter list is an error there too)
+    if not isinstance(origin, list) or len(origin) != 3 or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin):
-        raise InvalidMap(f"{name}: origin must be [x, y, yaw]", {"field": "origin",
-                                                                 "value": repr(origin)[:80]})
+        raise InvalidMap(f"{name}: origin must be [x, y, yaw], three numbers (metres, "
+                         "metres, radians)", {"field": "origin", "value": repr(origin)[:80]})
     mode = meta.get("mode", "trinary")
     if mode not in MODES:
         raise InvalidMap(f"{name}: mode must be one of {', '.join(MODES)}",
@@ -74,7 +75,7 @@ def parse_ros_yaml(text: str | bytes, name: str = "map.yaml") -> RosMapMeta:
         raise InvalidMap(f"{name}: negate must be 0 or 1", {"field": "negate"})
     return RosMapMeta(image=str(meta.get("image", "")), resolution=number("resolution"),
                       origin=(float(origin[0]), float(origin[1])),
-                      yaw=float(origin[2]) if len(origin) == 3 else 0.0,
+                      yaw=float(origin[2]),
                       negate=bool(negate),
                       occupied_thresh=number("occupied_thresh", OCCUPIED_THRESH),
                       free_thresh=number("free_thresh", FREE_THRESH), mode=mode)

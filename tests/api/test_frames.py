@@ -67,6 +67,15 @@ def test_frame_errors(c):
                                  "goal": {"x": world(9, 4)[0], "y": world(9, 4)[1]}})
     assert_error(r, 422, "START_OUTSIDE_MAP")
     assert r.json()["error"]["details"]["frame"] == "map"
+    # an occupied goal given in metres is reported in metres, beside its cell
+    gx, gy = world(3, 1)
+    r = c.post("/v1/plan", json={"map": MAP, "frame": "map", "start": {"x": world(0, 0)[0],
+                                                                       "y": world(0, 0)[1]},
+                                 "goal": {"x": gx, "y": gy}})
+    assert_error(r, 422, "GOAL_OCCUPIED")
+    err = r.json()["error"]
+    assert err["details"]["goal_m"] == pytest.approx({"x": gx, "y": gy})
+    assert f"({gx:g}, {gy:g}) m" in err["message"] and "(3, 1)" in err["message"]
 
 
 def test_batch_compare_costs_in_metres(c):

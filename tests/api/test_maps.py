@@ -102,3 +102,13 @@ def test_the_map_cache_holds_its_byte_budget(tmp_path):
                              options={**opts, "inflation_radius": radius})
                     assert r.status_code in (200, 422), r.text
                     assert store.cache_stats()["bytes"] <= budget, store.cache_stats()
+
+
+def test_an_anonymous_upload_is_not_labelled_with_another_name(c):
+    grid = {"format": "rows", "rows": ["....", ".@@.", "...."]}
+    named = c.post("/v1/maps", json={"map": grid, "name": "dock-3"})
+    assert named.status_code == 201 and named.json()["name"] == "dock-3"
+    again = c.post("/v1/maps", json={"map": grid})
+    assert again.status_code in (200, 201), again.text
+    assert again.json()["map_id"] == named.json()["map_id"]      # the same content
+    assert again.json().get("name") is None

@@ -74,3 +74,28 @@ def test_clearance_limits_and_bounded_search_grid_cache():
     for k in range(10):                       # a client walking through radii
         plan(g, (0, 0), (5, 5), "astar", inflation_radius=0.1 * k)
     assert len(g._cache) <= SEARCH_GRIDS_PER_MAP
+
+
+def test_start_tolerance_moves_a_start_inside_the_clearance():
+    """A robot localised inside its clearance margin plans from the nearest cell the margin
+    leaves free (checked against plain plans from every nearer cell, which all refuse);
+    without the option, or on an obstacle itself, the start is refused."""
+    blocked = np.zeros((12, 12), bool)
+    blocked[5, 2:9] = True
+    grid = Grid(blocked)
+    opts = {"inflation_radius": 2.0}
+    with pytest.raises(PlanningError) as e:
+        plan(grid, (4, 4), (10, 10), "astar", **opts)
+    assert e.value.code == "START_OCCUPIED"
+    r = plan(grid, (4, 4), (10, 10), "astar", start_tolerance=4.0, **opts)
+    assert r.requested_start == (4, 4) and r.path[0] == r.start != (4, 4)
+    chosen = np.hypot(r.start[0] - 4, r.start[1] - 4)
+    for y in range(12):
+        for x in range(12):
+            if np.hypot(x - 4, y - 4) < chosen - 1e-9:
+                with pytest.raises(PlanningError) as e:
+                    plan(grid, (x, y), (10, 10), "astar", **opts)
+                assert e.value.code == "START_OCCUPIED"
+    with pytest.raises(PlanningError) as e:
+        plan(grid, (4, 5), (10, 10), "astar", start_tolerance=4.0, **opts)
+    assert e.value.code == "START_OCCUPIED"

@@ -103,6 +103,7 @@ def test_the_issue_example_origin():
 def test_yaml_errors_name_the_field():
     from planner_core.errors import InvalidMap
     for text, field in [("resolution: x\n", "resolution"), ("resolution: 1\norigin: 5\n", "origin"),
+                        ("resolution: 1\norigin: [1.0, 2.0]\n", "origin"),
                         ("resolution: 1\nmode: fancy\n", "mode"), ("image: a.pgm\n", None)]:
         with pytest.raises(InvalidMap) as e:
             parse_ros_yaml(text)
