@@ -39,15 +39,30 @@ const state = {
   meta: null, base: null,
   // the fleet: robots placed (start, goal), a start waiting for its goal, the plan, and
   // the animation's time (steps)
-  fleet: { robots: [], pending: null, plan: null, solvers: [], t: 0, playing: false },
+  fleet: { robots: [], pending: null, plan: null, solvers: [], t: 0, playing: false,
+           hover: null },
+  // the status line beside the controls of the action running now
+  where: null,
 };
 
 // ---------------------------------------------------------------- messages
-function say(text, kind = "") {
+/** Show ``text`` above the canvas and beside the button of the action that caused it
+ * (``where``: a status element id; default the current action's). */
+function say(text, kind = "", where = state.where) {
   const m = $("message");
   m.textContent = text;
   m.className = kind;
+  for (const el of document.querySelectorAll(".status")) {
+    if (el.id !== where) { el.textContent = ""; el.className = "status"; }
+  }
+  if (where) {
+    $(where).textContent = text;
+    $(where).className = `status ${kind}`;
+  }
 }
+
+/** Start an action whose messages go beside its controls. */
+function acting(where) { state.where = where; }
 
 function errorText(err) {
   if (!err) return "Unknown error.";
@@ -116,6 +131,7 @@ function showVersion(label) {
 }
 
 async function chooseMap(meta) {
+  acting("map-status");
   say(`Loading ${meta.name || meta.map_id}…`);
   try {
     if (meta.start) state.start = { ...meta.start };
@@ -216,7 +232,7 @@ function draw() {
   });
   if (state.fleet.robots.length) {
     drawFleet(s);
-    $("legend").innerHTML = "";
+    fleetLegend();
     return;
   }
   for (const [k, colour] of [["start", "#1ea03c"], ["goal", "#d22828"]]) {
@@ -250,9 +266,12 @@ function positionAt(rp, t) {
   return { x: a.x + f * (b.x - a.x), y: a.y + f * (b.y - a.y) };
 }
 
+/** Each robot's radius in canvas pixels: at least 6, so small cells still show robots. */
+const robotRadius = (s) => Math.max(6, s * 0.45);
+
 function drawFleet(s) {
-  const { robots, plan } = state.fleet;
-  const r = Math.max(3, s * 0.42);
+  const { robots, plan, hover } = state.fleet;
+  const r = robotRadius(s);
   robots.forEach((rb, i) => {
     if (!rb.goal) return;
     ctx.fillStyle = robotColour(i);
@@ -263,8 +282,8 @@ function drawFleet(s) {
   if (plan) {
     plan.robots.forEach((rp, i) => {
       ctx.strokeStyle = robotColour(i);
-      ctx.globalAlpha = 0.45;
-      ctx.lineWidth = Math.max(1, s / 8);
+      ctx.globalAlpha = 0.6;
+      ctx.lineWidth = Math.max(2, s / 5);
       ctx.beginPath();
       rp.waypoints.forEach((p, k) => {
         const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
@@ -274,17 +293,62 @@ function drawFleet(s) {
       ctx.globalAlpha = 1;
     });
   }
+  const labels = s >= 16 && robots.length <= 60;
   robots.forEach((rb, i) => {
-    const p = plan ? positionAt(plan.robots[i], state.fleet.t) : rb.start;
+    const p = robotAt(i);
+    const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
     ctx.fillStyle = robotColour(i);
-    ctx.strokeStyle = "#fff";
-    ctx.lineWidth = 1.5;
+    ctx.strokeStyle = i === hover ? "#000" : "#fff";
+    ctx.lineWidth = i === hover ? 3 : 2;
     ctx.beginPath();
-    ctx.arc((p.x + 0.5) * s, (p.y + 0.5) * s, r, 0, 2 * Math.PI);
+    ctx.arc(X, Y, r, 0, 2 * Math.PI);
     ctx.fill();
     ctx.stroke();
+    if (labels || i === hover) label(rb.id, X, Y - r - 3);
   });
   canvas.dataset.robots = String(robots.length);
+}
+
+function label(text, X, Y) {
+  ctx.font = "bold 12px system-ui, sans-serif";
+  ctx.textAlign = "center";
+  ctx.textBaseline = "bottom";
+  ctx.lineWidth = 3;
+  ctx.strokeStyle = "#fff";
+  ctx.strokeText(text, X, Y);
+  ctx.fillStyle = "#000";
+  ctx.fillText(text, X, Y);
+}
+
+/** Robot i's cell now: on its plan at the animation's time, else its start. */
+function robotAt(i) {
+  const f = state.fleet;
+  return f.plan ? positionAt(f.plan.robots[i], f.t) : f.robots[i].start;
+}
+
+/** The robot under the mouse (within its radius), or null. */
+function robotUnder(ev) {
+  const rect = canvas.getBoundingClientRect();
+  const s = canvas.width / state.w;
+  const px = (ev.clientX - rect.left) * (canvas.width / rect.width);
+  const py = (ev.clientY - rect.top) * (canvas.height / rect.height);
+  const r = robotRadius(s);
+  let best = null, bestD = r * r;
+  state.fleet.robots.forEach((rb, i) => {
+    const p = robotAt(i);
+    const d = ((p.x + 0.5) * s - px) ** 2 + ((p.y + 0.5) * s - py) ** 2;
+    if (d <= bestD) { best = i; bestD = d; }
+  });
+  return best;
+}
+
+function fleetLegend() {
+  const n = state.fleet.robots.length;
+  $("legend").innerHTML =
+    `<span><i class="dot" style="background:${robotColour(0)}"></i>robot (${n}; hover for its id)</span>` +
+    `<span><i class="goal" style="background:${robotColour(0)}"></i>its goal</span>` +
+    (state.fleet.plan ? `<span><i style="background:${robotColour(0)};opacity:.6"></i>` +
+                        "planned route</span>" : "");
 }
 
 function clearFleet() {
@@ -302,6 +366,7 @@ function fleetChanged() {
 }
 
 function placeRobot(c) {
+  acting("fleet-status");
   const f = state.fleet;
   if (state.cells[c.y * state.w + c.x] !== FREE) {
     say("Robots start and end on free cells.", "error");
@@ -322,6 +387,7 @@ function placeRobot(c) {
 
 function randomFleet() {
   if (!state.cells) return;
+  acting("fleet-status");
   const n = Math.max(1, Math.min(1000, Number($("fleet-n").value) || 1));
   const free = [];
   for (let i = 0; i < state.cells.length; i++) if (state.cells[i] === FREE) free.push(i);
@@ -350,6 +416,7 @@ function fleetError(e) {
 }
 
 async function planFleet() {
+  acting("fleet-status");
   const f = state.fleet;
   const robots = f.robots.filter((r) => r.goal);
   if (!robots.length) {
@@ -487,6 +554,14 @@ canvas.addEventListener("mousemove", (ev) => {
   if (c) apply(c);
 });
 window.addEventListener("mouseup", () => { state.drag = null; });
+canvas.addEventListener("mousemove", (ev) => {
+  if (!state.fleet.robots.length || state.drag) return;
+  const i = robotUnder(ev);
+  if (i === state.fleet.hover) return;
+  state.fleet.hover = i;
+  canvas.title = i === null ? "" : state.fleet.robots[i].id;
+  draw();
+});
 
 // ---------------------------------------------------------------- planning
 function options() {
@@ -513,6 +588,7 @@ const post = (path, b, headers = {}) => api(path, {
 
 async function runPlan() {
   if (!state.cells) return;
+  acting("plan-status");
   clearFleet();
   const algorithm = $("algorithm").value;
   say(`Planning with ${algorithm}…`);
@@ -538,6 +614,7 @@ async function runPlan() {
 
 async function runCompare() {
   if (!state.cells) return;
+  acting("plan-status");
   clearFleet();
   const algorithms = [...document.querySelectorAll("#compare-list input:checked")]
     .map((el) => el.value);
@@ -598,7 +675,7 @@ function showMetrics(rows) {
 // ---------------------------------------------------------------- downloads
 function enableDownloads() {
   $("dl-json").disabled = !state.lastResponse;
-  $("dl-png").disabled = !state.lastResponse || state.lastKind === "fleet";
+  $("dl-png").disabled = !state.lastResponse;
 }
 
 function save(blob, name) {
@@ -615,7 +692,9 @@ $("dl-json").addEventListener("click", () => {
 });
 $("dl-png").addEventListener("click", async () => {
   try {
-    if (state.lastKind === "compare") {
+    if (state.lastKind === "fleet") {          // the picture as shown, at this moment
+      canvas.toBlob((png) => save(png, "fleet.png"), "image/png");
+    } else if (state.lastKind === "compare") {
       const algorithms = state.results.map((r) => r.algorithm);
       const res = await post("/v1/compare", body({ algorithms, render: true }));
       const bin = Uint8Array.from(atob(res.overlay_png), (ch) => ch.charCodeAt(0));
@@ -651,6 +730,7 @@ function editOperations() {
 }
 
 async function saveVersion() {
+  acting("save-status");
   const name = $("save-name").value.trim();
   if (!name || !state.cells) { say("Give the map a name.", "error"); return; }
   const key = $("save-key").value;
@@ -680,8 +760,9 @@ async function saveVersion() {
   }
 }
 
-async function refreshMaps(selected) {
+async function refreshMaps(selected, extra = null) {
   const { maps } = await api("/v1/maps?limit=1000");
+  if (extra && !maps.some((m) => m.map_id === extra.map_id)) maps.push(extra);
   const select = $("map-select");
   select.innerHTML = maps.map((m) => {
     const v = m.version ? ` v${m.version}` : "";
@@ -693,19 +774,26 @@ async function refreshMaps(selected) {
 }
 
 // ---------------------------------------------------------------- setup
+/** Upload a map file (with the ROS YAML attached beside it, if any) and select it. */
 async function uploadMap(file) {
+  acting("map-status");
   const form = new FormData();
   form.append("map", file, file.name);
-  say(`Uploading ${file.name}…`);
+  const yaml = $("map-yaml").files[0];
+  if (yaml) form.append("map_yaml", yaml, yaml.name);
+  say(`Uploading ${file.name}${yaml ? ` with ${yaml.name}` : ""}…`);
   try {
     const meta = await api("/v1/maps/upload", { method: "POST", body: form });
-    await chooseMap({ ...meta, name: file.name });
+    const named = { ...meta, name: meta.name || file.name };
+    await refreshMaps(meta.map_id, named);
+    await chooseMap(named);
   } catch (e) {
     say(errorText(e), "error");
   }
 }
 
 function newGrid() {
+  acting("map-status");
   const w = Math.max(2, Math.min(1024, Number($("new-w").value) || 40));
   const h = Math.max(2, Math.min(1024, Number($("new-h").value) || 30));
   state.start = { x: 0, y: 0 };
@@ -772,6 +860,10 @@ $("plan").addEventListener("click", runPlan);
 $("compare").addEventListener("click", runCompare);
 $("new-grid").addEventListener("click", newGrid);
 $("map-file").addEventListener("change", (ev) => ev.target.files[0] && uploadMap(ev.target.files[0]));
+$("map-yaml").addEventListener("change", () => {   // attached after the image: upload again
+  const image = $("map-file").files[0];
+  if (image) uploadMap(image);
+});
 $("show-expanded").addEventListener("change", draw);
 $("fleet-algorithm").addEventListener("change", describeFleetSolver);
 $("fleet-random").addEventListener("click", randomFleet);

@@ -336,3 +336,92 @@ def test_pages_work_without_internet(browser, server, path, ready):
     outside = [u for u in asked if not u.startswith((server, "data:", f"blob:{server}"))]
     assert all(failed.get(u) == "csp" for u in outside), (outside, failed)
     assert len(asked) - len(outside) >= 2
+
+
+def _robot_rgb(i: int) -> tuple[int, int, int]:
+    """The page's robot colour i, hsl((i · 137.508) mod 360, 72%, 42%), as RGB."""
+    import colorsys
+    r, g, b = colorsys.hls_to_rgb(((i * 137.508) % 360) / 360, 0.42, 0.72)
+    return round(r * 255), round(g * 255), round(b * 255)
+
+
+def test_fleet_robots_are_drawn_with_a_legend_ids_and_png(page, server, tmp_path):
+    """Robots are discs of at least 6 px radius, counted in a screenshot of the canvas by
+    their colour; the legend explains them; hovering one names it; Download PNG saves
+    the picture shown."""
+    from PIL import Image
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#fleet-n", "8")
+    page.click("#fleet-random")
+    page.fill("#fleet-time", "300")
+    body = _fleet_answer(page)
+    shot = tmp_path / "canvas.png"
+    page.locator("#canvas").screenshot(path=str(shot))
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    scale = img.shape[1] / page.evaluate("document.getElementById('canvas').width")
+    for i in range(3):
+        near = (np.abs(img - np.array(_robot_rgb(i))).max(axis=2) <= 10).sum()
+        radius = 6 * scale                       # the page's smallest robot radius, px
+        assert near >= 0.5 * np.pi * radius ** 2, (i, near)
+    legend = page.inner_text("#legend")
+    assert "robot (8; hover for its id)" in legend and "its goal" in legend
+    first = body["robots"][0]["waypoints"][0]
+    box = page.locator("#canvas").bounding_box()
+    page.mouse.move(box["x"] + (first["x"] + 0.5) * box["width"] / 30,
+                    box["y"] + (first["y"] + 0.5) * box["height"] / 30)
+    page.wait_for_function("document.getElementById('canvas').title !== ''")
+    assert page.get_attribute("#canvas", "title") == body["robots"][0]["id"]
+    with page.expect_download() as dl:
+        page.click("#dl-png")
+    data = Path(dl.value.path()).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert Image.open(dl.value.path()).size == (
+        page.evaluate("document.getElementById('canvas').width"),
+        page.evaluate("document.getElementById('canvas').height"))
+    page.screenshot(path=str(ARTIFACTS / "fleet-robots.png"))
+
+
+def test_upload_selects_the_map_with_its_ros_yaml(page, server, tmp_path):
+    from planner_core import Grid
+    from planner_core.formats.ros_yaml import save_ros_map
+    blocked = np.zeros((20, 30), bool)
+    blocked[5:15, 12] = True
+    pgm, yml = save_ros_map(Grid(blocked, resolution=0.1, origin=(1.0, 2.0), yaw=0.5),
+                            tmp_path / "hall")
+    page.set_input_files("#map-yaml", str(yml))
+    page.set_input_files("#map-file", str(pgm))
+    page.wait_for_function("document.getElementById('message').textContent.includes('30×20')")
+    selected = page.input_value("#map-select")
+    meta = httpx.get(f"{server}/v1/maps/{selected}").json()
+    assert meta["width"] == 30 and meta["height"] == 20 and meta["resolution"] == 0.1
+    assert meta["origin"]["yaw"] == pytest.approx(0.5)
+    assert "30×20" in page.inner_text("#map-status")
+
+
+def test_layout_at_1024x700_keeps_the_canvas_and_errors_in_view(browser, server):
+    """On a small screen the canvas stays in view while the controls scroll, and an error
+    shows beside the button that caused it, inside the screen."""
+    pg = browser.new_page(viewport={"width": 1024, "height": 700}, bypass_csp=True)
+    try:
+        pg.goto(server + "/")
+        pg.wait_for_function("document.getElementById('map-select').options.length > 1")
+        choose_map(pg, "paper-outdoor-30")
+        pg.fill("#fleet-n", "60")
+        pg.click("#fleet-random")
+        pg.select_option("#fleet-algorithm", "cbs")
+        pg.fill("#fleet-time", "10")
+        pg.click("#fleet-plan")
+        pg.wait_for_function("document.getElementById('fleet-status').className.includes('error')")
+        status = pg.locator("#fleet-status")
+        assert "TIMEOUT" in status.inner_text() or "FLEET_UNSOLVED" in status.inner_text()
+        s, b = status.bounding_box(), pg.locator("#fleet-plan").bounding_box()
+        assert 0 <= s["y"] and s["y"] + s["height"] <= 700, s
+        assert 0 <= s["y"] - (b["y"] + b["height"]) <= 40, (s, b)
+        pg.click("#plan")
+        pg.wait_for_selector("#metrics tr[data-algorithm]")
+        c = pg.locator("#canvas").bounding_box()
+        assert c["y"] >= 0 and c["y"] + c["height"] <= 700, c
+        assert pg.evaluate("window.scrollY") == 0
+        pg.screenshot(path=str(ARTIFACTS / "layout-1024x700.png"))
+    finally:
+        pg.close()
