@@ -38,6 +38,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # Pillow's decompression-bomb guard at the service's map limit (errors, not warnings)
     Image.MAX_IMAGE_PIXELS = settings.max_cells
     POOL.limit = settings.workspace_pool_bytes
+    log.info("stored maps in %s", settings.data_dir.resolve() if settings.store_url is None
+             else settings.store_url.split("@")[-1])
     if settings.api_key is None:
         log.warning("PLANNER_API_KEY is not set: map writes are open to every client")
     store = MapStore(settings.data_dir, [settings.maps_dir, *settings.extra_maps_dirs],

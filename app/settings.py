@@ -7,8 +7,19 @@ from pathlib import Path
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-REPO_MAPS = Path(__file__).resolve().parent.parent / "maps"
+REPO = Path(__file__).resolve().parent.parent
+REPO_MAPS = REPO / "maps"
 MIB = 1024 * 1024
+
+
+def default_data_dir() -> Path:
+    """``data/`` beside the bundled ``maps/`` in a source checkout (whatever directory the
+    server starts in), else the user's data directory (``$XDG_DATA_HOME/gridplanner``)."""
+    if (REPO / "pyproject.toml").is_file():
+        return REPO / "data"
+    home = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(home) / "gridplanner"
+
 
 
 class Settings(BaseSettings):
@@ -20,8 +31,8 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     workers: int = 1
-    #: where stored maps live (created if missing)
-    data_dir: Path = Path("data")
+    #: where stored maps live (created if missing); default :func:`default_data_dir`
+    data_dir: Path = Field(default_factory=default_data_dir)
     #: the shared map store: redis://host:6379/0 for every replica to share maps, versions
     #: and zones; unset, maps live in data_dir (one machine)
     store_url: str | None = None

@@ -226,7 +226,8 @@ class SearchGrid:
         # move masks change where a cell or one of its neighbours changed: A grown by one
         cx0, cy0, cx1, cy1 = max(0, ax0 - 1), max(0, ay0 - 1), min(w - 1, ax1 + 1), \
             min(h - 1, ay1 + 1)
-        for key, mask in self._derived.items():
+        # a snapshot: planner threads may add derived arrays meanwhile
+        for key, mask in list(self._derived.items()):
             if not (isinstance(key, tuple) and len(key) == 2):
                 continue
             fresh = out._window_moves(key[0], key[1], cx0, cy0, cx1, cy1)

@@ -127,6 +127,45 @@ def test_plans_on_a_bundled_map_and_the_alias_answers_the_same(container):
     assert a.json()["optimal"] is True and len(a.json()["path"]) > 50
 
 
+def test_every_kernel_comes_from_the_build_time_cache(container):
+    """Every kernel group turns ready without compiling anything: numba's cache in /tmp is
+    byte for byte the one the build made (a stale cache would be rewritten)."""
+    name, base = container
+    t0 = time.monotonic()
+    while not all(k["ready"] for k in httpx.get(base + "/readyz").json()["kernels"].values()):
+        assert time.monotonic() - t0 < 300, "kernels not ready"
+        time.sleep(0.2)
+    REPORT["all_kernels_ready_seconds"] = round(
+        REPORT["cold_start_to_ready_seconds"] + time.monotonic() - t0, 2)
+
+    def digests(root):
+        return podman("exec", name, "sh", "-c",
+                      f"cd {root} && find . -type f -exec md5sum {{}} + | sort").stdout
+    built = digests("/opt/numba-cache")
+    assert built and digests("/tmp/numba-cache") == built
+
+
+def test_the_image_holds_no_toolchain_tests_or_package_caches(container):
+    name, _ = container
+    found = podman("exec", name, "sh", "-c",
+                   "for c in gcc cc c++ as ld strip pip pip3; do command -v $c; done; "
+                   "find /opt/venv -type d -name tests; ls /var/lib/apt/lists /var/cache/apt",
+                   check=False).stdout.split()
+    assert found == [], found
+
+
+def test_the_access_log_is_in_the_container_logs(container):
+    name, base = container
+    r = httpx.post(base + "/v1/plan", json=QUERY, timeout=30)
+    assert r.status_code == 200
+    time.sleep(0.3)
+    logs = podman("logs", name).stdout
+    lines = [json.loads(ln) for ln in logs.splitlines() if ln.startswith("{")]
+    mine = [ln for ln in lines if ln.get("request_id") == r.headers["x-request-id"]]
+    assert mine and mine[0]["path"] == "/v1/plan" and mine[0]["status"] == 200
+    assert mine[0]["bytes"] == len(r.content)
+
+
 def test_runs_as_non_root(container):
     name, _ = container
     assert podman("exec", name, "id", "-u").stdout.strip() == "10001"

@@ -60,3 +60,34 @@ def test_unknown_route_and_bad_body_over_http(server):
     assert r.status_code == 422 and r.json()["error"]["code"] == "INVALID_REQUEST"
     r = httpx.get(server + "/nope")
     assert r.status_code == 404 and r.json()["error"]["code"] == "NOT_FOUND"
+
+
+def _access_lines(proc) -> list[dict]:
+    import json
+    lines = [ln for ln in proc.stdout_path.read_text().splitlines() if ln.startswith("{")]
+    return [json.loads(ln) for ln in lines]
+
+
+def test_access_log_one_json_line_per_request(tmp_path):
+    """planner serve prints one JSON line per request on stdout, on by default: method,
+    path, status, duration, request id, bytes and the client; PLANNER_ACCESS_LOG=false
+    silences it."""
+    import time
+    with running_server(tmp_path / "on", all_kernels=False) as (base, proc):
+        ok = httpx.post(base + "/v1/plan", json={"map_id": "paper-maze-60", "start": {
+            "x": 1, "y": 1}, "goal": {"x": 57, "y": 57}}, timeout=60)
+        bad = httpx.get(base + "/v1/maps/nope", headers={"X-Request-ID": "trace-me-1"})
+        assert ok.status_code == 200 and bad.status_code == 404
+        time.sleep(0.3)
+        lines = _access_lines(proc)
+    by_id = {ln["request_id"]: ln for ln in lines}
+    line = by_id[ok.headers["x-request-id"]]
+    assert (line["method"], line["path"], line["status"]) == ("POST", "/v1/plan", 200)
+    assert line["bytes"] == len(ok.content) and line["client"] == "127.0.0.1"
+    assert line["duration_ms"] > 0 and line["code"] is None
+    miss = by_id["trace-me-1"]
+    assert (miss["status"], miss["code"], miss["bytes"]) == (404, "UNKNOWN_MAP", len(bad.content))
+    with running_server(tmp_path / "off", all_kernels=False, access_log="false") as (base, proc):
+        httpx.get(base + "/v1/algorithms")
+        time.sleep(0.3)
+        assert _access_lines(proc) == []

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from planner_core import Grid, plan
+from planner_core import Grid, PlanningError, plan
 from planner_core.edits import apply_operations, parse_operations
 from planner_core.errors import InvalidRequest
 
@@ -119,3 +119,58 @@ def test_bad_operations_name_the_operation():
         assert e.value.details["operation"] == 0
     with pytest.raises(InvalidRequest):
         parse_operations([])
+
+
+def test_patch_and_plan_threads_share_one_grid():
+    """Edits (which copy a grid's search arrays) while other threads plan on it with new
+    movement models (which add derived arrays to the same search arrays): no error, and
+    every plan on an edited grid is as long as the oracle says."""
+    import threading
+    from planner_core.edits import apply_operations, parse_operations
+    from tests.helpers.oracle import distances
+    rng = np.random.default_rng(5)
+    blocked = rng.random((60, 60)) < 0.2
+    blocked[0, 0] = blocked[59, 59] = False
+    grid = Grid(blocked)
+    plan(grid, (0, 0), (59, 59), "astar")
+    errors, edited = [], []
+    stop = threading.Event()
+    models = [{"connectivity": 4}, {"corner_cutting": True}, {}, {"goal_tolerance": 1.0}]
+
+    def planner():
+        k = 0
+        while not stop.is_set():
+            try:
+                plan(grid, (0, 0), (59, 59), "dijkstra", **models[k % len(models)])
+            except PlanningError as e:
+                if e.code != "NO_VALID_PATH":
+                    errors.append(e)
+            except Exception as e:              # the race this test is for
+                errors.append(e)
+            k += 1
+
+    def editor():
+        for k in range(200):
+            x = int(rng.integers(5, 55))
+            ops = parse_operations([{"op": "block", "rect": {"x0": x, "y0": 30, "x1": x,
+                                                             "y1": 30}}])
+            try:
+                edited.append(apply_operations(grid, ops))
+            except Exception as e:
+                errors.append(e)
+        stop.set()
+
+    threads = [threading.Thread(target=planner) for _ in range(2)] + [
+        threading.Thread(target=editor)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert not errors, errors[:3]
+    for g in edited[::40]:
+        try:
+            got = plan(g, (0, 0), (59, 59), "astar").metrics.length
+        except PlanningError as e:
+            assert e.code == "NO_VALID_PATH"
+            continue
+        assert got == pytest.approx(distances(g.blocked, (0, 0))[59, 59])
