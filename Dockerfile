@@ -57,7 +57,7 @@ RUN groupadd --system --gid 10001 planner \
     && find "$site" -depth -type d -name tests -prune -exec rm -rf {} + \
     && rm -rf "$site"/pip "$site"/pip-* "$site"/setuptools "$site"/setuptools-* \
               "$site"/_distutils_hack "$site"/distutils-precedence.pth \
-              /opt/venv/bin/pip* \
+              /opt/venv/bin/pip* /usr/bin/pip /usr/bin/pip3* \
               /var/lib/apt/lists/* /var/cache/apt/* /var/cache/debconf/*-old \
               /usr/share/doc/* /usr/share/man/* /usr/share/info/* /usr/share/locale/* \
               /usr/share/python-wheels /usr/lib/python3/dist-packages/pip \

@@ -21,9 +21,9 @@ from .planner import (AnswerBudget, MapSource, PlanningService, metric_map, vda_
 
 
 #: seconds per path step this service spends after the solver: the execution graph, the
-#: answer's points and their validation and JSON (measured by ``planner bench budgets``:
-#: about 10 µs a step on this 2-core machine; twice that leaves room for a busy one)
-ANSWER_S_PER_STEP = 20e-6
+#: answer's points, their validation, JSON and transfer (``planner bench budgets`` measured
+#: 7.3 µs median, 8.3 µs at most, for 300 robots on this 2-core machine)
+ANSWER_S_PER_STEP = 10e-6
 
 
 def _timed(xy: np.ndarray, steps) -> list[dict]:

@@ -20,7 +20,7 @@ from .report import machine, markdown_table, write
 from .service import _free_port, _serve
 
 WAREHOUSE = "warehouse-20-40-10-2-2"
-CITY = "Berlin_1_256"
+CITY = "brc202d"
 
 
 def _free_cells(movingai: Path, name: str) -> np.ndarray:
@@ -79,10 +79,19 @@ def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = Fal
             t0 = time.perf_counter()
             r = c.post(base + path, json=body)
             wall = (time.perf_counter() - t0) * 1000.0
-            code = r.json().get("error", {}).get("code") if r.status_code != 200 else None
-            runs.append({"case": case, "budget_ms": budget, "wall_ms": wall,
-                         "overrun_ms": wall - budget, "status": r.status_code, "code": code,
-                         "bytes": len(r.content)})
+            body = r.json()
+            code = body.get("error", {}).get("code") if r.status_code != 200 else None
+            run_ = {"case": case, "budget_ms": budget, "wall_ms": wall,
+                    "overrun_ms": wall - budget, "status": r.status_code, "code": code,
+                    "bytes": len(r.content)}
+            if path == "/v1/fleet/plan" and r.status_code == 200:
+                # what the answer cost after the solver, per path step
+                steps = sum(rob["arrival"] + 1 for rob in body["robots"])
+                after = wall - body["metrics"]["planning_time_ms"]
+                run_.update(steps=steps, after_solver_ms=after,
+                            first_solution_ms=body["metrics"]["first_solution_ms"],
+                            after_solver_us_per_step=1000.0 * after / steps)
+            runs.append(run_)
             print(f"{case}: {r.status_code} {code or ''} {wall:.0f} ms", flush=True)
     rows = []
     for case in dict.fromkeys(r["case"] for r in runs):
@@ -92,10 +101,18 @@ def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = Fal
         rows.append([case, len(over), float(np.median(over)), float(np.percentile(over, 99)),
                      float(over.max()), ", ".join(outcomes)])
     worst = max(r["overrun_ms"] for r in runs)
+    per_step = [r["after_solver_us_per_step"] for r in runs if "after_solver_us_per_step" in r]
     md = "\n".join([
         "## Budgets: overrun past the request's budget (real server, loopback)", "",
         markdown_table(["request", "runs", "median overrun ms", "p99 ms", "max ms",
                         "answers"], rows), "",
-        f"Worst overrun over every request: {worst:.0f} ms."])
+        f"Worst overrun over every request: {worst:.0f} ms.", "",
+        "Fleet first solutions (ms): " + ", ".join(
+            f"{r['first_solution_ms']:.0f}" for r in runs if "first_solution_ms" in r) + ".",
+        "",
+        "Fleet answers after the solver (execution graph, answer, validation, JSON, "
+        "transfer), per path step: " + (
+            f"median {np.median(per_step):.1f} µs, max {max(per_step):.1f} µs "
+            f"over {len(per_step)} answers." if per_step else "no fleet answer.")])
     write(out, "budgets", {"machine": machine(), "runs": runs, "worst_overrun_ms": worst}, md)
     return 0

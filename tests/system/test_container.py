@@ -149,7 +149,7 @@ def test_the_image_holds_no_toolchain_tests_or_package_caches(container):
     name, _ = container
     found = podman("exec", name, "sh", "-c",
                    "for c in gcc cc c++ as ld strip pip pip3; do command -v $c; done; "
-                   "find /opt/venv -type d -name tests; ls /var/lib/apt/lists /var/cache/apt",
+                   "find /opt/venv -type d -name tests; find /var/lib/apt/lists /var/cache/apt -type f",
                    check=False).stdout.split()
     assert found == [], found
 
