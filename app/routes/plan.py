@@ -13,7 +13,7 @@ from planner_core.errors import InvalidRequest
 from ..bodies import UPLOAD, BodyRoute
 from ..dependencies import ServiceDep
 from ..planner import MapSource, as_response
-from ..uploads import upload_source
+from ..uploads import form_point, upload_source
 from ..schemas import (BatchRequest, CompareRequest, ErrorBody, PlanForm, PlanRequest,
                        PlanResponse, ResultsResponse)
 
@@ -30,15 +30,6 @@ PLAN_RESPONSES = {**ERRORS, 200: {
     "description": "the plan; with `Accept: image/png`, the overlay picture itself",
     "content": {"image/png": {}}}}
 AcceptHeader = Annotated[str | None, Header(description="image/png for the overlay itself")]
-
-
-def _point(text: str, name: str) -> dict:
-    """A form field ``x,y[,theta]``."""
-    values = [float(v) for v in text.split(",")]
-    point = {"x": values[0], "y": values[1]}
-    if len(values) == 3:
-        point["theta"] = values[2]
-    return point
 
 
 def vda_fields(req) -> dict | None:
@@ -80,7 +71,7 @@ async def plan_upload(form: Annotated[PlanForm, Form(media_type="multipart/form-
     if not isinstance(options, dict):
         raise InvalidRequest("form field 'options' must be a JSON object", {})
     src = await upload_source(form)
-    start, goal = (_point(f, name) for f, name in ((form.start, "start"), (form.goal, "goal")))
+    start, goal = (form_point(f, name) for f, name in ((form.start, "start"), (form.goal, "goal")))
     png = _wants_png(accept)
     async with svc.scheduler.admit():
         return await svc.scheduler.run(

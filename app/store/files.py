@@ -28,6 +28,8 @@ from ..errors import StorageFull
 
 CONTENT_ID = re.compile(r"^m[0-9a-f]{24}$")
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
+#: a version number in a reference (``name@3``): ASCII digits, at most 9
+VERSION = re.compile(r"[0-9]{1,9}")
 #: errno values that mean "no room": disk full, file size limit, disk quota
 NO_SPACE = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT}
 

@@ -43,7 +43,7 @@ from planner_core.formats.image import decode_image, encode_png
 
 from ..errors import (MapVersionConflict, QuotaExceeded, ReadOnlyMap, StoreUnavailable,
                       UnknownMap)
-from .files import CONTENT_ID, NAME, FileBackend
+from .files import CONTENT_ID, NAME, VERSION, FileBackend
 
 log = logging.getLogger("planner")
 #: a page of GET /v1/maps
@@ -131,8 +131,9 @@ class MapStore:
             return "bundled"
         if CONTENT_ID.match(ref):
             return "content"
-        name = ref.split("@", 1)[0]
-        if NAME.match(name) and (("@" not in ref) or ref.split("@", 1)[1].isdigit()):
+        name, at, v = ref.partition("@")
+        # a version is 1-9 ASCII digits (str.isdigit() also takes '²', which int() refuses)
+        if NAME.match(name) and (not at or VERSION.fullmatch(v)):
             return "name"
         raise self._unknown(ref)
 

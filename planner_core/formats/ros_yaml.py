@@ -41,41 +41,84 @@ class RosMapMeta:
                 "free_thresh": self.free_thresh, "mode": self.mode}
 
 
+#: a map YAML is a flat mapping with one list (origin): deeper nesting is refused
+MAX_YAML_DEPTH = 4
+
+
+class _FlatLoader(yaml.SafeLoader):
+    """YAML's safe loader without aliases (``*a``: a few hundred bytes of them can expand
+    to gigabytes, the "billion laughs") and with at most :data:`MAX_YAML_DEPTH` levels, so
+    what it builds is bounded by the text's size."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            raise yaml.composer.ComposerError(None, None, "aliases are not allowed in a map "
+                                              "YAML", self.peek_event().start_mark)
+        self._depth = getattr(self, "_depth", 0) + 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(None, None, "nested too deeply for a map "
+                                                  "YAML", self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+def _short(v) -> str:
+    """A bounded description of a YAML value (its repr could be huge)."""
+    if isinstance(v, (dict, list)):
+        return f"a {type(v).__name__} of {len(v)} items"
+    return repr(v)[:40] if not isinstance(v, (str, bytes)) else repr(v[:40])
+
+
+def _finite(v, name: str, field: str) -> float:
+    """``v`` as a finite float, or INVALID_MAP naming the field (huge integers too)."""
+    try:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise TypeError
+        f = float(v)
+    except (TypeError, OverflowError):
+        f = math.nan
+    if not math.isfinite(f):
+        raise InvalidMap(f"{name}: {field} must be a finite number",
+                         {"field": field, "value": _short(v)})
+    return f
+
+
 def parse_ros_yaml(text: str | bytes, name: str = "map.yaml") -> RosMapMeta:
     """Read a map YAML's fields (INVALID_MAP naming the field when one is wrong)."""
     if len(text) > MAX_YAML_BYTES:
         raise InvalidMap(f"{name} is larger than {MAX_YAML_BYTES} bytes: not a map YAML",
                          {"bytes": len(text)})
     try:
-        meta = yaml.safe_load(text)
-    except yaml.YAMLError as e:
+        meta = yaml.load(text, Loader=_FlatLoader)
+    except (yaml.YAMLError, ValueError, RecursionError) as e:   # ValueError: a 5000-digit int
         raise InvalidMap(f"cannot parse {name}: {str(e)[:200]}", {"file": name}) from None
     if not isinstance(meta, dict) or "resolution" not in meta:
         raise InvalidMap(f"{name} needs at least 'resolution' (and 'origin')", {"file": name})
 
     def number(key, default=None):
-        v = meta.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise InvalidMap(f"{name}: {key} must be a number", {"field": key,
-                                                                 "value": repr(v)[:40]})
-        return float(v)
+        return _finite(meta.get(key, default), name, key)
 
     origin = meta.get("origin", [0.0, 0.0, 0.0])
     # map_server reads exactly three numbers (a shorter list is an error there too)
-    if not isinstance(origin, list) or len(origin) != 3 or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin):
+    if not isinstance(origin, list) or len(origin) != 3:
         raise InvalidMap(f"{name}: origin must be [x, y, yaw], three numbers (metres, "
-                         "metres, radians)", {"field": "origin", "value": repr(origin)[:80]})
+                         "metres, radians)", {"field": "origin", "value": _short(origin)})
+    origin = [_finite(v, name, "origin") for v in origin]
     mode = meta.get("mode", "trinary")
-    if mode not in MODES:
+    if not isinstance(mode, str) or mode not in MODES:
         raise InvalidMap(f"{name}: mode must be one of {', '.join(MODES)}",
-                         {"field": "mode", "value": repr(mode)[:40]})
+                         {"field": "mode", "value": _short(mode)})
     negate = meta.get("negate", 0)
-    if negate not in (0, 1, True, False):
+    if not isinstance(negate, (bool, int)) or negate not in (0, 1):
         raise InvalidMap(f"{name}: negate must be 0 or 1", {"field": "negate"})
-    return RosMapMeta(image=str(meta.get("image", "")), resolution=number("resolution"),
-                      origin=(float(origin[0]), float(origin[1])),
-                      yaw=float(origin[2]),
+    image = meta.get("image", "")
+    if not isinstance(image, str):
+        raise InvalidMap(f"{name}: image must be a file name", {"field": "image",
+                                                                "value": _short(image)})
+    return RosMapMeta(image=image, resolution=number("resolution"),
+                      origin=(origin[0], origin[1]), yaw=origin[2],
                       negate=bool(negate),
                       occupied_thresh=number("occupied_thresh", OCCUPIED_THRESH),
                       free_thresh=number("free_thresh", FREE_THRESH), mode=mode)

@@ -287,3 +287,26 @@ def test_fleet_order_update_releases_the_horizon(c):
     assert_error(c.post("/v1/fleet/order-update", json={"order": {"nodes": "x"}, "hold": [],
                                                         "progress": {}}),
                  422, "INVALID_REQUEST")
+
+
+@pytest.mark.parametrize("fields", [
+    {"start": "-,-", "goal": "9,4"}, {"start": "0,0", "goal": "nan,4"},
+    {"start": "0,0", "goal": "9,4", "origin": "5"}, {"start": "0,0", "goal": "9,4",
+                                                     "origin": "1,inf"},
+    {"start": "0,0", "goal": "1e999,4"}])
+def test_upload_form_numbers_are_checked(c, fields):
+    from tests.helpers.api import rows_png
+    r = c.post("/v1/plan/upload", files={"map": ("m.png", rows_png(ROWS))},
+               data={"resolution": "0.5", **fields})
+    assert_error(r, 422, "INVALID_REQUEST")
+
+
+def test_an_upload_with_a_hostile_yaml_is_refused(c):
+    from tests.helpers.api import rows_png
+    laughs = "a: &a [x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + k)}: &{chr(98 + k)} [" + ", ".join([f"*{chr(97 + k)}"] * 8) + "]\n"
+        for k in range(8)) + "resolution: 0.05\nimage: *i\n"
+    r = c.post("/v1/plan/upload", files={"map": ("m.png", rows_png(ROWS)),
+                                         "map_yaml": ("m.yaml", laughs.encode())},
+               data={"start": "0,0", "goal": "9,4"})
+    assert_error(r, 422, "INVALID_MAP")

@@ -49,7 +49,8 @@ def test_bundled_maps(c):
 
 
 @pytest.mark.parametrize("mid", ["../../etc/passwd", "..%2F..%2Fetc", "m" + "0" * 24,
-                                 "M0123", "%00", "a" * 300])
+                                 "M0123", "%00", "a" * 300, "bay@%C2%B2",
+                                 "bay@\u00b2", "bay@1234567890123", "bay@-1", "bay@"])
 def test_hostile_map_ids(c, mid):
     r = c.get(f"/v1/maps/{mid}")
     assert r.status_code == 404 and r.json()["error"]["code"] in ("UNKNOWN_MAP", "NOT_FOUND")

@@ -109,3 +109,27 @@ def test_yaml_errors_name_the_field():
             parse_ros_yaml(text)
         if field:
             assert e.value.details["field"] == field
+
+
+@pytest.mark.parametrize("text", [
+    # a "billion laughs": 9 levels of aliases, a few hundred bytes
+    "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + k)}: &{chr(98 + k)} [" + ", ".join([f"*{chr(97 + k)}"] * 9) + "]\n"
+        for k in range(8)) + "resolution: 0.05\nimage: *i\n",
+    "resolution: 0.05\nimage: " + "[" * 10000 + "]" * 10000 + "\n",
+    "resolution: " + "9" * 5000 + "\n",
+    "resolution: " + "9" * 400 + "\n",
+    "resolution: 0.05\norigin: [" + "1" * 400 + ", 0, 0]\n",
+    "resolution: .nan\n",
+    "resolution: 0.05\norigin: [1e400, 0, 0]\n",
+    "resolution: 0.05\nmode: [trinary]\n",
+    "resolution: 0.05\nimage: {a: 1}\n",
+])
+def test_hostile_yaml_is_refused_quickly_as_invalid_map(text):
+    """Aliases, deep nesting, huge or non-finite numbers and wrong types: INVALID_MAP (the
+    parser never builds more than the text holds, and no error message reprs a value
+    whole)."""
+    from planner_core.errors import InvalidMap
+    with pytest.raises(InvalidMap) as e:
+        parse_ros_yaml(text)
+    assert len(str(e.value.details)) < 300
