@@ -277,6 +277,8 @@ class PlanningService:
     def compare(self, src: MapSource, start: dict, goal: dict, frame: str,
                 algorithms: list[str] | None, options: dict, render: bool,
                 include_expanded: bool, compress: bool) -> ResultsResponse:
+        for algo in algorithms or list(PAPER_ALGORITHMS):     # before the budget starts
+            self.warmup.require_algorithm(algo)
         end = self.request_end(options)
         grid = self.resolve(src)
         q = Points.of(grid, start, goal, frame)
@@ -305,6 +307,7 @@ class PlanningService:
     def batch(self, src: MapSource, algorithm: str, options: dict, queries: Sequence,
               frame: str, compress: bool, map_queries) -> ResultsResponse:
         """Every query of a batch (``map_queries(fn, items)`` runs them in parallel)."""
+        self.warmup.require_algorithm(algorithm)             # before the budget starts
         end = self.request_end(options)
         grid = self.resolve(src)
         base = self.budgeted(options)

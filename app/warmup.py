@@ -23,8 +23,8 @@ CORE = "grid"
 
 class Warmup:
     """Background compilation of every kernel group. With ``enabled`` False nothing runs at
-    start and nothing is refused: each group compiles on its first use, before that
-    request's budget starts."""
+    start and nothing is refused: each group compiles on its first use (:meth:`require`),
+    before that request's budget starts."""
 
     def __init__(self, enabled: bool):
         self.enabled = enabled
@@ -54,9 +54,12 @@ class Warmup:
             gc.freeze()
 
     def require(self, *groups: str) -> None:
-        """NOT_READY (503, Retry-After) when warm-up is running and one of ``groups`` is
-        not warm yet."""
+        """Make sure ``groups`` are compiled before a request's budget starts: while
+        warm-up runs, NOT_READY (503, Retry-After) for a group not warm yet; without
+        warm-up, compile it now."""
         if not self.enabled:
+            for g in groups:
+                compiled.ensure(g)
             return
         pending = [g for g in groups if not compiled.ready(g)]
         if pending:
