@@ -24,6 +24,7 @@ from planner_core.errors import InvalidRequest, PlanningError
 
 from .errors import ApiError, NotFound, Overloaded, error_of, validation_details
 from .fleet_schemas import FleetAssignRequest, FleetPlanRequest
+from .planner import MapSource, vda_fields
 from .schemas import BatchRequest, CostRequest, PlanRequest
 
 KINDS: dict[str, type[BaseModel]] = {
@@ -162,8 +163,6 @@ class JobStore:
             job.finished_at = time.time()
 
     def _execute(self, job: Job) -> bytes:
-        from .planner import MapSource
-        from .routes.plan import vda_fields
         svc, req = self.svc, job.request
         bulk = job.tracked(svc.scheduler.bulk.map)
         if job.kind == "plan":

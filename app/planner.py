@@ -364,6 +364,16 @@ class PlanningService:
         return CostResponse(**body)
 
 
+def vda_fields(req) -> dict | None:
+    """The ``vda5050`` fields when the request asks for VDA 5050 output."""
+    if req.output != "vda5050":
+        return None
+    if req.vda5050 is None:
+        raise InvalidRequest("output 'vda5050' needs the vda5050 fields (manufacturer, "
+                             "serialNumber, orderId)", {"field": "vda5050"})
+    return req.vda5050.model_dump(exclude_none=True)
+
+
 def metric_map(grid: Grid) -> None:
     """INVALID_REQUEST unless the map has a resolution (VDA 5050 orders are in metres)."""
     if grid.resolution is None:

@@ -8,9 +8,8 @@ from ..bodies import BodyRoute
 from ..dependencies import ServiceDep
 from ..fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
                              FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
-from ..planner import MapSource, as_response
+from ..planner import MapSource, as_response, vda_fields
 from ..schemas import ErrorBody
-from .plan import vda_fields
 
 router = APIRouter(prefix="/v1/fleet", tags=["fleet"], route_class=BodyRoute)
 

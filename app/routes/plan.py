@@ -12,7 +12,7 @@ from planner_core.errors import InvalidRequest
 
 from ..bodies import UPLOAD, BodyRoute
 from ..dependencies import ServiceDep
-from ..planner import MapSource, as_response
+from ..planner import MapSource, as_response, vda_fields
 from ..uploads import form_point, upload_source
 from ..schemas import (BatchRequest, CompareRequest, ErrorBody, PlanForm, PlanRequest,
                        PlanResponse, ResultsResponse)
@@ -30,16 +30,6 @@ PLAN_RESPONSES = {**ERRORS, 200: {
     "description": "the plan; with `Accept: image/png`, the overlay picture itself",
     "content": {"image/png": {}}}}
 AcceptHeader = Annotated[str | None, Header(description="image/png for the overlay itself")]
-
-
-def vda_fields(req) -> dict | None:
-    """The ``vda5050`` fields when the request asks for VDA 5050 output."""
-    if req.output != "vda5050":
-        return None
-    if req.vda5050 is None:
-        raise InvalidRequest("output 'vda5050' needs the vda5050 fields (manufacturer, "
-                             "serialNumber, orderId)", {"field": "vda5050"})
-    return req.vda5050.model_dump(exclude_none=True)
 
 
 def _wants_png(accept: str | None) -> bool:
