@@ -52,7 +52,7 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
             break
         forward = size_f <= size_b
         top = kf[0] if forward else kb[0]
-        if top >= mu - 1e-12:
+        if meet >= 0 and top >= mu - 1e-12:      # (keys may be infinite before a meeting)
             break
         if forward:
             u, _, size_f = heap_pop(kf, nf, size_f)
@@ -87,7 +87,10 @@ def _search(moves, cost, stride, start, goal, hkind, hscale, max_expansions, dea
                         return NEED_SPACE, expanded, BACKWARD, -1
                     size_b = heap_push(kb, nb, size_b, f, v)
                 mo_v = mo[v]
-                if (mo_v == other_open or mo_v == other_closed) and ng + go[v] < mu:
+                # the first meeting counts even at an infinite cost (costs near 1e308 sum
+                # past the largest float), as A* still finds such a path
+                if (mo_v == other_open or mo_v == other_closed) and \
+                        (meet < 0 or ng + go[v] < mu):
                     mu = ng + go[v]
                     meet = v
     if status == NO_PATH and meet >= 0:

@@ -70,3 +70,35 @@ def test_allow_unknown_with_cost_against_oracle():
                     got = check_path(blocked if allow else blocked | unknown, r.grid_path,
                                      start, goal, cost=c)
                     assert got == pytest.approx(want)
+
+
+@pytest.mark.parametrize("value", [1e300, 1e304, 1e306, 1e307, 1e308])
+def test_bidirectional_matches_astar_at_extreme_costs(value):
+    """Strips of cells costing up to 1e308 (a crossing can sum past the largest float):
+    where the weighted Dijkstra's cost is finite, bidirectional A* and A* both equal it;
+    where it overflows to infinity, both still find a path, as A* and Dijkstra do."""
+    rng = np.random.default_rng(int(math.log10(value)))
+    for _ in range(12):
+        h, w = int(rng.integers(6, 14)), int(rng.integers(8, 16))
+        blocked = random_grid(rng, h, w, 0.1)
+        cost = np.ones((h, w))
+        x0 = int(rng.integers(2, w - 4))
+        cost[:, x0:x0 + int(rng.integers(1, 4))] = value
+        grid = Grid(blocked, cost=cost)
+        for start in free_cells(blocked, rng, 2):
+            dist = distances(blocked, start, cost=cost)
+            for goal in free_cells(blocked, rng, 3):
+                got = {}
+                for algo in ("astar", "dijkstra", "bidirectional_astar"):
+                    try:
+                        got[algo] = plan(grid, start, goal, algo).grid_path
+                    except PlanningError as e:
+                        assert e.code == "NO_VALID_PATH"
+                        got[algo] = None
+                reached = {a: p is not None for a, p in got.items()}
+                assert len(set(reached.values())) == 1, (reached, start, goal, value)
+                want = dist[goal[1], goal[0]]
+                if math.isfinite(want):
+                    for algo, p in got.items():
+                        c = check_path(blocked, p, start, goal, cost=cost)
+                        assert c == pytest.approx(want, rel=1e-9), (algo, start, goal)
