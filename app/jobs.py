@@ -121,12 +121,18 @@ class JobStore:
         return job
 
     def cancel(self, job_id: str) -> Job:
+        """Cancel a queued or running job (it stays, ``cancelled``, until its TTL or a
+        second DELETE); a finished one (done, failed or cancelled) is removed at once,
+        freeing its slot."""
         job = self.get(job_id)
         with job.lock:
             if job.finished_at is None:
                 job.cancel.set()
                 job.status = "cancelled"
                 job.finished_at = time.time()
+                return job
+        with self._lock:
+            self._jobs.pop(job_id, None)
         return job
 
     def _prune(self) -> None:

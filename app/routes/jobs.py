@@ -39,6 +39,7 @@ async def get_job(job_id: str, svc: ServiceDep):
                summary="Cancel a job", operation_id="cancel_job")
 async def cancel_job(job_id: str, svc: ServiceDep):
     """Cancel a queued or running job (a batch or matrix stops between rows; a result is
-    discarded). A finished job stays as it was."""
+    discarded; the job stays, `cancelled`). A finished job (done, failed or cancelled) is
+    removed, freeing its slot: GET then answers 404."""
     await svc.scheduler.run(svc.jobs.cancel, job_id)
     return Response(status_code=204)

@@ -32,20 +32,35 @@ def test_batch_job_gives_the_batch_answer(c):
         [row["path"] for row in direct["results"]]
 
 
-def test_every_kind_runs(c):
-    for kind, req in [
-        ("plan", {"map": MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}),
-        ("costs", {"map": MAP, "sources": [{"x": 0, "y": 0}], "targets": [{"x": 9, "y": 4}]}),
-        ("fleet_plan", {"map": MAP, "options": {"time_limit_ms": 100}, "robots": [
+def _timeless(v):
+    """An answer without its timings (they differ between two runs of the same work)."""
+    if isinstance(v, dict):
+        return {k: _timeless(x) for k, x in v.items() if not k.endswith("_ms")}
+    if isinstance(v, list):
+        return [_timeless(x) for x in v]
+    return v
+
+
+def test_every_kind_answers_as_its_endpoint_does(c):
+    """Each kind's job result is the answer its endpoint gives for the same request."""
+    for kind, path, req in [
+        ("plan", "/v1/plan", {"map": MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}),
+        ("costs", "/v1/costs", {"map": MAP, "sources": [{"x": 0, "y": 0}],
+                                "targets": [{"x": 9, "y": 4}]}),
+        ("fleet_plan", "/v1/fleet/plan", {"map": MAP, "options": {
+            "time_limit_ms": 100, "seed": 3, "refine": False}, "robots": [
             {"id": "a", "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}]}),
-        ("fleet_assign", {"map": MAP, "robots": [{"id": "a", "start": {"x": 0, "y": 0}}],
-                          "tasks": [{"id": "t", "goal": {"x": 9, "y": 4}}]}),
+        ("fleet_assign", "/v1/fleet/assign", {"map": MAP, "robots": [
+            {"id": "a", "start": {"x": 0, "y": 0}}], "tasks": [{"id": "t", "goal": {
+                "x": 9, "y": 4}}]}),
     ]:
         r = c.post("/v1/jobs", json={"kind": kind, "request": req})
         assert r.status_code == 202, (kind, r.text)
         body = wait(c, r.headers["location"])
         assert body["status"] == "done", (kind, body)
-        assert body["result"], kind
+        direct = c.post(path, json=req)
+        assert direct.status_code == 200, (kind, direct.text)
+        assert _timeless(body["result"]) == _timeless(direct.json()), kind
 
 
 def test_job_errors(c):
@@ -89,3 +104,14 @@ def test_jobs_are_bounded(tmp_path):
         r = c.post("/v1/jobs", json=req)
         assert_error(r, 503, "OVERLOADED")
         assert r.headers["retry-after"] == "5"
+
+
+def test_deleting_a_finished_job_frees_its_slot(tmp_path):
+    with client(tmp_path, max_jobs=2) as c:
+        req = {"kind": "plan", "request": {"map": MAP, "start": {"x": 0, "y": 0},
+                                           "goal": {"x": 9, "y": 4}}}
+        for _ in range(5):                     # more jobs than slots, one after another
+            loc = c.post("/v1/jobs", json=req).headers["location"]
+            assert wait(c, loc)["status"] == "done"
+            assert c.delete(loc).status_code == 204
+            assert_error(c.get(loc), 404, "NOT_FOUND")
