@@ -92,6 +92,15 @@ class JobStore:
         self._pool = ThreadPoolExecutor(workers, thread_name_prefix="job")
         self._seq = itertools.count(1)
 
+    def close(self) -> None:
+        """Cancel every job not finished (a batch stops between rows) and stop the
+        workers taking new ones."""
+        with self._lock:
+            jobs = list(self._jobs.values())
+        for job in jobs:
+            job.cancel.set()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
     def submit(self, kind: str, request: dict) -> Job:
         model = KINDS[kind]
         try:

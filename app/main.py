@@ -61,6 +61,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         watcher = asyncio.create_task(metrics.watch_loop())
         yield
         watcher.cancel()
+        svc.jobs.close()
+        svc.scheduler.close()
+        store.close()
         POOL.clear()
 
     # the docs pages (/docs, /redoc) load their scripts from this service, never a CDN:

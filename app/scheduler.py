@@ -32,8 +32,15 @@ class FairPool:
         self._queues: OrderedDict[int, deque] = OrderedDict()
         self._cv = threading.Condition()
         self._tickets = itertools.count()
+        self._closed = False
         for i in range(workers):
             threading.Thread(target=self._work, name=f"{name}-{i}", daemon=True).start()
+
+    def close(self) -> None:
+        """Let the workers finish the tasks queued and exit."""
+        with self._cv:
+            self._closed = True
+            self._cv.notify_all()
 
     def submit_all(self, fn: Callable[[Any], Any], items: Iterable) -> list[Future]:
         """One future per item, queued as one request's tasks."""
@@ -53,8 +60,11 @@ class FairPool:
             return sum(len(q) for q in self._queues.values())
 
     def _next(self):
+        """The next task, in turn between requests; None once closed and drained."""
         with self._cv:
             while not self._queues:
+                if self._closed:
+                    return None
                 self._cv.wait()
             ticket, q = next(iter(self._queues.items()))
             task = q.popleft()
@@ -64,8 +74,8 @@ class FairPool:
             return task
 
     def _work(self) -> None:
-        while True:
-            fn, item, f = self._next()
+        while (task := self._next()) is not None:
+            fn, item, f = task
             if not f.set_running_or_notify_cancel():
                 continue
             try:
@@ -95,6 +105,10 @@ class Scheduler:
         self.bulk = FairPool(concurrency, "bulk")
         self.in_flight = {"interactive": 0, "bulk": 0}
         self._lock = threading.Lock()
+
+    def close(self) -> None:
+        self.interactive.close()
+        self.bulk.close()
 
     def idle(self) -> bool:
         """No other request is in flight: small work may run inline, on the event loop.

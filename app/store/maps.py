@@ -626,3 +626,8 @@ class MapStore:
 
     def healthy(self) -> bool:
         return self.backend.healthy()
+
+    def close(self) -> None:
+        """Stop preparing maps (one in progress finishes) and close the backend."""
+        self._preparer.shutdown(wait=False, cancel_futures=True)
+        self.backend.close()
