@@ -11,6 +11,10 @@ from pathlib import Path
 DEFAULT_MOVINGAI = Path(__file__).resolve().parents[1].parent / "shared" / "movingai"
 
 
+#: the suites that run on the MovingAI maps
+NEEDS_MOVINGAI = ("peers", "fleet", "budgets")
+
+
 def run_bench(args) -> int:
     movingai = Path(args.movingai) if args.movingai else DEFAULT_MOVINGAI
     out = Path(args.out)
@@ -18,23 +22,15 @@ def run_bench(args) -> int:
         from .paper import run
         return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
                    figures_dir=Path(args.figures) if args.figures else None)
+    if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
+        print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
+              "directory (give --movingai DIR)", file=sys.stderr)
+        return 2
     if args.suite == "peers":
-        if not movingai.is_dir():
-            print(f"planner bench peers needs the MovingAI maps: {movingai} is not a "
-                  "directory (give --movingai DIR)", file=sys.stderr)
-            return 2
         from .peers import run
     elif args.suite == "fleet":
-        if not movingai.is_dir():
-            print(f"planner bench fleet needs the MovingAI maps: {movingai} is not a "
-                  "directory (give --movingai DIR)", file=sys.stderr)
-            return 2
         from .fleet import run
     elif args.suite == "budgets":
-        if not movingai.is_dir():
-            print(f"planner bench budgets needs the MovingAI maps: {movingai} is not a "
-                  "directory (give --movingai DIR)", file=sys.stderr)
-            return 2
         from .budgets import run
     elif args.suite == "startup":
         from .startup import run

@@ -25,6 +25,13 @@ def world(x, y, r=RES, origin=ORIGIN, yaw=YAW, h=H):
             origin[1] + math.sin(yaw) * lx + math.cos(yaw) * ly)
 
 
+#: an aisle with one pocket: two robots swapping ends, one waits in the pocket
+AISLE = {"format": "rows", "rows": ["@@@@@@@@@", "@.......@", "@@@@.@@@@", "@@@@@@@@@"],
+         "resolution": 0.5}
+AISLE_ROBOTS = [{"id": "left", "start": {"x": 1, "y": 1}, "goal": {"x": 7, "y": 1}},
+                {"id": "right", "start": {"x": 7, "y": 1}, "goal": {"x": 1, "y": 1}}]
+
+
 def validators():
     jsonschema = pytest.importorskip("jsonschema")
     if not VDA.is_dir():
@@ -177,11 +184,7 @@ def test_plan_as_a_vda5050_order(c):
 
 def test_fleet_orders_hold_the_horizon_for_the_dependencies(c):
     schemas = validators()
-    aisle = {"format": "rows", "rows": ["@@@@@@@@@", "@.......@", "@@@@.@@@@", "@@@@@@@@@"],
-             "resolution": 0.5}
-    robots = [{"id": "left", "start": {"x": 1, "y": 1}, "goal": {"x": 7, "y": 1}},
-              {"id": "right", "start": {"x": 7, "y": 1}, "goal": {"x": 1, "y": 1}}]
-    r = c.post("/v1/fleet/plan", json={"map": aisle, "robots": robots, "output": "vda5050",
+    r = c.post("/v1/fleet/plan", json={"map": AISLE, "robots": AISLE_ROBOTS, "output": "vda5050",
                                        "vda5050": {"manufacturer": "acme", "orderId": "w-9",
                                                    "version": "2.1.0"},
                                        "options": {"time_limit_ms": 300}})
@@ -253,11 +256,7 @@ def test_fleet_order_update_releases_the_horizon(c):
     """The robot that waits gets an update once the other has passed: same orderId,
     orderUpdateId + 1, a new headerId, the stitching node first; valid VDA 5050."""
     schemas = validators()
-    aisle = {"format": "rows", "rows": ["@@@@@@@@@", "@.......@", "@@@@.@@@@", "@@@@@@@@@"],
-             "resolution": 0.5}
-    robots = [{"id": "left", "start": {"x": 1, "y": 1}, "goal": {"x": 7, "y": 1}},
-              {"id": "right", "start": {"x": 7, "y": 1}, "goal": {"x": 1, "y": 1}}]
-    r = c.post("/v1/fleet/plan", json={"map": aisle, "robots": robots, "output": "vda5050",
+    r = c.post("/v1/fleet/plan", json={"map": AISLE, "robots": AISLE_ROBOTS, "output": "vda5050",
                                        "vda5050": {"manufacturer": "acme", "orderId": "w-1"},
                                        "options": {"time_limit_ms": 300, "cell_size_m": 0.5}})
     assert r.status_code == 200, r.text
