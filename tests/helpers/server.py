@@ -27,10 +27,15 @@ def planner_command() -> list[str]:
 
 
 @contextmanager
-def running_server(data_dir, ready_timeout: float = 300.0, all_kernels: bool = True, **env):
+def running_server(data_dir, ready_timeout: float = 300.0, all_kernels: bool | None = None,
+                   **env):
     """``(base URL, process)`` of a server on ``data_dir``; ``env`` sets PLANNER_* settings.
+    It is ready when ``/readyz`` is 200 and, with ``all_kernels`` (default: unless
+    ``warm_up`` is off, when kernels compile on first use), every kernel group is warm.
     Its stdout (the access log) and stderr go to files beside ``data_dir``, named by
     ``proc.stdout_path`` and ``proc.stderr_path`` (a pipe nobody reads would stall it)."""
+    if all_kernels is None:
+        all_kernels = str(env.get("warm_up", "true")).lower() != "false"
     port = free_port()
     e = {**os.environ, "PLANNER_DATA_DIR": str(data_dir), "PLANNER_HOST": "127.0.0.1",
          "PLANNER_PORT": str(port), **{f"PLANNER_{k.upper()}": str(v) for k, v in env.items()}}
