@@ -22,7 +22,7 @@ from .planner import (AnswerBudget, MapSource, PlanningService, metric_map, vda_
 
 #: seconds per path step this service spends after the solver: the execution graph, the
 #: answer's points, their validation, JSON and transfer (``planner bench budgets`` measured
-#: 7.3 µs median, 8.3 µs at most, for 300 robots on this 2-core machine)
+#: 7.1 µs median, 8.2 µs at most, for 300 robots on this 2-core machine)
 ANSWER_S_PER_STEP = 10e-6
 
 
