@@ -89,17 +89,21 @@ class JobStore:
         self.svc, self.max_jobs, self.ttl_s = svc, max_jobs, ttl_s
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
-        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="job")
+        self.workers = workers
+        #: the job threads, made with the first job and shut down by :meth:`close`
+        self._pool: ThreadPoolExecutor | None = None
         self._seq = itertools.count(1)
 
     def close(self) -> None:
-        """Cancel every job not finished (a batch stops between rows) and stop the
-        workers taking new ones."""
+        """Cancel every job not finished (a batch stops between rows) and shut the job
+        threads down."""
         with self._lock:
             jobs = list(self._jobs.values())
+            pool, self._pool = self._pool, None
         for job in jobs:
             job.cancel.set()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
 
     def submit(self, kind: str, request: dict) -> Job:
         model = KINDS[kind]
@@ -117,7 +121,9 @@ class JobStore:
                                  {"max_jobs": self.max_jobs}, retry_after=5)
             job = Job(f"j{next(self._seq)}-{secrets.token_hex(6)}", kind, req)
             self._jobs[job.id] = job
-        self._pool.submit(self._run, job)
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="job")
+            self._pool.submit(self._run, job)
         return job
 
     def get(self, job_id: str) -> Job:

@@ -25,27 +25,38 @@ from .errors import Overloaded
 
 
 class FairPool:
-    """Worker threads taking tasks from per-request queues in turn."""
+    """Worker threads taking tasks from per-request queues in turn. The workers start with
+    the first task and end at :meth:`close` (an app's lifespan may start again after it)."""
 
     def __init__(self, workers: int, name: str):
-        self.workers = workers
+        self.workers, self.name = workers, name
         self._queues: OrderedDict[int, deque] = OrderedDict()
         self._cv = threading.Condition()
         self._tickets = itertools.count()
-        self._closed = False
-        for i in range(workers):
-            threading.Thread(target=self._work, name=f"{name}-{i}", daemon=True).start()
+        #: the workers' generation (0: none running); a closed generation drains and ends
+        self._generation, self._running = 0, False
+
+    def _start(self) -> None:
+        """Start a generation of workers unless one runs (the caller holds ``_cv``)."""
+        if self._running:
+            return
+        self._running = True
+        self._generation += 1
+        for i in range(self.workers):
+            threading.Thread(target=self._work, args=(self._generation,),
+                             name=f"{self.name}-{i}", daemon=True).start()
 
     def close(self) -> None:
         """Let the workers finish the tasks queued and exit."""
         with self._cv:
-            self._closed = True
+            self._running = False
             self._cv.notify_all()
 
     def submit_all(self, fn: Callable[[Any], Any], items: Iterable) -> list[Future]:
         """One future per item, queued as one request's tasks."""
         futures = []
         with self._cv:
+            self._start()
             q = self._queues.setdefault(next(self._tickets), deque())
             for item in items:
                 f: Future = Future()
@@ -59,11 +70,12 @@ class FairPool:
         with self._cv:
             return sum(len(q) for q in self._queues.values())
 
-    def _next(self):
-        """The next task, in turn between requests; None once closed and drained."""
+    def _next(self, generation: int):
+        """The next task, in turn between requests; None once this worker's generation is
+        closed and nothing is queued."""
         with self._cv:
             while not self._queues:
-                if self._closed:
+                if not self._running or self._generation != generation:
                     return None
                 self._cv.wait()
             ticket, q = next(iter(self._queues.items()))
@@ -73,8 +85,8 @@ class FairPool:
                 self._queues[ticket] = q
             return task
 
-    def _work(self) -> None:
-        while (task := self._next()) is not None:
+    def _work(self, generation: int) -> None:
+        while (task := self._next(generation)) is not None:
             fn, item, f = task
             if not f.set_running_or_notify_cancel():
                 continue

@@ -119,7 +119,9 @@ class MapStore:
         #: map lookups served from the cache, and those that decoded a map
         self.hits = self.misses = 0
         self.bundled = self._scan_bundled(bundled_dirs)
-        self._preparer = ThreadPoolExecutor(1, thread_name_prefix="map-prepare")
+        #: the thread that prepares stored maps, made when first needed, ended by close()
+        self._preparer: ThreadPoolExecutor | None = None
+        self._preparer_lock = threading.Lock()
         self.backend.listen(self._on_notice)
 
     # ---- references --------------------------------------------------------------------
@@ -239,7 +241,10 @@ class MapStore:
         def job():
             grid.prepare()
             self._trim(mid, grid)
-        self._preparer.submit(job)
+        with self._preparer_lock:
+            if self._preparer is None:
+                self._preparer = ThreadPoolExecutor(1, thread_name_prefix="map-prepare")
+            self._preparer.submit(job)
 
     def _check_quota(self, mid: str, size: int) -> None:
         count, used = self.backend.usage()
@@ -628,6 +633,9 @@ class MapStore:
         return self.backend.healthy()
 
     def close(self) -> None:
-        """Stop preparing maps (one in progress finishes) and close the backend."""
-        self._preparer.shutdown(wait=False, cancel_futures=True)
-        self.backend.close()
+        """Stop preparing maps (one in progress finishes). The backend stays open: its
+        connections are the client library's, and an app's lifespan may start again."""
+        with self._preparer_lock:
+            preparer, self._preparer = self._preparer, None
+        if preparer is not None:
+            preparer.shutdown(wait=False, cancel_futures=True)

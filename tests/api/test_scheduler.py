@@ -37,3 +37,33 @@ def test_a_closed_pool_drains_and_its_workers_exit():
     while any(t.name.startswith("closing-test") for t in threading.enumerate()):
         assert time.monotonic() < deadline, "workers still alive"
         time.sleep(0.01)
+
+
+def test_a_closed_pool_starts_again_with_its_next_task():
+    pool = FairPool(2, "restart-test")
+    assert pool.submit_all(lambda x: x + 1, [1])[0].result(10) == 2
+    pool.close()
+    assert [f.result(10) for f in pool.submit_all(lambda x: x + 1, [5, 6])] == [6, 7]
+    pool.close()
+
+
+def test_an_app_serves_again_after_its_lifespan_ended(tmp_path):
+    """Lifespan closes the app's threads; a second lifespan of the same app (test clients,
+    schemathesis) starts them again and every kind of work still runs."""
+    from tests.helpers.api import ROWS, Settings, TestClient, create_app
+    MAP = {"format": "rows", "rows": ROWS}
+    app = create_app(Settings(data_dir=tmp_path / "d", warm_up=False))
+    query = {"map": MAP, "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}
+    for _ in range(3):
+        with TestClient(app) as c:
+            assert c.post("/v1/plan", json={**query, "algorithm": "astar"}).status_code == 200
+            assert c.post("/v1/plan/batch", json={"map": MAP, "queries": [
+                {"start": query["start"], "goal": query["goal"]}]}).status_code == 200
+            job = c.post("/v1/jobs", json={"kind": "plan", "request": query})
+            assert job.status_code == 202
+            deadline = time.monotonic() + 30
+            while c.get(job.headers["location"]).json()["status"] not in ("done", "failed"):
+                assert time.monotonic() < deadline
+                time.sleep(0.02)
+            assert c.get(job.headers["location"]).json()["status"] == "done"
+            assert c.put("/v1/maps/again", json={"map": MAP}).status_code == 200
