@@ -385,14 +385,37 @@ function placeRobot(c) {
   draw();
 }
 
+/** The free cells of the largest region robots can cross (4 neighbours, as fleets move):
+ * random robots elsewhere, in a pocket cut off from it, could never reach their goals. */
+function largestFreeRegion() {
+  const { w, cells } = state;
+  const seen = new Uint8Array(cells.length);
+  let best = [];
+  for (let s = 0; s < cells.length; s++) {
+    if (seen[s] || cells[s] !== FREE) continue;
+    const region = [s];
+    seen[s] = 1;
+    for (let k = 0; k < region.length; k++) {
+      const i = region[k], x = i % w;
+      for (const j of [x > 0 ? i - 1 : -1, x < w - 1 ? i + 1 : -1, i - w, i + w]) {
+        if (j >= 0 && j < cells.length && !seen[j] && cells[j] === FREE) {
+          seen[j] = 1;
+          region.push(j);
+        }
+      }
+    }
+    if (region.length > best.length) best = region;
+  }
+  return best;
+}
+
 function randomFleet() {
   if (!state.cells) return;
   acting("fleet-status");
   const n = Math.max(1, Math.min(1000, Number($("fleet-n").value) || 1));
-  const free = [];
-  for (let i = 0; i < state.cells.length; i++) if (state.cells[i] === FREE) free.push(i);
+  const free = largestFreeRegion();
   if (free.length < n) {
-    say(`Only ${free.length} free cells for ${n} robots.`, "error");
+    say(`Only ${free.length} connected free cells for ${n} robots.`, "error");
     return;
   }
   const pick = () => {

@@ -187,8 +187,8 @@ def test_options_an_algorithm_fixes_are_locked(page):
 def _fleet_answer(page):
     with page.expect_response(lambda r: r.url.endswith("/v1/fleet/plan")) as resp:
         page.click("#fleet-plan")
-    page.wait_for_selector("#metrics td[data-metric='sum_of_costs']")
     assert resp.value.status == 200, resp.value.text()
+    page.wait_for_selector("#metrics td[data-metric='sum_of_costs']")
     return resp.value.json()
 
 
@@ -425,3 +425,23 @@ def test_layout_at_1024x700_keeps_the_canvas_and_errors_in_view(browser, server)
         pg.screenshot(path=str(ARTIFACTS / "layout-1024x700.png"))
     finally:
         pg.close()
+
+
+def test_random_robots_stay_in_the_largest_connected_region(page, server):
+    """paper-outdoor-30 has free pockets walled in: Random places robots only where they
+    can all reach each other (4 neighbours), so every random fleet is solvable."""
+    from scipy import ndimage
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
+                               ).blocked
+    labels, n = ndimage.label(~blocked)          # 4-connected by default
+    sizes = np.bincount(labels.ravel())[1:]
+    assert n > 1, "the map was expected to have a walled-in pocket"
+    biggest = 1 + int(np.argmax(sizes))
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#fleet-n", "200")
+    for _ in range(3):
+        page.click("#fleet-random")
+        cells = page.evaluate("state.fleet.robots.flatMap(r => [r.start, r.goal])")
+        assert len(cells) == 400
+        assert all(labels[c["y"], c["x"]] == biggest for c in cells)
