@@ -10,7 +10,6 @@ matrix between rows and discards any result.
 from __future__ import annotations
 
 import itertools
-import json
 import secrets
 import threading
 import time
@@ -18,6 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+import orjson
 from pydantic import BaseModel, ValidationError
 
 from planner_core.errors import InvalidRequest, PlanningError
@@ -53,6 +53,7 @@ class Job:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def info(self) -> dict[str, Any]:
+        """The job's status fields (``JobInfo`` without the result)."""
         out: dict[str, Any] = {"job_id": self.id, "kind": self.kind, "status": self.status,
                                "progress": {"done": self.done, "total": self.total},
                                "created_at": self.created_at}
@@ -60,11 +61,15 @@ class Job:
             out["started_at"] = self.started_at
         if self.finished_at is not None:
             out["finished_at"] = self.finished_at
-        if self.result is not None:
-            out["result"] = json.loads(self.result)
         if self.error is not None:
             out["error"] = self.error
         return out
+
+    def info_json(self) -> bytes:
+        """The whole ``JobInfo`` as JSON, its result spliced in as the bytes it was stored
+        as (a result of megabytes is never parsed again)."""
+        head, result = orjson.dumps(self.info()), self.result
+        return head if result is None else head[:-1] + b',"result":' + result + b"}"
 
     def tracked(self, map_items: Callable) -> Callable:
         """A row mapper that counts the rows done and stops once the job is cancelled."""

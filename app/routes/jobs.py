@@ -32,7 +32,8 @@ async def get_job(job_id: str, svc: ServiceDep):
     """`status`: queued, running, done (with `result`: the endpoint's answer), failed (with
     `error`) or cancelled; `progress`: rows done of rows known (batch queries, matrix
     rows)."""
-    return (await svc.scheduler.run(svc.jobs.get, job_id)).info()
+    body = await svc.scheduler.run(lambda: svc.jobs.get(job_id).info_json())
+    return Response(body, media_type="application/json")
 
 
 @router.delete("/{job_id}", status_code=204, response_class=Response, responses=ERRORS,

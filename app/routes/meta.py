@@ -1,6 +1,7 @@
 """The catalogue, health, readiness, metrics and the page."""
 from __future__ import annotations
 
+import asyncio
 from pathlib import Path
 
 from fastapi import APIRouter
@@ -61,9 +62,11 @@ async def readyz(svc: ServiceDep):
             responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
                              "description": "Prometheus text exposition"}})
 async def metrics(svc: ServiceDep):
+    """Collected on a thread: a scrape reads the map store (Redis, when shared), which may
+    be slow or away, and must not hold the event loop."""
     m = svc.metrics
     m.in_flight.set(svc.scheduler.admitted)
-    return Response(m.export(), media_type=m.content_type)
+    return Response(await asyncio.to_thread(m.export), media_type=m.content_type)
 
 
 @router.get("/", include_in_schema=False)

@@ -115,3 +115,14 @@ def test_deleting_a_finished_job_frees_its_slot(tmp_path):
             assert wait(c, loc)["status"] == "done"
             assert c.delete(loc).status_code == 204
             assert_error(c.get(loc), 404, "NOT_FOUND")
+
+
+def test_a_jobs_answer_splices_its_stored_result():
+    """GET /v1/jobs/{id} sends the stored result bytes as they are (never parsed again):
+    the answer is still the job's fields with the result as JSON."""
+    import json
+    from app.jobs import Job
+    job = Job("j1-abc", "plan", None)
+    assert json.loads(job.info_json()) == job.info()
+    job.status, job.result = "done", json.dumps({"path": [{"x": 1, "y": 2}] * 3}).encode()
+    assert json.loads(job.info_json()) == {**job.info(), "result": json.loads(job.result)}
