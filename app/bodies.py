@@ -97,7 +97,7 @@ class BodyRoute(APIRoute):
                     "expected application/json" + (" or multipart/form-data" if twin else ""),
                     {"content_type": request.headers.get("content-type", "")[:100]})
             body = await request.body()
-            settings = request.app.state.svc.settings
+            settings = request.app.state.settings
             # Starlette's Request.json() returns this: FastAPI then takes the model as is
             if len(body) <= INLINE_BYTES:
                 request._json = parse_json(model, body, settings)

@@ -23,13 +23,7 @@ from pydantic import BaseModel, ValidationError
 from planner_core.errors import InvalidRequest, PlanningError
 
 from .errors import ApiError, NotFound, Overloaded, error_of, validation_details
-from .fleet_schemas import FleetAssignRequest, FleetPlanRequest
-from .planner import MapSource, vda_fields
-from .schemas import BatchRequest, CostRequest, PlanRequest
-
-KINDS: dict[str, type[BaseModel]] = {
-    "plan": PlanRequest, "batch": BatchRequest, "costs": CostRequest,
-    "fleet_plan": FleetPlanRequest, "fleet_assign": FleetAssignRequest}
+from .operations.base import Context, Operation
 
 
 class Cancelled(Exception):
@@ -90,8 +84,16 @@ class Job:
 
 
 class JobStore:
-    def __init__(self, svc, max_jobs: int, ttl_s: float, workers: int):
-        self.svc, self.max_jobs, self.ttl_s = svc, max_jobs, ttl_s
+    """The jobs of one app. ``kinds``: the operations a job may run; ``context()``: the
+    context their handlers run with (its ``map_rows`` the bulk threads'); ``pinned(ref,
+    ttl_s)``: the map store's pin of a named map's version while a job runs;
+    ``thread_init``: run first on each job thread."""
+
+    def __init__(self, kinds: dict[str, Operation], context: Callable[[], Context],
+                 max_jobs: int, ttl_s: float, workers: int,
+                 thread_init: Callable[[], None] | None = None):
+        self.kinds, self.context, self.thread_init = kinds, context, thread_init
+        self.max_jobs, self.ttl_s = max_jobs, ttl_s
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
         self.workers = workers
@@ -111,9 +113,10 @@ class JobStore:
             pool.shutdown(wait=False, cancel_futures=True)
 
     def submit(self, kind: str, request: dict) -> Job:
-        model = KINDS[kind]
+        ctx = self.context()
         try:
-            req = model.model_validate(request, context={"settings": self.svc.settings})
+            req = self.kinds[kind].request.model_validate(request,
+                                                          context={"settings": ctx.settings})
         except ValidationError as e:
             raise InvalidRequest("the job's request does not match its kind's schema",
                                  validation_details(e.errors())) from None
@@ -127,7 +130,8 @@ class JobStore:
             job = Job(f"j{next(self._seq)}-{secrets.token_hex(6)}", kind, req)
             self._jobs[job.id] = job
             if self._pool is None:
-                self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="job")
+                self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="job",
+                                                initializer=self.thread_init)
             self._pool.submit(self._run, job)
         return job
 
@@ -167,11 +171,12 @@ class JobStore:
                 return
             job.status, job.started_at = "running", time.time()
         try:
+            ctx = self.context()
             ref = getattr(job.request, "map_id", None)
-            with self.svc.store.pinned(ref, self.svc.settings.max_timeout_ms / 1000 + 60) as used:
+            with ctx.store.pinned(ref, ctx.settings.max_timeout_ms / 1000 + 60) as used:
                 if used is not None and used != ref:
                     job.request = job.request.model_copy(update={"map_id": used})
-                body = self._execute(job)
+                body = self._execute(job, ctx)
             status, result, error = "done", body, None
         except Cancelled:
             status, result, error = "cancelled", None, None
@@ -188,26 +193,13 @@ class JobStore:
             job.status, job.result, job.error = status, result, error
             job.finished_at = time.time()
 
-    def _execute(self, job: Job) -> bytes:
-        svc, req = self.svc, job.request
-        bulk = job.tracked(svc.scheduler.bulk.map)
-        if job.kind == "plan":
+    def _execute(self, job: Job, ctx: Context) -> bytes:
+        """The job's operation, its rows counted (one task counts as one row)."""
+        op = self.kinds[job.kind]
+        ctx.map_rows = job.tracked(ctx.map_rows)
+        if not op.rows:
             job.total = 1
-            body, _ = svc.planner.plan(MapSource.of(req), req.start, req.goal, req.frame,
-                                       req.algorithm, req.options, req.render,
-                                       req.include_expanded, req.compress_path,
-                                       vda_fields(req))
+        body = op.handler(job.request, ctx)
+        if not op.rows:
             job.done = 1
-        elif job.kind == "batch":
-            body = svc.planner.batch(MapSource.of(req), req.algorithm, req.options, req.queries, req.frame,
-                                     req.compress_path, bulk)
-        elif job.kind == "costs":
-            body = svc.planner.costs(MapSource.of(req), req.sources, req.targets, req.frame,
-                                     req.options, bulk)
-        elif job.kind == "fleet_plan":
-            job.total = 1
-            body = svc.fleet.plan(MapSource.of(req), req, vda_fields(req))
-            job.done = 1
-        else:
-            body = svc.fleet.assign(MapSource.of(req), req, bulk)
         return body.__pydantic_serializer__.to_json(body)

@@ -17,8 +17,8 @@ NODE_BUCKETS = (10, 100, 1e3, 1e4, 1e5, 1e6, 1e7)
 class _StoreCollector:
     """Gauges and counters read from the map store and the scheduler at scrape time."""
 
-    def __init__(self, store, scheduler_ref):
-        self.store, self.scheduler_ref = store, scheduler_ref
+    def __init__(self, store, scheduler):
+        self.store, self.scheduler = store, scheduler
 
     def collect(self):
         s = self.store
@@ -42,19 +42,17 @@ class _StoreCollector:
                                   value=s.hits)
         yield CounterMetricFamily("planner_map_cache_misses", "map lookups that decoded a map",
                                   value=s.misses)
-        sched = self.scheduler_ref()
-        if sched is not None:
-            q = GaugeMetricFamily("planner_queue_depth", "tasks waiting for a planner thread",
-                                  labels=["pool"])
-            q.add_metric(["interactive"], sched.interactive.queued())
-            q.add_metric(["bulk"], sched.bulk.queued())
-            yield q
+        q = GaugeMetricFamily("planner_queue_depth", "tasks waiting for a planner thread",
+                              labels=["pool"])
+        q.add_metric(["interactive"], self.scheduler.interactive.queued())
+        q.add_metric(["bulk"], self.scheduler.bulk.queued())
+        yield q
 
 
 class ServiceMetrics:
     content_type = CONTENT_TYPE_LATEST
 
-    def __init__(self, store):
+    def __init__(self):
         self.registry = r = CollectorRegistry()
         self.requests = Counter("planner_http_requests_total", "HTTP requests",
                                 ["method", "route", "status"], registry=r)
@@ -75,8 +73,19 @@ class ServiceMetrics:
         self.loop_lag = Histogram("planner_event_loop_lag_seconds", "how late a 50 ms timer "
                                   "of the event loop fires (saturation of the loop)",
                                   registry=r, buckets=SECOND_BUCKETS)
-        self.scheduler = None
-        r.register(_StoreCollector(store, lambda: self.scheduler))
+        self._collector: _StoreCollector | None = None
+
+    def watch(self, store, scheduler) -> None:
+        """Report the map store's and the scheduler's state at scrape time (an app's
+        lifespan: :meth:`unwatch` at its end)."""
+        self.unwatch()
+        self._collector = _StoreCollector(store, scheduler)
+        self.registry.register(self._collector)
+
+    def unwatch(self) -> None:
+        if self._collector is not None:
+            self.registry.unregister(self._collector)
+            self._collector = None
 
     def plan_done(self, res) -> None:
         self.plans.labels(res.algorithm, "ok").inc()

@@ -28,8 +28,8 @@ class FairPool:
     """Worker threads taking tasks from per-request queues in turn. The workers start with
     the first task and end at :meth:`close` (an app's lifespan may start again after it)."""
 
-    def __init__(self, workers: int, name: str):
-        self.workers, self.name = workers, name
+    def __init__(self, workers: int, name: str, thread_init: Callable[[], None] | None = None):
+        self.workers, self.name, self.thread_init = workers, name, thread_init
         self._queues: OrderedDict[int, deque] = OrderedDict()
         self._cv = threading.Condition()
         self._tickets = itertools.count()
@@ -86,6 +86,8 @@ class FairPool:
             return task
 
     def _work(self, generation: int) -> None:
+        if self.thread_init is not None:
+            self.thread_init()
         while (task := self._next(generation)) is not None:
             fn, item, f = task
             if not f.set_running_or_notify_cancel():
@@ -110,11 +112,12 @@ class Scheduler:
     """The two pools, and an admission limit for each (requests in flight, queued
     included): ``concurrency + queue_limit``."""
 
-    def __init__(self, concurrency: int, queue_limit: int):
+    def __init__(self, concurrency: int, queue_limit: int,
+                 thread_init: Callable[[], None] | None = None):
         self.concurrency = concurrency
         self.limit = concurrency + queue_limit
-        self.interactive = FairPool(concurrency, "plan")
-        self.bulk = FairPool(concurrency, "bulk")
+        self.interactive = FairPool(concurrency, "plan", thread_init)
+        self.bulk = FairPool(concurrency, "bulk", thread_init)
         self.in_flight = {"interactive": 0, "bulk": 0}
         self._lock = threading.Lock()
 
@@ -146,20 +149,3 @@ class Scheduler:
         finally:
             with self._lock:
                 self.in_flight[kind] -= 1
-
-    async def run(self, fn: Callable[..., Any], *args: Any, inline: bool = False) -> Any:
-        """``fn(*args)`` on an interactive thread, or right here when ``inline`` (for work
-        known to take well under a millisecond or two)."""
-        if inline:
-            return fn(*args)
-        return await self.interactive.run(fn, *args)
-
-    async def map(self, fn: Callable[[Any], Any], items: Sequence) -> list:
-        """``[fn(i) for i in items]`` on the bulk threads, in order."""
-        futures = self.bulk.submit_all(fn, items)
-        return [await asyncio.wrap_future(f) for f in futures]
-
-    async def orchestrate(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """``fn(*args)`` on a thread outside both pools, for library calls that fan their
-        own work out to the bulk pool (``self.bulk.map``) and wait for it."""
-        return await asyncio.to_thread(fn, *args)

@@ -22,6 +22,7 @@ records (accept errors under a flood) are rate-limited to one a second per messa
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import logging
 import resource
@@ -39,14 +40,10 @@ HEALTHY = b'{"status":"ok"}'
 
 class GuardedProtocol(HttpToolsProtocol):
     """uvicorn's httptools protocol with a header timeout and a connection limit (both from
-    the settings, read in each worker process)."""
-
-    header_timeout_s: float
-    max_connections: int
+    the settings, read once in each worker process: :func:`limits`)."""
 
     def connection_made(self, transport) -> None:  # type: ignore[override]
-        if not hasattr(GuardedProtocol, "max_connections"):
-            configure(Settings())
+        self.header_timeout_s, self.max_connections = limits()
         super().connection_made(transport)
         self.opened_at = time.monotonic()
         self.header_timer = None
@@ -145,10 +142,12 @@ def raise_fd_limit() -> int:
     return hard
 
 
-def configure(s: Settings) -> None:
-    """Set the protocol's limits, and raise this process's file limit under them."""
-    GuardedProtocol.header_timeout_s = s.header_timeout_s
-    GuardedProtocol.max_connections = min(s.max_connections, max(8, raise_fd_limit() - 64))
+@functools.cache
+def limits() -> tuple[float, int]:
+    """This process's header timeout (s) and connection limit, from its settings; the
+    file limit is raised first and the connection limit kept under it."""
+    s = Settings()
+    return s.header_timeout_s, min(s.max_connections, max(8, raise_fd_limit() - 64))
 
 
 def log_config(s: Settings) -> dict:

@@ -18,7 +18,7 @@ from . import budget, compiled
 from .clearance import inflate
 from .errors import InvalidMap
 from .search.jump_table import build as build_jump_table
-from .search.workspace import POOL
+from .search.workspace import pool
 from .search.moves import DX, DY, TIMED_OUT, now
 
 #: the accepted map frame: metres per cell, and the largest |origin| coordinate (m); with
@@ -418,7 +418,7 @@ class Grid:
         an idle search workspace of the map's size. The jump table waits for its kernel to
         be compiled (:mod:`.compiled`): preparing never compiles."""
         sg = self.search_grid()
-        POOL.reserve(sg.blocked.shape[0])
+        pool().reserve(sg.blocked.shape[0])
         sg.moves(8, False)
         sg.bitsets()
         if sg.cost.size == 0 and sg.blocked.size <= PREPARED_TABLE_CELLS and \

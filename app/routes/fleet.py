@@ -5,11 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..bodies import BodyRoute
-from ..dependencies import ServiceDep
-from ..fleet_schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
-                             FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
-from ..planner import MapSource, as_response, vda_fields
-from ..schemas import ErrorBody
+from ..dependencies import RunnerDep
+from ..schemas import (ErrorBody, FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
+                       FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
 
 router = APIRouter(prefix="/v1/fleet", tags=["fleet"], route_class=BodyRoute)
 
@@ -31,11 +29,8 @@ FLEET_ERRORS = ("Errors (422 unless noted): ROBOTS_SHARE_CELL (two robots start 
                          "robot stays on its goal), its waypoints and the Action Dependency "
                          "Graph that keeps robots that run late or early apart. "
                          + FLEET_ERRORS)
-async def fleet_plan(req: FleetPlanRequest, svc: ServiceDep):
-    vda = vda_fields(req)
-    async with svc.scheduler.admit("bulk"):
-        return await svc.scheduler.bulk.run(
-            lambda: as_response(svc.fleet.plan(MapSource.of(req), req, vda)))
+async def fleet_plan(req: FleetPlanRequest, run: RunnerDep):
+    return await run("fleet_plan", req)
 
 
 @router.post("/assign", response_model=FleetAssignResponse, responses=ERRORS,
@@ -46,10 +41,8 @@ async def fleet_plan(req: FleetPlanRequest, svc: ServiceDep):
                          "linear_sum_assignment). Pairs with no path are never assigned; "
                          "robots or tasks left over are named. With `plan: true` the fleet "
                          "is planned to its tasks right away. " + FLEET_ERRORS)
-async def fleet_assign(req: FleetAssignRequest, svc: ServiceDep):
-    async with svc.scheduler.admit("bulk"):
-        return await svc.scheduler.orchestrate(lambda: as_response(svc.fleet.assign(
-            MapSource.of(req), req, svc.scheduler.bulk.map)))
+async def fleet_assign(req: FleetAssignRequest, run: RunnerDep):
+    return await run("fleet_assign", req)
 
 
 @router.post("/order-update", response_model=OrderUpdateResponse, responses=ERRORS,
@@ -62,6 +55,5 @@ async def fleet_assign(req: FleetAssignRequest, svc: ServiceDep):
                          "`orderUpdateId` + 1, a new `headerId`, the previous base's last "
                          "node first (VDA 5050's stitching). `order` is null while the next "
                          "node still waits; `waiting_for` says for whom.")
-async def fleet_order_update(req: OrderUpdateRequest, svc: ServiceDep):
-    async with svc.scheduler.admit("bulk"):
-        return await svc.scheduler.bulk.run(lambda: as_response(svc.fleet.order_update(req)))
+async def fleet_order_update(req: OrderUpdateRequest, run: RunnerDep):
+    return await run("fleet_order_update", req)

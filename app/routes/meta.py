@@ -13,7 +13,7 @@ from planner_core.fleet import FLEET_ALGORITHMS
 from planner_core.options import HEURISTICS, OPTION_NAMES
 from planner_core.smoothing import SMOOTHING
 
-from ..dependencies import ServiceDep
+from ..dependencies import MetricsDep, SchedulerDep, StoreDep, WarmupDep
 from ..schemas import AlgorithmsResponse, Status
 
 router = APIRouter(tags=["service"])
@@ -44,14 +44,14 @@ async def healthz():
             responses={503: {"model": Status, "description": "still warming up, or the "
                              "shared map store is unreachable"}},
             summary="Readiness: kernels compiled and warmed", operation_id="readyz")
-async def readyz(svc: ServiceDep):
+async def readyz(warmup: WarmupDep, store: StoreDep, scheduler: SchedulerDep):
     """200 once the grid kernels are compiled (the rest go on compiling in the background:
     `kernels` says which are ready) and the map store answers."""
-    kernels = svc.warmup.describe()
-    if not svc.warmup.ready.is_set():
+    kernels = warmup.describe()
+    if not warmup.ready.is_set():
         return JSONResponse({"status": "warming", "kernels": kernels}, status_code=503,
                             headers={"Retry-After": "1"})
-    if not await svc.scheduler.run(svc.store.healthy):
+    if not await scheduler.interactive.run(store.healthy):
         return JSONResponse({"status": "store_unavailable", "kernels": kernels},
                             status_code=503, headers={"Retry-After": "2"})
     return Status(status="ready", kernels=kernels)
@@ -61,11 +61,10 @@ async def readyz(svc: ServiceDep):
             operation_id="metrics",
             responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
                              "description": "Prometheus text exposition"}})
-async def metrics(svc: ServiceDep):
+async def metrics(m: MetricsDep, scheduler: SchedulerDep):
     """Collected on a thread: a scrape reads the map store (Redis, when shared), which may
     be slow or away, and must not hold the event loop."""
-    m = svc.metrics
-    m.in_flight.set(svc.scheduler.admitted)
+    m.in_flight.set(scheduler.admitted)
     return Response(await asyncio.to_thread(m.export), media_type=m.content_type)
 
 

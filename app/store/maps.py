@@ -106,8 +106,11 @@ def _with_zones(grid: Grid, zones: dict[str, dict]) -> Grid:
 class MapStore:
     def __init__(self, data_dir: Path, bundled_dirs: list[Path], cache_bytes: int,
                  max_cells: int, max_maps: int, max_bytes: int, backend=None,
-                 keep_versions: int = 20, max_age_s: float = 7 * 86400.0):
+                 keep_versions: int = 20, max_age_s: float = 7 * 86400.0,
+                 thread_init=None):
         self.backend = backend or FileBackend(data_dir)
+        #: run first on the thread that prepares maps (binds the app's workspace pool)
+        self.thread_init = thread_init
         self.max_cells, self.cache_bytes = max_cells, cache_bytes
         self.max_maps, self.max_bytes = max_maps, max_bytes
         self.keep_versions, self.max_age_s = keep_versions, max_age_s
@@ -243,7 +246,8 @@ class MapStore:
             self._trim(mid, grid)
         with self._preparer_lock:
             if self._preparer is None:
-                self._preparer = ThreadPoolExecutor(1, thread_name_prefix="map-prepare")
+                self._preparer = ThreadPoolExecutor(1, thread_name_prefix="map-prepare",
+                                                    initializer=self.thread_init)
             self._preparer.submit(job)
 
     def _check_quota(self, mid: str, size: int) -> None:
@@ -633,9 +637,9 @@ class MapStore:
         return self.backend.healthy()
 
     def close(self) -> None:
-        """Stop preparing maps (one in progress finishes). The backend stays open: its
-        connections are the client library's, and an app's lifespan may start again."""
+        """Stop preparing maps (one in progress finishes) and close the backend."""
         with self._preparer_lock:
             preparer, self._preparer = self._preparer, None
         if preparer is not None:
             preparer.shutdown(wait=False, cancel_futures=True)
+        self.backend.close()

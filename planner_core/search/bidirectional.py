@@ -16,7 +16,7 @@ from .heap import heap_pop, heap_push
 from .kernel import KernelResult, run_with_growth, trace
 from .moves import (FOUND, NEED_SPACE, NO_PATH, budget_spent, grid_successor, heuristic,
                     improve, offsets, step_cost)
-from .workspace import POOL
+from .workspace import pool
 
 #: which side's heap a kernel asks to grow
 FORWARD, BACKWARD = 0, 1
@@ -106,7 +106,7 @@ def bidirectional(sg, start: int, goal: int, *, connectivity: int, corner_cuttin
     n = sg.blocked.shape[0]
     moves = sg.moves(connectivity, corner_cutting)
     meet = [-1]
-    with POOL.take(n) as fw, POOL.take(n) as bw:
+    with pool().take(n) as fw, pool().take(n) as bw:
         def call():
             status, expanded, which, meet[0] = _search(
                 moves, sg.cost, sg.stride, start, goal, hkind, sg.min_cost(), max_expansions,

@@ -42,7 +42,7 @@ from .moves import (DX, DY, FOUND, H_EUCLIDEAN, H_OCTILE, H_ZERO, NEED_SPACE, NO
                     adaptive_weight, budget_spent, distance, grid_successor, heuristic, improve,
                     offsets, step_cost)
 from .radix import BUCKETS, radix_pop, radix_push
-from .workspace import POOL, Workspace
+from .workspace import Workspace, pool
 
 GRID, JUMP, ANY_ANGLE, JUMP_TABLE = 0, 1, 2, 3
 RADIX, HEAP = 0, 1
@@ -306,7 +306,7 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
            expanded_mask: bool = False) -> KernelResult:
     """Search ``sg`` (a :class:`planner_core.grid.SearchGrid`) from flat index ``start`` to
     ``goal``. ``deadline`` is a ``time.perf_counter()`` value, or 0 for none."""
-    with POOL.take(sg.blocked.shape[0]) as ws:
+    with pool().take(sg.blocked.shape[0]) as ws:
         if succ == JUMP:
             rows, cols = sg.bitsets()
 
@@ -363,7 +363,7 @@ def distances_to(sg, source: int, targets, *, connectivity: int, corner_cutting:
     uniq, inverse = np.unique(targets, return_inverse=True)
     dist = np.full(uniq.shape[0], np.inf)
     moves = sg.moves(connectivity, corner_cutting)
-    with POOL.take(sg.blocked.shape[0]) as ws:
+    with pool().take(sg.blocked.shape[0]) as ws:
         def call():
             dist[:] = np.inf
             return _grid_radix(moves, sg.cost, sg.stride, source, -1, uniq, dist, H_ZERO, 1.0,

@@ -12,6 +12,8 @@ searches never share one.
 from __future__ import annotations
 
 import threading
+from contextlib import contextmanager
+from contextvars import ContextVar
 
 import numpy as np
 
@@ -87,7 +89,7 @@ class Workspace:
         return self.mark == self.gen + 1
 
 
-class _Pool:
+class WorkspacePool:
     """Idle workspaces by size, holding at most ``limit`` bytes in all."""
 
     def __init__(self, limit: int = POOL_BYTES):
@@ -120,11 +122,11 @@ class _Pool:
 
 
 class _Lease:
-    """The context manager of :meth:`_Pool.take` (a class: a generator-based one costs
+    """The context manager of :meth:`WorkspacePool.take` (a class: a generator-based one costs
     more than a small search)."""
     __slots__ = ("pool", "n", "ws")
 
-    def __init__(self, pool: _Pool, n: int):
+    def __init__(self, pool: WorkspacePool, n: int):
         self.pool, self.n = pool, n
 
     def __enter__(self) -> Workspace:
@@ -147,4 +149,27 @@ class _Lease:
                 pool.held += size
 
 
-POOL = _Pool()
+#: the library's pool, used unless a caller binds its own (:func:`using`)
+POOL = WorkspacePool()
+_CURRENT: ContextVar[WorkspacePool] = ContextVar("workspace_pool")
+
+
+def pool() -> WorkspacePool:
+    """The pool searches take their workspaces from here: the one bound by :func:`using`
+    (or :func:`bind`), else :data:`POOL`."""
+    return _CURRENT.get(POOL)
+
+
+def bind(p: WorkspacePool) -> None:
+    """Bind ``p`` for the rest of this thread's context (a thread pool's initializer)."""
+    _CURRENT.set(p)
+
+
+@contextmanager
+def using(p: WorkspacePool):
+    """Bind ``p`` for a block (a service binds its own pool around its work)."""
+    token = _CURRENT.set(p)
+    try:
+        yield p
+    finally:
+        _CURRENT.reset(token)

@@ -3,7 +3,7 @@ import numpy as np
 
 from planner_core import Grid, plan
 from planner_core.search import workspace
-from planner_core.search.workspace import Workspace, _Pool
+from planner_core.search.workspace import Workspace, WorkspacePool
 
 
 def test_a_new_generation_forgets_the_last_search():
@@ -35,7 +35,7 @@ def test_bytes_are_counted_as_arrays_grow():
 
 
 def test_pool_reuses_and_respects_its_limit():
-    pool = _Pool(limit=Workspace(64).nbytes + 1)
+    pool = WorkspacePool(limit=Workspace(64).nbytes + 1)
     with pool.take(64) as a:
         pass
     with pool.take(64) as b:

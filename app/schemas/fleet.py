@@ -1,16 +1,18 @@
-"""Request and response models of the fleet endpoints (``/v1/fleet/plan``,
-``/v1/fleet/assign``); the shapes, with the library checking the meaning."""
+"""Fleets: /v1/fleet/plan, /v1/fleet/assign and /v1/fleet/order-update; the shapes and the
+service's limits, with the library checking the meaning."""
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
 from typing_extensions import TypedDict
 
 from planner_core.fleet import FLEET_ALGORITHMS, FLEET_OPTIONS_SCHEMA
 
-from .schemas import (EXAMPLE_MAP, ErrorInfo, Frame, PointIn, SnappedPoint, Strict,
-                      Vda5050Request, _limit, _MapRef, optional)
+from planner_core.errors import InvalidRequest, TooManyRobots
+
+from .common import (EXAMPLE_MAP, ErrorInfo, Frame, PointIn, SnappedPoint, Strict,
+                     Vda5050Request, _limit, _MapRef, needs_vda_fields, optional)
 
 RobotId = Annotated[str, Field(min_length=1, max_length=64, description="the robot's name")]
 FleetOptions = Annotated[dict[str, Any], Field(default_factory=dict,
@@ -26,6 +28,7 @@ class FleetRobotIn(Strict):
 
 
 class FleetPlanRequest(_MapRef):
+    budget_option: ClassVar[str] = "time_limit_ms"
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "map": EXAMPLE_MAP, "algorithm": "lacam", "options": {"time_limit_ms": 200},
         "robots": [{"id": "r1", "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 0}},
@@ -39,6 +42,11 @@ class FleetPlanRequest(_MapRef):
     output: Literal["json", "vda5050"] = Field("json", description="vda5050: add one VDA "
                                                "5050 order per robot")
     vda5050: Vda5050Request | None = None
+
+    @model_validator(mode="after")
+    def _vda(self):
+        needs_vda_fields(self)
+        return self
 
 
 class TimedPoint(TypedDict):
@@ -149,6 +157,7 @@ class TaskIn(Strict):
 
 
 class FleetAssignRequest(_MapRef):
+    budget_option: ClassVar[str] = "time_limit_ms"
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "map": EXAMPLE_MAP, "plan": False,
         "robots": [{"id": "r1", "start": {"x": 0, "y": 0}},
@@ -170,7 +179,21 @@ class FleetAssignRequest(_MapRef):
     def _count(self, info: ValidationInfo):
         _limit(info, "max_cost_pairs", len(self.robots) * len(self.tasks),
                "robots x tasks")
+        limit = getattr((info.context or {}).get("settings"), "max_fleet_robots", None)
+        if limit is not None and len(self.robots) > limit:
+            raise TooManyRobots(f"{len(self.robots)} robots, more than the {limit} allowed",
+                                {"robots": len(self.robots), "max_robots": limit})
+        _unique([r.id for r in self.robots], "robots")
+        _unique([t.id for t in self.tasks], "tasks")
         return self
+
+
+def _unique(ids: list[str], what: str) -> None:
+    seen: set[str] = set()
+    for i in ids:
+        if i in seen:
+            raise InvalidRequest(f"two {what} have the id {i!r}", {what[:-1]: i})
+        seen.add(i)
 
 
 class AssignmentOut(BaseModel):

@@ -1,0 +1,87 @@
+"""What an operation is and what it runs with.
+
+An :class:`Operation` is one kind of work of the API (its OpenAPI operation id): a
+synchronous ``handler(request, ctx) -> answer`` and how it is served, where its work runs
+and whether it is admitted against the planner slots. The routes serve operations through
+:class:`app.operations.runner.Runner`, and jobs run the same handlers later
+(:mod:`app.jobs`), so both have one code path.
+
+An answer is a pydantic model (sent as JSON, serialised on the thread that made it),
+:class:`Png` bytes, :class:`Created` (a model with a ``Location``), or None (204).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Awaitable, Callable, Literal
+
+from pydantic import BaseModel
+
+from ..budgets import AnswerBudget, TimeBudget
+from ..metrics import ServiceMetrics
+from ..settings import Settings
+from ..sources import MapResolver
+from ..store import MapStore
+from ..warmup import Warmup
+
+#: runs a function over items, in parallel, in item order: ``map_rows(fn, items)``
+RowMapper = Callable[[Callable[[Any], Any], list], list]
+
+
+class Png(bytes):
+    """An answer that is a PNG picture."""
+
+
+@dataclass
+class Created:
+    """An answer that made a resource: ``model`` at ``location`` (201, or 202 for a
+    job)."""
+    model: BaseModel
+    location: str
+    status: int = 201
+
+
+@dataclass
+class Context:
+    """What a handler works with: the app's resources and, per call, how its rows run."""
+    settings: Settings
+    store: MapStore
+    maps: MapResolver
+    metrics: ServiceMetrics
+    warmup: Warmup
+    time: TimeBudget
+    #: fans a request's rows (batch queries, matrix rows) out to the bulk threads; a job's
+    #: mapper also counts them and stops once the job is cancelled
+    map_rows: RowMapper
+    #: the job store (job operations only)
+    jobs: Any = None
+    #: the client asked for the overlay picture itself (``Accept: image/png``)
+    wants_png: bool = False
+
+    def answer_budget(self) -> AnswerBudget:
+        return AnswerBudget(self.settings.max_answer_points)
+
+
+@dataclass(frozen=True)
+class Operation:
+    """One kind of work.
+
+    ``admit``: the planner slots it takes ("interactive", "bulk", or None: bookkeeping
+    that never plans); ``runs``: where the handler runs ("interactive" or "bulk" threads,
+    or "orchestrate": a thread of its own, for handlers that fan rows out with
+    ``ctx.map_rows`` and wait for them); ``inline``: when it may run on the event loop
+    instead (work known to take well under a millisecond or two); ``prepare``: async work
+    before the handler (reading an upload); ``request``: the model of its request, for
+    the operations a job may run (a job's request is validated with it).
+    """
+    name: str
+    handler: Callable[[Any, Context], Any]
+    admit: Literal["interactive", "bulk"] | None = "interactive"
+    runs: Literal["interactive", "bulk", "orchestrate"] = "interactive"
+    inline: Callable[[Any, Context], bool] | None = None
+    prepare: Callable[[Any], Awaitable[Any]] | None = None
+    request: type[BaseModel] | None = None
+
+    @property
+    def rows(self) -> bool:
+        """Its work is counted in rows (``ctx.map_rows``), not as one task."""
+        return self.runs == "orchestrate"
