@@ -39,9 +39,9 @@ class _StoreCollector:
         yield GaugeMetricFamily("planner_map_cache_bytes", "bytes of parsed maps and their "
                                 "search arrays in memory", value=cache["bytes"])
         yield CounterMetricFamily("planner_map_cache_hits", "map lookups served from memory",
-                                  value=s.hits)
+                                  value=s.grids.hits)
         yield CounterMetricFamily("planner_map_cache_misses", "map lookups that decoded a map",
-                                  value=s.misses)
+                                  value=s.grids.misses)
         q = GaugeMetricFamily("planner_queue_depth", "tasks waiting for a planner thread",
                               labels=["pool"])
         q.add_metric(["interactive"], self.scheduler.interactive.queued())
