@@ -19,7 +19,8 @@ from typing import Any, Callable, Sequence
 
 from . import budget, compiled
 from .errors import InvalidRequest, PlanningError
-from .grid import Grid, SearchGrid
+from .grid import Grid
+from .search_grid import SearchGrid
 from .options import PlanOptions, parse_options
 from .planning import Point, check_point, occupied_error, search_grid
 from .search import moves

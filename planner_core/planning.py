@@ -14,7 +14,8 @@ from .algorithms import ALGORITHMS, Algorithm
 from .clearance import MAX_RADIUS, clearance
 from .errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, InvalidRequest,
                      NoValidPath, PlanningError, StartOccupied, StartOutsideMap)
-from .grid import Grid, SearchGrid
+from .grid import Grid
+from .search_grid import SearchGrid
 from .metrics import Metrics, path_stats
 from .options import PlanOptions, parse_options
 from .search import moves

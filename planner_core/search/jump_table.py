@@ -14,7 +14,7 @@ from any node on that diagonal). Distances above ``LIMIT`` are stored as ``LIMIT
 cell there acts as a jump point, which only adds a node on the line.
 
 ``int16`` entries: 16 bytes per cell. The table is built once per search arrays
-(:meth:`planner_core.grid.SearchGrid.jump_table`) in ``O(cells)``; an edit makes new search
+(:meth:`planner_core.search_grid.SearchGrid.jump_table`) in ``O(cells)``; an edit makes new search
 arrays, so a changed map gets a new table.
 """
 import numpy as np

@@ -304,7 +304,7 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
            corner_cutting: bool = False, hkind: int = H_OCTILE, weight: float = 1.0,
            adaptive: bool = False, max_expansions: int, deadline: float,
            expanded_mask: bool = False) -> KernelResult:
-    """Search ``sg`` (a :class:`planner_core.grid.SearchGrid`) from flat index ``start`` to
+    """Search ``sg`` (a :class:`planner_core.search_grid.SearchGrid`) from flat index ``start`` to
     ``goal``. ``deadline`` is a ``time.perf_counter()`` value, or 0 for none."""
     with pool().take(sg.blocked.shape[0]) as ws:
         if succ == JUMP:

@@ -192,7 +192,7 @@ def visible_kernel(blocked, field, edges, radius, stride, a, b, corner_cutting):
     """The one segment test of smoothing and any-angle search: line of sight on the
     (inflated) grid and, with a clearance radius, no point of the segment closer than
     ``radius`` to an obstacle. ``field`` is the clearance field
-    (:meth:`planner_core.grid.SearchGrid.clearance_field`): bit 0 an obstacle, bit 1 a cell
+    (:meth:`planner_core.search_grid.SearchGrid.clearance_field`): bit 0 an obstacle, bit 1 a cell
     whose centre is closer than radius + √2/2 to one; ``edges`` its obstacles beside a
     free cell as row bitsets. A segment that passes no such cell is clear (each of its
     points is within √2/2 of a cell centre at least that far from every obstacle); only

@@ -1,6 +1,6 @@
 """Grid moves, heuristics and the clock shared by the kernels.
 
-Kernels work on the padded flat grid of :class:`planner_core.grid.SearchGrid`: index
+Kernels work on the padded flat grid of :class:`planner_core.search_grid.SearchGrid`: index
 ``i = (y + 1) * stride + x + 1``, with a ring of blocked cells so no move leaves the array.
 Directions 0-3 are straight (E, S, W, N), 4-7 diagonal (SE, SW, NW, NE). Which steps are
 legal comes from the grid's legal-move mask (``SearchGrid.moves``): bit ``d`` of
