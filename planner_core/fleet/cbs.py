@@ -5,8 +5,8 @@ fewest conflicts); each node resolves its earliest conflict by branching: one ch
 robot involved, that robot forbidden the vertex or move of the conflict. The low level is
 the compiled space-time A* of :mod:`.spacetime` in sum-of-costs mode, which prefers, among
 its cheapest paths, the one meeting the other robots' current paths least (the conflict
-avoidance table). Conflicts are vertices (a robot parked on its goal included), swaps and
-rotating cycles (the no-rotation model of :mod:`.pibt`).
+avoidance table). Conflicts are the model's (:mod:`.conflicts`): shared vertices (a robot
+parked on its goal included), swaps and rotating cycles.
 
 It is exponential in the worst case: meant for small fleets, with a deadline.
 """
@@ -20,7 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import spacetime
-from .refine import UNBOUNDED
+from .conflicts import ROTATION, SWAP, VERTEX, step_conflicts
+from .hashtable import key_set
+from .occupancy import enrol, occupancy
+from .paths import UNBOUNDED
 
 
 class Spent(Exception):
@@ -50,41 +53,22 @@ def conflicts(paths: list[np.ndarray]) -> list[tuple]:
     """Every conflict, earliest first: ``("vertex", t, v, (a, b))``, ``("swap", t, (u, v),
     (a, b))`` for a swap during ``t -> t + 1``, ``("rotation", t, moves, robots)``."""
     pos = _positions(paths)
-    n, horizon = pos.shape
+    horizon = pos.shape[1]
     found = []
+    none = np.empty(0, np.int64)
     for t in range(horizon):
         col = pos[:, t]
-        order = np.argsort(col, kind="stable")
-        same = np.flatnonzero(col[order][1:] == col[order][:-1])
-        for k in same:
-            found.append(("vertex", t, int(col[order[k]]), (int(order[k]), int(order[k + 1]))))
-        if t + 1 >= horizon:
-            continue
-        nxt = pos[:, t + 1]
-        who = {int(v): i for i, v in enumerate(col)}
-        for a in range(n):
-            if nxt[a] == col[a]:
-                continue
-            b = who.get(int(nxt[a]))
-            if b is not None and b > a and nxt[b] == col[a]:
+        nxt = pos[:, t + 1] if t + 1 < horizon else none
+        rows, cycles = step_conflicts(col, nxt)
+        for kind, a, b in rows.tolist():
+            if kind == VERTEX:
+                found.append(("vertex", t, int(col[a]), (a, b)))
+            elif kind == SWAP:
                 found.append(("swap", t, (int(col[a]), int(nxt[a])), (a, b)))
-        # rotating cycles: follow "moves into the cell of" among moving robots
-        state = [0] * n
-        for s in range(n):
-            chain = []
-            x = s
-            while x is not None and state[x] == 0 and nxt[x] != col[x]:
-                state[x] = 1
-                chain.append(x)
-                x = who.get(int(nxt[x]))
-            if x is not None and state[x] == 1 and x in chain:
-                cycle = chain[chain.index(x):]
-                if len(cycle) > 2:
-                    found.append(("rotation", t, tuple((int(col[r]), int(nxt[r])) for r in cycle),
-                                  tuple(cycle)))
-            for r in chain:
-                state[r] = 2
-    found.sort(key=lambda c: c[1])
+            elif kind == ROTATION:
+                cycle = tuple(cycles[a:a + b].tolist())
+                found.append(("rotation", t, tuple((int(col[r]), int(nxt[r]))
+                                                   for r in cycle), cycle))
     return found
 
 
@@ -130,25 +114,24 @@ class _LowLevel:
         width = max([len(others[j]) for j in live], default=1)
         paths = np.zeros((len(others), width), np.int32)
         arrivals = np.zeros(len(others), np.int32)
-        table = spacetime.occupancy(nv, sum(len(others[j]) for j in live) + 1)
+        table = occupancy(nv, sum(len(others[j]) for j in live) + 1)
         for j in live:
             p = others[j]
             paths[j, :len(p)] = p
             arrivals[j] = len(p) - 1
-            spacetime.enrol(table, nv, j, paths[j], arrivals[j], int(self.goals[j]))
-        horizon = max(last, width)
-        cons_v = spacetime.constraint_set(list(vkeys))
-        cons_e = spacetime.constraint_set(list(ekeys))
+            enrol(table, nv, j, paths[j], arrivals[j], int(self.goals[j]))
+        q = spacetime.Query(self.D[i], int(self.starts[i]), goal, goal_free,
+                            key_set(list(vkeys)), key_set(list(ekeys)))
+        lim = spacetime.Limits(max(last, width), spacetime.SOC, UNBOUNDED, self.max_states,
+                               self.deadline)
+        others_ = spacetime.Others(table, paths, arrivals, True)
         while True:
-            before = self.ws[-1][1]
-            path, arrival, _ = spacetime.plan(
-                self.nbrs, self.D[i], int(self.starts[i]), goal, table, paths, arrivals, True,
-                cons_v, cons_e, goal_free, horizon, spacetime.SOC, UNBOUNDED,
-                self.max_states, self.deadline, self.ws)
-            self.states += int(self.ws[-1][1] - before)
+            before = self.ws.counters[1]
+            path, arrival, _ = spacetime.plan(self.nbrs, q, others_, lim, self.ws)
+            self.states += int(self.ws.counters[1] - before)
             if arrival != spacetime.FULL:
                 break
-            self.ws = spacetime.scratch(2 * self.ws[0].shape[0])
+            self.ws = spacetime.grown(self.ws)
         if arrival == spacetime.SPENT or time.perf_counter() > self.deadline:
             raise Spent()
         return None if arrival < 0 else path

@@ -1,5 +1,5 @@
 """The graph a fleet moves on: the free cells of a grid as vertices, their 4 (or 8)
-neighbours, and each robot's distance table.
+neighbours, and each robot's distance table (on the single-robot kernel's search).
 
 A fleet is planned on the map's own cells or, with ``cell_size_m``, on a coarser grid of
 robot-sized cells: a coarse cell is blocked when any fine cell in it is blocked or closer
@@ -14,11 +14,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..clearance import inflate
-from ..errors import InvalidRequest
+from ..errors import InvalidRequest, Timeout
 from ..grid import Grid
+from ..search.kernel import distances_from
+from ..search.moves import TIMED_OUT
 
 #: (dx, dy) of the moves (a wait is staying put)
 MOVES = ((1, 0), (0, 1), (-1, 0), (0, -1))
@@ -123,39 +124,28 @@ def _neighbours(blocked: np.ndarray, cells: np.ndarray, vertex: np.ndarray) -> n
 UNREACHABLE = 2 ** 30
 
 
-@njit(cache=True, nogil=True)
-def _bfs(nbrs, sources, out):
-    """Unit-step distances from each vertex of ``sources`` to every vertex, into the rows
-    of ``out`` (UNREACHABLE where there is no path)."""
-    n, k = nbrs.shape
-    queue = np.empty(n, np.int64)
-    for r in range(sources.shape[0]):
-        row = out[r]
-        row[:] = UNREACHABLE
-        s = sources[r]
-        row[s] = 0
-        queue[0] = s
-        head, tail = 0, 1
-        while head < tail:
-            u = queue[head]
-            head += 1
-            du = row[u] + 1
-            for j in range(k):
-                v = nbrs[u, j]
-                if v >= 0 and row[v] > du:
-                    row[v] = du
-                    queue[tail] = v
-                    tail += 1
-
-
-def distance_tables(fg: FleetGrid, goals: np.ndarray) -> np.ndarray:
+def distance_tables(fg: FleetGrid, goals: np.ndarray, deadline: float = 0.0) -> np.ndarray:
     """``int32 [robot, vertex]``: each robot's step distance to its goal (UNREACHABLE where
-    none)."""
+    none), one search of the single-robot kernel per distinct goal (4 neighbours, unit
+    steps); TIMEOUT past ``deadline`` (a perf_counter value, 0: none)."""
     if len(goals) * fg.size > MAX_TABLE:
         raise InvalidRequest(
             f"{len(goals)} robots on {fg.size} cells need {len(goals) * fg.size} distance "
             f"entries, more than {MAX_TABLE}: plan on robot-sized cells (cell_size_m)",
             {"robots": len(goals), "cells": fg.size, "max_entries": MAX_TABLE})
+    sg = Grid(fg.blocked).search_grid()
+    w = fg.width
+    padded = (fg.cells // w + 1) * sg.stride + fg.cells % w + 1
     out = np.empty((len(goals), fg.size), np.int32)
-    _bfs(fg.nbrs, np.asarray(goals, np.int64), out)
+    rows: dict[int, np.ndarray] = {}
+    for r, goal in enumerate(np.asarray(goals, np.int64).tolist()):
+        if goal not in rows:
+            status, _, d = distances_from(sg, int(padded[goal]), padded, connectivity=4,
+                                          corner_cutting=False, max_expansions=2 ** 62,
+                                          deadline=deadline)
+            if status == TIMED_OUT:
+                raise Timeout("time_limit_ms was spent on the robots' distance tables",
+                              {"reason": "time_limit_ms", "tables_done": r})
+            rows[goal] = np.where(np.isfinite(d), d, UNREACHABLE).astype(np.int32)
+        out[r] = rows[goal]
     return out

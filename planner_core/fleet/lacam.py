@@ -11,7 +11,7 @@ initial node (probability 0.1). Every configuration is enumerated in the end, so
 is complete: it finds a solution or proves there is none (within the no-rotation model of
 :mod:`.pibt`).
 
-The search stops at the first solution: quality comes from :mod:`.refine`. (One PIBT run
+The search stops at the first solution: quality comes from :mod:`.lns`. (One PIBT run
 per successor, not LaCAM3's ten: with LNS after it, the first solution comes 5-8x sooner
 and the refined one is as good; measured in docs/BENCHMARKS.md.) Memory is one
 configuration plus its priorities per high-level node (``8 * robots`` bytes) and 20 bytes
@@ -23,8 +23,10 @@ import numpy as np
 from numba import njit
 
 from ..search.moves import now
+from . import hashtable as ht
+from .hashtable import EMPTY
 from .pibt import NONE, step, workspace
-from .rng import rand
+from .rng import rand, shuffle
 
 FOUND, TIMED_OUT, UNSOLVABLE, OUT_OF_NODES = 0, 1, 2, 3
 #: columns of a low-level node
@@ -43,10 +45,11 @@ def _mix(x):
 
 @njit(cache=True)
 def _hash(Q, n_vertices):
+    """A configuration's hash, as a non-negative key of :mod:`.hashtable`."""
     h = np.uint64(0)
     for i in range(Q.shape[0]):
         h += _mix(np.uint64(i * n_vertices + Q[i]))
-    return h
+    return np.int64(h >> np.uint64(1))
 
 
 @njit(cache=True)
@@ -64,39 +67,38 @@ def _grow2(a, n):
 
 
 @njit(cache=True)
-def _find(table, hashes, cfg, h, Q):
-    """The node holding configuration ``Q`` (hash ``h``), or -1 (and the free slot as a
-    negative ``-(slot + 2)``)."""
-    mask = table.shape[0] - 1
-    s = np.int64(h & np.uint64(mask))
-    while True:
-        x = table[s]
-        if x < 0:
-            return -(s + 2)
-        if hashes[x] == h:
-            same = True
-            for i in range(Q.shape[0]):
-                if cfg[x, i] != Q[i]:
-                    same = False
-                    break
-            if same:
-                return x
-        s = (s + 1) & mask
+def _find(keys, nodes, cfg, h, Q):
+    """The node holding configuration ``Q`` (hash ``h``) in the table (``keys``: hashes,
+    ``nodes``), or ``-(free slot + 2)``."""
+    s = ht.first(keys, h)
+    while s >= 0:
+        x = nodes[s]
+        same = True
+        for i in range(Q.shape[0]):
+            if cfg[x, i] != Q[i]:
+                same = False
+                break
+        if same:
+            return x
+        s = ht.following(keys, h, s)
+    return s
 
 
 @njit(cache=True)
 def _rehash(hashes, n):
+    """A table of the first ``n`` nodes' hashes, at most a quarter full."""
     size = 1024
     while size < 4 * n:
         size *= 2
-    table = np.full(size, -1, np.int32)
-    mask = size - 1
+    keys = np.full(size, EMPTY, np.int64)
+    nodes = np.full(size, -1, np.int32)
     for x in range(n):
-        s = np.int64(hashes[x] & np.uint64(mask))
-        while table[s] >= 0:
-            s = (s + 1) & mask
-        table[s] = x
-    return table
+        s = ht.first(keys, hashes[x])
+        while s >= 0:
+            s = ht.following(keys, hashes[x], s)
+        keys[-s - 2] = hashes[x]
+        nodes[-s - 2] = x
+    return keys, nodes
 
 
 @njit(cache=True)
@@ -116,16 +118,14 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
     pri = np.empty((cap, n), np.float32)
     parent = np.empty(cap, np.int32)
     hval = np.empty(cap, np.int64)
-    hashes = np.empty(cap, np.uint64)
+    hashes = np.empty(cap, np.int64)
     lq_head = np.empty(cap, np.int32)
     lq_tail = np.empty(cap, np.int32)
     # low-level nodes: parent, robot constrained, its vertex, depth, next in H's queue
     lnode = np.empty((1024, 5), np.int32)
-    table = np.full(1024, -1, np.int32)
     stack = np.empty(cap, np.int32)
 
     ws = workspace(n, nv)
-    mark = np.zeros(n, np.int32)
     Q_con = np.empty(n, np.int32)
     Q_try = np.empty(n, np.int32)
     Q_best = np.empty(n, np.int32)
@@ -144,7 +144,7 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
     parent[0] = -1
     hval[0] = h0
     hashes[0] = _hash(starts, nv)
-    table[np.int64(hashes[0] & np.uint64(table.shape[0] - 1))] = 0
+    keys, nodes = _rehash(hashes, 1)
     n_l = 1
     lnode[0, PARENT] = -1
     lnode[0, DEPTH] = 0
@@ -185,11 +185,7 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
                     k += 1
             cands[k] = v
             k += 1
-            for a in range(k - 1, 0, -1):
-                b = int(rand(srng) * (a + 1))
-                t = cands[a]
-                cands[a] = cands[b]
-                cands[b] = t
+            shuffle(cands, k, srng)
             if n_l + k > lnode.shape[0]:
                 lnode = _grow2(lnode, n_l)
             for a in range(k):
@@ -214,7 +210,7 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
         best_f = -1
         for r in range(rngs.shape[0]):
             Q_try[:] = Q_con
-            if step(cfg[H], Q_try, order, nbrs, D, goals, ws, rngs[r], flg_swap, smap, mark):
+            if step(cfg[H], Q_try, order, nbrs, D, goals, ws, rngs[r], flg_swap, smap):
                 f = 0
                 for a in range(n):
                     f += D[a, Q_try[a]]
@@ -226,7 +222,7 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
         if best_f < 0:
             continue
         h = _hash(Q_best, nv)
-        found = _find(table, hashes, cfg, h, Q_best)
+        found = _find(keys, nodes, cfg, h, Q_best)
         if sp >= stack.shape[0]:
             stack = _grow1(stack, sp)
         if found >= 0:
@@ -264,10 +260,11 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
         lq_head[X] = n_l
         lq_tail[X] = n_l
         n_l += 1
-        if 2 * n_nodes > table.shape[0]:
-            table = _rehash(hashes, n_nodes)
+        if 2 * n_nodes > keys.shape[0]:
+            keys, nodes = _rehash(hashes, n_nodes)
         else:
-            table[-found - 2] = X
+            keys[-found - 2] = h
+            nodes[-found - 2] = X
         stack[sp] = X
         sp += 1
     if goal_node < 0:

@@ -12,72 +12,36 @@ Beyond the MovingAI rules (no shared vertex, no swap), a step never rotates a cy
 robots (each moving into the cell another leaves at the same instant): such a step cannot
 be executed by robots that run late or early (its action dependencies are circular).
 
-The search state is a tuple of arrays (:func:`workspace`), reused from step to step.
+The rules a step obeys are :mod:`.conflicts`'; its scratch arrays (:class:`Workspace`)
+are reused from step to step.
 """
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 from ..search.moves import now
+from .conflicts import NONE, closes_rotation, has_rotation, swaps
 from .rng import rand
 from .scatter import next_vertex
 
-#: no robot (occupancy) / not decided yet (``Q_to``)
-NONE = -1
+#: scratch of :func:`step`: occupancy now and next (per vertex), per robot its candidates,
+#: their count and cursor, the recursion stack, tie-breakers (per vertex), the swap
+#: partner, and the rotation check's state and chain
+Workspace = namedtuple("Workspace", ["occ_now", "occ_next", "cand", "clen", "cursor",
+                                     "stack", "tie", "swap", "state", "chain"])
 
 
 @njit(cache=True)
 def workspace(n_robots, n_vertices):
-    """Scratch arrays of :func:`step` for a fleet: occupancy now and next (per vertex),
-    candidates, their count and cursor, the recursion stack, tie-breakers and the swap
-    partner (per robot)."""
-    return (np.full(n_vertices, NONE, np.int32), np.full(n_vertices, NONE, np.int32),
-            np.empty((n_robots, 5), np.int32), np.zeros(n_robots, np.int32),
-            np.zeros(n_robots, np.int32), np.empty(n_robots, np.int32),
-            np.zeros(n_vertices, np.float32), np.full(n_robots, NONE, np.int32))
-
-
-@njit(cache=True)
-def closes_rotation(i, u, Q_from, Q_to, occ_now):
-    """True when robot ``i`` moving into ``u`` closes a cycle of robots that all move, each
-    into the vertex another leaves."""
-    x = occ_now[u]
-    for _ in range(Q_from.shape[0]):
-        if x == NONE or x == i:
-            return False
-        y = Q_to[x]
-        if y == NONE or y == Q_from[x]:
-            return False
-        if y == Q_from[i]:
-            return True
-        x = occ_now[y]
-    return True
-
-
-@njit(cache=True)
-def has_rotation(Q_from, Q_to, occ_now, mark):
-    """True when the transition ``Q_from -> Q_to`` rotates a cycle of robots. ``occ_now``
-    holds ``Q_from``'s occupancy; ``mark`` (per robot, zeros) is restored."""
-    n = Q_from.shape[0]
-    found = False
-    for s in range(n):
-        if mark[s] != 0:
-            continue
-        x = s
-        while x != NONE and mark[x] == 0 and Q_to[x] != Q_from[x]:
-            mark[x] = s + 1
-            x = occ_now[Q_to[x]]
-        if x != NONE and mark[x] == s + 1 and Q_to[x] != Q_from[x]:
-            found = True
-            break
-        x = s
-        while x != NONE and mark[x] == s + 1:
-            mark[x] = -1
-            x = occ_now[Q_to[x]] if Q_to[x] != Q_from[x] else NONE
-    for s in range(n):
-        mark[s] = 0
-    return found
+    """A :class:`Workspace` for a fleet."""
+    return Workspace(np.full(n_vertices, NONE, np.int32), np.full(n_vertices, NONE, np.int32),
+                     np.empty((n_robots, 5), np.int32), np.zeros(n_robots, np.int32),
+                     np.zeros(n_robots, np.int32), np.empty(n_robots, np.int32),
+                     np.zeros(n_vertices, np.float32), np.full(n_robots, NONE, np.int32),
+                     np.zeros(n_robots, np.int32), np.empty(n_robots, np.int32))
 
 
 @njit(cache=True)
@@ -163,7 +127,7 @@ def _swap_partner(i, Q_from, Q_to, nbrs, D, goals, occ_now, cand):
 def _prepare(i, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
     """Robot ``i``'s candidates (neighbours and itself): its scatter vertex first, then by
     distance to goal with random tie-breaks; reversed when it should swap."""
-    occ_now, _, cand, clen, cursor, _, tie, swap = ws
+    occ_now, cand, clen, cursor, tie, swap = ws.occ_now, ws.cand, ws.clen, ws.cursor, ws.tie, ws.swap
     v = Q_from[i]
     n = 0
     for k in range(nbrs.shape[1]):
@@ -212,7 +176,8 @@ def _pull_swap_partner(i, Q_from, Q_to, occ_now, occ_next, swap):
 def _decide(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
     """funcPIBT(i0) without recursion: True when robot ``i0`` (and everyone it pushed)
     found a vertex it may move to, False when it must stay."""
-    occ_now, occ_next, cand, clen, cursor, stack, _, swap = ws
+    occ_now, occ_next, cand, clen, cursor = ws.occ_now, ws.occ_next, ws.cand, ws.clen, ws.cursor
+    stack, swap = ws.stack, ws.swap
     sp = 0
     stack[0] = i0
     _prepare(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap)
@@ -232,16 +197,11 @@ def _decide(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
         outcome = 2  # 0: pushed a robot, 1: success, 2: no vertex
         while cursor[i] < clen[i]:
             u = cand[i, cursor[i]]
-            if occ_next[u] != NONE:
+            if occ_next[u] != NONE or swaps(i, u, Q_from, Q_to, occ_now) or (
+                    u != Q_from[i] and closes_rotation(i, u, Q_from, Q_to, occ_now)):
                 cursor[i] += 1
                 continue
             j = occ_now[u]
-            if j != NONE and Q_to[j] == Q_from[i]:
-                cursor[i] += 1
-                continue
-            if u != Q_from[i] and closes_rotation(i, u, Q_from, Q_to, occ_now):
-                cursor[i] += 1
-                continue
             occ_next[u] = i
             Q_to[i] = u
             if j != NONE and u != Q_from[i] and Q_to[j] == NONE:
@@ -268,11 +228,11 @@ def _decide(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
 
 
 @njit(cache=True)
-def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap, mark):
+def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap):
     """Fill the undecided entries (NONE) of ``Q_to`` so that ``Q_from -> Q_to`` is a legal
     step; False when that fails (a constraint conflicts, a robot with priority could not
     move, or the step would rotate a cycle). ``ws`` is restored for the next call."""
-    occ_now, occ_next = ws[0], ws[1]
+    occ_now, occ_next = ws.occ_now, ws.occ_next
     n = Q_from.shape[0]
     ok = True
     for i in range(n):
@@ -280,11 +240,7 @@ def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap, mark):
     for i in range(n):
         u = Q_to[i]
         if u != NONE:
-            if occ_next[u] != NONE:
-                ok = False
-                break
-            j = occ_now[u]
-            if j != NONE and j != i and Q_to[j] == Q_from[i]:
+            if occ_next[u] != NONE or swaps(i, u, Q_from, Q_to, occ_now):
                 ok = False
                 break
             occ_next[u] = i
@@ -295,7 +251,7 @@ def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap, mark):
                 ok = False
                 break
     if ok:
-        ok = not has_rotation(Q_from, Q_to, occ_now, mark)
+        ok = not has_rotation(Q_from, Q_to, occ_now, ws.state, ws.chain)
     for i in range(n):
         occ_now[Q_from[i]] = NONE
         if Q_to[i] != NONE:
@@ -314,7 +270,6 @@ def solve(nbrs, D, starts, goals, rng, max_steps, deadline):
     n = starts.shape[0]
     nv = nbrs.shape[0]
     ws = workspace(n, nv)
-    mark = np.zeros(n, np.int32)
     no_scatter = (np.full(2, -1, np.int64), np.full(2, -1, np.int32))
     out = np.empty((min(max_steps, 64) + 1, n), np.int32)
     out[0] = starts
@@ -338,7 +293,7 @@ def solve(nbrs, D, starts, goals, rng, max_steps, deadline):
             out = grown
         order = np.argsort(-pri)
         Q_to = np.full(n, NONE, np.int32)
-        if not step(out[t], Q_to, order, nbrs, D, goals, ws, rng, True, no_scatter, mark):
+        if not step(out[t], Q_to, order, nbrs, D, goals, ws, rng, True, no_scatter):
             return False, out[:t + 1].copy()
         out[t + 1] = Q_to
         for i in range(n):

@@ -244,7 +244,7 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     fg = fleet_grid(grid, cell_size_m=opts.cell_size_m, robot_radius_m=opts.robot_radius_m,
                     allow_unknown=opts.allow_unknown)
     starts, goals = _vertices(fg, grid, robots)
-    D = distance_tables(fg, goals)
+    D = distance_tables(fg, goals, began + opts.time_limit_ms / 1000.0)
     lengths = D[np.arange(len(robots)), starts]
     unreachable = np.flatnonzero(lengths >= UNREACHABLE)
     if len(unreachable):

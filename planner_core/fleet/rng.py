@@ -21,3 +21,13 @@ def seed_state(seed: int) -> np.ndarray:
     """An xorshift64* state for ``seed`` (never zero)."""
     x = (int(seed) * 0x9E3779B97F4A7C15 + 0x2545F4914F6CDD1D) % (1 << 64)
     return np.array([x or 1], np.uint64)
+
+
+@njit(cache=True, inline="always")
+def shuffle(a, n, rng):
+    """Shuffle ``a[:n]`` in place (Fisher-Yates) with the state ``rng``."""
+    for k in range(n - 1, 0, -1):
+        b = int(rand(rng) * (k + 1))
+        x = a[k]
+        a[k] = a[b]
+        a[b] = x

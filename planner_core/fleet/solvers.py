@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import FleetUnsolved, NoValidPath, Timeout
-from . import cbs, lacam, pibt, refine, scatter
+from . import cbs, lacam, lns, pibt, prioritized, scatter
+from .paths import UNBOUNDED
 from .rng import seed_state
 
 #: LaCAM's high-level nodes hold a configuration and priorities: 8 bytes per robot each;
@@ -97,7 +98,7 @@ def _refined(ins: Instance, paths: list[np.ndarray], stats: dict) -> list[np.nda
     if not ins.refine or time.perf_counter() >= end:
         return paths
     arr, arrivals = _as_arrays(paths)
-    arr, arrivals, iterations, accepted = refine.lns(
+    arr, arrivals, iterations, accepted = lns.lns(
         ins.nbrs, ins.D, ins.starts, ins.goals, arr, arrivals, end,
         seed_state(ins.seed + 1), LNS_MAX_SIZE, MAX_STATES)
     stats.update(refine_iterations=int(iterations), refine_improvements=int(accepted))
@@ -147,8 +148,8 @@ def _run_prioritized(ins: Instance) -> Outcome:
     attempts = 0
     while True:
         attempts += 1
-        status, arr, arrivals = refine.prioritized(ins.nbrs, ins.D, ins.starts, ins.goals,
-                                                   order, refine.UNBOUNDED, MAX_STATES,
+        status, arr, arrivals = prioritized.prioritized(ins.nbrs, ins.D, ins.starts, ins.goals,
+                                                   order, UNBOUNDED, MAX_STATES,
                                                    ins.deadline)
         if status == 0:
             paths = [arr[i, :arrivals[i] + 1].copy() for i in range(n)]

@@ -354,6 +354,64 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
         return KernelResult(status, expanded, path, ws.expanded_mask() if expanded_mask else None)
 
 
+@njit(cache=True, nogil=True)
+def _grid_bfs(moves, stride, source, max_expansions, deadline, g, mark, gen, queue):
+    """Unit-step distances from ``source`` over 4-connected moves into ``g`` (cells marked
+    ``gen + 1``): a breadth-first search, Dijkstra's order when every step costs 1."""
+    off = offsets(stride)
+    done = np.uint32(gen + 1)
+    g[source] = 0.0
+    mark[source] = done
+    queue[0] = source
+    head, tail = 0, 1
+    status = NO_PATH
+    while head < tail:
+        u = queue[head]
+        head += 1
+        spent = budget_spent(head, max_expansions, deadline)
+        if spent != FOUND:
+            status = spent
+            break
+        legal = moves[u]
+        du = g[u] + 1.0
+        for k in range(4):
+            if legal & (1 << k):
+                v = u + off[k]
+                if mark[v] != done:
+                    mark[v] = done
+                    g[v] = du
+                    queue[tail] = v
+                    tail += 1
+    return status, head
+
+
+def distances_from(sg, source: int, at: np.ndarray, *, connectivity: int,
+                   corner_cutting: bool, max_expansions: int,
+                   deadline: float) -> tuple[int, int, np.ndarray]:
+    """``(status, expanded, distances)``: the shortest path cost from flat ``source`` to
+    each flat cell of ``at`` (inf where unreachable or not reached), one search over
+    everything ``source`` reaches: breadth-first when every step costs 1 (4 neighbours, no
+    cost layer), else Dijkstra. Status NO_PATH when it ran to the end, else what stopped
+    it (EXPANSION_LIMIT, TIMED_OUT)."""
+    moves = sg.moves(connectivity, corner_cutting)
+    none_i, none_f = np.empty(0, np.int64), np.empty(0, np.float64)
+    with pool().take(sg.blocked.shape[0]) as ws:
+        gen = ws.next_generation()
+        if connectivity == 4 and sg.cost.size == 0:
+            status, expanded = _grid_bfs(moves, sg.stride, source, max_expansions, deadline,
+                                         ws.g, ws.mark, gen, ws.parent)
+        else:
+            def call():
+                nonlocal gen
+                gen = ws.next_generation()
+                return _grid_radix(moves, sg.cost, sg.stride, source, -1, none_i, none_f,
+                                   H_ZERO, 1.0, max_expansions, deadline, ws.g, ws.mark,
+                                   ws.parent, gen, *ws.radix)
+            status, expanded = run_with_growth(call, _grower(ws, RADIX))
+        dist = np.where(ws.mark[at] == np.uint32(gen + 1), ws.g[at], np.inf)
+    return status, expanded, dist
+
+
 def distances_to(sg, source: int, targets, *, connectivity: int, corner_cutting: bool,
                  max_expansions: int, deadline: float) -> tuple[int, int, np.ndarray]:
     """``(status, expanded, distances)``: the shortest path cost from flat ``source`` to

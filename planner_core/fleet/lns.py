@@ -1,18 +1,12 @@
-"""Anytime refinement by large neighbourhood search (MAPF-LNS, Li et al., IJCAI-21), and
-prioritized planning, both on space-time A* (:mod:`.spacetime`), compiled.
+"""Anytime refinement by large neighbourhood search (MAPF-LNS, Li et al., IJCAI-21) on
+space-time A* (:mod:`.spacetime`), compiled.
 
 LNS repeatedly takes a few robots out of a solution (a neighbourhood), plans them again one
 by one among the others in random order, and keeps the new paths when their sum of loss is
 no larger. Neighbourhoods come from three rules, picked adaptively by the improvement each
 brought (ALNS): random robots; the most delayed robot and the robots met on random walks
-around its path; the robots passing near a random intersection.
-
-Prioritized planning plans robots one by one (longest first, then random orders until the
-deadline) among those already planned; it is incomplete and fails when a robot finds no
-path.
-
-Paths are ``int32 [robot, step]`` arrays with each robot's ``arrival`` (it stays on its
-goal after it); memory is linear in robots x makespan.
+around its path; the robots passing near a random intersection. Memory is linear in
+robots x makespan.
 """
 from __future__ import annotations
 
@@ -20,61 +14,10 @@ import numpy as np
 from numba import njit
 
 from ..search.moves import now
-from .rng import rand
-from .spacetime import (
-    FULL,
-    LOSS,
-    at,
-    enrol,
-    last_visit,
-    no_constraints,
-    occupancy,
-    plan,
-    rebuilt,
-    room,
-    scratch,
-    withdraw,
-)
-
-#: largest cost a search accepts when unbounded (beyond any distance table entry)
-UNBOUNDED = 2 ** 30 - 1
-
-
-@njit(cache=True)
-def path_loss(path, arrival, goal):
-    """Steps of ``path[0..arrival]`` that are not waits on the goal."""
-    loss = 0
-    for t in range(arrival):
-        if not (path[t] == goal and path[t + 1] == goal):
-            loss += 1
-    return loss
-
-
-@njit(cache=True)
-def _grow_paths(paths, length):
-    size = paths.shape[1]
-    while size < length:
-        size *= 2
-    out = np.empty((paths.shape[0], size), paths.dtype)
-    out[:, :paths.shape[1]] = paths
-    return out
-
-
-@njit(cache=True)
-def _replan(nbrs, dist, start, goal, table, paths, arrivals, horizon, bound, max_states,
-            deadline, ws):
-    """One robot's loss-optimal path among ``table``'s robots (scratch grown as needed)."""
-    cons_v, cons_e = no_constraints()
-    goal_free = last_visit(table, nbrs.shape[0], goal, horizon) + 1
-    while True:
-        path, arrival, cost = plan(nbrs, dist, start, goal, table, paths, arrivals, False,
-                                   cons_v, cons_e, goal_free, horizon, LOSS, bound,
-                                   max_states, deadline, ws)
-        if arrival != FULL:
-            return path, arrival, cost, ws
-        grown = scratch(2 * ws[0].shape[0])
-        grown[-1][:] = ws[-1]
-        ws = grown
+from .occupancy import at, enrol, rebuilt, room, withdraw
+from .paths import grow_paths, path_loss, replan
+from .rng import rand, shuffle
+from .spacetime import scratch
 
 
 @njit(cache=True)
@@ -237,6 +180,7 @@ def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size,
         if k < 2:
             continue
         old = 0
+        shuffle(nb, k, rng)  # a random planning order
         for a in range(k):
             i = nb[a]
             old += path_loss(paths[i], arrivals[i], goals[i])
@@ -244,17 +188,6 @@ def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size,
             members[i] = False
             old_arr[a] = arrivals[i]
             old_paths[a, :arrivals[i] + 1] = paths[i, :arrivals[i] + 1]
-        for a in range(k - 1, 0, -1):  # random planning order
-            b = int(rand(rng) * (a + 1))
-            x = nb[a]
-            nb[a] = nb[b]
-            nb[b] = x
-            x = old_arr[a]
-            old_arr[a] = old_arr[b]
-            old_arr[b] = x
-            row = old_paths[a].copy()
-            old_paths[a] = old_paths[b]
-            old_paths[b] = row
         horizon = 0
         for i in range(n):
             if members[i]:
@@ -268,16 +201,16 @@ def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size,
             i = nb[a]
             rest -= D[i, starts[i]]
             bound = old - new - rest
-            path, arrival, cost, ws = _replan(nbrs, D[i], starts[i], goals[i], table, paths,
+            path, arrival, cost, ws = replan(nbrs, D[i], starts[i], goals[i], table, paths,
                                               arrivals, horizon, bound, max_states,
                                               deadline, ws)
             if arrival < 0:
                 break
             if arrival >= new_paths.shape[1]:
-                new_paths = _grow_paths(new_paths, arrival + 1)
+                new_paths = grow_paths(new_paths, arrival + 1)
             if arrival >= paths.shape[1]:
-                paths = _grow_paths(paths, arrival + 1)
-                old_paths = _grow_paths(old_paths, arrival + 1)
+                paths = grow_paths(paths, arrival + 1)
+                old_paths = grow_paths(old_paths, arrival + 1)
             new_paths[a, :arrival + 1] = path
             new_arr[a] = arrival
             new += cost
@@ -313,37 +246,3 @@ def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size,
         weights[rule] = (1.0 - REACTION) * weights[rule] + REACTION * rate
         size_weights[arm] = (1.0 - REACTION) * size_weights[arm] + REACTION * rate
     return paths, arrivals, iterations, accepted
-
-
-@njit(cache=True)
-def prioritized(nbrs, D, starts, goals, order, max_steps, max_states, deadline):
-    """Plan robots one by one in ``order``, each among the paths of those before it.
-
-    Returns ``(status, paths, arrivals)``: 0 solved, 1 a robot found no path, 2 budget
-    spent.
-    """
-    n = starts.shape[0]
-    nv = nbrs.shape[0]
-    paths = np.empty((n, 64), np.int32)
-    arrivals = np.zeros(n, np.int32)
-    members = np.zeros(n, np.bool_)
-    table = occupancy(nv, 64 * n)
-    ws = scratch(4096)
-    horizon = 0
-    for a in range(n):
-        i = order[a]
-        path, arrival, _cost, ws = _replan(nbrs, D[i], starts[i], goals[i], table, paths,
-                                          arrivals, horizon, max_steps, max_states,
-                                          deadline, ws)
-        if arrival < 0:
-            return (1 if arrival == -1 else 2), paths, arrivals
-        if arrival >= paths.shape[1]:
-            paths = _grow_paths(paths, arrival + 1)
-        paths[i, :arrival + 1] = path
-        arrivals[i] = arrival
-        if not room(table, arrival + 1):
-            table = rebuilt(nv, paths, arrivals, goals, members, 2 * (arrival + 1) * n)
-        enrol(table, nv, i, path, arrival, goals[i])
-        members[i] = True
-        horizon = max(horizon, arrival)
-    return 0, paths, arrivals
