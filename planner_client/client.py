@@ -12,7 +12,7 @@ from typing import Any, Iterator, Literal
 
 import httpx
 
-from .types import (Assignment, CostMatrix, FleetPlan, Job, MapInfo, MapList, PlanAnswer,
+from .types import (Assignment, CostMatrix, FleetPlan, Job, MapInfo, MapList, PlanResponse,
                     Results)
 
 PointLike = tuple[float, float] | tuple[float, float, float] | dict[str, float]
@@ -100,7 +100,7 @@ class _Endpoints:
              map_id: str | None = None, algorithm: str = "adaptive_astar",
              options: dict | None = None, frame: str = "cell", render: bool = False,
              include_expanded: bool = False, compress_path: bool = False,
-             vda5050: dict | None = None) -> PlanAnswer:
+             vda5050: dict | None = None) -> PlanResponse:
         """POST /v1/plan (``vda5050``: the order's header fields; adds the order)."""
         body = {**_map(map, map_id), "start": point(start), "goal": point(goal),
                 "algorithm": algorithm, "options": options or {}, "frame": frame,
@@ -123,7 +123,7 @@ class _Endpoints:
     @operation("plan_upload")
     def plan_upload(self, map_file: FileLike, *, start: PointLike, goal: PointLike,
                     map_yaml: FileLike | None = None, png: bool = False,
-                    **fields: Any) -> PlanAnswer | bytes:
+                    **fields: Any) -> PlanResponse | bytes:
         """POST /v1/plan/upload: a map file (and its ROS YAML); ``fields`` are the form's
         (algorithm, frame, resolution, origin="x,y,yaw", negate, mode, options=...)."""
         files = {"map": _file(map_file, "map.png")}

@@ -1,84 +1,117 @@
-"""The shapes of the service's answers, as typed dicts (the OpenAPI document at
-``/openapi.json`` has every field with its description)."""
+"""The shapes of the service's answers, as typed dicts, written by
+``python -m planner_client.typegen`` from the service's OpenAPI document (``/openapi.json``
+has every field with its description). Do not edit by hand."""
 from __future__ import annotations
 
 from typing import Any, Literal, NotRequired, TypedDict
 
 
-class Point(TypedDict):
-    x: int
-    y: int
-
-
-class WorldPoint(TypedDict):
-    x: float
-    y: float
-
-
-class Pose(TypedDict):
-    x: float
-    y: float
-    theta: float
-
-
-class PlanMetrics(TypedDict):
-    planning_time_ms: float
-    length: float
-    length_m: float | None
-    grid_path_length: float
-    expanded_nodes: int
-    waypoints: int
-    turns_ge_45: int
-
-
-class PlanAnswer(TypedDict):
-    status: Literal["ok"]
-    algorithm: str
-    path: list[Point]
-    metrics: PlanMetrics
+class AlgorithmInfo(TypedDict):
+    id: str
+    name: str
+    description: str
     optimal: bool
+    any_angle: bool
     suboptimality_bound: float | None
-    options: dict[str, Any]
-    world_path: NotRequired[list[WorldPoint]]
-    poses: NotRequired[list[Pose]]
-    grid_path: NotRequired[list[Point]]
-    snapped: NotRequired[list[dict[str, Any]]]
-    map_id: NotRequired[str]
-    overlay_png: NotRequired[str]
-    vda5050: NotRequired[dict[str, Any]]
+    reference: str
+    defaults: dict[str, Any]
+    fixed: dict[str, Any]
+    requires: dict[str, Any]
 
 
-class ErrorInfo(TypedDict):
-    code: str
-    message: str
-    details: dict[str, Any]
-    request_id: NotRequired[str]
+class AlgorithmsResponse(TypedDict):
+    algorithms: list[AlgorithmInfo]
+    paper_algorithms: list[str]
+    options: OptionVocabulary
+    fleet_algorithms: list[FleetAlgorithmInfo]
 
 
-class ErrorRow(TypedDict):
-    status: Literal["error"]
-    error: ErrorInfo
-    algorithm: NotRequired[str]
+class AssignmentOut(TypedDict):
+    robot: str
+    task: str
+    cost: float
+    cost_m: NotRequired[float | None]
 
 
-class Results(TypedDict):
-    results: list[PlanAnswer | ErrorRow]
-    overlay_png: NotRequired[str]
-
-
-class CostMatrix(TypedDict):
+class CostResponse(TypedDict):
     costs: list[list[float | None]]
-    reasons: list[list[str | None]]
-    sources: list[dict[str, float]]
-    targets: list[dict[str, float]]
+    costs_m: NotRequired[list[list[float | None]] | None]
+    reasons: list[list[Literal['unreachable', 'source_outside', 'source_occupied',
+        'target_outside', 'target_occupied'] | None]]
+    sources: list[PointIn]
+    targets: list[PointIn]
+    snapped: NotRequired[list[SnappedPoint] | None]
+    map_version: NotRequired[str | None]
     source_errors: list[ErrorInfo | None]
     target_errors: list[ErrorInfo | None]
     expanded_nodes: int
     planning_time_ms: float
-    costs_m: NotRequired[list[list[float | None]]]
 
 
-class FleetMetrics(TypedDict):
+class Dependency(TypedDict):
+    robot: str
+    waypoint: int
+
+
+ErrorCode = Literal['START_OUTSIDE_MAP', 'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', 'GOAL_OCCUPIED',
+        'NO_VALID_PATH', 'TIMEOUT', 'INVALID_PLANNER', 'INVALID_MAP', 'INVALID_REQUEST',
+        'MAP_TOO_LARGE', 'ROBOTS_SHARE_CELL', 'TOO_MANY_ROBOTS', 'FLEET_UNSOLVED',
+        'PAYLOAD_TOO_LARGE', 'ANSWER_TOO_LARGE', 'UNKNOWN_MAP', 'READ_ONLY_MAP',
+        'MAP_VERSION_CONFLICT', 'STORE_UNAVAILABLE', 'UNAUTHORIZED', 'OVERLOADED', 'NOT_READY',
+        'NOT_FOUND', 'METHOD_NOT_ALLOWED', 'UNSUPPORTED_MEDIA_TYPE', 'REQUEST_TIMEOUT',
+        'STORAGE_FULL', 'QUOTA_EXCEEDED', 'INTERNAL']
+
+
+class ErrorInfo(TypedDict):
+    code: ErrorCode
+    message: str
+    details: NotRequired[dict[str, Any]]
+    request_id: NotRequired[str | None]
+
+
+class ErrorRow(TypedDict):
+    status: NotRequired[Literal['error']]
+    algorithm: NotRequired[str | None]
+    error: ErrorInfo
+
+
+class ExpandedMask(TypedDict):
+    encoding: NotRequired[Literal['bitmask-base64']]
+    width: int
+    height: int
+    count: int
+    data: str
+
+
+class FleetAlgorithmInfo(TypedDict):
+    name: str
+    summary: str
+    complete: bool
+    optimal_in: str | None
+    anytime: bool
+
+
+class FleetAssignResponse(TypedDict):
+    assignments: list[AssignmentOut]
+    total_cost: float
+    total_cost_m: NotRequired[float | None]
+    unassigned_robots: list[str]
+    unassigned_tasks: list[str]
+    costs: list[list[float | None]]
+    robot_errors: list[ErrorInfo | None]
+    snapped: NotRequired[list[SnappedPoint] | None]
+    task_errors: list[ErrorInfo | None]
+    plan: NotRequired[FleetPlanResponse | None]
+
+
+class FleetGridInfo(TypedDict):
+    width: int
+    height: int
+    cells_per_side: int
+    cell_size_m: NotRequired[float | None]
+
+
+class FleetMetricsOut(TypedDict):
     sum_of_costs: int
     sum_of_loss: int
     makespan: int
@@ -89,59 +122,247 @@ class FleetMetrics(TypedDict):
     suboptimality_bound: float
 
 
+class FleetPlanResponse(TypedDict):
+    status: NotRequired[Literal['ok']]
+    algorithm: str
+    robots: list[FleetRobotPlan]
+    metrics: FleetMetricsOut
+    grid: FleetGridInfo
+    options: dict[str, Any]
+    stats: dict[str, int]
+    map_id: NotRequired[str | None]
+    map_version: NotRequired[str | None]
+    snapped: NotRequired[list[SnappedPoint] | None]
+    vda5050: NotRequired[dict[str, Any] | None]
+
+
 class FleetRobotPlan(TypedDict):
     id: str
     arrival: int
-    waypoints: list[dict[str, int]]
-    depends_on: list[list[dict[str, Any]]]
-    path: NotRequired[list[dict[str, int]]]
-    world_path: NotRequired[list[dict[str, float]]]
-    world_waypoints: NotRequired[list[dict[str, float]]]
-    poses: NotRequired[list[dict[str, float]]]
+    path: NotRequired[list[TimedPoint] | None]
+    world_path: NotRequired[list[TimedWorldPoint] | None]
+    waypoints: list[TimedPoint]
+    world_waypoints: NotRequired[list[TimedWorldPoint] | None]
+    poses: NotRequired[list[TimedPose] | None]
+    depends_on: list[list[Dependency]]
 
 
-class FleetPlan(TypedDict):
-    status: Literal["ok"]
-    algorithm: str
-    robots: list[FleetRobotPlan]
-    metrics: FleetMetrics
-    grid: dict[str, Any]
-    options: dict[str, Any]
-    stats: dict[str, int]
-    vda5050: NotRequired[dict[str, Any]]
+class HoldRelease(TypedDict):
+    serialNumber: str
+    nodeSequenceId: int
 
 
-class Assignment(TypedDict):
-    assignments: list[dict[str, Any]]
-    total_cost: float
-    unassigned_robots: list[str]
-    unassigned_tasks: list[str]
-    costs: list[list[float | None]]
-    robot_errors: list[ErrorInfo | None]
-    task_errors: list[ErrorInfo | None]
-    plan: NotRequired[FleetPlan]
+class JobInfo(TypedDict):
+    job_id: str
+    kind: str
+    status: Literal['queued', 'running', 'done', 'failed', 'cancelled']
+    progress: JobProgress
+    created_at: float
+    started_at: NotRequired[float | None]
+    finished_at: NotRequired[float | None]
+    result: NotRequired[dict[str, Any] | None]
+    error: NotRequired[ErrorInfo | None]
+
+
+class JobProgress(TypedDict):
+    done: int
+    total: int
+
+
+class KernelGroup(TypedDict):
+    ready: bool
+    seconds: NotRequired[float | None]
 
 
 class MapInfo(TypedDict):
     map_id: str
+    name: NotRequired[str | None]
     bundled: bool
     width: int
     height: int
-    name: NotRequired[str | None]
     resolution: NotRequired[float | None]
-    origin: NotRequired[dict[str, float] | None]
+    origin: NotRequired[Origin | None]
+    blocked_cells: NotRequired[int | None]
+    unknown_cells: NotRequired[int | None]
+    cost_layer: NotRequired[bool | None]
+    description: NotRequired[str | None]
+    created: NotRequired[bool | None]
+    version: NotRequired[int | None]
+    latest_version: NotRequired[int | None]
+    content_id: NotRequired[str | None]
+    zones: NotRequired[list[str] | None]
+    kind: NotRequired[str | None]
+    created_at: NotRequired[str | None]
 
 
 class MapList(TypedDict):
     maps: list[MapInfo]
-    next_cursor: str | None
+    next_cursor: NotRequired[str | None]
 
 
-class Job(TypedDict):
-    job_id: str
+class Metrics(TypedDict):
+    planning_time_ms: float
+    length: float
+    length_m: NotRequired[float | None]
+    grid_path_length: float
+    expanded_nodes: int
+    waypoints: int
+    turns_ge_45: int
+
+
+class OptionVocabulary(TypedDict):
+    names: list[str]
+    heuristics: list[str]
+    smoothing: list[str]
+    connectivity: list[int]
+
+
+class OrderUpdateResponse(TypedDict):
+    order: dict[str, Any] | None
+    released_through: int
+    waiting_for: list[HoldRelease]
+
+
+class Origin(TypedDict):
+    x: float
+    y: float
+    yaw: NotRequired[float]
+
+
+class PlanAnswer(TypedDict):
+    status: NotRequired[Literal['ok']]
+    algorithm: str
+    path: list[Point]
+    world_path: NotRequired[list[WorldPoint] | None]
+    poses: NotRequired[list[Pose] | None]
+    snapped: NotRequired[list[SnappedPoint] | None]
+    grid_path: NotRequired[list[Point] | None]
+    metrics: Metrics
+    optimal: bool
+    suboptimality_bound: NotRequired[float | None]
+    options: dict[str, Any]
+    goal: NotRequired[Point | None]
+    requested_goal: NotRequired[Point | None]
+    start: NotRequired[Point | None]
+    requested_start: NotRequired[Point | None]
+    expanded: NotRequired[ExpandedMask | None]
+
+
+class PlanResponse(TypedDict):
+    status: NotRequired[Literal['ok']]
+    algorithm: str
+    path: list[Point]
+    world_path: NotRequired[list[WorldPoint] | None]
+    poses: NotRequired[list[Pose] | None]
+    snapped: NotRequired[list[SnappedPoint] | None]
+    grid_path: NotRequired[list[Point] | None]
+    metrics: Metrics
+    optimal: bool
+    suboptimality_bound: NotRequired[float | None]
+    options: dict[str, Any]
+    goal: NotRequired[Point | None]
+    requested_goal: NotRequired[Point | None]
+    start: NotRequired[Point | None]
+    requested_start: NotRequired[Point | None]
+    expanded: NotRequired[ExpandedMask | None]
+    map_id: NotRequired[str | None]
+    map_version: NotRequired[str | None]
+    overlay_png: NotRequired[str | None]
+    vda5050: NotRequired[dict[str, Any] | None]
+
+
+class Point(TypedDict):
+    x: int
+    y: int
+
+
+class PointIn(TypedDict):
+    x: float
+    y: float
+    theta: NotRequired[float]
+
+
+class Pose(TypedDict):
+    x: float
+    y: float
+    theta: float
+
+
+class ResultsResponse(TypedDict):
+    results: list[PlanAnswer | ErrorRow]
+    overlay_png: NotRequired[str | None]
+    map_version: NotRequired[str | None]
+
+
+class SnappedPoint(TypedDict):
+    point: str
+    requested: WorldPoint
+    cell: Point
+    distance_m: float
+
+
+class Status(TypedDict):
+    status: Literal['ok', 'ready', 'warming', 'store_unavailable']
+    kernels: NotRequired[dict[str, KernelGroup] | None]
+
+
+class TimedPoint(TypedDict):
+    x: int
+    y: int
+    t: int
+
+
+class TimedPose(TypedDict):
+    x: float
+    y: float
+    theta: float
+    t: int
+
+
+class TimedWorldPoint(TypedDict):
+    x: float
+    y: float
+    t: int
+
+
+class VersionInfo(TypedDict):
+    version: int
+    map_id: str
+    content_id: str
     kind: str
-    status: Literal["queued", "running", "done", "failed", "cancelled"]
-    progress: dict[str, int]
-    created_at: float
-    result: NotRequired[dict[str, Any]]
-    error: NotRequired[ErrorInfo]
+    zones: list[str]
+    created_at: str
+
+
+class VersionList(TypedDict):
+    name: str
+    versions: list[VersionInfo]
+
+
+class WorldPoint(TypedDict):
+    x: float
+    y: float
+
+
+class Zone(TypedDict):
+    op: NotRequired[Literal['block', 'unknown', 'cost']]
+    rect: NotRequired[dict[str, float] | None]
+    circle: NotRequired[dict[str, float] | None]
+    polygon: NotRequired[list[list[float]] | None]
+    value: NotRequired[float | None]
+    frame: NotRequired[Literal['cell', 'map']]
+
+
+class ZoneList(TypedDict):
+    name: str
+    zones: dict[str, dict[str, Any]]
+
+
+# the client's names for the answers
+Results = ResultsResponse
+CostMatrix = CostResponse
+FleetPlan = FleetPlanResponse
+Assignment = FleetAssignResponse
+Job = JobInfo
+OrderUpdate = OrderUpdateResponse
+Catalogue = AlgorithmsResponse

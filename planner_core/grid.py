@@ -83,7 +83,8 @@ class Grid:
         with self._lock:
             cached = list(self._cache.items())
         for key, sg in cached:
-            g._cache[key] = sg if box is None else sg.patched(g, key[0], key[1], box)
+            g._cache[key] = sg if box is None else sg.patched(
+                g.impassable(key[0]), g.step_costs(key[0], key[1]), box, g._grown)
         return g
 
     def with_frame(self, *, resolution: float | None = None,

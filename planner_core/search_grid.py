@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable
+from typing import Any, Callable
 
 import numpy as np
 from numba import njit
@@ -15,9 +15,6 @@ from . import budget
 from .clearance import inflate
 from .search.jump_table import build as build_jump_table
 from .search.moves import DX, DY, TIMED_OUT, now
-
-if TYPE_CHECKING:
-    from .grid import Grid
 
 
 @njit(cache=True, nogil=True)
@@ -176,12 +173,14 @@ class SearchGrid:
         mask[~free] = 0
         return mask.ravel()
 
-    def patched(self, grid: "Grid", allow_unknown: bool, unknown_cost: float,
-                box: tuple[int, int, int, int]) -> "SearchGrid":
-        """These arrays for ``grid``, an edit of the grid they were built from whose cells
-        changed only inside ``box`` (x0, y0, x1, y1): copied, with the clearance, costs and
-        move masks recomputed around the box; connected regions and bitsets are dropped
-        (rebuilt on first use)."""
+    def patched(self, obstacles: np.ndarray, layer: np.ndarray | None,
+                box: tuple[int, int, int, int],
+                on_growth: Callable[[], None] | None) -> "SearchGrid":
+        """These arrays for an edit of the grid they were built from whose cells changed
+        only inside ``box`` (x0, y0, x1, y1): ``obstacles`` and the step-cost ``layer``
+        (None: none) are the edited grid's (unpadded); copied, with the clearance, costs
+        and move masks recomputed around the box; connected regions and bitsets are
+        dropped (rebuilt on first use)."""
         x0, y0, x1, y1 = box
         h, w = self.height, self.width
         reach = int(math.ceil(self.radius + 0.5)) if self.radius > 0 else 0
@@ -190,7 +189,6 @@ class SearchGrid:
         ax1, ay1 = min(w - 1, x1 + reach), min(h - 1, y1 + reach)
         bx0, by0 = max(0, ax0 - reach), max(0, ay0 - reach)
         bx1, by1 = min(w - 1, ax1 + reach), min(h - 1, ay1 + reach)
-        obstacles = grid.impassable(allow_unknown)
         sub = obstacles[by0:by1 + 1, bx0:bx1 + 1]
         inflated = inflate(sub, self.radius) if self.radius > 0 else sub
         padded = self.blocked.reshape(h + 2, w + 2).copy()
@@ -202,7 +200,6 @@ class SearchGrid:
             raw[y0 + 1:y1 + 2, x0 + 1:x1 + 2] = obstacles[y0:y1 + 1, x0:x1 + 1]
             raw = raw.ravel()
         cost = self.cost
-        layer = grid.step_costs(allow_unknown, unknown_cost)
         if layer is None:
             cost = np.empty(0, dtype=np.float64)
         else:
@@ -215,7 +212,7 @@ class SearchGrid:
             cost = pc.ravel()
         blocked = padded.ravel()
         out = SearchGrid(blocked, cost, w, h, self.radius, blocked if raw is None else raw,
-                         on_growth=grid._grown)
+                         on_growth=on_growth)
         # move masks change where a cell or one of its neighbours changed: A grown by one
         cx0, cy0, cx1, cy1 = max(0, ax0 - 1), max(0, ay0 - 1), min(w - 1, ax1 + 1), \
             min(h - 1, ay1 + 1)

@@ -1,14 +1,23 @@
 """Fleet planning: conflict-free timed paths for many robots on one map, their execution
 dependencies, and task allocation.
 
+>>> import numpy as np
+>>> from planner_core import Grid
 >>> from planner_core.fleet import plan_fleet
->>> fp = plan_fleet(grid, [("r1", (1, 1), (9, 9)), ("r2", (9, 9), (1, 1))])
->>> fp.paths, fp.metrics.sum_of_costs, fp.execution.depends_on
+>>> grid = Grid(np.zeros((10, 10), bool))            # two robots swap ends of a row
+>>> fp = plan_fleet(grid, [("r1", (1, 1), (8, 1)), ("r2", (8, 1), (1, 1))], "cbs")
+>>> fp.metrics.lower_bound, fp.metrics.sum_of_costs, fp.metrics.optimal
+(14, 16, True)
+>>> len(fp.execution.waypoints), fp.cells(0)[0].tolist()
+(2, [1, 1])
 
-Modules: :mod:`.graph` (the graph robots move on), :mod:`.pibt`, :mod:`.lacam`,
-:mod:`.scatter`, :mod:`.refine` (LNS and prioritized planning), :mod:`.spacetime`
-(space-time A*), :mod:`.cbs`, :mod:`.solvers` (the catalogue), :mod:`.adg` (execution),
-:mod:`.validate` (an independent checker), :mod:`.assign` (task allocation).
+Modules: the shared primitives :mod:`.graph` (the graph robots move on and its distance
+tables), :mod:`.hashtable`, :mod:`.occupancy` (who is where when), :mod:`.conflicts` (the
+robot model's rules), :mod:`.paths`, :mod:`.rng`; the solvers :mod:`.pibt`,
+:mod:`.lacam`, :mod:`.scatter`, :mod:`.lns`, :mod:`.prioritized`, :mod:`.spacetime`
+(space-time A*), :mod:`.cbs`, and :mod:`.solvers` (the catalogue); :mod:`.adg`
+(execution), :mod:`.validate` (an independent checker), :mod:`.assign` (task
+allocation).
 """
 from .plan import (
                    FLEET_OPTIONS_SCHEMA,

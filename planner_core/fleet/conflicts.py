@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .occupancy import count_at, robot_at
+from . import hashtable as ht
+from .occupancy import robot_at
 
 #: no robot (``occ_now``) / no vertex decided yet (``Q_to``)
 NONE = -1
@@ -37,10 +38,11 @@ VERTEX, SWAP, ROTATION = 0, 1, 2
 # -- configurations --------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def swaps(i, u, Q_from, Q_to, occ_now):
-    """True when robot ``i`` moving into ``u`` swaps with the robot on ``u``."""
-    j = occ_now[u]
-    return j != NONE and j != i and Q_to[j] == Q_from[i]
+def is_swap(a_from, a_to, b_from, b_to):
+    """True when robots moving ``a_from -> a_to`` and ``b_from -> b_to`` swap. (It takes
+    numbers: PIBT asks it of every candidate, and an inlined function's array arguments
+    cost reference counting on every call.)"""
+    return a_from != a_to and a_to == b_from and b_to == a_from
 
 
 @njit(cache=True)
@@ -169,15 +171,19 @@ def move_meets(table, paths, arrivals, nv, u, v, t):
 # -- a collision table -------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def move_collisions(table, nv, u, v, t):
-    """Robots of ``table`` a move ``u -> v`` at step ``t -> t + 1`` meets: on ``v``,
-    swapping with it, or parked on ``v`` after their path ended."""
-    c, _ = count_at(table, (t + 1) * nv + v)
-    if table.goal_end[v] >= 0 and t + 1 > table.goal_end[v]:
+def move_collisions(keys, count, ids, goal_end, nv, u, v, t):
+    """Robots of a collision table (:class:`.occupancy.Collisions`, its arrays) a move
+    ``u -> v`` at step ``t -> t + 1`` meets: on ``v``, swapping with it, or parked on ``v``
+    after their path ended."""
+    c = 0
+    s = ht.find(keys, (t + 1) * nv + v)
+    if s >= 0:
+        c = count[s]
+    if goal_end[v] >= 0 and t + 1 > goal_end[v]:
         c += 1
-    na, sa = count_at(table, (t + 1) * nv + u)
-    if na == 1:
-        nb, sb = count_at(table, t * nv + v)
-        if nb == 1 and table.ids[sa] == table.ids[sb]:
+    sa = ht.find(keys, (t + 1) * nv + u)
+    if sa >= 0 and count[sa] == 1:
+        sb = ht.find(keys, t * nv + v)
+        if sb >= 0 and count[sb] == 1 and ids[sa] == ids[sb]:
             c += 1
     return c

@@ -18,8 +18,7 @@ import numpy as np
 from ..clearance import inflate
 from ..errors import InvalidRequest, Timeout
 from ..grid import Grid
-from ..search.kernel import distances_from
-from ..search.moves import TIMED_OUT
+from ..search.kernel import unit_distances
 
 #: (dx, dy) of the moves (a wait is staying put)
 MOVES = ((1, 0), (0, 1), (-1, 0), (0, -1))
@@ -126,26 +125,19 @@ UNREACHABLE = 2 ** 30
 
 def distance_tables(fg: FleetGrid, goals: np.ndarray, deadline: float = 0.0) -> np.ndarray:
     """``int32 [robot, vertex]``: each robot's step distance to its goal (UNREACHABLE where
-    none), one search of the single-robot kernel per distinct goal (4 neighbours, unit
-    steps); TIMEOUT past ``deadline`` (a perf_counter value, 0: none)."""
+    none), by the single-robot kernel's one-to-many search
+    (:func:`planner_core.search.kernel.unit_distances`); TIMEOUT past ``deadline`` (a
+    perf_counter value, 0: none)."""
     if len(goals) * fg.size > MAX_TABLE:
         raise InvalidRequest(
             f"{len(goals)} robots on {fg.size} cells need {len(goals) * fg.size} distance "
             f"entries, more than {MAX_TABLE}: plan on robot-sized cells (cell_size_m)",
             {"robots": len(goals), "cells": fg.size, "max_entries": MAX_TABLE})
     sg = Grid(fg.blocked).search_grid()
-    w = fg.width
-    padded = (fg.cells // w + 1) * sg.stride + fg.cells % w + 1
-    out = np.empty((len(goals), fg.size), np.int32)
-    rows: dict[int, np.ndarray] = {}
-    for r, goal in enumerate(np.asarray(goals, np.int64).tolist()):
-        if goal not in rows:
-            status, _, d = distances_from(sg, int(padded[goal]), padded, connectivity=4,
-                                          corner_cutting=False, max_expansions=2 ** 62,
-                                          deadline=deadline)
-            if status == TIMED_OUT:
-                raise Timeout("time_limit_ms was spent on the robots' distance tables",
-                              {"reason": "time_limit_ms", "tables_done": r})
-            rows[goal] = np.where(np.isfinite(d), d, UNREACHABLE).astype(np.int32)
-        out[r] = rows[goal]
+    padded = (fg.cells // fg.width + 1) * sg.stride + fg.cells % fg.width + 1
+    done, out = unit_distances(sg, padded[np.asarray(goals, np.int64)], padded, UNREACHABLE,
+                               deadline)
+    if done < len(goals):
+        raise Timeout("time_limit_ms was spent on the robots' distance tables",
+                      {"reason": "time_limit_ms", "tables_done": done})
     return out

@@ -72,16 +72,27 @@ def slot_for(keys, key):
 
 @njit(cache=True, inline="always")
 def put(keys, values, used, key, value):
-    """Store ``value`` under ``key``, reusing a deleted slot; ``used[0]`` counts the slots
-    ever taken (live and deleted)."""
+    """Store ``value`` under ``key`` (in its slot when it has one, else in the first
+    deleted slot of its probe); ``used[0]`` counts the slots ever taken (live and
+    deleted)."""
     mask = keys.shape[0] - 1
     s = home(key, mask)
-    while keys[s] != EMPTY and keys[s] != TOMB and keys[s] != key:
+    free = -1
+    while True:
+        k = keys[s]
+        if k == key:
+            values[s] = value
+            return
+        if k == EMPTY:
+            break
+        if k == TOMB and free < 0:
+            free = s
         s = (s + 1) & mask
-    if keys[s] == EMPTY:
+    if free < 0:
+        free = s
         used[0] += 1
-    keys[s] = key
-    values[s] = value
+    keys[free] = key
+    values[free] = value
 
 
 @njit(cache=True, inline="always")

@@ -120,24 +120,18 @@ def collisions(size, n_vertices):
                       np.zeros(size, np.int64), np.full(n_vertices, -1, np.int32))
 
 
-@njit(cache=True, inline="always")
-def count_at(table, key):
-    """Robots at ``key`` (``t * V + v``), and the slot (-1 when none was ever there)."""
-    s = ht.find(table.keys, key)
-    return (table.count[s] if s >= 0 else 0), s
-
-
 @njit(cache=True)
 def add_path(table, nv, robot, path, length, sign):
     """Count ``path[0..length)`` of ``robot`` in (``sign`` 1) or out (-1); slots whose count
     falls to zero stay taken until :func:`clear`."""
+    keys, count, ids, goal_end = table
     for t in range(length):
         key = t * nv + path[t]
-        s = ht.slot_for(table.keys, key)
-        table.keys[s] = key
-        table.count[s] += sign
-        table.ids[s] += sign * robot
-    table.goal_end[path[length - 1]] = length - 1 if sign > 0 else -1
+        s = ht.slot_for(keys, key)
+        keys[s] = key
+        count[s] += sign
+        ids[s] += sign * robot
+    goal_end[path[length - 1]] = length - 1 if sign > 0 else -1
 
 
 @njit(cache=True)

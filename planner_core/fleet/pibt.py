@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from ..search.moves import now
-from .conflicts import NONE, closes_rotation, has_rotation, swaps
+from .conflicts import NONE, closes_rotation, has_rotation, is_swap
 from .rng import rand
 from .scatter import next_vertex
 
@@ -197,11 +197,12 @@ def _decide(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
         outcome = 2  # 0: pushed a robot, 1: success, 2: no vertex
         while cursor[i] < clen[i]:
             u = cand[i, cursor[i]]
-            if occ_next[u] != NONE or swaps(i, u, Q_from, Q_to, occ_now) or (
+            j = occ_now[u]
+            if occ_next[u] != NONE or (j != NONE and j != i and Q_to[j] != NONE and is_swap(
+                    Q_from[i], u, Q_from[j], Q_to[j])) or (
                     u != Q_from[i] and closes_rotation(i, u, Q_from, Q_to, occ_now)):
                 cursor[i] += 1
                 continue
-            j = occ_now[u]
             occ_next[u] = i
             Q_to[i] = u
             if j != NONE and u != Q_from[i] and Q_to[j] == NONE:
@@ -240,7 +241,9 @@ def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap):
     for i in range(n):
         u = Q_to[i]
         if u != NONE:
-            if occ_next[u] != NONE or swaps(i, u, Q_from, Q_to, occ_now):
+            j = occ_now[u]
+            if occ_next[u] != NONE or (j != NONE and j != i and Q_to[j] != NONE and is_swap(
+                    Q_from[i], u, Q_from[j], Q_to[j])):
                 ok = False
                 break
             occ_next[u] = i

@@ -44,7 +44,8 @@ def _path_collisions(table, nv, robot, path, length):
     add_path(table, nv, robot, path, length, -1)
     c = 0
     for t in range(length - 1):
-        c += move_collisions(table, nv, path[t], path[t + 1], t)
+        c += move_collisions(table.keys, table.count, table.ids, table.goal_end, nv, path[t],
+                             path[t + 1], t)
     add_path(table, nv, robot, path, length, 1)
     return c
 
@@ -52,6 +53,7 @@ def _path_collisions(table, nv, robot, path, length):
 @njit(cache=True)
 def build(nbrs, D, starts, goals, rng, deadline, margin):
     """Scatter paths of every robot; returns the map of :func:`next_vertex`."""
+    starts, goals = starts.astype(np.int64), goals.astype(np.int64)  # (int32 keys: slower)
     n = starts.shape[0]
     nv = nbrs.shape[0]
     longest = 0
@@ -63,6 +65,7 @@ def build(nbrs, D, starts, goals, rng, deadline, margin):
         size *= 2
     filled = 0
     table = collisions(size, nv)
+    keys, count, ids, goal_end = table
     paths = np.empty((n, cap), np.int32)
     lengths = np.zeros(n, np.int32)
     best_paths = np.empty((n, cap), np.int32)
@@ -115,18 +118,19 @@ def build(nbrs, D, starts, goals, rng, deadline, margin):
                     found = x
                     break
                 g = pool_g[x]
-                for d in range(nbrs.shape[1]):
+                k = nbrs.shape[1]
+                if n_pool + k > pool_v.shape[0] or heap + k > hk.shape[0]:
+                    pool_v = np.concatenate((pool_v, pool_v))
+                    pool_g = np.concatenate((pool_g, pool_g))
+                    pool_c = np.concatenate((pool_c, pool_c))
+                    pool_p = np.concatenate((pool_p, pool_p))
+                    hk = np.concatenate((hk, hk))
+                    hn = np.concatenate((hn, hn))
+                for d in range(k):
                     u = nbrs[v, d]
                     if u < 0 or u == s0 or closed[u] != -2 or D[i, u] + g + 1 > ub:
                         continue
-                    if n_pool >= pool_v.shape[0] or heap >= hk.shape[0]:
-                        pool_v = np.concatenate((pool_v, pool_v))
-                        pool_g = np.concatenate((pool_g, pool_g))
-                        pool_c = np.concatenate((pool_c, pool_c))
-                        pool_p = np.concatenate((pool_p, pool_p))
-                        hk = np.concatenate((hk, hk))
-                        hn = np.concatenate((hn, hn))
-                    c = pool_c[x] + move_collisions(table, nv, v, u, g)
+                    c = pool_c[x] + move_collisions(keys, count, ids, goal_end, nv, v, u, g)
                     pool_v[n_pool] = u
                     pool_g[n_pool] = g + 1
                     pool_c[n_pool] = c

@@ -40,7 +40,7 @@ from .jumps import jump, successor_dirs, octile
 from .line_of_sight import visible_kernel
 from .moves import (DX, DY, FOUND, H_EUCLIDEAN, H_OCTILE, H_ZERO, NEED_SPACE, NO_PATH,
                     adaptive_weight, budget_spent, distance, grid_successor, heuristic, improve,
-                    offsets, step_cost)
+                    now, offsets, step_cost)
 from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import Workspace, pool
 
@@ -355,61 +355,53 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
 
 
 @njit(cache=True, nogil=True)
-def _grid_bfs(moves, stride, source, max_expansions, deadline, g, mark, gen, queue):
-    """Unit-step distances from ``source`` over 4-connected moves into ``g`` (cells marked
-    ``gen + 1``): a breadth-first search, Dijkstra's order when every step costs 1."""
+def _unit_rows(moves, stride, sources, at, unreachable, deadline, out):
+    """Per source, a breadth-first search over 4-connected moves (Dijkstra's order when
+    every step costs 1) and its distances to the cells ``at`` into a row of ``out``
+    (``unreachable`` where none). Returns the rows done: fewer once ``deadline`` passed."""
+    n = moves.shape[0]
+    seen = np.zeros(n, np.int32)              # the row (+1) whose search reached a cell
+    dist = np.empty(n, np.int32)
+    queue = np.empty(n, np.int64)
     off = offsets(stride)
-    done = np.uint32(gen + 1)
-    g[source] = 0.0
-    mark[source] = done
-    queue[0] = source
-    head, tail = 0, 1
-    status = NO_PATH
-    while head < tail:
-        u = queue[head]
-        head += 1
-        spent = budget_spent(head, max_expansions, deadline)
-        if spent != FOUND:
-            status = spent
-            break
-        legal = moves[u]
-        du = g[u] + 1.0
-        for k in range(4):
-            if legal & (1 << k):
-                v = u + off[k]
-                if mark[v] != done:
-                    mark[v] = done
-                    g[v] = du
-                    queue[tail] = v
-                    tail += 1
-    return status, head
+    for r in range(sources.shape[0]):
+        stamp = r + 1
+        s = sources[r]
+        seen[s] = stamp
+        dist[s] = 0
+        queue[0] = s
+        head, tail = 0, 1
+        while head < tail:
+            if deadline > 0.0 and (head & 65535) == 0 and now() > deadline:
+                return r
+            u = queue[head]
+            head += 1
+            legal = moves[u]
+            du = dist[u] + 1
+            for k in range(4):
+                if legal & (1 << k):
+                    v = u + off[k]
+                    if seen[v] != stamp:
+                        seen[v] = stamp
+                        dist[v] = du
+                        queue[tail] = v
+                        tail += 1
+        row = out[r]
+        for j in range(at.shape[0]):
+            c = at[j]
+            row[j] = dist[c] if seen[c] == stamp else unreachable
+    return sources.shape[0]
 
 
-def distances_from(sg, source: int, at: np.ndarray, *, connectivity: int,
-                   corner_cutting: bool, max_expansions: int,
-                   deadline: float) -> tuple[int, int, np.ndarray]:
-    """``(status, expanded, distances)``: the shortest path cost from flat ``source`` to
-    each flat cell of ``at`` (inf where unreachable or not reached), one search over
-    everything ``source`` reaches: breadth-first when every step costs 1 (4 neighbours, no
-    cost layer), else Dijkstra. Status NO_PATH when it ran to the end, else what stopped
-    it (EXPANSION_LIMIT, TIMED_OUT)."""
-    moves = sg.moves(connectivity, corner_cutting)
-    none_i, none_f = np.empty(0, np.int64), np.empty(0, np.float64)
-    with pool().take(sg.blocked.shape[0]) as ws:
-        gen = ws.next_generation()
-        if connectivity == 4 and sg.cost.size == 0:
-            status, expanded = _grid_bfs(moves, sg.stride, source, max_expansions, deadline,
-                                         ws.g, ws.mark, gen, ws.parent)
-        else:
-            def call():
-                nonlocal gen
-                gen = ws.next_generation()
-                return _grid_radix(moves, sg.cost, sg.stride, source, -1, none_i, none_f,
-                                   H_ZERO, 1.0, max_expansions, deadline, ws.g, ws.mark,
-                                   ws.parent, gen, *ws.radix)
-            status, expanded = run_with_growth(call, _grower(ws, RADIX))
-        dist = np.where(ws.mark[at] == np.uint32(gen + 1), ws.g[at], np.inf)
-    return status, expanded, dist
+def unit_distances(sg, sources, at, unreachable: int, deadline: float) -> tuple[int, np.ndarray]:
+    """``(rows done, int32 [source, cell])``: the step distance (4 neighbours, every step
+    costing 1; ``sg`` without a cost layer) from each flat cell of ``sources`` to each of
+    ``at``, ``unreachable`` where there is none; the one-to-many search of distance
+    tables. Rows past ``deadline`` (a perf_counter value, 0: none) are not done."""
+    out = np.empty((len(sources), len(at)), np.int32)
+    done = _unit_rows(sg.moves(4, False), sg.stride, np.asarray(sources, np.int64),
+                      np.asarray(at, np.int64), unreachable, deadline, out)
+    return done, out
 
 
 def distances_to(sg, source: int, targets, *, connectivity: int, corner_cutting: bool,

@@ -67,3 +67,38 @@ def test_an_app_serves_again_after_its_lifespan_ended(tmp_path):
                 time.sleep(0.02)
             assert c.get(job.headers["location"]).json()["status"] == "done"
             assert c.put("/v1/maps/again", json={"map": MAP}).status_code == 200
+
+
+def test_admission_is_bounded_per_kind_and_always_released():
+    import asyncio
+
+    import pytest
+
+    from app.errors import Overloaded
+    from app.scheduler import Scheduler
+
+    s = Scheduler(concurrency=1, queue_limit=1)          # two admissions of each kind
+
+    async def scenario():
+        async with s.admit("bulk"), s.admit("bulk"):
+            with pytest.raises(Overloaded) as e:
+                async with s.admit("bulk"):
+                    pass
+            assert e.value.details == {"in_flight": 2, "limit": 2, "kind": "bulk"}
+            async with s.admit("interactive"):           # the other kind has its own
+                assert s.admitted == 3 and not s.idle()
+        with pytest.raises(RuntimeError):
+            async with s.admit("interactive"):
+                raise RuntimeError("the work failed")
+        assert s.in_flight == {"interactive": 0, "bulk": 0} and s.idle()
+    asyncio.run(scenario())
+
+
+def test_a_pools_threads_run_its_initializer_and_hand_back_errors():
+    seen = []
+    pool = FairPool(2, "init-test", thread_init=lambda: seen.append(threading.current_thread().name))
+    futures = pool.submit_all(lambda x: 1 // x, [1, 0, 2])
+    assert futures[0].result(10) == 1 and futures[2].result(10) == 0
+    assert isinstance(futures[1].exception(10), ZeroDivisionError)
+    pool.close()
+    assert seen and all(n.startswith("init-test") for n in seen)
