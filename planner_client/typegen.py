@@ -111,25 +111,55 @@ def wrapped(line: str, width: int = 96) -> str:
     return ("\n" + " " * 8).join(out)
 
 
+def _fields(s: dict) -> dict[str, str]:
+    """A schema's fields as their annotations (``NotRequired`` where not required)."""
+    required = set(s.get("required") or ())
+    out = {}
+    for field, fs in s["properties"].items():
+        if not field.isidentifier() or keyword.iskeyword(field):
+            raise ValueError(f"{field} is not a Python name")
+        a = annotation(fs)
+        out[field] = a if field in required else f"NotRequired[{a}]"
+    return out
+
+
+#: fields two answers must share, at the least, for one to be written as the other's subclass
+SHARED = 8
+
+
+def _base(name: str, fields: dict[str, str], all_fields: dict[str, dict[str, str]]) -> str:
+    """The largest other answer schema (of at least SHARED fields) whose fields are all
+    ``name``'s, as they are (a pydantic subclass: PlanResponse of PlanAnswer), or
+    ``TypedDict``."""
+    best = None
+    for other, of in all_fields.items():
+        if other != name and SHARED <= len(of) < len(fields) and \
+                all(fields.get(k) == v for k, v in of.items()) and \
+                (best is None or len(of) > len(all_fields[best])):
+            best = other
+    return best or "TypedDict"
+
+
 def render(doc: dict) -> str:
     """The module's text."""
     comps = doc["components"]["schemas"]
+    names = answer_schemas(doc)
+    all_fields = {n: _fields(comps[n]) for n in names if "properties" in comps[n]}
+    bases = {n: _base(n, f, all_fields) for n, f in all_fields.items()}
+    names = sorted(names, key=lambda n: (bases.get(n, "TypedDict") != "TypedDict", n))
     blocks = [HEADER]
-    for name in answer_schemas(doc):
+    for name in names:
         s = comps[name]
         if "properties" not in s:
             blocks.append(wrapped(f"{name} = {annotation(s)}") + "\n")
             continue
-        required = set(s.get("required") or ())
-        lines = [f"class {name}(TypedDict):"]
-        for field, fs in s["properties"].items():
-            if not field.isidentifier() or keyword.iskeyword(field):
-                raise ValueError(f"{name}.{field} is not a Python name")
-            a = annotation(fs)
-            lines.append(wrapped(f"    {field}: "
-                                 f"{a if field in required else f'NotRequired[{a}]'}"))
+        fields = all_fields[name]
+        base = bases[name]
+        inherited = all_fields.get(base, {})
+        lines = [f"class {name}({base}):"]
+        lines += [wrapped(f"    {field}: {a}") for field, a in fields.items()
+                  if field not in inherited]
         blocks.append("\n".join(lines) + "\n")
-    names = set(answer_schemas(doc))
     aliases = [f"{alias} = {target}" for alias, target in ALIASES.items() if target in names]
     blocks.append("# the client's names for the answers\n" + "\n".join(aliases) + "\n")
     return "\n\n".join(blocks)

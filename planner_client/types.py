@@ -248,29 +248,6 @@ class PlanAnswer(TypedDict):
     expanded: NotRequired[ExpandedMask | None]
 
 
-class PlanResponse(TypedDict):
-    status: NotRequired[Literal['ok']]
-    algorithm: str
-    path: list[Point]
-    world_path: NotRequired[list[WorldPoint] | None]
-    poses: NotRequired[list[Pose] | None]
-    snapped: NotRequired[list[SnappedPoint] | None]
-    grid_path: NotRequired[list[Point] | None]
-    metrics: Metrics
-    optimal: bool
-    suboptimality_bound: NotRequired[float | None]
-    options: dict[str, Any]
-    goal: NotRequired[Point | None]
-    requested_goal: NotRequired[Point | None]
-    start: NotRequired[Point | None]
-    requested_start: NotRequired[Point | None]
-    expanded: NotRequired[ExpandedMask | None]
-    map_id: NotRequired[str | None]
-    map_version: NotRequired[str | None]
-    overlay_png: NotRequired[str | None]
-    vda5050: NotRequired[dict[str, Any] | None]
-
-
 class Point(TypedDict):
     x: int
     y: int
@@ -356,6 +333,13 @@ class Zone(TypedDict):
 class ZoneList(TypedDict):
     name: str
     zones: dict[str, dict[str, Any]]
+
+
+class PlanResponse(PlanAnswer):
+    map_id: NotRequired[str | None]
+    map_version: NotRequired[str | None]
+    overlay_png: NotRequired[str | None]
+    vda5050: NotRequired[dict[str, Any] | None]
 
 
 # the client's names for the answers
