@@ -16,27 +16,27 @@ from .store import MapStore
 from .warmup import Warmup
 
 
-def _settings(request: Request) -> Settings:
+async def _settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def _runner(request: Request) -> Runner:
+async def _runner(request: Request) -> Runner:
     return request.app.state.svc.runner
 
 
-def _store(request: Request) -> MapStore:
+async def _store(request: Request) -> MapStore:
     return request.app.state.svc.store
 
 
-def _scheduler(request: Request) -> Scheduler:
+async def _scheduler(request: Request) -> Scheduler:
     return request.app.state.svc.scheduler
 
 
-def _warmup(request: Request) -> Warmup:
+async def _warmup(request: Request) -> Warmup:
     return request.app.state.svc.warmup
 
 
-def _metrics(request: Request) -> ServiceMetrics:
+async def _metrics(request: Request) -> ServiceMetrics:
     return request.app.state.metrics
 
 
