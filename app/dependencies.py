@@ -1,15 +1,15 @@
 """FastAPI dependencies the routes declare: narrow, typed handles on the app's resources
-(made in its lifespan, :mod:`.services`), and write access."""
+(made in its lifespan, :mod:`.services`), and the API key's declaration."""
 from __future__ import annotations
 
-import hmac
-from typing import Annotated
+from functools import partial
+from typing import Annotated, Awaitable, Callable
 
-from fastapi import Depends, Header, Request
+from fastapi import Depends, Request, Security
+from fastapi.responses import Response
+from fastapi.security import APIKeyHeader
 
-from .errors import Unauthorized
 from .metrics import ServiceMetrics
-from .operations.runner import Runner
 from .scheduler import Scheduler
 from .settings import Settings
 from .store import MapStore
@@ -20,8 +20,9 @@ async def _settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-async def _runner(request: Request) -> Runner:
-    return request.app.state.svc.runner
+async def _runner(request: Request) -> Callable[..., Awaitable[Response]]:
+    """The operation runner, for this request's caller (:mod:`.access`)."""
+    return partial(request.app.state.svc.runner, caller=request.scope["state"].get("caller"))
 
 
 async def _store(request: Request) -> MapStore:
@@ -41,25 +42,16 @@ async def _metrics(request: Request) -> ServiceMetrics:
 
 
 SettingsDep = Annotated[Settings, Depends(_settings)]
-#: serves the operation table (every route that does work)
-RunnerDep = Annotated[Runner, Depends(_runner)]
+#: serves the operation table (every route that does work): ``await run(name, request)``
+RunnerDep = Annotated[Callable[..., Awaitable[Response]], Depends(_runner)]
 StoreDep = Annotated[MapStore, Depends(_store)]
 SchedulerDep = Annotated[Scheduler, Depends(_scheduler)]
 WarmupDep = Annotated[Warmup, Depends(_warmup)]
 MetricsDep = Annotated[ServiceMetrics, Depends(_metrics)]
 
 
-async def require_key(settings: SettingsDep,
-                      x_api_key: Annotated[str | None, Header(description="the service's API "
-                                                              "key, when it has one")] = None
-                      ) -> None:
-    """Write endpoints: the X-API-Key header must match the configured key, if one is set
-    (compared in constant time)."""
-    key = settings.api_key
-    if key is None:
-        return
-    if not hmac.compare_digest((x_api_key or "").encode(), key.encode()):
-        raise Unauthorized("missing or wrong X-API-Key", {})
-
-
-WriteAccess = Depends(require_key)
+#: the API key, as the OpenAPI document declares it on every route that needs one (the
+#: check itself is the middleware's, before a body is read: :mod:`.access`)
+API_KEY = APIKeyHeader(name="X-API-Key", auto_error=False, scheme_name="ApiKey",
+                       description="the service's API key (PLANNER_API_KEY), when it has one")
+KEYED = [Security(API_KEY)]

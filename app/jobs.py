@@ -43,6 +43,8 @@ class Job:
     finished_at: float | None = None
     result: bytes | None = None
     error: dict | None = None
+    #: the caller that started it (:mod:`app.access`; None without API keys)
+    owner: str | None = None
     cancel: threading.Event = field(default_factory=threading.Event)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -112,7 +114,7 @@ class JobStore:
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
 
-    def submit(self, kind: str, request: dict) -> Job:
+    def submit(self, kind: str, request: dict, owner: str | None = None) -> Job:
         ctx = self.context()
         try:
             req = self.kinds[kind].request.model_validate(request,
@@ -127,7 +129,7 @@ class JobStore:
                 raise Overloaded(f"{len(self._jobs)} jobs are kept ({len(live)} running or "
                                  f"queued), the most this replica holds; retry later",
                                  {"max_jobs": self.max_jobs}, retry_after=5)
-            job = Job(f"j{next(self._seq)}-{secrets.token_hex(6)}", kind, req)
+            job = Job(f"j{next(self._seq)}-{secrets.token_hex(6)}", kind, req, owner=owner)
             self._jobs[job.id] = job
             if self._pool is None:
                 self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="job",
@@ -135,20 +137,21 @@ class JobStore:
             self._pool.submit(self._run, job)
         return job
 
-    def get(self, job_id: str) -> Job:
+    def get(self, job_id: str, caller: str | None = None) -> Job:
+        """The job, for its owner (another caller's job is not found)."""
         with self._lock:
             self._prune()
             job = self._jobs.get(job_id)
-        if job is None:
+        if job is None or job.owner != caller:
             raise NotFound(f"no job {job_id[:80]!r} (jobs live in one replica's memory and "
                            f"are kept {self.ttl_s:g} s after they finish)", {"job_id": job_id[:80]})
         return job
 
-    def cancel(self, job_id: str) -> Job:
+    def cancel(self, job_id: str, caller: str | None = None) -> Job:
         """Cancel a queued or running job (it stays, ``cancelled``, until its TTL or a
         second DELETE); a finished one (done, failed or cancelled) is removed at once,
         freeing its slot."""
-        job = self.get(job_id)
+        job = self.get(job_id, caller)
         with job.lock:
             if job.finished_at is None:
                 job.cancel.set()

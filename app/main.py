@@ -11,6 +11,7 @@ from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
 
 from . import errors
+from .access import Access
 from .metrics import ServiceMetrics
 from .middleware import ServiceMiddleware
 from .routes import costs, fleet, jobs, maps, meta, plan
@@ -56,6 +57,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                            allow_methods=["GET", "POST", "DELETE"],
                            allow_headers=["Content-Type", "X-API-Key", "Accept"])
     app.add_middleware(ServiceMiddleware, metrics=metrics,
+                       access=Access(settings.api_key, settings.docs_open),
                        max_bytes=settings.max_request_bytes,
                        body_timeout_s=settings.body_timeout_s,
                        max_buffered=settings.max_buffered_bytes)

@@ -1,5 +1,8 @@
 """The service's one pure-ASGI middleware, :class:`ServiceMiddleware`. For every request it
 
+- checks its API key first (:mod:`.access`), before anything of its body is read: 401
+  UNAUTHORIZED when the service has keys and the path is not open; the caller goes into
+  the request's state;
 - gives it an id (``X-Request-ID`` echoed when the client sent a valid one, else made here)
   and passes the W3C ``traceparent`` through; both go on the answer, and the id into the
   request's state, from where error bodies take it;
@@ -31,6 +34,7 @@ import time
 
 import orjson
 
+from .access import Access
 from .errors import STATUS, Overloaded, PayloadTooLarge, RequestTimeout, error_body
 from .metrics import ServiceMetrics
 
@@ -66,9 +70,9 @@ async def send_error(send, scope, code: str, message: str, details: dict | None 
 
 
 class ServiceMiddleware:
-    def __init__(self, app, metrics: ServiceMetrics, max_bytes: int, body_timeout_s: float,
-                 max_buffered: int):
-        self.app, self.metrics = app, metrics
+    def __init__(self, app, metrics: ServiceMetrics, access: Access, max_bytes: int,
+                 body_timeout_s: float, max_buffered: int):
+        self.app, self.metrics, self.access = app, metrics, access
         self.max, self.timeout, self.max_buffered = max_bytes, body_timeout_s, max_buffered
         self.buffered = 0
         self._lock = threading.Lock()
@@ -88,7 +92,7 @@ class ServiceMiddleware:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         t0 = time.perf_counter()
-        rid = trace = length = None
+        rid = trace = length = key = None
         for k, v in scope.get("headers", ()):
             if k == b"x-request-id" and REQUEST_ID.match(v):
                 rid = v.decode()
@@ -96,6 +100,8 @@ class ServiceMiddleware:
                 trace = v
             elif k == b"content-length":
                 length = v
+            elif k == b"x-api-key":
+                key = v
         rid = rid or f"{_TAG}-{next(_COUNT):x}"
         state = scope.setdefault("state", {})
         state["request_id"] = rid
@@ -117,6 +123,13 @@ class ServiceMiddleware:
             await send(msg)
 
         try:
+            if self.access.enabled:
+                state["caller"] = self.access.caller(key)
+                if state["caller"] is None and not self.access.is_open(scope["method"],
+                                                                        scope["path"]):
+                    await send_error(tagged, scope, "UNAUTHORIZED", "missing or wrong "
+                                     "X-API-Key", {})
+                    return
             body = await self._read(scope, receive, tagged, length, held)
             if body is not None:
                 delivered = False

@@ -41,7 +41,7 @@ class Services:
         log.info("stored maps in %s", settings.data_dir.resolve() if settings.store_url is None
                  else settings.store_url.split("@")[-1])
         if settings.api_key is None:
-            log.warning("PLANNER_API_KEY is not set: map writes are open to every client")
+            log.warning("PLANNER_API_KEY is not set: the service is open to every client")
         workspaces = WorkspacePool(settings.workspace_pool_bytes)
         on_thread = partial(bind, workspaces)
         store = MapStore(settings.data_dir, [settings.maps_dir, *settings.extra_maps_dirs],
@@ -60,11 +60,11 @@ class Services:
         svc.warmup.start()
         return svc
 
-    def context(self, wants_png: bool = False) -> Context:
+    def context(self, wants_png: bool = False, caller: str | None = None) -> Context:
         """A handler's context: rows go to the bulk threads."""
         return Context(self.settings, self.store, self.maps, self.metrics, self.warmup,
                        TimeBudget(self.settings.default_timeout_ms), self.scheduler.bulk.map,
-                       self.jobs, wants_png)
+                       self.jobs, wants_png, caller)
 
     def close(self) -> None:
         """Cancel the jobs, let the threads finish what is queued, close the store and its

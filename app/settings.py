@@ -45,8 +45,12 @@ class Settings(BaseSettings):
     #: more read-only map folders (JSON list): PNG + JSON metadata, or MovingAI .map files,
     #: e.g. '["../shared/movingai"]'
     extra_maps_dirs: list[Path] = []
-    #: when set, write endpoints need it in X-API-Key; an empty value is refused at start
+    #: when set, every request needs one of these keys (comma-separated) in X-API-Key,
+    #: except liveness, readiness, the page and (with docs_open) the API docs
+    #: (app/access.py); jobs belong to the key that made them. Empty: refused at start
     api_key: str | None = None
+    #: /docs, /redoc and /openapi.json need no key (false: they need one too)
+    docs_open: bool = True
     #: largest map, in cells (default 4096²)
     max_cells: int = Field(4096 * 4096, ge=1)
 
@@ -115,6 +119,6 @@ class Settings(BaseSettings):
     @classmethod
     def _key_not_empty(cls, v: str | None) -> str | None:
         if v is not None and not v.strip():
-            raise ValueError("PLANNER_API_KEY is set but empty: unset it to leave writes "
-                             "open, or give a key")
+            raise ValueError("PLANNER_API_KEY is set but empty: unset it to leave the "
+                             "service open, or give a key")
         return v

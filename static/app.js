@@ -19,7 +19,7 @@ const MESSAGES = {
   MAP_VERSION_CONFLICT: "Someone saved this map since you loaded it.",
   STORE_UNAVAILABLE: "The map store cannot be reached right now.",
   PAYLOAD_TOO_LARGE: "The request is too large for this service.",
-  UNAUTHORIZED: "Storing maps needs an API key on this server.",
+  UNAUTHORIZED: "This service needs its API key: enter it at the top of the page.",
   OVERLOADED: "The planner is busy; try again in a moment.",
   UNKNOWN_MAP: "This map is not stored on the server (any more).",
   ROBOTS_SHARE_CELL: "Two robots share a start or a goal.",
@@ -70,10 +70,13 @@ function errorText(err) {
   return err.code && MESSAGES[err.code] ? `${base} (${err.code})` : `${base}`;
 }
 
+/** A call of the service, with the page's API key (when one is entered) on every request. */
 async function api(path, options = {}) {
+  const key = $("api-key").value;
+  const headers = { ...(options.headers || {}), ...(key ? { "X-API-Key": key } : {}) };
   let r;
   try {
-    r = await fetch(path, options);
+    r = await fetch(path, { ...options, headers });
   } catch (e) {
     throw { code: "NETWORK", message: "Cannot reach the planner service." };
   }
@@ -756,8 +759,7 @@ async function saveVersion() {
   acting("save-status");
   const name = $("save-name").value.trim();
   if (!name || !state.cells) { say("Give the map a name.", "error"); return; }
-  const key = $("save-key").value;
-  const headers = { "Content-Type": "application/json", ...(key ? { "X-API-Key": key } : {}) };
+  const headers = { "Content-Type": "application/json" };
   const m = state.meta;
   const editing = m && m.version && m.name === name && state.base && state.base.length ===
     state.cells.length;
@@ -893,6 +895,7 @@ $("fleet-random").addEventListener("click", randomFleet);
 $("fleet-clear").addEventListener("click", () => { clearFleet(); showMetrics([]); draw(); });
 $("fleet-plan").addEventListener("click", planFleet);
 $("save").addEventListener("click", saveVersion);
+$("api-key").addEventListener("change", init);
 $("play").addEventListener("click", () => (state.fleet.playing ? stopPlaying() : startPlaying()));
 $("time").addEventListener("input", () => {
   stopPlaying();

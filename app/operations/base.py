@@ -56,6 +56,8 @@ class Context:
     jobs: Any = None
     #: the client asked for the overlay picture itself (``Accept: image/png``)
     wants_png: bool = False
+    #: who asked (a digest of the API key it came with; None without keys)
+    caller: str | None = None
 
     def answer_budget(self) -> AnswerBudget:
         return AnswerBudget(self.settings.max_answer_points)

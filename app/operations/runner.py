@@ -46,11 +46,12 @@ class Runner:
                  workspaces: WorkspacePool):
         self.scheduler, self.context, self.workspaces = scheduler, context, workspaces
 
-    async def __call__(self, name: str, request: Any, *, wants_png: bool = False) -> Response:
+    async def __call__(self, name: str, request: Any, *, wants_png: bool = False,
+                       caller: str | None = None) -> Response:
         op = OPERATIONS[name]
         if op.prepare is not None:
             request = await op.prepare(request)
-        ctx = self.context(wants_png=wants_png)
+        ctx = self.context(wants_png=wants_png, caller=caller)
         admission = nullcontext() if op.admit is None else self.scheduler.admit(op.admit)
         async with admission:
             return await self._run(op, request, ctx)

@@ -4,10 +4,10 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..bodies import BodyRoute
-from ..dependencies import RunnerDep
+from ..dependencies import KEYED, RunnerDep
 from ..schemas import CostRequest, CostResponse, ErrorBody
 
-router = APIRouter(prefix="/v1", tags=["planning"], route_class=BodyRoute)
+router = APIRouter(prefix="/v1", tags=["planning"], route_class=BodyRoute, dependencies=KEYED)
 
 
 @router.post("/costs", response_model=CostResponse,

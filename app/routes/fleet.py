@@ -5,11 +5,11 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..bodies import BodyRoute
-from ..dependencies import RunnerDep
+from ..dependencies import KEYED, RunnerDep
 from ..schemas import (ErrorBody, FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
                        FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
 
-router = APIRouter(prefix="/v1/fleet", tags=["fleet"], route_class=BodyRoute)
+router = APIRouter(prefix="/v1/fleet", tags=["fleet"], route_class=BodyRoute, dependencies=KEYED)
 
 ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 413, 415, 422, 503)}
 FLEET_ERRORS = ("Errors (422 unless noted): ROBOTS_SHARE_CELL (two robots start or end on "

@@ -5,11 +5,11 @@ from fastapi import APIRouter
 from fastapi.responses import Response
 
 from ..bodies import BodyRoute
-from ..dependencies import RunnerDep
+from ..dependencies import KEYED, RunnerDep
 from ..operations.jobs import JobRef
 from ..schemas import ErrorBody, JobInfo, JobRequest
 
-router = APIRouter(prefix="/v1/jobs", tags=["jobs"], route_class=BodyRoute)
+router = APIRouter(prefix="/v1/jobs", tags=["jobs"], route_class=BodyRoute, dependencies=KEYED)
 ERRORS = {c: {"model": ErrorBody} for c in (404, 408, 413, 415, 422, 503)}
 
 

@@ -7,20 +7,20 @@ from fastapi import APIRouter, Form, Query
 from fastapi.responses import Response
 
 from ..bodies import UPLOAD, BodyRoute
-from ..dependencies import RunnerDep, WriteAccess
+from ..dependencies import KEYED, RunnerDep
 from ..operations.maps import MapRef, Named, Page, ZoneRef
 from ..store import MAX_PAGE, PAGE
 from ..schemas import (ErrorBody, MapForm, MapInfo, MapList, MapPatch, MapPut, MapUpload,
                        VersionList, Zone, ZoneList)
 
-router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute)
+router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute, dependencies=KEYED)
 ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 409, 413, 415, 422, 503, 507)}
 PNG = {200: {"content": {"image/png": {}},
              "description": "the map as a PNG"}}
 
 
 @router.post("/upload", status_code=201, response_model=MapInfo, responses=ERRORS,
-             dependencies=[WriteAccess], summary="Store an uploaded map file",
+             summary="Store an uploaded map file",
              operation_id="store_map_upload")
 async def create_map_upload(form: Annotated[MapForm, Form(media_type="multipart/form-data")],
                             run: RunnerDep):
@@ -31,7 +31,7 @@ async def create_map_upload(form: Annotated[MapForm, Form(media_type="multipart/
 
 
 @router.post("", status_code=201, response_model=MapInfo, responses=ERRORS,
-             dependencies=[WriteAccess], summary="Store a map", operation_id="store_map",
+             summary="Store a map", operation_id="store_map",
              openapi_extra={UPLOAD: "/v1/maps/upload"})
 async def create_map(req: MapUpload, run: RunnerDep):
     """Store a map (JSON MapInput; a multipart upload sent here is answered as
@@ -58,7 +58,7 @@ async def get_map(map_id: str, run: RunnerDep):
     return await run("get_map", MapRef(map_id))
 
 
-@router.put("/{name}", response_model=MapInfo, responses=ERRORS, dependencies=[WriteAccess],
+@router.put("/{name}", response_model=MapInfo, responses=ERRORS,
             summary="Store a named map's next version", operation_id="put_map",
             openapi_extra={UPLOAD: "/v1/maps/{name}/upload"})
 async def put_map(name: str, req: MapPut, run: RunnerDep):
@@ -70,7 +70,7 @@ async def put_map(name: str, req: MapPut, run: RunnerDep):
 
 
 @router.put("/{name}/upload", response_model=MapInfo, responses=ERRORS,
-            dependencies=[WriteAccess], summary="Store a named map's next version (a file)",
+            summary="Store a named map's next version (a file)",
             operation_id="put_map_upload")
 async def put_map_upload(name: str,
                          form: Annotated[MapForm, Form(media_type="multipart/form-data")],
@@ -79,7 +79,7 @@ async def put_map_upload(name: str,
     return await run("put_map_upload", Named(name, form))
 
 
-@router.patch("/{name}", response_model=MapInfo, responses=ERRORS, dependencies=[WriteAccess],
+@router.patch("/{name}", response_model=MapInfo, responses=ERRORS,
               summary="Edit a named map: the next version", operation_id="patch_map")
 async def patch_map(name: str, req: MapPatch, run: RunnerDep):
     """Operations (block, clear, unknown, cost over a rect, circle or polygon; in cells,
@@ -107,7 +107,7 @@ async def get_zone(name: str, zone: str, run: RunnerDep):
 
 
 @router.put("/{name}/zones/{zone}", response_model=MapInfo, responses=ERRORS,
-            dependencies=[WriteAccess], summary="Set a keep-out zone: the next version",
+            summary="Set a keep-out zone: the next version",
             operation_id="put_zone")
 async def put_zone(name: str, zone: str, req: Zone, run: RunnerDep):
     """A named region kept blocked (or unknown, or at a cost) in this and every later
@@ -116,7 +116,7 @@ async def put_zone(name: str, zone: str, req: Zone, run: RunnerDep):
 
 
 @router.delete("/{name}/zones/{zone}", response_model=MapInfo, responses=ERRORS,
-               dependencies=[WriteAccess], summary="Remove a keep-out zone: the next version",
+               summary="Remove a keep-out zone: the next version",
                operation_id="delete_zone")
 async def delete_zone(name: str, zone: str, run: RunnerDep):
     return await run("delete_zone", ZoneRef(name, zone))
@@ -130,7 +130,7 @@ async def map_image(map_id: str, run: RunnerDep):
 
 
 @router.delete("/{map_id}", status_code=204, response_class=Response, responses=ERRORS,
-               dependencies=[WriteAccess], summary="Delete a stored map, or a name with all "
+               summary="Delete a stored map, or a name with all "
                "its versions", operation_id="delete_map")
 async def delete_map(map_id: str, run: RunnerDep):
     return await run("delete_map", MapRef(map_id))

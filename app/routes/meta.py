@@ -13,7 +13,7 @@ from planner_core.fleet import FLEET_ALGORITHMS
 from planner_core.options import HEURISTICS, OPTION_NAMES
 from planner_core.smoothing import SMOOTHING
 
-from ..dependencies import MetricsDep, SchedulerDep, StoreDep, WarmupDep
+from ..dependencies import KEYED, MetricsDep, SchedulerDep, StoreDep, WarmupDep
 from ..schemas import AlgorithmsResponse, Status
 
 router = APIRouter(tags=["service"])
@@ -26,7 +26,7 @@ CATALOGUE = AlgorithmsResponse(
     fleet_algorithms=[s.describe() for s in FLEET_ALGORITHMS.values()])
 
 
-@router.get("/v1/algorithms", response_model=AlgorithmsResponse,
+@router.get("/v1/algorithms", response_model=AlgorithmsResponse, dependencies=KEYED,
             summary="The algorithm catalogue", operation_id="list_algorithms")
 async def algorithms():
     """Every algorithm with what it promises (optimal, any-angle, proven bound), its
@@ -58,7 +58,7 @@ async def readyz(warmup: WarmupDep, store: StoreDep, scheduler: SchedulerDep):
 
 
 @router.get("/metrics", response_class=Response, summary="Prometheus metrics",
-            operation_id="metrics",
+            operation_id="metrics", dependencies=KEYED,
             responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
                              "description": "Prometheus text exposition"}})
 async def metrics(m: MetricsDep, scheduler: SchedulerDep):

@@ -7,13 +7,13 @@ from typing import Annotated
 from fastapi import APIRouter, Form, Header
 
 from ..bodies import UPLOAD, BodyRoute
-from ..dependencies import RunnerDep
+from ..dependencies import KEYED, RunnerDep
 from ..schemas import (BatchRequest, CompareRequest, ErrorBody, PlanForm, PlanRequest,
                        PlanResponse, ResultsResponse)
 
-router = APIRouter(prefix="/v1", tags=["planning"], route_class=BodyRoute)
+router = APIRouter(prefix="/v1", tags=["planning"], route_class=BodyRoute, dependencies=KEYED)
 #: the unversioned alias the product card names (``POST /plan``)
-alias_router = APIRouter(tags=["planning"], route_class=BodyRoute)
+alias_router = APIRouter(tags=["planning"], route_class=BodyRoute, dependencies=KEYED)
 
 ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 413, 415, 422, 503)}
 PLAN_ERRORS = ("Errors: START_OUTSIDE_MAP, GOAL_OUTSIDE_MAP, START_OCCUPIED, GOAL_OCCUPIED, "

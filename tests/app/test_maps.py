@@ -60,7 +60,7 @@ def test_hostile_map_ids(c, mid):
         assert_error(plan(c, map=None, map_id=mid), 404, "UNKNOWN_MAP")
 
 
-def test_api_key_guards_writes(tmp_path):
+def test_api_key_guards_writes_and_work(tmp_path):
     with client(tmp_path, api_key="s3cret") as c:
         body = {"map": {"format": "rows", "rows": ROWS}}
         assert_error(c.post("/v1/maps", json=body), 401, "UNAUTHORIZED")
@@ -71,7 +71,9 @@ def test_api_key_guards_writes(tmp_path):
         mid = r.json()["map_id"]
         assert_error(c.delete(f"/v1/maps/{mid}"), 401, "UNAUTHORIZED")
         assert c.delete(f"/v1/maps/{mid}", headers={"X-API-Key": "s3cret"}).status_code == 204
-        assert plan(c).status_code == 200   # planning is not a write
+        assert_error(plan(c), 401, "UNAUTHORIZED")          # planning is work: it needs it
+        assert plan(c, map=None, map_id="paper-maze-60", start={"x": 1, "y": 1},
+                    goal={"x": 57, "y": 57}) .status_code == 401
 
 
 def test_extra_map_dirs_list_movingai_maps(tmp_path, movingai_dir):
