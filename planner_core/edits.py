@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InvalidRequest
+from . import numbers
+from .errors import InvalidRequest, Timeout
 from .grid import Grid
+from .search.moves import now
 
 OPS = ("block", "clear", "unknown", "cost")
 SHAPES = ("rect", "circle", "polygon")
@@ -23,6 +25,11 @@ SHAPES = ("rect", "circle", "polygon")
 MAX_OPERATIONS = 1000
 #: vertices one polygon may hold
 MAX_VERTICES = 1000
+#: the largest coordinate or radius of an operation, cells or metres
+MAX_COORDINATE = 1e9
+#: cell tests one edit may cost: each operation's bounding box (within the map) in cells,
+#: times its polygon's vertices (1 for a rectangle or a circle); about a second of numpy
+MAX_EDIT_WORK = 1 << 27
 
 
 @dataclass(frozen=True)
@@ -51,9 +58,10 @@ def _bad(k: int, msg: str, **details) -> InvalidRequest:
 
 
 def _number(k: int, v: Any, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise _bad(k, f"{name} must be a finite number", field=name)
-    return float(v)
+    """A coordinate, radius or cost of operation ``k`` (cells or metres, at most
+    :data:`MAX_COORDINATE` away from 0)."""
+    return numbers.number(v, name, minimum=-MAX_COORDINATE, maximum=MAX_COORDINATE,
+                          refuse=lambda f, value, reason: _bad(k, f"{f} {reason}", field=f))
 
 
 def parse_operations(raw: Any) -> list[Operation]:
@@ -103,12 +111,20 @@ def parse_operations(raw: Any) -> list[Operation]:
     return out
 
 
-def _in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Even-odd rule, points on an edge counted in (within 1e-9)."""
+def _spent() -> Timeout:
+    return Timeout("the edit's time budget was spent", {"reason": "edit budget"})
+
+
+def _in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray,
+                deadline: float = 0.0) -> np.ndarray:
+    """Even-odd rule, points on an edge counted in (within 1e-9); TIMEOUT past
+    ``deadline`` (perf_counter, 0: none)."""
     inside = np.zeros(px.shape, bool)
     edge = np.zeros(px.shape, bool)
     n = len(poly)
     for i in range(n):
+        if deadline and now() > deadline:
+            raise _spent()
         (ax, ay), (bx, by) = poly[i], poly[(i + 1) % n]
         crosses = (ay > py) != (by > py)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -121,59 +137,93 @@ def _in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return inside | edge
 
 
-def region(grid: Grid, o: Operation, frame: str) -> tuple[np.ndarray, tuple[int, int, int, int]] | None:
+def region(grid: Grid, o: Operation, frame: str,
+           deadline: float = 0.0) -> tuple[np.ndarray, tuple[int, int, int, int]] | None:
     """The cells an operation covers: a bool mask of its bounding box and the box
     ``(x0, y0, x1, y1)`` (inclusive, within the map), or None when it covers none."""
-    if frame == "map" and grid.resolution is None:
-        raise InvalidRequest("frame 'map' needs a map with a resolution", {"frame": frame})
-    if o.shape == "rect":
-        x0, y0, x1, y1 = o.points
-        if frame == "cell":           # cells, both corners included
-            xa, xb = sorted((x0, x1))
-            ya, yb = sorted((y0, y1))
-            bx0, by0, bx1, by1 = math.ceil(xa), math.ceil(ya), math.floor(xb), math.floor(yb)
-            poly = None
-        else:                         # metres: the rectangle is a polygon in cells
-            corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-            poly = np.array([grid.from_world(x, y) for x, y in corners]) - 0.5
-    elif o.shape == "circle":
-        cx, cy, r = o.points
-        if frame == "map":
-            px, py = grid.from_world(cx, cy)
-            cx, cy, r = float(px) - 0.5, float(py) - 0.5, r / grid.resolution
-        bx0, by0 = math.ceil(cx - r - 1e-9), math.ceil(cy - r - 1e-9)
-        bx1, by1 = math.floor(cx + r + 1e-9), math.floor(cy + r + 1e-9)
-        poly = None
-    else:
-        pts = np.array(o.points, dtype=np.float64)
-        if frame == "map":
-            pts = np.stack(grid.from_world(pts[:, 0], pts[:, 1]), -1) - 0.5
-        poly = pts
-    if poly is not None:
-        bx0, by0 = math.ceil(poly[:, 0].min() - 1e-9), math.ceil(poly[:, 1].min() - 1e-9)
-        bx1, by1 = math.floor(poly[:, 0].max() + 1e-9), math.floor(poly[:, 1].max() + 1e-9)
-    bx0, by0 = max(bx0, 0), max(by0, 0)
-    bx1, by1 = min(bx1, grid.width - 1), min(by1, grid.height - 1)
-    if bx0 > bx1 or by0 > by1:
+    shape = _shape(grid, o, frame)
+    if shape is None:
         return None
+    (bx0, by0, bx1, by1), cx, cy, r, poly = shape
     ys, xs = np.mgrid[by0:by1 + 1, bx0:bx1 + 1].astype(np.float64)
     if o.shape == "circle":
         mask = (xs - cx) ** 2 + (ys - cy) ** 2 <= r * r + 1e-9
     elif poly is not None:
-        mask = _in_polygon(xs, ys, poly)
+        mask = _in_polygon(xs, ys, poly, deadline)
     else:
         mask = np.ones(xs.shape, bool)
     return (mask, (bx0, by0, bx1, by1)) if mask.any() else None
 
 
-def apply_operations(grid: Grid, ops: list[Operation], frame: str = "cell") -> Grid:
-    """A new grid with ``ops`` applied in order (``grid`` is left as it was)."""
+def work(grid: Grid, o: Operation, frame: str) -> int:
+    """The cell tests an operation costs (see :data:`MAX_EDIT_WORK`)."""
+    shape = _shape(grid, o, frame)
+    if shape is None:
+        return 0
+    (bx0, by0, bx1, by1), _, _, _, poly = shape
+    return (bx1 - bx0 + 1) * (by1 - by0 + 1) * (1 if poly is None else len(poly))
+
+
+def _shape(grid: Grid, o: Operation, frame: str):
+    """An operation in cells: its bounding box within the map (None when it misses the
+    map), a circle's centre and radius, a polygon's vertices (rectangles in metres are
+    polygons)."""
+    if frame == "map" and grid.resolution is None:
+        raise InvalidRequest("frame 'map' needs a map with a resolution", {"frame": frame})
+    cx = cy = r = 0.0
+    poly = None
+    if o.shape == "rect" and frame == "cell":         # cells, both corners included
+        x0, y0, x1, y1 = o.points
+        lo, hi = (min(x0, x1), min(y0, y1)), (max(x0, x1), max(y0, y1))
+    elif o.shape == "rect":                           # metres: a polygon in cells
+        x0, y0, x1, y1 = o.points
+        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        poly = np.array([grid.from_world(x, y) for x, y in corners], np.float64) - 0.5
+    elif o.shape == "circle":
+        cx, cy, r = o.points
+        if frame == "map":
+            px, py = grid.from_world(cx, cy)
+            cx, cy, r = float(px) - 0.5, float(py) - 0.5, r / grid.resolution
+        lo, hi = (cx - r - 1e-9, cy - r - 1e-9), (cx + r + 1e-9, cy + r + 1e-9)
+    else:
+        poly = np.array(o.points, dtype=np.float64)
+        if frame == "map":
+            poly = np.stack(grid.from_world(poly[:, 0], poly[:, 1]), -1) - 0.5
+    if poly is not None:
+        lo = (poly[:, 0].min() - 1e-9, poly[:, 1].min() - 1e-9)
+        hi = (poly[:, 0].max() + 1e-9, poly[:, 1].max() + 1e-9)
+    if not all(math.isfinite(v) for v in (*lo, *hi, cx, cy, r)):
+        return None                   # a region out at infinity covers no cell of the map
+    # the box within the map (clamped before rounding: a far corner stays a small number)
+    bx0 = math.ceil(min(max(lo[0], -1.0), grid.width))
+    by0 = math.ceil(min(max(lo[1], -1.0), grid.height))
+    bx1 = math.floor(min(max(hi[0], -1.0), grid.width))
+    by1 = math.floor(min(max(hi[1], -1.0), grid.height))
+    bx0, by0 = max(bx0, 0), max(by0, 0)
+    bx1, by1 = min(bx1, grid.width - 1), min(by1, grid.height - 1)
+    if bx0 > bx1 or by0 > by1:
+        return None
+    return (bx0, by0, bx1, by1), cx, cy, r, poly
+
+
+def apply_operations(grid: Grid, ops: list[Operation], frame: str = "cell",
+                     deadline: float = 0.0) -> Grid:
+    """A new grid with ``ops`` applied in order (``grid`` is left as it was). INVALID_REQUEST
+    when they would cost more than :data:`MAX_EDIT_WORK` cell tests (before any work),
+    TIMEOUT past ``deadline`` (a perf_counter value, 0: none)."""
+    total = sum(work(grid, o, frame) for o in ops)
+    if total > MAX_EDIT_WORK:
+        raise InvalidRequest(f"the edit would test {total} cells (each region's bounding "
+                             f"box times its vertices), more than {MAX_EDIT_WORK}: split it "
+                             "or use simpler regions", {"work": total, "max_work": MAX_EDIT_WORK})
     blocked = grid.blocked.copy()
     unknown = None if grid.unknown is None else grid.unknown.copy()
     cost = None if grid.cost is None else grid.cost.copy()
     box = None
     for o in ops:
-        hit = region(grid, o, frame)
+        if deadline and now() > deadline:
+            raise _spent()
+        hit = region(grid, o, frame, deadline)
         if hit is None:
             continue
         mask, (x0, y0, x1, y1) = hit

@@ -13,10 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import numbers
 from .errors import InvalidRequest
 from .grid import Grid
 
 FRAMES = ("cell", "map")
+#: the largest |coordinate| of a point: cells (far beyond any map: the planners say it is
+#: outside), metres (beyond any map's origin and extent), and a heading (radians)
+MAX_CELL, MAX_METRES, MAX_THETA = 1e15, 1e12, 1e6
 
 
 @dataclass(frozen=True)
@@ -38,13 +42,16 @@ def to_cell(grid: Grid, x: float, y: float, frame: str, name: str) -> tuple[tupl
     """The cell of a request point ``(x, y)`` in ``frame``: whole cell numbers for
     ``cell``, metres for ``map`` (then also how it snapped). The cell may lie outside the
     map: the planners say so."""
+    if frame not in FRAMES:
+        raise InvalidRequest(f"frame must be one of {', '.join(FRAMES)}", {"frame": frame})
+    limit = MAX_CELL if frame == "cell" else MAX_METRES
+    x, y = (numbers.number(v, f"{name}.{axis}", minimum=-limit, maximum=limit,
+                           refuse=_refused(name)) for v, axis in ((x, "x"), (y, "y")))
     if frame == "cell":
-        if not (float(x).is_integer() and float(y).is_integer()):
+        if not (x.is_integer() and y.is_integer()):
             raise InvalidRequest(f"{name}: cells are whole numbers (give frame 'map' for "
                                  "metres)", {"point": name, "x": x, "y": y})
         return (int(x), int(y)), None
-    if frame != "map":
-        raise InvalidRequest(f"frame must be one of {', '.join(FRAMES)}", {"frame": frame})
     if grid.resolution is None:
         raise InvalidRequest("frame 'map' needs a map with a resolution (metres per cell)",
                              {"frame": frame, "point": name})
@@ -74,10 +81,16 @@ def poses(grid: Grid, xy: np.ndarray, goal_theta: float | None = None) -> list[d
 
 
 def check_theta(theta, name: str) -> float | None:
+    """A goal's heading (radians), or None."""
     if theta is None:
         return None
-    if isinstance(theta, bool) or not isinstance(theta, (int, float)) or \
-            not math.isfinite(theta):
-        raise InvalidRequest(f"{name}: theta must be a number of radians",
-                             {"point": name, "theta": repr(theta)[:40]})
-    return float(theta)
+    return numbers.number(theta, f"{name}.theta", minimum=-MAX_THETA, maximum=MAX_THETA,
+                          refuse=_refused(name))
+
+
+def _refused(point: str):
+    def refuse(field: str, value, reason: str) -> InvalidRequest:
+        return InvalidRequest(f"{field} {reason}", {"point": point, "field": field,
+                                                    "value": numbers.shown(value),
+                                                    "reason": reason})
+    return refuse

@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import compiled
+from . import compiled, numbers
 from .clearance import inflate
 from .errors import InvalidMap
 from .search.workspace import pool
@@ -247,32 +247,28 @@ class Grid:
         return f"Grid({self.width}x{self.height}, blocked={int(self.blocked.sum())})"
 
 
+def _frame_refused(field: str, value, reason: str) -> InvalidMap:
+    return InvalidMap(f"{field} {reason}", {"field": field, "value": numbers.shown(value),
+                                            "reason": reason})
+
+
 def _resolution(v) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or \
-            not (MIN_RESOLUTION <= float(v) <= MAX_RESOLUTION):
-        raise InvalidMap(f"resolution must be a number of m/cell in [{MIN_RESOLUTION:g}, "
-                         f"{MAX_RESOLUTION:g}]", {"resolution": repr(v)[:40]})
-    return float(v)
+    """Metres per cell, in [MIN_RESOLUTION, MAX_RESOLUTION]."""
+    return numbers.number(v, "resolution", minimum=MIN_RESOLUTION, maximum=MAX_RESOLUTION,
+                          refuse=_frame_refused)
 
 
 def _yaw(v) -> float:
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        raise InvalidMap("the origin's yaw must be a number (radians)",
-                         {"yaw": repr(v)[:40]}) from None
-    if not math.isfinite(v) or abs(v) > 100.0:
-        raise InvalidMap("the origin's yaw must be finite radians (|yaw| <= 100)",
-                         {"yaw": repr(v)[:40]})
+    """The origin's yaw (radians, |yaw| <= 100), within [-pi, pi]."""
+    v = numbers.number(v, "origin.yaw", minimum=-100.0, maximum=100.0, refuse=_frame_refused)
     return math.remainder(v, 2 * math.pi) if abs(v) > math.pi else v
 
 
 def _origin(o) -> tuple[float, float]:
+    """The origin's (x, y), metres within ±MAX_ORIGIN."""
     try:
-        x, y = (float(v) for v in o)
+        x, y = o
     except (TypeError, ValueError):
         raise InvalidMap("origin must be (x, y) in metres", {"origin": repr(o)[:80]}) from None
-    if not all(math.isfinite(v) and abs(v) <= MAX_ORIGIN for v in (x, y)):
-        raise InvalidMap(f"origin coordinates must be finite and within ±{MAX_ORIGIN:g} m",
-                         {"origin": [repr(x)[:40], repr(y)[:40]]})
-    return x, y
+    return tuple(numbers.number(v, f"origin.{k}", minimum=-MAX_ORIGIN, maximum=MAX_ORIGIN,
+                                refuse=_frame_refused) for v, k in ((x, "x"), (y, "y")))

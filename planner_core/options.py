@@ -12,6 +12,7 @@ from functools import cached_property, lru_cache
 from typing import Any
 
 from .clearance import MAX_RADIUS
+from . import numbers
 from .errors import InvalidRequest
 from .search import moves
 from .smoothing import SMOOTHING
@@ -131,26 +132,16 @@ def bad_option(option: str, value: Any, reason: str) -> InvalidRequest:
 
 
 def jsonable(v: Any) -> Any:
-    if isinstance(v, (str, int, bool)) or v is None:
-        return v if not isinstance(v, str) else v[:200]
-    if isinstance(v, float):
-        return v if math.isfinite(v) else str(v)
+    if isinstance(v, (str, int, float, bool)) or v is None:
+        return numbers.shown(v)
     return repr(v)[:200]
 
 
 def number(name: str, v: Any, *, minimum: float, maximum: float = math.inf,
             integer: bool = False, strict: bool = False) -> float | int:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise bad_option(name, v, "must be a number")
-    if not math.isfinite(v):
-        raise bad_option(name, v, "must be finite")
-    if integer and v != int(v):
-        raise bad_option(name, v, "must be a whole number")
-    if v < minimum or (strict and v == minimum):
-        raise bad_option(name, v, f"must be {'>' if strict else '>='} {minimum:g}")
-    if v > maximum:
-        raise bad_option(name, v, f"must be at most {maximum:g}")
-    return int(v) if integer else float(v)
+    """An option's number (:func:`planner_core.numbers.number`)."""
+    return numbers.number(v, name, minimum=minimum, maximum=maximum, integer=integer,
+                          strict=strict, refuse=bad_option)
 
 
 def boolean(name: str, v: Any) -> bool:

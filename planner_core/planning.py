@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from . import budget, compiled
+from . import budget, compiled, numbers
 from .algorithms import ALGORITHMS, Algorithm
 from .clearance import MAX_RADIUS, clearance
 from .errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, InvalidRequest,
@@ -122,12 +122,12 @@ def check_point(grid: Grid, point: Any, which: str) -> Point:
                              {which: repr(point)[:100]}) from None
     if type(x) is int and type(y) is int and grid.contains(x, y):
         return x, y
-    for v in (x, y):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or (
-                isinstance(v, float) and (not math.isfinite(v) or v != int(v))):
-            raise InvalidRequest(f"{which} coordinates must be whole numbers",
-                                 {which: [repr(x)[:40], repr(y)[:40]]})
-    x, y = int(x), int(y)
+
+    def refuse(field: str, value, reason: str) -> InvalidRequest:
+        return InvalidRequest(f"{which} coordinates must be whole numbers ({field} {reason})",
+                              {which: [numbers.shown(x), numbers.shown(y)], "reason": reason})
+    x, y = (numbers.number(v, f"{which}.{k}", integer=True, refuse=refuse)
+            for v, k in ((x, "x"), (y, "y")))
     if not grid.contains(x, y):
         outside = StartOutsideMap if which == "start" else GoalOutsideMap
         raise outside(f"{which} ({x}, {y}) is outside the {grid.width}x{grid.height} map",

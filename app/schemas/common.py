@@ -3,7 +3,6 @@ the map reference of a request, and the error body."""
 from __future__ import annotations
 
 import enum
-import math
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 from fastapi import UploadFile
@@ -12,6 +11,7 @@ from typing_extensions import NotRequired, TypedDict
 
 from planner_core import ALGORITHMS
 from planner_core.errors import InvalidRequest
+from planner_core.numbers import number_text
 from planner_core.formats.image import DEFAULT_COST_SCALE, FREE_THRESH, MODES, OCCUPIED_THRESH
 from planner_core.options import OPTIONS_SCHEMA
 
@@ -256,16 +256,13 @@ class ErrorBody(BaseModel):
 
 
 def form_numbers(text: str, field: str, what: str) -> list[float]:
-    """A form field of two or three comma-separated finite numbers (``what`` says which,
-    for the error), or INVALID_REQUEST naming the field."""
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        values = []
-    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
-        raise InvalidRequest(f"{field} must be {what}: two or three finite numbers "
-                             "separated by commas", {"field": field, "value": text[:80]})
-    return values
+    """A form field of two or three comma-separated numbers (``what`` says which, for the
+    error; each through the one number parser), or INVALID_REQUEST naming the field."""
+    parts = text.split(",")
+    if len(parts) not in (2, 3):
+        raise InvalidRequest(f"{field} must be {what}: two or three numbers separated by "
+                             "commas", {"field": field, "value": text[:80]})
+    return [number_text(v, f"{field}[{k}]") for k, v in enumerate(parts)]
 
 
 def form_point(text: str, field: str) -> dict:

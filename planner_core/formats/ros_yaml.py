@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .. import numbers
 from ..errors import InvalidMap
 from ..grid import Grid
 from .image import FREE_THRESH, MODES, OCCUPIED_THRESH, decode_image
@@ -72,17 +73,11 @@ def _short(v) -> str:
 
 
 def _finite(v, name: str, field: str) -> float:
-    """``v`` as a finite float, or INVALID_MAP naming the field (huge integers too)."""
-    try:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise TypeError
-        f = float(v)
-    except (TypeError, OverflowError):
-        f = math.nan
-    if not math.isfinite(f):
-        raise InvalidMap(f"{name}: {field} must be a finite number",
-                         {"field": field, "value": _short(v)})
-    return f
+    """``v`` through the one number parser, or INVALID_MAP naming the field."""
+    def refuse(f: str, value, reason: str) -> InvalidMap:
+        return InvalidMap(f"{name}: {f} {reason}", {"field": f, "value": _short(value),
+                                                    "reason": reason})
+    return numbers.number(v, field, refuse=refuse)
 
 
 def parse_ros_yaml(text: str | bytes, name: str = "map.yaml") -> RosMapMeta:
