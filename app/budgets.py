@@ -58,5 +58,6 @@ class AnswerBudget:
             if self.left < 0:
                 raise AnswerTooLarge(
                     f"the answer would carry more than {self.limit} path points; ask with "
-                    "compress_path: true (the points where the path turns), or split it",
+                    "compress_path: true (the points where the path turns), without "
+                    "include_expanded, or split it",
                     {"max_answer_points": self.limit, "points": self.limit - self.left})

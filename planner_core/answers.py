@@ -33,19 +33,25 @@ def expanded_json(mask: np.ndarray) -> dict[str, Any]:
             "data": base64.b64encode(np.packbits(mask.ravel()).tobytes()).decode("ascii")}
 
 
+#: an expanded-cells mask counts as one path point per this many cells (a point is about
+#: 30 bytes of JSON; the mask's base64 takes 1.33 bytes per 8 cells)
+MASK_CELLS_PER_POINT = 180
+
+
 def plan_json(res: PlanResult, grid: Grid, *, compress: bool = False, expanded: bool = False,
               take: Callable[[int], None] | None = None,
               goal_theta: float | None = None) -> dict[str, Any]:
     """The answer for a found path. With ``compress`` the paths keep only the points where
     they turn; ``take(n)`` is told how many path points the answer will carry before any
-    is built (a service's limit); on a map with a resolution the path also comes as poses
+    is built (a service's limit; an expanded-cells mask counts as points too); on a map with a resolution the path also comes as poses
     (the last one heading ``goal_theta`` when given)."""
     path = turning_points(res.path_xy) if compress else res.path_xy
     grid_path = None
     if res.smoothed:
         grid_path = turning_points(res.grid_path_xy) if compress else res.grid_path_xy
     if take is not None:
-        take(len(path) + (0 if grid_path is None else len(grid_path)))
+        mask = -(-res.expanded_mask.size // MASK_CELLS_PER_POINT) if expanded else 0
+        take(len(path) + (0 if grid_path is None else len(grid_path)) + mask)
     out: dict[str, Any] = {
         "status": "ok", "algorithm": res.algorithm, "path": points(path),
         "metrics": res.metrics.as_dict(), "optimal": res.optimal,

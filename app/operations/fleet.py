@@ -13,7 +13,7 @@ from planner_core.frames import Snapped, check_theta, poses, to_cell
 from planner_core.grid import Grid
 from planner_core.vda5050 import order_update as order_update_of, released_through
 
-from ..errors import error_of
+from ..errors import AnswerTooLarge, error_of
 from ..schemas import (FleetAssignRequest, FleetAssignResponse, FleetPlanRequest,
                        FleetPlanResponse, OrderUpdateRequest, OrderUpdateResponse)
 from ..sources import MapSource
@@ -47,10 +47,24 @@ class _Cells:
 
 
 def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
-          options: dict[str, Any]) -> FleetPlan:
+          options: dict[str, Any], include_paths: bool) -> FleetPlan:
     ctx.warmup.require("grid", "fleet")
+    limit = ctx.settings.max_answer_points
+    per_point = 2 if grid.resolution is not None else 1     # cells, and metres
+
+    def admit(lengths: np.ndarray) -> None:
+        """Refuse at once a fleet whose answer cannot fit: its paths have at least their
+        shortest lengths' points, and every robot at least one waypoint."""
+        least = per_point * (len(lengths) + (int(lengths.sum()) + len(lengths)
+                                             if include_paths else 0))
+        if least > limit:
+            raise AnswerTooLarge(
+                f"the answer would carry at least {least} points, more than {limit}"
+                + ("; ask with include_paths: false (waypoints only)" if include_paths
+                   else "; plan fewer robots at once"),
+                {"max_answer_points": limit, "least_points": least})
     return plan_fleet(grid, robots, algorithm, max_robots=ctx.settings.max_fleet_robots,
-                      reserve_s_per_step=ANSWER_S_PER_STEP, **options)
+                      reserve_s_per_step=ANSWER_S_PER_STEP, admit=admit, **options)
 
 
 def _answer(ctx: Context, fp: FleetPlan, grid: Grid, include_paths: bool, src: MapSource,
@@ -168,7 +182,7 @@ def fleet_plan(req: FleetPlanRequest, ctx: Context) -> FleetPlanResponse:
     robots = [(r.id, cells(r.start, f"robots[{r.id}].start"),
                cells(r.goal, f"robots[{r.id}].goal")) for r in req.robots]
     thetas = [check_theta(r.goal.get("theta"), f"robots[{r.id}].goal") for r in req.robots]
-    fp = _plan(ctx, grid, robots, req.algorithm, req.options)
+    fp = _plan(ctx, grid, robots, req.algorithm, req.options, req.include_paths)
     ends = None if vda5050 is None else [
         (world_point(grid, r.start, req.frame), world_point(grid, r.goal, req.frame))
         for r in req.robots]
@@ -212,7 +226,7 @@ def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
                   for i, r in enumerate(req.robots)]
         thetas = [check_theta(req.tasks[goal_of[i]].goal.get("theta"), "tasks.goal")
                   if i in goal_of else None for i in range(len(req.robots))]
-        fp = _plan(ctx, grid, robots, req.algorithm, options)
+        fp = _plan(ctx, grid, robots, req.algorithm, options, req.include_paths)
         body["plan"] = _answer(ctx, fp, grid, req.include_paths, src, thetas,
                                _Cells(grid, req.frame), None)
     return FleetAssignResponse(**body)

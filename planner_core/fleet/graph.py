@@ -76,23 +76,36 @@ def coarse_factor(grid: Grid, cell_size_m: float | None) -> int:
     if grid.resolution is None:
         raise InvalidRequest("cell_size_m needs a map with a resolution",
                              {"option": "cell_size_m"})
+    side = max(grid.width, grid.height) * grid.resolution
     if not (isinstance(cell_size_m, (int, float)) and math.isfinite(cell_size_m)
-            and cell_size_m >= grid.resolution):
-        raise InvalidRequest("cell_size_m must be a number of metres >= the map's resolution",
+            and grid.resolution <= cell_size_m <= side):
+        raise InvalidRequest("cell_size_m must be a number of metres from the map's "
+                             "resolution to its longer side",
                              {"option": "cell_size_m", "value": cell_size_m,
-                              "resolution": grid.resolution})
+                              "resolution": grid.resolution, "max": side})
     return max(1, round(cell_size_m / grid.resolution))
 
 
 def fleet_grid(grid: Grid, *, cell_size_m: float | None = None,
-               robot_radius_m: float | None = None, allow_unknown: bool = False) -> FleetGrid:
-    """The fleet's graph for a map and its options."""
+               robot_radius_m: float | None = None, allow_unknown: bool = False,
+               deadline: float = 0.0) -> FleetGrid:
+    """The fleet's graph for a map and its options. ``robot_radius_m`` is at most the
+    map's longer side, and its inflation keeps ``deadline`` (a perf_counter value, 0:
+    none; TIMEOUT past it)."""
     obstacles = grid.impassable(allow_unknown)
     if robot_radius_m:
         if grid.resolution is None:
             raise InvalidRequest("robot_radius_m needs a map with a resolution",
                                  {"option": "robot_radius_m"})
-        obstacles = inflate(obstacles, robot_radius_m / grid.resolution)
+        side = max(grid.width, grid.height) * grid.resolution
+        if robot_radius_m > side:
+            raise InvalidRequest("robot_radius_m may be at most the map's longer side",
+                                 {"option": "robot_radius_m", "value": robot_radius_m,
+                                  "max": side})
+        obstacles = inflate(obstacles, robot_radius_m / grid.resolution, deadline)
+        if obstacles is None:
+            raise Timeout("time_limit_ms was spent on the robots' clearance",
+                          {"reason": "time_limit_ms"})
     k = coarse_factor(grid, cell_size_m)
     if k > 1:
         h, w = -(-grid.height // k), -(-grid.width // k)

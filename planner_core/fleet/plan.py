@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -209,7 +209,8 @@ def _metrics(paths: list[np.ndarray], goals: np.ndarray, lower_bound: int, began
 
 def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
                time_limit_ms: float | None = None, max_robots: int = MAX_ROBOTS,
-               reserve_s_per_step: float = 0.0, **options: Any) -> FleetPlan:
+               reserve_s_per_step: float = 0.0,
+               admit: Callable[[np.ndarray], None] | None = None, **options: Any) -> FleetPlan:
     """Conflict-free timed paths for ``robots`` (:class:`FleetRobot` or ``(id, (x, y),
     (x, y))`` in map cells) on ``grid``.
 
@@ -222,7 +223,9 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     solver. Compiling the fleet kernels (once per process) comes before ``time_limit_ms``
     starts. ``reserve_s_per_step``: seconds per path step the caller will spend after
     planning (the execution graph, an answer); LaCAM's refinement stops that much before
-    ``time_limit_ms`` so that the whole answer comes within it.
+    ``time_limit_ms`` so that the whole answer comes within it. ``admit(lengths)``, when
+    given, sees each robot's shortest path length (steps) before any solving, and may
+    refuse the fleet (an answer that would be too large) by raising.
     """
     compiled.ensure("grid")
     compiled.ensure("fleet")
@@ -241,10 +244,11 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     if len(robots) > max_robots:
         raise TooManyRobots(f"{len(robots)} robots, more than the {max_robots} allowed",
                             {"robots": len(robots), "max_robots": max_robots})
+    end = began + opts.time_limit_ms / 1000.0
     fg = fleet_grid(grid, cell_size_m=opts.cell_size_m, robot_radius_m=opts.robot_radius_m,
-                    allow_unknown=opts.allow_unknown)
+                    allow_unknown=opts.allow_unknown, deadline=end)
     starts, goals = _vertices(fg, grid, robots)
-    D = distance_tables(fg, goals, began + opts.time_limit_ms / 1000.0)
+    D = distance_tables(fg, goals, end)
     lengths = D[np.arange(len(robots)), starts]
     unreachable = np.flatnonzero(lengths >= UNREACHABLE)
     if len(unreachable):
@@ -252,9 +256,10 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
         raise NoValidPath(f"robot {r.id!r} cannot reach its goal",
                           {"robot": r.id, "start": {"x": r.start[0], "y": r.start[1]},
                            "goal": {"x": r.goal[0], "y": r.goal[1]}})
-    ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began,
-                   began + opts.time_limit_ms / 1000.0, opts.seed, opts.refine,
-                   reserve_s_per_step)
+    if admit is not None:
+        admit(lengths)
+    ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began, end, opts.seed,
+                   opts.refine, reserve_s_per_step)
     outcome = solver.run(ins)
     metrics = _metrics(outcome.paths, goals, int(lengths.sum()), began,
                        outcome.first_solution_ms, outcome.optimal)

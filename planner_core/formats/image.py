@@ -40,6 +40,32 @@ FREE_THRESH = 0.196
 DEFAULT_COST_SCALE = 2.0
 #: class codes of the lookup table
 _FREE, _BLOCKED, _UNKNOWN, _COST = 0, 1, 2, 3
+#: the longest PNM (PGM) header read, comments included: Pillow reads one a byte at a time
+#: (a 40 MiB comment took 19 s)
+MAX_PNM_HEADER = 4096
+
+
+def _check_pnm_header(data: bytes) -> None:
+    """INVALID_MAP when a PNM's header (magic, width, height, maxval, and the comments
+    between them) does not end within MAX_PNM_HEADER bytes."""
+    if data[:1] != b"P" or data[1:2] not in (b"1", b"2", b"3", b"4", b"5", b"6"):
+        return
+    wanted = 2 if data[1:2] in (b"1", b"4") else 3
+    k, n, head = 2, 0, data[:MAX_PNM_HEADER + 1]
+    while n < wanted and k < len(head):
+        c = head[k:k + 1]
+        if c == b"#":
+            end = head.find(b"\n", k)
+            k = len(head) if end < 0 else end + 1
+        elif c.isspace():
+            k += 1
+        else:
+            while k < len(head) and not head[k:k + 1].isspace() and head[k:k + 1] != b"#":
+                k += 1
+            n += 1
+    if n < wanted and len(data) > MAX_PNM_HEADER:
+        raise InvalidMap(f"the PGM header (with its comments) is longer than "
+                         f"{MAX_PNM_HEADER} bytes", {"max_header_bytes": MAX_PNM_HEADER})
 
 
 def _threshold(name: str, v) -> float:
@@ -129,6 +155,7 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
     if free > occ:
         raise InvalidMap("free_thresh must not exceed occupied_thresh",
                          {"free_thresh": free, "occupied_thresh": occ})
+    _check_pnm_header(data)
     try:
         im = Image.open(io.BytesIO(data), formats=DECODERS)
         check_size(im.width, im.height, max_cells)
