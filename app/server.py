@@ -7,6 +7,10 @@ accept. :class:`GuardedProtocol` adds what is missing:
 
 - a header timeout: a connection has ``header_timeout_s`` from connecting (or from the
   first byte of its next request) to the end of the request's headers, else it is closed;
+- a header size: past ``max_header_bytes`` of one request's headers, 413 and closed (so
+  unfinished headers hold at most that times ``max_connections``);
+- a write timeout: an answer whose client does not read it (the transport's buffer full)
+  for ``write_timeout_s`` drops the connection, and with it what the answer held;
 - a connection limit: past ``max_connections`` the oldest connection without a request in
   progress is closed to make room, and when every one is busy the new one gets 503
   OVERLOADED and is closed — so a flood of idle sockets cannot lock out ``/healthz``;
@@ -43,10 +47,12 @@ class GuardedProtocol(HttpToolsProtocol):
     the settings, read once in each worker process: :func:`limits`)."""
 
     def connection_made(self, transport) -> None:  # type: ignore[override]
-        self.header_timeout_s, self.max_connections = limits()
+        (self.header_timeout_s, self.max_connections, self.max_header_bytes,
+         self.write_timeout_s) = limits()
         super().connection_made(transport)
         self.opened_at = time.monotonic()
-        self.header_timer = None
+        self.header_timer = self.write_timer = None
+        self.header_bytes = 0
         if len(self.connections) > self.max_connections and not self._make_room():
             self._refuse()
             return
@@ -55,7 +61,24 @@ class GuardedProtocol(HttpToolsProtocol):
     def data_received(self, data: bytes) -> None:
         if self.header_timer is None and self.idle():
             self._arm()                  # the first bytes of a new request
+            self.header_bytes = 0
         super().data_received(data)
+        if self.header_timer is not None:            # the headers are not complete yet
+            self.header_bytes += len(data)
+            if self.header_bytes > self.max_header_bytes:
+                self._respond(413, "PAYLOAD_TOO_LARGE", "request headers too large",
+                              {"max_header_bytes": self.max_header_bytes})
+
+    def pause_writing(self) -> None:
+        super().pause_writing()
+        if self.write_timer is None:
+            self.write_timer = self.loop.call_later(self.write_timeout_s, self.transport.abort)
+
+    def resume_writing(self) -> None:
+        super().resume_writing()
+        if self.write_timer is not None:
+            self.write_timer.cancel()
+            self.write_timer = None
 
     def on_headers_complete(self) -> None:
         self._disarm()
@@ -66,6 +89,9 @@ class GuardedProtocol(HttpToolsProtocol):
 
     def connection_lost(self, exc) -> None:
         self._disarm()
+        if self.write_timer is not None:
+            self.write_timer.cancel()
+            self.write_timer = None
         super().connection_lost(exc)
 
     def idle(self) -> bool:
@@ -106,7 +132,8 @@ class GuardedProtocol(HttpToolsProtocol):
                  extra: bytes = b"") -> None:
         """Answer and close: an error body, or (no code) the liveness answer."""
         body = HEALTHY if code is None else json.dumps(error_body(code, message, details)).encode()
-        reason = {200: b"OK", 400: b"Bad Request", 503: b"Service Unavailable"}[status]
+        reason = {200: b"OK", 400: b"Bad Request", 413: b"Content Too Large",
+                  503: b"Service Unavailable"}[status]
         self.transport.write(b"HTTP/1.1 %d %s\r\ncontent-type: application/json\r\n"
                              b"content-length: %d\r\nconnection: close\r\n%s\r\n%s"
                              % (status, reason, len(body), extra, body))
@@ -143,11 +170,13 @@ def raise_fd_limit() -> int:
 
 
 @functools.cache
-def limits() -> tuple[float, int]:
-    """This process's header timeout (s) and connection limit, from its settings; the
-    file limit is raised first and the connection limit kept under it."""
+def limits() -> tuple[float, int, int, float]:
+    """This process's header timeout (s), connection limit, header bytes and write timeout
+    (s), from its settings; the file limit is raised first and the connection limit kept
+    under it."""
     s = Settings()
-    return s.header_timeout_s, min(s.max_connections, max(8, raise_fd_limit() - 64))
+    return (s.header_timeout_s, min(s.max_connections, max(8, raise_fd_limit() - 64)),
+            s.max_header_bytes, s.write_timeout_s)
 
 
 def log_config(s: Settings) -> dict:

@@ -68,6 +68,12 @@ class Settings(BaseSettings):
     keep_alive_s: int = Field(5, ge=1)
     #: open connections; past it the oldest idle one is closed, or the new one gets 503
     max_connections: int = Field(512, ge=8)
+    #: request headers one connection may send (past it: 413 and the connection closed);
+    #: with max_connections, this bounds what unfinished headers hold
+    max_header_bytes: int = Field(64 * 1024, ge=4096)
+    #: seconds an answer may wait for a client that does not read it (the transport's
+    #: buffer full) before the connection is dropped
+    write_timeout_s: float = Field(30.0, gt=0)
     #: JSON bodies: at most this many objects and values (counted on the raw bytes before
     #: parsing, so that no parse can hold the process for long)
     max_json_objects: int = Field(100_000, ge=100)

@@ -138,7 +138,13 @@ class MapStore(NamedMaps):
         return mid, meta, created
 
     def _check_quota(self, mid: str, size: int) -> None:
+        """QUOTA_EXCEEDED unless a content of ``size`` bytes fits; contents that pruning
+        left unused are dropped first (those older than QUOTA_GRACE_S), so a map edited
+        all day never fills the store."""
         count, used = self.backend.usage()
+        if count + 1 > self.max_maps or used + size > self.max_bytes:
+            self._collect(full=True)
+            count, used = self.backend.usage()
         if count + 1 > self.max_maps or used + size > self.max_bytes:
             raise QuotaExceeded("the map store is full: delete maps first", {
                 "maps": count, "max_maps": self.max_maps, "bytes": used,

@@ -21,8 +21,8 @@ from .records import describe, epoch, now_stamp, with_zones
 #: edit landed each time), with a random pause of up to 2^k ms between them
 CAS_ATTEMPTS = 12
 #: a content no version uses is dropped only once it is this old (a version being
-#: committed right now may be about to use it)
-GRACE_S = 600.0
+#: committed right now may be about to use it); when the store is full, this much
+GRACE_S, QUOTA_GRACE_S = 600.0, 30.0
 
 
 class NamedMaps:
@@ -189,14 +189,14 @@ class NamedMaps:
         except StoreUnavailable:
             pass
 
-    def _collect(self) -> None:
+    def _collect(self, full: bool = False) -> None:
         """Drop contents that no version uses, were not stored anonymously, and are older
-        than the grace period."""
+        than GRACE_S (QUOTA_GRACE_S when the store is ``full``)."""
         used = set()
         for name in self.backend.names():
             for v in self.backend.versions(name):
                 used.update((v["map_id"], v["base_id"]))
-        cutoff = time.time() - GRACE_S
+        cutoff = time.time() - (QUOTA_GRACE_S if full else GRACE_S)
         for mid in self.backend.content_ids():
             if mid in used:
                 continue

@@ -86,3 +86,14 @@ def test_pruned_versions_free_their_contents(tmp_path, monkeypatch):
     (v,) = s.versions("bay")
     assert v["version"] == 6
     assert s.backend.usage()[1] == s.backend.content_meta(v["content_id"])["bytes"]
+
+
+def test_a_map_edited_all_day_never_fills_the_store(tmp_path, monkeypatch):
+    monkeypatch.setattr(versions_module, "QUOTA_GRACE_S", -1.0)   # (no writer in flight)
+    s = MapStore(tmp_path, [], 64 * MB, 1 << 20, 6, 1 << 30, keep_versions=2)
+    s.put_version("bay", grid(16))
+    for k in range(40):                   # far more versions than the store holds maps
+        s.patch("bay", [{"op": "block", "rect": {"x0": k % 16, "y0": k // 16,
+                                                  "x1": k % 16, "y1": k // 16}}])
+    assert [v["version"] for v in s.versions("bay")] == [40, 41]
+    assert s.backend.usage()[0] <= 6
