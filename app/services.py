@@ -49,7 +49,8 @@ class Services:
                          settings.max_stored_bytes,
                          backend=backend_for(settings.store_url, settings.data_dir),
                          keep_versions=settings.map_versions_kept,
-                         max_age_s=settings.map_version_max_age_s, thread_init=on_thread)
+                         max_age_s=settings.map_version_max_age_s, thread_init=on_thread,
+                         edit_timeout_s=settings.max_timeout_ms / 1000.0)
         scheduler = Scheduler(settings.planner_concurrency, settings.queue_limit, on_thread)
         metrics.watch(store, scheduler)
         svc = cls(settings, metrics, store, scheduler, Warmup(settings.warm_up),

@@ -22,6 +22,7 @@ from __future__ import annotations
 import io
 import logging
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +48,13 @@ class MapStore(NamedMaps):
     def __init__(self, data_dir: Path, bundled_dirs: list[Path], cache_bytes: int,
                  max_cells: int, max_maps: int, max_bytes: int, backend=None,
                  keep_versions: int = 20, max_age_s: float = 7 * 86400.0,
-                 thread_init=None):
+                 thread_init=None, edit_timeout_s: float = 60.0):
         self.backend = backend or FileBackend(data_dir)
         self.max_cells = max_cells
         self.max_maps, self.max_bytes = max_maps, max_bytes
         self.keep_versions, self.max_age_s = keep_versions, max_age_s
+        #: the time one PATCH may spend applying its operations (all attempts)
+        self.edit_timeout_s = edit_timeout_s
         self.grids = GridCache(cache_bytes, thread_init)
         self._lock = threading.Lock()
         #: the latest version of each name seen here: (version, content id)
@@ -186,7 +189,9 @@ class MapStore(NamedMaps):
         if old is None:
             return
         try:
-            grid = apply_operations(old, parse_operations(n["operations"]), n.get("frame", "cell"))
+            grid = apply_operations(old, parse_operations(n["operations"]),
+                                    n.get("frame", "cell"),
+                                    time.perf_counter() + self.edit_timeout_s)
             record = self.backend.record(name)
             zones = (record or {}).get("zones") or {}
             if zones:

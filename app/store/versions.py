@@ -91,15 +91,17 @@ class NamedMaps:
         if frame not in ("cell", "map"):
             raise InvalidRequest("frame must be cell or map", {"frame": frame})
 
+        end = time.perf_counter() + self.edit_timeout_s     # over every attempt
+
         def make(prev, zones):
             if prev is None:
                 raise self._unknown(name)
             effective = self.grid(prev["map_id"])
             base = effective if prev["base_id"] == prev["map_id"] else self.grid(prev["base_id"])
-            new_base = apply_operations(base, ops, frame)
+            new_base = apply_operations(base, ops, frame, end)
             new_eff = new_base
             if zones:   # the zones win: operations, then the zones again (see module)
-                new_eff = with_zones(apply_operations(effective, ops, frame), zones)
+                new_eff = with_zones(apply_operations(effective, ops, frame, end), zones)
             return new_base, new_eff, zones, {"parent_map_id": prev["map_id"],
                                               "operations": operations, "frame": frame}
         return self._commit(name, make, if_version, "patch")

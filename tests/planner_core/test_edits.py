@@ -174,3 +174,22 @@ def test_patch_and_plan_threads_share_one_grid():
             assert e.code == "NO_VALID_PATH"
             continue
         assert got == pytest.approx(distances(g.blocked, (0, 0))[59, 59])
+
+
+def test_an_edit_keeps_its_deadline_and_its_bound():
+    import time
+
+    import pytest
+
+    from planner_core.edits import MAX_EDIT_WORK, apply_operations, parse_operations
+    from planner_core.errors import InvalidRequest, Timeout
+    g = Grid(np.zeros((512, 512), bool))
+    poly = [[256 + 250 * np.cos(a), 256 + 250 * np.sin(a)] for a in np.linspace(0, 6.28, 400)]
+    ops = parse_operations([{"op": "block", "polygon": poly}])
+    with pytest.raises(Timeout):
+        apply_operations(g, ops, deadline=time.perf_counter() - 1)
+    assert apply_operations(g, ops).blocked.sum() > 150_000
+    many = parse_operations([{"op": "block", "polygon": poly}] * (MAX_EDIT_WORK // (512 * 512 * 400) + 1))
+    with pytest.raises(InvalidRequest) as e:
+        apply_operations(g, many)
+    assert e.value.details["work"] > MAX_EDIT_WORK

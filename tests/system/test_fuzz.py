@@ -1,11 +1,12 @@
 """Property-based fuzzing of the API from its own OpenAPI schema (schemathesis): whatever
-the schema lets a client send, the answer is never a 5xx and every error has the design's
-body."""
+the schema lets a client send, the answer is never a 5xx, every error has the design's
+body, and every answer is valid against the schema the document gives it."""
 import pytest
 import tempfile
 
 import schemathesis
 from hypothesis import HealthCheck, settings
+from schemathesis.checks import response_schema_conformance
 
 from app.main import create_app
 from app.settings import Settings
@@ -24,6 +25,7 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 def test_no_server_errors_and_error_bodies(case):
     response = case.call()
     assert response.status_code < 500, (case.method, case.path, response.text[:500])
+    case.validate_response(response, checks=[response_schema_conformance])
     if response.status_code >= 400:
         body = response.json()
         assert set(body) == {"error"}, body
