@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import threading
+import weakref
 from collections import OrderedDict
 from typing import Callable
 
@@ -84,7 +85,7 @@ class Grid:
             cached = list(self._cache.items())
         for key, sg in cached:
             g._cache[key] = sg if box is None else sg.patched(
-                g.impassable(key[0]), g.step_costs(key[0], key[1]), box, g._grown)
+                g.impassable(key[0]), g.step_costs(key[0], key[1]), box, g._growth_signal())
         return g
 
     def with_frame(self, *, resolution: float | None = None,
@@ -158,6 +159,18 @@ class Grid:
         if self.on_growth is not None:
             self.on_growth()
 
+    def _growth_signal(self) -> Callable[[], None]:
+        """What a search grid of this grid calls when it grew: this grid's ``_grown``,
+        through a weak reference (a strong one would make the two a cycle, freed only by
+        the garbage collector's rare full passes: an evicted map's arrays stayed)."""
+        ref = weakref.ref(self)
+
+        def grown() -> None:
+            g = ref()
+            if g is not None:
+                g._grown()
+        return grown
+
     def prepare(self) -> None:
         """Build what a plan with the default options reads, so the first one does not pay
         for it: the search arrays, the 8-connected move mask, the jump scans' bitsets,
@@ -196,7 +209,7 @@ class Grid:
             flat_cost = pc.ravel()
         blocked = padded.ravel()
         return SearchGrid(blocked, flat_cost, w, h, float(radius),
-                          blocked if raw is None else raw, on_growth=self._grown)
+                          blocked if raw is None else raw, on_growth=self._growth_signal())
 
     def trim_search_grids(self, keep: int) -> None:
         """Drop all but the ``keep`` most recently used sets of search arrays."""

@@ -13,6 +13,7 @@ import ctypes
 import ctypes.util
 import threading
 import time
+import weakref
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
@@ -70,8 +71,19 @@ class GridCache:
         with self._lock:
             self._grids[mid] = grid
             self._grids.move_to_end(mid)
-        grid.on_growth = lambda: self.trim(mid, grid)
+        grid.on_growth = self._growth_signal(mid, grid)
         self.trim(mid, grid)
+
+    def _growth_signal(self, mid: str, grid: Grid):
+        """``trim`` for ``grid`` when it grows, through a weak reference (not a cycle: an
+        evicted grid is freed at once, not at the garbage collector's next full pass)."""
+        ref = weakref.ref(grid)
+
+        def grown() -> None:
+            g = ref()
+            if g is not None:
+                self.trim(mid, g)
+        return grown
 
     def forget(self, mid: str) -> None:
         with self._lock:

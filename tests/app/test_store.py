@@ -97,3 +97,22 @@ def test_a_map_edited_all_day_never_fills_the_store(tmp_path, monkeypatch):
                                                   "x1": k % 16, "y1": k // 16}}])
     assert [v["version"] for v in s.versions("bay")] == [40, 41]
     assert s.backend.usage()[0] <= 6
+
+
+def test_an_evicted_map_is_freed_at_once_not_by_the_collector():
+    import gc
+    import weakref
+
+    from app.store.grids import GridCache
+    cache = GridCache(1)                                   # holds one map at a time
+    g = Grid(np.zeros((64, 64), bool))
+    g.search_grid().moves(8, False)                        # a search grid, grown once
+    gone = weakref.ref(g)
+    gc.disable()
+    try:
+        cache.remember("a", g)
+        del g
+        cache.remember("b", Grid(np.zeros((8, 8), bool)))  # evicts "a"
+        assert gone() is None                              # no cycle kept it
+    finally:
+        gc.enable()
