@@ -1,5 +1,6 @@
 """Who may call: with API keys set (``PLANNER_API_KEY``, one key or several separated by
-commas), every request needs one in ``X-API-Key`` except the open ones: liveness and
+commas), every request needs one in ``X-API-Key`` (or as ``Authorization: Bearer``, which
+a Prometheus scraper can send) except the open ones: liveness and
 readiness, the page and its assets, CORS preflights, and, unless ``PLANNER_DOCS_OPEN`` is
 off, the API documentation. The check is the first thing the service's middleware does
 with a request, so it comes before its body is read or validated, and a new route is

@@ -102,6 +102,8 @@ class ServiceMiddleware:
                 length = v
             elif k == b"x-api-key":
                 key = v
+            elif k == b"authorization" and v[:7].lower() == b"bearer " and key is None:
+                key = v[7:].strip()              # what a Prometheus scraper can send
         rid = rid or f"{_TAG}-{next(_COUNT):x}"
         state = scope.setdefault("state", {})
         state["request_id"] = rid

@@ -48,6 +48,9 @@ def test_open_paths_stay_open_and_either_key_works(tmp_path):
             assert c.get(path).status_code == 200, path
         for key in ("k-one", "k-two"):
             assert c.get("/v1/algorithms", headers={"X-API-Key": key}).status_code == 200
+        assert c.get("/metrics", headers={"Authorization": "Bearer k-two"}).status_code == 200
+        assert_error(c.get("/metrics", headers={"Authorization": "Bearer k-3"}), 401,
+                     "UNAUTHORIZED")
     with client(tmp_path, api_key=KEYS, docs_open=False) as c:
         assert_error(c.get("/openapi.json"), 401, "UNAUTHORIZED")
         assert c.get("/openapi.json", headers={"X-API-Key": "k-one"}).status_code == 200
