@@ -2,6 +2,8 @@
 answers 401 without one (before its body is read or validated: a malformed body is not
 looked at), the open paths stay open, each key is a caller, and jobs belong to the key
 that made them."""
+import time
+
 import pytest
 
 from tests.helpers.api import ROWS, assert_error, client
@@ -65,8 +67,11 @@ def test_jobs_belong_to_the_key_that_made_them(tmp_path):
         assert c.get(f"/v1/jobs/{job}", headers=one).status_code == 200
         assert_error(c.get(f"/v1/jobs/{job}", headers=two), 404, "NOT_FOUND")
         assert_error(c.delete(f"/v1/jobs/{job}", headers=two), 404, "NOT_FOUND")
-        assert c.get(f"/v1/jobs/{job}", headers=one).json()["status"] in (
-            "queued", "running", "done")
+        for _ in range(600):                   # (done before the app closes)
+            if c.get(f"/v1/jobs/{job}", headers=one).json()["status"] == "done":
+                break
+            time.sleep(0.1)
+        assert c.get(f"/v1/jobs/{job}", headers=one).json()["status"] == "done"
 
 
 @pytest.mark.parametrize("key", ["", "   "])
