@@ -1,5 +1,6 @@
 """``planner bench budgets``: how long past its budget each kind of request answers, on a
-real server over loopback. Each request carries a budget (``timeout_ms`` or, for a fleet,
+real server over loopback (plans, compares, batches, cost matrices, fleets, assignment
+with planning, uploads). Each request carries a budget (``timeout_ms`` or, for a fleet,
 ``time_limit_ms``) that it is made to spend — large maps, long queries, many robots — and
 the overrun is the wall time from sending to the last byte of the answer, less the budget.
 The fleet rows are the production-readiness case: 300 robots on MovingAI's
@@ -62,6 +63,23 @@ def _cases(movingai: Path, quick: bool) -> list[tuple[str, str, float, dict]]:
                     {"map_id": f"movingai-{CITY}", "algorithm": "dijkstra",
                      "queries": [{"start": far[0], "goal": far[1]}] * 200,
                      "options": {"timeout_ms": 50}}))
+        cells = [{"x": int(x), "y": int(y)} for x, y in city[::max(1, len(city) // 150)][:150]]
+        out.append((f"costs 150 x 150 {CITY}, timeout_ms 30", "/v1/costs", 30,
+                    {"map_id": f"movingai-{CITY}", "sources": cells, "targets": cells[::-1],
+                     "options": {"timeout_ms": 30}}))
+        robots = _fleet_body(wh, 200, 7, 300)["robots"]
+        out.append(("assign 200 robots x 200 tasks and plan, time_limit_ms 300",
+                    "/v1/fleet/assign", 300,
+                    {"map_id": f"movingai-{WAREHOUSE}", "plan": True, "include_paths": False,
+                     "robots": [{"id": r["id"], "start": r["start"]} for r in robots],
+                     "tasks": [{"id": f"t{k}", "goal": r["goal"]} for k, r in enumerate(robots)],
+                     "options": {"time_limit_ms": 300}}))
+        out.append((f"upload {CITY} (.map) and plan dijkstra, timeout_ms 10",
+                    "/v1/plan/upload", 10,
+                    {"files": {"map": (f"{CITY}.map", (movingai / f"{CITY}.map").read_bytes())},
+                     "data": {"start": f"{far[0]['x']},{far[0]['y']}",
+                              "goal": f"{far[1]['x']},{far[1]['y']}", "algorithm": "dijkstra",
+                              "options": '{"timeout_ms": 10}'}}))
     return out
 
 
@@ -77,7 +95,7 @@ def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = Fal
     with _serve(cmd, env, port, "/readyz") as (base, _), httpx.Client(timeout=120) as c:
         for case, path, budget, body in _cases(movingai, quick):
             t0 = time.perf_counter()
-            r = c.post(base + path, json=body)
+            r = c.post(base + path, **(body if "files" in body else {"json": body}))
             wall = (time.perf_counter() - t0) * 1000.0
             body = r.json()
             code = body.get("error", {}).get("code") if r.status_code != 200 else None

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from planner_core.budget import remaining_ms
 from planner_core.errors import InvalidRequest
 from planner_core.fleet import FleetPlan, plan_fleet
 from planner_core.fleet.assign import assign_tasks
@@ -191,7 +192,7 @@ def fleet_plan(req: FleetPlanRequest, ctx: Context) -> FleetPlanResponse:
 
 def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
     """The assignment of least total cost (its cost-matrix rows on the bulk threads), and
-    with ``plan`` the fleet planned to it."""
+    with ``plan`` the fleet planned to it; ``time_limit_ms`` bounds both together."""
     ctx.warmup.require("grid", *(("fleet",) if req.plan else ()))
     options = req.options
     src = MapSource.of(req)
@@ -199,6 +200,7 @@ def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
     cost_opts = {k: options[k] for k in ("robot_radius_m", "allow_unknown")
                  if options.get(k) is not None}
     cost_opts["timeout_ms"] = options.get("time_limit_ms", ctx.settings.default_timeout_ms)
+    end = ctx.time.end(cost_opts)
     cells = _Cells(grid, req.frame)
     starts = [cells(r.start, f"robots[{r.id}].start") for r in req.robots]
     goals = [cells(t.goal, f"tasks[{t.id}].goal") for t in req.tasks]
@@ -226,7 +228,9 @@ def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
                   for i, r in enumerate(req.robots)]
         thetas = [check_theta(req.tasks[goal_of[i]].goal.get("theta"), "tasks.goal")
                   if i in goal_of else None for i in range(len(req.robots))]
-        fp = _plan(ctx, grid, robots, req.algorithm, options, req.include_paths)
+        plan_options = options if not end else {          # what the costs left of it
+            **options, "time_limit_ms": max(remaining_ms(end), 1e-3)}
+        fp = _plan(ctx, grid, robots, req.algorithm, plan_options, req.include_paths)
         body["plan"] = _answer(ctx, fp, grid, req.include_paths, src, thetas,
                                _Cells(grid, req.frame), None)
     return FleetAssignResponse(**body)

@@ -169,7 +169,7 @@ class FleetAssignRequest(_MapRef):
     frame: Frame = "cell"
     options: FleetOptions = Field(description="fleet options; robot_radius_m and "
                                   "allow_unknown shape the costs too, time_limit_ms bounds "
-                                  "them")
+                                  "the costs and the planning together")
     plan: bool = Field(False, description="plan the fleet to the assigned tasks right away "
                        "(robots left without a task stay where they are)")
     algorithm: FleetAlgorithmId = "lacam"
