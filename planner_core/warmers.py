@@ -21,6 +21,7 @@ from . import compiled
 from .cost_matrix import cost_matrix
 from .errors import InvalidRequest, PlanningError
 from .fleet import FLEET_ALGORITHMS, plan_fleet
+from .fleet.assign import assign_tasks
 from .grid import Grid
 from .planning import plan
 from .algorithms import ALGORITHMS
@@ -68,8 +69,8 @@ def _grid() -> None:
 
 def _fleet() -> None:
     """Every fleet solver, the refinement and the execution graph once, on robots that
-    must give way to each other (task assignment is the grid group's cost matrix plus
-    scipy, which compiles nothing)."""
+    must give way to each other, and a task assignment (the grid group's cost matrix plus
+    scipy, which compiles nothing but takes 150 ms to import: not in a request's budget)."""
     blocked = np.zeros((6, 12), bool)
     blocked[1:5, 3:9] = True
     robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
@@ -81,6 +82,7 @@ def _fleet() -> None:
         except PlanningError:            # an incomplete solver may give up here
             pass
     plan_fleet(grid, robots, "lacam", time_limit_ms=300)
+    assign_tasks(grid, [(0, 0)], [(11, 5)])
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):

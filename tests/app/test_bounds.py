@@ -20,6 +20,7 @@ def fleet(c, **options):
 
 def test_a_fleets_cell_size_and_radius_are_bounded_by_the_map(tmp_path):
     with client(tmp_path) as c:
+        assert fleet(c).status_code == 200        # the fleet kernels compiled: time the rest
         for options in ({"cell_size_m": 32000}, {"cell_size_m": 1e15}, {"cell_size_m": 2.1},
                         {"robot_radius_m": 6000}, {"robot_radius_m": 2.1}):
             t = time.perf_counter()
@@ -34,6 +35,7 @@ def test_a_fleet_whose_answer_cannot_fit_is_refused_before_solving(tmp_path):
     robots = [{"id": f"r{k}", "start": {"x": k, "y": 0}, "goal": {"x": 199 - k, "y": 199}}
               for k in range(60)]
     with client(tmp_path, max_answer_points=20000) as c:
+        assert fleet(c).status_code == 200        # the fleet kernels compiled: time the rest
         t = time.perf_counter()
         r = c.post("/v1/fleet/plan", json={"map": {"format": "rows", "rows": rows},
                                             "robots": robots, "options": {"time_limit_ms": 20000}})

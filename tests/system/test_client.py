@@ -165,7 +165,8 @@ def test_generated_client_works_unchanged(server, tmp_path):
         api = lambda name: importlib.import_module(f"{package}.api.{name}")  # noqa: E731
         models = importlib.import_module(f"{package}.models")
         types = importlib.import_module(f"{package}.types")
-        client = pkg.Client(base_url=server)
+        # the service has a key: the generated client's token goes as Authorization: Bearer
+        client = pkg.AuthenticatedClient(base_url=server, token="s3cret")
         body = models.PlanRequest.from_dict({"map_id": "paper-maze-60",
                                              "start": {"x": 1, "y": 1},
                                              "goal": {"x": 57, "y": 57}, "algorithm": "astar"})
