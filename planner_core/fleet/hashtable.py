@@ -18,7 +18,8 @@ from numba import njit
 EMPTY, TOMB = -1, -2
 
 
-def size_for(entries: int, least: int = 2) -> int:
+@njit(cache=True)
+def size_for(entries, least=2):
     """A table size (a power of two, at least ``least``) holding ``entries`` keys at most
     half full."""
     size = least

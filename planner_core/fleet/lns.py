@@ -143,7 +143,6 @@ def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size,
 
     Returns ``(paths, arrivals, iterations, accepted)``.
     """
-    starts, goals = starts.astype(np.int64), goals.astype(np.int64)  # (int32 keys: slower)
     n = starts.shape[0]
     nv = nbrs.shape[0]
     members = np.ones(n, np.bool_)

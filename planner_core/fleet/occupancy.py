@@ -35,9 +35,7 @@ Collisions = namedtuple("Collisions", ["keys", "count", "ids", "goal_end"])
 @njit(cache=True)
 def occupancy(n_vertices, entries):
     """An empty occupancy table for ``entries`` (t, vertex) pairs."""
-    size = 1024
-    while size < 2 * entries:
-        size *= 2
+    size = ht.size_for(entries, 1024)
     return Occupancy(np.full(size, EMPTY, np.int64), np.full(size, -1, np.int32),
                      np.zeros(1, np.int64), np.full(n_vertices, NEVER, np.int64),
                      np.full(n_vertices, -1, np.int32))

@@ -169,7 +169,7 @@ def _vertices(fg: FleetGrid, grid: Grid, robots: list[FleetRobot]) -> tuple[np.n
     for which, outside, occupied in (("start", StartOutsideMap, StartOccupied),
                                      ("goal", GoalOutsideMap, GoalOccupied)):
         seen: dict[int, str] = {}
-        vs = np.empty(len(robots), np.int32)
+        vs = np.empty(len(robots), np.int64)      # (64-bit ids: 32-bit keys are slower)
         for k, r in enumerate(robots):
             x, y = getattr(r, which)
             cell = {"x": x, "y": y}

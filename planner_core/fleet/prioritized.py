@@ -21,7 +21,6 @@ def prioritized(nbrs, D, starts, goals, order, max_steps, max_states, deadline):
     """
     n = starts.shape[0]
     nv = nbrs.shape[0]
-    starts, goals = starts.astype(np.int64), goals.astype(np.int64)  # (int32 keys: slower)
     paths = np.empty((n, 64), np.int32)
     arrivals = np.zeros(n, np.int32)
     members = np.zeros(n, np.bool_)

@@ -53,7 +53,6 @@ def _path_collisions(table, nv, robot, path, length):
 @njit(cache=True)
 def build(nbrs, D, starts, goals, rng, deadline, margin):
     """Scatter paths of every robot; returns the map of :func:`next_vertex`."""
-    starts, goals = starts.astype(np.int64), goals.astype(np.int64)  # (int32 keys: slower)
     n = starts.shape[0]
     nv = nbrs.shape[0]
     longest = 0
@@ -172,9 +171,7 @@ def build(nbrs, D, starts, goals, rng, deadline, margin):
     entries = 0
     for i in range(n):
         entries += max(best_lengths[i] - 1, 0)
-    size = 2
-    while size < 2 * max(entries, 1):
-        size *= 2
+    size = ht.size_for(entries)
     mkeys = np.full(size, EMPTY, np.int64)
     mvals = np.full(size, -1, np.int32)
     for i in range(n):
