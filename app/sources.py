@@ -46,19 +46,15 @@ class MapResolver:
         #: large images decoded at once (decoding needs a few bytes per pixel)
         self.decodes = threading.BoundedSemaphore(settings.max_concurrent_decodes)
 
-    def is_small(self, src: MapSource) -> bool:
-        """True when the map is known, without decoding anything, to be small enough to
-        plan inline."""
-        if src.map_id is not None:
-            g = self.store.cached(src.map_id)
+    def is_small(self, req) -> bool:
+        """True when a JSON request's map (``map`` or ``map_id``) is known to be small
+        enough to plan inline, from its model alone (nothing decoded or copied: this runs
+        on the event loop)."""
+        if req.map_id is not None:
+            g = self.store.cached(req.map_id)
             return g is not None and g.width * g.height <= INLINE_CELLS
-        m = src.inline
-        if m is None:
-            return False
-        rows = m.get("rows") or m.get("cells")
-        if m.get("format") in ("rows", "cells") and isinstance(rows, list) and rows:
-            return len(rows) * len(rows[0]) <= INLINE_CELLS
-        return False
+        rows = getattr(req.map, "rows", None) or getattr(req.map, "cells", None)
+        return bool(rows) and len(rows) * len(rows[0]) <= INLINE_CELLS
 
     def resolve(self, src: MapSource) -> Grid:
         """The grid of ``src``; a named map's version is noted in ``src.version``."""

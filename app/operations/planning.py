@@ -75,7 +75,7 @@ def plan(req: PlanRequest, ctx: Context) -> PlanResponse | Png:
 
 def plan_inline(req: PlanRequest, ctx: Context) -> bool:
     """A small plan without an overlay runs on the event loop."""
-    return not (req.render or ctx.wants_png) and ctx.maps.is_small(MapSource.of(req))
+    return not (req.render or ctx.wants_png) and ctx.maps.is_small(req)
 
 
 @dataclass
