@@ -13,7 +13,9 @@ router = APIRouter(prefix="/v1/jobs", tags=["jobs"], route_class=BodyRoute, depe
 ERRORS = {c: {"model": ErrorBody} for c in (404, 408, 413, 415, 422, 503)}
 
 
-@router.post("", status_code=202, response_model=JobInfo, responses=ERRORS,
+@router.post("", status_code=202, response_model=JobInfo, responses={
+    **ERRORS, 202: {"description": "the job, accepted", "headers": {"Location": {
+        "description": "the job: /v1/jobs/{job_id}", "schema": {"type": "string"}}}}},
              summary="Start a job", operation_id="create_job")
 async def create_job(req: JobRequest, run: RunnerDep):
     """Accept large work — `plan`, `batch`, `costs`, `fleet_plan`, `fleet_assign`, with

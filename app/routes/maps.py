@@ -17,9 +17,11 @@ router = APIRouter(prefix="/v1/maps", tags=["maps"], route_class=BodyRoute, depe
 ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 409, 413, 415, 422, 503, 507)}
 PNG = {200: {"content": {"image/png": {}},
              "description": "the map as a PNG"}}
+CREATED = {**ERRORS, 201: {"description": "the map stored", "headers": {"Location": {
+    "description": "the map: /v1/maps/{map_id}", "schema": {"type": "string"}}}}}
 
 
-@router.post("/upload", status_code=201, response_model=MapInfo, responses=ERRORS,
+@router.post("/upload", status_code=201, response_model=MapInfo, responses=CREATED,
              summary="Store an uploaded map file",
              operation_id="store_map_upload")
 async def create_map_upload(form: Annotated[MapForm, Form(media_type="multipart/form-data")],
@@ -30,7 +32,7 @@ async def create_map_upload(form: Annotated[MapForm, Form(media_type="multipart/
     return await run("store_map_upload", form)
 
 
-@router.post("", status_code=201, response_model=MapInfo, responses=ERRORS,
+@router.post("", status_code=201, response_model=MapInfo, responses=CREATED,
              summary="Store a map", operation_id="store_map",
              openapi_extra={UPLOAD: "/v1/maps/upload"})
 async def create_map(req: MapUpload, run: RunnerDep):
