@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .clock import clock
 from .errors import Timeout
 from .search.moves import EXPANSION_LIMIT
 
@@ -27,8 +28,9 @@ def expansion_limit(max_expansions: int | None) -> int:
 
 
 def remaining_ms(end: float) -> float:
-    """Milliseconds left before the deadline ``end`` (a perf_counter value; > 0)."""
-    return (end - time.perf_counter()) * 1000.0
+    """Milliseconds left before the deadline ``end`` (a perf_counter value; > 0); -inf once
+    the work is stopped (:mod:`planner_core.clock`)."""
+    return (end - clock()) * 1000.0
 
 
 def spent(status: int, details: dict[str, Any]) -> Timeout:

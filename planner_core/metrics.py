@@ -32,7 +32,7 @@ class Metrics:
                 "turns_ge_45": self.turns_ge_45}
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _stats(xy, degrees):
     n = xy.shape[0]
     length = 0.0

@@ -83,7 +83,7 @@ def _dependencies(paths: list[np.ndarray], segs: list[np.ndarray]) -> np.ndarray
     return rows[keep]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _left_by_kahn(n, src, dst):
     """Nodes ``0..n-1`` that Kahn's algorithm cannot order (those on or after a cycle) of
     the graph with edges ``src[e] -> dst[e]``."""

@@ -37,7 +37,7 @@ VERTEX, SWAP, ROTATION = 0, 1, 2
 
 # -- configurations --------------------------------------------------------------------
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def is_swap(a_from, a_to, b_from, b_to):
     """True when robots moving ``a_from -> a_to`` and ``b_from -> b_to`` swap. (It takes
     numbers: PIBT asks it of every candidate, and an inlined function's array arguments
@@ -45,7 +45,7 @@ def is_swap(a_from, a_to, b_from, b_to):
     return a_from != a_to and a_to == b_from and b_to == a_from
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def closes_rotation(i, u, Q_from, Q_to, occ_now):
     """True when robot ``i`` moving into ``u`` closes a cycle of robots that all move, each
     into the vertex another leaves (robots not decided yet do not move)."""
@@ -62,7 +62,7 @@ def closes_rotation(i, u, Q_from, Q_to, occ_now):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cycle_from(s, Q_from, Q_to, occ_now, state, chain):
     """Follow robot ``s`` into the vertex of the robot it moves into, and so on, over
     robots that move and were not visited (``state`` 0); the chain's robots are then
@@ -83,7 +83,7 @@ def cycle_from(s, Q_from, Q_to, occ_now, state, chain):
     return length
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def has_rotation(Q_from, Q_to, occ_now, state, chain):
     """True when the step ``Q_from -> Q_to`` rotates a cycle of robots. ``state`` (per
     robot, zeros) is restored; ``chain`` is scratch (per robot)."""
@@ -97,7 +97,7 @@ def has_rotation(Q_from, Q_to, occ_now, state, chain):
     return found
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step_conflicts(col, nxt):
     """Every conflict of robots at ``col`` (vertices, step ``t``) moving to ``nxt``: rows
     ``(kind, a, b)``, vertex conflicts (robots a and b on one vertex of ``col``) in vertex
@@ -143,7 +143,7 @@ def step_conflicts(col, nxt):
 
 # -- an occupancy table ------------------------------------------------------------------
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def move_meets(table, paths, arrivals, nv, u, v, t):
     """True when a move ``u -> v`` at step ``t -> t + 1`` meets a robot of ``table``
     (with its ``paths`` and ``arrivals``): one on ``v`` at ``t + 1``, one swapping with
@@ -170,7 +170,7 @@ def move_meets(table, paths, arrivals, nv, u, v, t):
 
 # -- a collision table -------------------------------------------------------------------
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def move_collisions(keys, count, ids, goal_end, nv, u, v, t):
     """Robots of a collision table (:class:`.occupancy.Collisions`, its arrays) a move
     ``u -> v`` at step ``t -> t + 1`` meets: on ``v``, swapping with it, or parked on ``v``

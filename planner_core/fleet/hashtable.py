@@ -18,7 +18,7 @@ from numba import njit
 EMPTY, TOMB = -1, -2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def size_for(entries, least=2):
     """A table size (a power of two, at least ``least``) holding ``entries`` keys at most
     half full."""
@@ -28,13 +28,13 @@ def size_for(entries, least=2):
     return size
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def home(key, mask):
     """The home slot of ``key``: its low bits."""
     return key & mask
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def find(keys, key):
     """The slot holding ``key``, or -1."""
     mask = keys.shape[0] - 1
@@ -48,19 +48,19 @@ def find(keys, key):
         s = (s + 1) & mask
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def contains(keys, key):
     return find(keys, key) >= 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def get(keys, values, key):
     """The value stored under ``key``, or -1."""
     s = find(keys, key)
     return values[s] if s >= 0 else -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def slot_for(keys, key):
     """The slot of ``key``, or the first free one where it goes (for tables without
     deletions: nothing is moved)."""
@@ -71,7 +71,7 @@ def slot_for(keys, key):
     return s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def put(keys, values, used, key, value):
     """Store ``value`` under ``key`` (in its slot when it has one, else in the first
     deleted slot of its probe); ``used[0]`` counts the slots ever taken (live and
@@ -96,7 +96,7 @@ def put(keys, values, used, key, value):
     values[free] = value
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def delete(keys, values, key):
     s = find(keys, key)
     if s >= 0:
@@ -104,7 +104,7 @@ def delete(keys, values, key):
         values[s] = -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def stamped_slot(keys, stamps, stamp, key):
     """In a stamped table, the slot of ``key``, or the free slot where it goes (a slot is
     live when its stamp is ``stamp``)."""
@@ -115,7 +115,7 @@ def stamped_slot(keys, stamps, stamp, key):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _fill(out, keys):
     for k in keys:
         out[slot_for(out, k)] = k
@@ -128,7 +128,7 @@ def key_set(keys) -> np.ndarray:
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def following(keys, key, s):
     """As a multimap (a key may stand in several slots): the next slot after ``s`` holding
     ``key``, or ``-(free slot + 2)`` where the probe ends."""
@@ -143,7 +143,7 @@ def following(keys, key, s):
         s = (s + 1) & mask
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def first(keys, key):
     """As a multimap: the first slot holding ``key``, or ``-(free slot + 2)``."""
     mask = keys.shape[0] - 1

@@ -35,7 +35,7 @@ PARENT, WHO, WHERE, DEPTH, NEXT = 0, 1, 2, 3, 4
 RESTART = 0.1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _mix(x):
     """splitmix64's finaliser (wrapping)."""
     x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
@@ -43,7 +43,7 @@ def _mix(x):
     return x ^ (x >> np.uint64(31))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hash(Q, n_vertices):
     """A configuration's hash, as a non-negative key of :mod:`.hashtable`."""
     h = np.uint64(0)
@@ -52,21 +52,21 @@ def _hash(Q, n_vertices):
     return np.int64(h >> np.uint64(1))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _grow1(a, n):
     b = np.empty(2 * a.shape[0], a.dtype)
     b[:n] = a[:n]
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _grow2(a, n):
     b = np.empty((2 * a.shape[0], a.shape[1]), a.dtype)
     b[:n] = a[:n]
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(keys, nodes, cfg, h, Q):
     """The node holding configuration ``Q`` (hash ``h``) in the table (``keys``: hashes,
     ``nodes``), or ``-(free slot + 2)``."""
@@ -84,7 +84,7 @@ def _find(keys, nodes, cfg, h, Q):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rehash(hashes, n):
     """A table of the first ``n`` nodes' hashes, at most a quarter full."""
     size = 1024
@@ -101,7 +101,7 @@ def _rehash(hashes, n):
     return keys, nodes
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
     """LaCAM from ``starts`` to ``goals`` (vertices). ``D[i, v]``: robot i's distance
     to goal from ``v``; ``rngs`` ``(runs, 1)`` PIBT random states (the first also drives

@@ -20,7 +20,7 @@ from .rng import rand, shuffle
 from .spacetime import scratch
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pick(weights, rng):
     total = weights.sum()
     r = rand(rng) * total
@@ -31,7 +31,7 @@ def _pick(weights, rng):
     return weights.shape[0] - 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _neighbourhood(rule, size, nbrs, D, starts, goals, paths, arrivals, table, rng, tabu,
                    inside, out):
     """Fill ``out`` with up to ``size`` robots by ``rule`` (0 random, 1 delayed robot and
@@ -134,7 +134,7 @@ RULES = 3
 REACTION = 0.1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size, max_states):
     """Improve ``paths``/``arrivals`` (a valid solution, changed in place as long as their
     steps fit, else copied) in sum of loss until ``deadline``. Neighbourhoods hold 2, 4,

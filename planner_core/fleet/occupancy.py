@@ -32,7 +32,7 @@ Collisions = namedtuple("Collisions", ["keys", "count", "ids", "goal_end"])
 
 # -- occupancy ------------------------------------------------------------------------
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def occupancy(n_vertices, entries):
     """An empty occupancy table for ``entries`` (t, vertex) pairs."""
     size = ht.size_for(entries, 1024)
@@ -41,7 +41,7 @@ def occupancy(n_vertices, entries):
                      np.full(n_vertices, -1, np.int32))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def robot_at(table, nv, t, v):
     """The robot at vertex ``v`` at step ``t`` (on its path or arrived on its goal), or
     -1."""
@@ -53,13 +53,13 @@ def robot_at(table, nv, t, v):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def at(table, nv, t, v):
     """:func:`robot_at`, called (not inlined) by code off the hot path."""
     return robot_at(table, nv, t, v)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def enrol(table, nv, robot, path, arrival, goal):
     """Add ``path[0..arrival]`` of ``robot`` (it then stays on ``goal``). The table must
     have room (:func:`room`)."""
@@ -69,7 +69,7 @@ def enrol(table, nv, robot, path, arrival, goal):
     table.goal_owner[goal] = robot
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def withdraw(table, nv, path, arrival, goal):
     """Remove a path :func:`enrol` added."""
     for t in range(arrival + 1):
@@ -78,13 +78,13 @@ def withdraw(table, nv, path, arrival, goal):
     table.goal_owner[goal] = -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def room(table, extra):
     """True when ``extra`` more entries keep the table at most half full."""
     return 2 * (table.used[0] + extra) <= table.keys.shape[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rebuilt(nv, paths, arrivals, goals, members, extra):
     """A new table with room for ``extra`` more entries, holding the paths of the robots
     flagged in ``members``."""
@@ -99,7 +99,7 @@ def rebuilt(nv, paths, arrivals, goals, members, extra):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def last_visit(table, nv, v, horizon):
     """The last step up to ``horizon`` at which a robot of ``table`` is on ``v`` (-1:
     none)."""
@@ -111,14 +111,14 @@ def last_visit(table, nv, v, horizon):
 
 # -- collisions -----------------------------------------------------------------------
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def collisions(size, n_vertices):
     """An empty collision table of ``size`` slots (a power of two)."""
     return Collisions(np.full(size, EMPTY, np.int64), np.zeros(size, np.int32),
                       np.zeros(size, np.int64), np.full(n_vertices, -1, np.int32))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def add_path(table, nv, robot, path, length, sign):
     """Count ``path[0..length)`` of ``robot`` in (``sign`` 1) or out (-1); slots whose count
     falls to zero stay taken until :func:`clear`."""
@@ -132,7 +132,7 @@ def add_path(table, nv, robot, path, length, sign):
     goal_end[path[length - 1]] = length - 1 if sign > 0 else -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clear(table):
     table.keys[:] = EMPTY
     table.count[:] = 0

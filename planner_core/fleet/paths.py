@@ -13,7 +13,7 @@ from .spacetime import FULL, LOSS, Limits, Others, Query, grown, no_constraints,
 UNBOUNDED = 2 ** 30 - 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def path_loss(path, arrival, goal):
     """Steps of ``path[0..arrival]`` that are not waits on the goal."""
     loss = 0
@@ -23,7 +23,7 @@ def path_loss(path, arrival, goal):
     return loss
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def grow_paths(paths, length):
     """``paths`` with room for ``length`` steps (the width doubled as needed)."""
     size = paths.shape[1]
@@ -34,7 +34,7 @@ def grow_paths(paths, length):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def replan(nbrs, dist, start, goal, table, paths, arrivals, horizon, bound, max_states,
            deadline, ws):
     """One robot's loss-optimal path among ``table``'s robots, as hard obstacles (the

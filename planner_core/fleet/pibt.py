@@ -34,7 +34,7 @@ Workspace = namedtuple("Workspace", ["occ_now", "occ_next", "cand", "clen", "cur
                                      "stack", "tie", "swap", "state", "chain"])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def workspace(n_robots, n_vertices):
     """A :class:`Workspace` for a fleet."""
     return Workspace(np.full(n_vertices, NONE, np.int32), np.full(n_vertices, NONE, np.int32),
@@ -44,7 +44,7 @@ def workspace(n_robots, n_vertices):
                      np.zeros(n_robots, np.int32), np.empty(n_robots, np.int32))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _way_on(v_puller, v_pusher, nbrs, goals, occ_now):
     """From ``v_puller``, the neighbours a pull could continue to: not ``v_pusher`` and
     not a dead end held by a robot on its goal. Returns ``(count, one of them)``."""
@@ -62,7 +62,7 @@ def _way_on(v_puller, v_pusher, nbrs, goals, occ_now):
     return n, last
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _swap_required(pusher, puller, v_pusher, v_puller, nbrs, D, goals, occ_now):
     while D[pusher, v_puller] < D[pusher, v_pusher]:
         n, nxt = _way_on(v_puller, v_pusher, nbrs, goals, occ_now)
@@ -76,7 +76,7 @@ def _swap_required(pusher, puller, v_pusher, v_puller, nbrs, D, goals, occ_now):
             and (D[pusher, v_pusher] == 0 or D[pusher, v_puller] < D[pusher, v_pusher]))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _swap_possible(v_pusher_origin, v_puller_origin, nbrs, goals, occ_now):
     v_pusher = v_pusher_origin
     v_puller = v_puller_origin
@@ -91,7 +91,7 @@ def _swap_possible(v_pusher_origin, v_puller_origin, nbrs, goals, occ_now):
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _degree(nbrs, v):
     d = 0
     for k in range(nbrs.shape[1]):
@@ -100,7 +100,7 @@ def _degree(nbrs, v):
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _swap_partner(i, Q_from, Q_to, nbrs, D, goals, occ_now, cand):
     """LaCAM3's test: the robot ``i`` should swap with (pulling it into i's vertex), or
     NONE."""
@@ -123,7 +123,7 @@ def _swap_partner(i, Q_from, Q_to, nbrs, D, goals, occ_now, cand):
     return NONE
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _prepare(i, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
     """Robot ``i``'s candidates (neighbours and itself): its scatter vertex first, then by
     distance to goal with random tie-breaks; reversed when it should swap."""
@@ -163,7 +163,7 @@ def _prepare(i, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
                 cand[i, n - 1 - a] = t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pull_swap_partner(i, Q_from, Q_to, occ_now, occ_next, swap):
     s = swap[i]
     if (s != NONE and Q_to[s] == NONE and occ_next[Q_from[i]] == NONE
@@ -172,7 +172,7 @@ def _pull_swap_partner(i, Q_from, Q_to, occ_now, occ_next, swap):
         Q_to[s] = Q_from[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _decide(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
     """funcPIBT(i0) without recursion: True when robot ``i0`` (and everyone it pushed)
     found a vertex it may move to, False when it must stay."""
@@ -228,7 +228,7 @@ def _decide(i0, Q_from, Q_to, nbrs, D, goals, ws, rng, flg_swap, smap):
     return result
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap):
     """Fill the undecided entries (NONE) of ``Q_to`` so that ``Q_from -> Q_to`` is a legal
     step; False when that fails (a constraint conflicts, a robot with priority could not
@@ -262,7 +262,7 @@ def step(Q_from, Q_to, order, nbrs, D, goals, ws, rng, flg_swap, smap):
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def solve(nbrs, D, starts, goals, rng, max_steps, deadline):
     """PIBT alone: one step at a time with dynamic priorities (a robot's priority grows
     while it is away from its goal) until every robot is on its goal.

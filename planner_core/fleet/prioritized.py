@@ -12,7 +12,7 @@ from .paths import grow_paths, replan
 from .spacetime import scratch
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def prioritized(nbrs, D, starts, goals, order, max_steps, max_states, deadline):
     """Plan robots one by one in ``order``, each among the paths of those before it.
 

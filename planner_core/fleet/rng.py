@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def rand(rng):
     """A uniform float in [0, 1) from the xorshift64* state ``rng[0]`` (advanced)."""
     x = rng[0]
@@ -23,7 +23,7 @@ def seed_state(seed: int) -> np.ndarray:
     return np.array([x or 1], np.uint64)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def shuffle(a, n, rng):
     """Shuffle ``a[:n]`` in place (Fisher-Yates) with the state ``rng``."""
     for k in range(n - 1, 0, -1):

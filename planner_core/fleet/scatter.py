@@ -26,19 +26,19 @@ MARGIN = 10
 SHRINK = 0.9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def empty_map():
     """A scatter map with no entries: ``(keys, next vertices)``."""
     return np.full(2, EMPTY, np.int64), np.full(2, -1, np.int32)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def next_vertex(smap, key):
     """The vertex after ``key = robot * V + v`` on the robot's scatter path, or -1."""
     return ht.get(smap[0], smap[1], key)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _path_collisions(table, nv, robot, path, length):
     """Collisions of a path with the other counted paths."""
     add_path(table, nv, robot, path, length, -1)
@@ -50,7 +50,7 @@ def _path_collisions(table, nv, robot, path, length):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def build(nbrs, D, starts, goals, rng, deadline, margin):
     """Scatter paths of every robot; returns the map of :func:`next_vertex`."""
     n = starts.shape[0]

@@ -49,7 +49,7 @@ NO_PATH, SPENT, FULL = -1, -2, -3
 CLOSED = -2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def scratch(size=4096):
     """A :class:`Scratch` of ``size`` entries."""
     return Scratch(np.full(size, EMPTY, np.int64), np.zeros(size, np.int64),
@@ -58,7 +58,7 @@ def scratch(size=4096):
                    np.empty(size, np.int64), np.empty(size, np.int32), np.zeros(2, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def grown(ws):
     """A scratch twice the size of ``ws``, its counters carried over."""
     out = scratch(2 * ws.keys.shape[0])
@@ -66,26 +66,26 @@ def grown(ws):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def no_constraints():
     """The constraint sets of an unconstrained search: vertex keys and move keys."""
     return (np.full(2, EMPTY, np.int64), np.full(2, EMPTY, np.int64))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def move_key(t, u, d):
     """The constraint key of a move from ``u`` in direction ``d`` at step ``t -> t+1``."""
     return ((t * 2 ** 32 + u) << 3) | d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _order_key(f, conflicts, t):
     """Heap order: lower f, then fewer soft conflicts, then later steps."""
     return ((np.int64(f) << 40) | (np.int64(min(conflicts, 4095)) << 28)
             | np.int64((1 << 28) - 1 - min(t, (1 << 28) - 1)))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def plan(nbrs, q, others, lim, ws):
     """The cheapest timed path of one robot (:class:`Query` ``q``) from its start (t = 0)
     to its goal among ``others`` (:class:`Others`), within ``lim`` (:class:`Limits`), on

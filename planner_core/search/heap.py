@@ -27,7 +27,7 @@ def new_heap(capacity: int = 1024):
     return np.empty(capacity, np.float64), np.empty(capacity, np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def grow(keys, nodes):
     """The heap arrays at four times the capacity (a kernel that runs out of room starts
     its search again: fourfold keeps the restarts few)."""
@@ -39,7 +39,7 @@ def grow(keys, nodes):
     return k2, n2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def heap_push(keys, nodes, size, key, node):
     """Push one entry and return the new size; the arrays must not be full (kernels return
     NEED_SPACE instead, and their caller grows them)."""
@@ -57,7 +57,7 @@ def heap_push(keys, nodes, size, key, node):
     return size + 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def heap_pop(keys, nodes, size):
     """Remove the first entry; returns ``(node, key, new_size)``. ``size`` must be > 0."""
     node = nodes[0]

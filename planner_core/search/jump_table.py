@@ -24,14 +24,14 @@ from numba import njit
 LIMIT = 32767
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def slot(dx, dy):
     """The table column of direction (dx, dy)."""
     k = (dy + 1) * 3 + (dx + 1)
     return k - 1 if k > 4 else k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _forced(blocked, stride, p, dx, dy):
     """True when a straight move in (dx, dy) arriving at ``p`` must stop there: a cell
     beside ``p`` is free while the cell beside the one behind it is blocked."""
@@ -47,7 +47,7 @@ def _forced(blocked, stride, p, dx, dy):
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _onwards(d):
     """The entry of a cell one step before a cell whose entry is ``d`` (not a stop)."""
     if d > 0:
@@ -55,7 +55,7 @@ def _onwards(d):
     return max(d - 1, -LIMIT)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def build(blocked, width, height):
     """The ``int16 [cells, 8]`` jump table of the padded grid ``blocked``."""
     stride = width + 2
@@ -100,7 +100,7 @@ def build(blocked, width, height):
     return table
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def jump_plus(table, stride, u, dx, dy, goal):
     """The successor of ``u`` in direction (dx, dy), read from ``table``: the goal, a
     target jump point lined up with it, the next jump point, or -1."""

@@ -22,7 +22,7 @@ from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 from .moves import SQRT2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def octile(ax, ay, bx, by):
     """Octile distance (cells) between ``(ax, ay)`` and ``(bx, by)``."""
     dx = abs(ax - bx)
@@ -35,7 +35,7 @@ TOP = np.uint64(63)
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_after(bits, r, s1, s2, x):
     """Smallest p > x where line ``r`` is blocked, or a side line (``s1``, ``s2``) is free
     at p and blocked at p - 1 (a forced neighbour when moving towards larger p)."""
@@ -56,7 +56,7 @@ def _first_after(bits, r, s1, s2, x):
     return nw << 6
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_before(bits, r, s1, s2, x):
     """Largest p < x where line ``r`` is blocked, or a side line is free at p and blocked
     at p + 1 (a forced neighbour when moving towards smaller p)."""
@@ -77,7 +77,7 @@ def _first_before(bits, r, s1, s2, x):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jump_straight(blocked, rows, cols, stride, cur, dx, dy, goal):
     """Scan from ``cur`` along (dx, 0) or (0, dy); the first jump point, or -1 at a wall."""
     x, y = cur % stride, cur // stride
@@ -105,7 +105,7 @@ def _jump_straight(blocked, rows, cols, stride, cur, dx, dy, goal):
     return -1 if blocked[q] else q
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def jump(blocked, rows, cols, stride, cur, dx, dy, goal):
     """Jump from ``cur`` in direction (dx, dy); -1 when nothing is found."""
     if dx != 0 and dy != 0:
@@ -122,7 +122,7 @@ def jump(blocked, rows, cols, stride, cur, dx, dy, goal):
     return _jump_straight(blocked, rows, cols, stride, cur, dx, dy, goal)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def successor_dirs(blocked, stride, u, parent, out):
     """Directions (dx, dy) worth jumping in from ``u``, pruned by the move that reached it;
     returns how many were written to ``out``."""

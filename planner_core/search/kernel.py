@@ -74,7 +74,7 @@ def run_with_growth(call: Callable[[], tuple[int, int, int]],
         grow(which)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _loop(queue, succ, moves, blocked, cost, field, rows, cols, stride, radius,
           corner_cutting, start, goal, targets, out, hkind, weight, adaptive, hscale,
           max_expansions, deadline, g, mark, parent, gen, heap, radix):
@@ -246,7 +246,7 @@ def _any_angle_heap(moves, blocked, field, edges, radius, stride, corner_cutting
                  (np.empty(0, np.uint64), no_i, no_i))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def trace(parent, start, goal):
     """Flat indices from ``start`` to ``goal`` following ``parent`` links."""
     n = 1
@@ -262,7 +262,7 @@ def trace(parent, start, goal):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def trace_lines(parent, stride, start, goal):
     """Cells from start to goal when parent links join points on one straight or diagonal
     line (jump points): every cell on the lines between them."""

@@ -15,14 +15,14 @@ ONE = np.uint64(1)
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _point_box_d2(px, py, x0, y0, x1, y1):
     dx = max(x0 - px, 0.0, px - x1)
     dy = max(y0 - py, 0.0, py - y1)
     return dx * dx + dy * dy
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _point_segment_d2(px, py, ax, ay, bx, by):
     vx, vy = bx - ax, by - ay
     n2 = vx * vx + vy * vy
@@ -32,7 +32,7 @@ def _point_segment_d2(px, py, ax, ay, bx, by):
     return ex * ex + ey * ey
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _segment_box_d2(ax, ay, bx, by, x0, y0, x1, y1):
     """Squared distance between the segment a-b and the box [x0, x1] x [y0, y1]."""
     # intersection (Liang-Barsky): distance 0

@@ -7,10 +7,18 @@ legal comes from the grid's legal-move mask (``SearchGrid.moves``): bit ``d`` of
 ``moves[i]`` is set when the step from ``i`` in direction ``d`` is allowed.
 """
 import math
-import time
+import warnings
 
 import numpy as np
 from numba import njit, objmode
+from numba.core.errors import NumbaWarning
+
+from ..clock import clock
+
+# The clock's object-mode block takes the GIL for the moment it reads the time, inside
+# kernels that otherwise run without it: that is the intent, not a lost parallelism.
+warnings.filterwarnings("ignore", "Code running in object mode won't allow parallel",
+                        NumbaWarning)
 
 SQRT2 = math.sqrt(2.0)
 DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], np.int64)
@@ -24,7 +32,7 @@ H_ZERO, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN, H_CHEBYSHEV, H_MEAN_EM = 0, 1, 2, 3,
 FOUND, NO_PATH, EXPANSION_LIMIT, TIMED_OUT, NEED_SPACE = 0, 1, 2, 3, 4
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def offsets(stride):
     """Flat-index offset of each of the 8 directions."""
     off = np.empty(8, np.int64)
@@ -33,7 +41,7 @@ def offsets(stride):
     return off
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step_cost(cost, u, v, d):
     """Cost of the step ``u -> v`` in direction ``d``: length × mean multiplier."""
     length = 1.0 if d < 4 else SQRT2
@@ -42,7 +50,7 @@ def step_cost(cost, u, v, d):
     return length * 0.5 * (cost[u] + cost[v])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def heuristic(kind, ax, ay, bx, by):
     """Distance estimate (cells) between ``(ax, ay)`` and ``(bx, by)``."""
     dx = abs(ax - bx)
@@ -60,7 +68,7 @@ def heuristic(kind, ax, ay, bx, by):
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def distance(ax, ay, bx, by):
     """Euclidean distance (cells) between ``(ax, ay)`` and ``(bx, by)``."""
     dx = ax - bx
@@ -68,7 +76,7 @@ def distance(ax, ay, bx, by):
     return math.sqrt(dx * dx + dy * dy)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def adaptive_weight(ax, ay, gx, gy, span):
     """The paper's ω(n) = ln(1 + e^(d/D)); d = Euclidean distance to the goal, D = span."""
     d = math.sqrt((ax - gx) ** 2 + (ay - gy) ** 2)
@@ -77,13 +85,14 @@ def adaptive_weight(ax, ay, gx, gy, span):
 
 @njit(cache=True)
 def now():
-    """Monotonic clock in seconds (``time.perf_counter``), callable from kernels."""
+    """The budget clock (:func:`planner_core.clock.clock`: seconds, +inf once the work is
+    stopped), callable from kernels."""
     with objmode(t="float64"):
-        t = time.perf_counter()
+        t = clock()
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def budget_spent(expanded, max_expansions, deadline):
     """The status that ends a search after ``expanded`` expansions (EXPANSION_LIMIT or
     TIMED_OUT), or FOUND to go on. The clock is read every 256 expansions."""
@@ -94,7 +103,7 @@ def budget_spent(expanded, max_expansions, deadline):
     return FOUND
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def grid_successor(legal, off, mark, closed, u, d):
     """The cell one legal step from ``u`` in direction ``d`` (``legal``: u's move mask)
     that is not closed, or -1."""
@@ -104,7 +113,7 @@ def grid_successor(legal, off, mark, closed, u, d):
     return -1 if mark[v] == closed else v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def improve(g, mark, parent, opened, v, ng, par):
     """Open ``v`` at cost ``ng`` with parent ``par`` when it is new to the search or this
     is cheaper (beyond rounding); True when it did."""
@@ -116,7 +125,7 @@ def improve(g, mark, parent, opened, v, ng, par):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cells_of(flat, stride):
     """``(n, 2)`` cell coordinates ``(x, y)`` of padded flat indices."""
     out = np.empty((flat.shape[0], 2), np.int64)

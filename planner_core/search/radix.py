@@ -30,7 +30,7 @@ def new_pool(capacity: int = 4096):
             np.empty(capacity, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def grow_pool(keys, nodes, nexts):
     """The pool at four times the capacity (as :func:`.heap.grow`)."""
     n = keys.shape[0]
@@ -43,13 +43,13 @@ def grow_pool(keys, nodes, nexts):
     return k2, n2, x2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def bucket_of(key, last):
     x = key ^ last
     return 0 if x == 0 else 64 - int(leading_zeros(x))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def radix_push(keys, nodes, nexts, head, count, free, used, last, key, node):
     """Push ``node`` with float-bits ``key``; returns ``(free, used)``. The pool must have
     room: ``free >= 0 or used < keys.shape[0]`` (kernels return NEED_SPACE otherwise)."""
@@ -71,7 +71,7 @@ def radix_push(keys, nodes, nexts, head, count, free, used, last, key, node):
     return free, used
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def radix_pop(keys, nodes, nexts, head, count, free, last):
     """Remove a node of the smallest key; returns ``(node, free, last)``. Must not be
     empty."""

@@ -1,12 +1,17 @@
 """The kernel groups' warm-up registry: a group warms once, other threads wait for it, a
 warmer's own plans do not wait for themselves, and a failing warmer leaves the kernels to
-compile on first use."""
+compile on first use; every kernel releases the GIL."""
+import importlib
+import pkgutil
 import threading
 import time
 
 import pytest
+from numba.core.registry import CPUDispatcher as Dispatcher
 
+import planner_core
 from planner_core import compiled, warm
+from planner_core.search import moves
 
 
 @pytest.fixture
@@ -60,3 +65,17 @@ def test_unknown_groups_are_refused():
         warm(["nope"])
     with pytest.raises(ValueError):
         compiled.register("nope", lambda: None)
+
+
+def test_every_kernel_releases_the_gil():
+    """A compiled loop that held the GIL would stall every other thread (the event loop,
+    a DELETE of its own job) until it returned: each kernel is nogil. The clock is the one
+    exception: it takes the GIL for the moment it reads the time (object mode)."""
+    held = []
+    for info in pkgutil.walk_packages(planner_core.__path__, "planner_core."):
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if isinstance(obj, Dispatcher) and obj.__module__ == info.name:
+                if not obj.targetoptions.get("nogil") and obj is not moves.now:
+                    held.append(f"{info.name}.{name}")
+    assert not held, held
