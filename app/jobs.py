@@ -4,8 +4,9 @@ slow plan) accepted at once and answered later.
 A job's request is checked when it is posted (bad input is refused then, as the endpoint
 would refuse it); it then runs on the service's job threads, its rows on the bulk planner
 threads, and its status, progress and result are kept in this replica's memory: at most
-``max_jobs`` jobs, finished ones for ``job_ttl_s`` seconds. Cancelling stops a batch or
-matrix between rows and discards any result.
+``max_jobs`` jobs, finished ones for ``job_ttl_s`` seconds. Cancelling spends the job's
+budget (:func:`planner_core.clock.stopped_by`): its work, rows and solvers alike, stops at
+its next deadline check, and any result is discarded.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from typing import Any, Callable
 import orjson
 from pydantic import BaseModel, ValidationError
 
+from planner_core.clock import stopped_by
 from planner_core.errors import InvalidRequest, PlanningError
 
 from .errors import ApiError, NotFound, Overloaded, error_of, validation_details
@@ -77,7 +79,8 @@ class Job:
             def one(item):
                 if self.cancel.is_set():
                     raise Cancelled()
-                out = fn(item)
+                with stopped_by(self.cancel):
+                    out = fn(item)
                 with self.lock:
                     self.done += 1
                 return out
@@ -202,7 +205,8 @@ class JobStore:
         ctx.map_rows = job.tracked(ctx.map_rows)
         if not op.rows:
             job.total = 1
-        body = op.handler(job.request, ctx)
+        with stopped_by(job.cancel):
+            body = op.handler(job.request, ctx)
         if not op.rows:
             job.done = 1
         return body.__pydantic_serializer__.to_json(body)

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import io
 import math
-import time
 from typing import Sequence
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+
+from .clock import clock
 
 FREE = (255, 255, 255)
 BLOCKED = (38, 38, 46)
@@ -172,7 +173,7 @@ def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
         else:
             m = r.metrics
             title = f"{r.algorithm}: {m.length:.2f} cells, {m.expanded_nodes} expanded"
-        if deadline and time.perf_counter() > deadline:
+        if deadline and clock() > deadline:
             panels.append(_placeholder(f"{title[:30]}: not drawn: time budget spent"))
             continue
         panels.append(_panel(grid, base, r, PALETTE[i % len(PALETTE)], title, show_expanded))

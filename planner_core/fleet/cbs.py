@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..clock import clock
 from . import spacetime
 from .conflicts import ROTATION, SWAP, VERTEX, step_conflicts
 from .hashtable import key_set
@@ -132,7 +132,7 @@ class _LowLevel:
             if arrival != spacetime.FULL:
                 break
             self.ws = spacetime.grown(self.ws)
-        if arrival == spacetime.SPENT or time.perf_counter() > self.deadline:
+        if arrival == spacetime.SPENT or clock() > self.deadline:
             raise Spent()
         return None if arrival < 0 else path
 
@@ -156,7 +156,7 @@ def solve(nbrs: np.ndarray, D: np.ndarray, starts: np.ndarray, goals: np.ndarray
     open_ = [(root.cost, root.conflicts, next(tie), root)]
     expanded = 0
     while open_:
-        if time.perf_counter() > deadline:
+        if clock() > deadline:
             raise Spent()
         node = heapq.heappop(open_)[3]
         found = conflicts(node.paths)

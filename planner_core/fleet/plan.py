@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .. import compiled
+from ..clock import stopped
 from ..errors import (
     GoalOccupied,
     GoalOutsideMap,
@@ -19,6 +20,7 @@ from ..errors import (
     RobotsShareCell,
     StartOccupied,
     StartOutsideMap,
+    Timeout,
     TooManyRobots,
 )
 from ..grid import Grid
@@ -261,6 +263,9 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began, end, opts.seed,
                    opts.refine, reserve_s_per_step)
     outcome = solver.run(ins)
+    if stopped():
+        raise Timeout("the fleet plan was stopped (its job was cancelled)",
+                      {"reason": "stopped"})
     metrics = _metrics(outcome.paths, goals, int(lengths.sum()), began,
                        outcome.first_solution_ms, outcome.optimal)
     return FleetPlan(solver.name, robots, fg, outcome.paths, metrics, opts, outcome.stats)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..clock import clock
 from ..errors import FleetUnsolved, NoValidPath, Timeout
 from . import cbs, lacam, lns, pibt, prioritized, scatter
 from .paths import UNBOUNDED
@@ -95,7 +96,7 @@ def _refined(ins: Instance, paths: list[np.ndarray], stats: dict) -> list[np.nda
     """LNS on a first solution until the deadline, less the answer's reserve for paths of
     this length (refinement only shortens them)."""
     end = ins.deadline - ins.reserve_s_per_step * sum(len(p) for p in paths)
-    if not ins.refine or time.perf_counter() >= end:
+    if not ins.refine or clock() >= end:
         return paths
     arr, arrivals = _as_arrays(paths)
     arr, arrivals, iterations, accepted = lns.lns(
@@ -132,7 +133,7 @@ def _run_pibt(ins: Instance) -> Outcome:
     solved, configs = pibt.solve(ins.nbrs, ins.D, ins.starts, ins.goals, seed_state(ins.seed),
                                  max_steps, ins.deadline)
     if not solved:
-        if time.perf_counter() >= ins.deadline:
+        if clock() >= ins.deadline:
             raise Timeout("PIBT did not bring every robot home within time_limit_ms",
                           {"reason": "time_limit_ms", "steps": len(configs) - 1})
         raise FleetUnsolved("PIBT did not bring every robot home (it is incomplete; "
@@ -154,7 +155,7 @@ def _run_prioritized(ins: Instance) -> Outcome:
         if status == 0:
             paths = [arr[i, :arrivals[i] + 1].copy() for i in range(n)]
             return Outcome(paths, ins.elapsed_ms(), stats={"orders_tried": attempts})
-        if time.perf_counter() >= ins.deadline:
+        if clock() >= ins.deadline:
             raise FleetUnsolved("prioritized planning found no order in which every robot "
                                 "has a path within time_limit_ms (it is incomplete; lacam "
                                 "is complete)", {"orders_tried": attempts})

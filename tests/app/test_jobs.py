@@ -95,6 +95,35 @@ def test_cancel_stops_a_batch(tmp_path):
         assert later["status"] == "cancelled" and later["progress"]["done"] < 400
 
 
+def test_cancel_stops_a_running_fleet_solver(tmp_path):
+    """A cancelled fleet job frees the job thread at the solver's next budget check: the
+    next job runs long before the cancelled one's time limit (30 s)."""
+    rng = np.random.default_rng(1)
+    cells = rng.choice(400, 120, replace=False)
+    robots = [{"id": f"r{i}", "start": {"x": int(s % 20), "y": int(s // 20)},
+               "goal": {"x": int(g % 20), "y": int(g // 20)}}
+              for i, (s, g) in enumerate(zip(cells, rng.permutation(cells)))]
+    fleet = {"map": {"format": "rows", "rows": ["." * 20] * 20}, "algorithm": "lacam",
+             "include_paths": False}
+    small = {"kind": "plan", "request": {"map": MAP, "start": {"x": 0, "y": 0},
+                                         "goal": {"x": 9, "y": 4}}}
+    with client(tmp_path, job_workers=1) as c:
+        warm = c.post("/v1/jobs", json={"kind": "fleet_plan", "request": {
+            **fleet, "robots": robots[:3], "options": {"time_limit_ms": 100}}})
+        assert wait(c, warm.headers["location"])["status"] == "done"
+        loc = c.post("/v1/jobs", json={"kind": "fleet_plan", "request": {
+            **fleet, "robots": robots, "options": {"time_limit_ms": 30_000}}}
+        ).headers["location"]
+        wait(c, loc, statuses=("running",))
+        time.sleep(0.5)                                   # into LaCAM's refinement
+        t0 = time.monotonic()
+        assert c.delete(loc).status_code == 204
+        nxt = c.post("/v1/jobs", json=small).headers["location"]
+        assert wait(c, nxt, timeout=20)["status"] == "done"
+        assert time.monotonic() - t0 < 5.0     # the bench measures the lag (~10 ms)
+        assert c.get(loc).json()["status"] == "cancelled"
+
+
 def test_jobs_are_bounded(tmp_path):
     with client(tmp_path, max_jobs=2) as c:
         req = {"kind": "plan", "request": {"map": MAP, "start": {"x": 0, "y": 0},

@@ -2,11 +2,14 @@
 optimal (exact joint search), the dependency graph survives random delays, and bad fleets
 get the documented errors."""
 import random
+import threading
+import time
 
 import numpy as np
 import pytest
 
 from planner_core import Grid
+from planner_core.clock import stopped_by
 from planner_core.errors import PlanningError
 from planner_core.fleet import FLEET_ALGORITHMS, plan_fleet, validate_fleet
 from planner_core.formats.movingai import parse_movingai
@@ -245,3 +248,33 @@ def test_robot_sized_cells():
     with pytest.raises(PlanningError) as e:
         plan_fleet(Grid(blocked), robots, cell_size_m=0.2)
     assert e.value.code == "INVALID_REQUEST" and e.value.details["option"] == "cell_size_m"
+
+
+@pytest.mark.parametrize("algorithm", ["lacam", "cbs", "prioritized", "pibt"])
+def test_a_stop_ends_the_solver_at_its_next_budget_check(algorithm):
+    """Work bound to a stop event (a cancelled job) ends soon after the event is set,
+    long before its time limit, whichever loop it is in."""
+    rng = np.random.default_rng(1)
+    cells = rng.choice(400, 120, replace=False)
+    robots = [(f"r{i}", (int(s % 20), int(s // 20)), (int(g % 20), int(g // 20)))
+              for i, (s, g) in enumerate(zip(cells, rng.permutation(cells)))]
+    grid = Grid(np.zeros((20, 20), bool))
+    plan_fleet(grid, robots[:4], algorithm, time_limit_ms=1000)        # compiled
+    stop, ended = threading.Event(), []
+
+    def run():
+        with stopped_by(stop):
+            try:
+                plan_fleet(grid, robots, algorithm, time_limit_ms=60_000)
+            except PlanningError:
+                pass
+        ended.append(time.perf_counter())
+
+    worker = threading.Thread(target=run)
+    worker.start()
+    time.sleep(0.3)
+    stop.set()
+    set_at = time.perf_counter()
+    worker.join(20)
+    assert ended, "the solver ran on after its stop"
+    assert ended[0] - set_at < 5.0        # 60 s of budget left; the bench measures the lag
