@@ -1,9 +1,10 @@
 """The service's budgets: the planning time a request may spend (``timeout_ms``, default
-and maximum from the settings; the maximum is checked by the request models) and the path
-points one answer may carry."""
+and maximum from the settings; the maximum is checked by the request models), counted
+from when its work starts, and the path points one answer may carry."""
 from __future__ import annotations
 
 import threading
+import time
 from typing import Any
 
 from planner_core.budget import deadline, remaining_ms
@@ -13,31 +14,46 @@ from .errors import AnswerTooLarge
 
 
 class TimeBudget:
-    """A request's planning time: ``timeout_ms`` with the service's default."""
+    """A request's planning time: ``timeout_ms`` (or a fleet's ``time_limit_ms``) with the
+    service's default, counted from :meth:`start`, when the request's work starts on its
+    thread: loading its map is spent from it; waiting for a thread, or for kernels to
+    compile (:meth:`exclude`), is not."""
 
     def __init__(self, default_ms: float):
         self.default_ms = default_ms
+        self.began: float | None = None
 
-    def apply(self, options: dict[str, Any]) -> dict[str, Any]:
-        """Options with the service's default budget when they name none."""
-        if options.get("timeout_ms") is None:
-            return {**options, "timeout_ms": self.default_ms}
-        return options
+    def start(self) -> None:
+        self.began = time.perf_counter()
 
-    def end(self, options: dict[str, Any]) -> float:
-        """The perf_counter deadline of a whole request (compare, batch, costs); 0.0 when
-        the budget is malformed (the planner then says what is wrong)."""
-        t = self.apply(options)["timeout_ms"]
-        ok = isinstance(t, (int, float)) and not isinstance(t, bool) and t > 0
-        return deadline(t) if ok else 0.0
+    def exclude(self, seconds: float) -> None:
+        """Leave ``seconds`` just spent (compiling kernels) off the budget."""
+        if self.began is not None:
+            self.began += seconds
 
-    @staticmethod
-    def left(options: dict, end: float) -> dict | None:
-        """``options`` with what is left of the request's budget, or None once spent."""
+    def end(self, options: dict[str, Any], key: str = "timeout_ms",
+            default_ms: float | None = None) -> float:
+        """The perf_counter deadline of the request's ``key`` in ``options`` (the service's
+        default, or ``default_ms``, when they name none); 0.0 when it is malformed (the
+        planner then says what is wrong)."""
+        t = options.get(key)
+        if t is None:
+            t = self.default_ms if default_ms is None else default_ms
+        if not isinstance(t, (int, float)) or isinstance(t, bool) or not t > 0:
+            return 0.0
+        return deadline(t, self.began)
+
+    def apply(self, options: dict[str, Any], key: str = "timeout_ms",
+              default_ms: float | None = None) -> dict[str, Any]:
+        """The request's ``options`` with ``key`` set to what is left of its budget (see
+        :meth:`end`); TIMEOUT once it is spent; a malformed budget passed on as it is."""
+        end = self.end(options, key, default_ms)
         if not end:
             return options
         ms = remaining_ms(end)
-        return None if ms <= 0 else {**options, "timeout_ms": ms}
+        if ms <= 0:
+            raise self.spent()
+        return {**options, key: ms}
 
     @staticmethod
     def spent() -> Timeout:

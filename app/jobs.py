@@ -178,6 +178,7 @@ class JobStore:
             job.status, job.started_at = "running", time.time()
         try:
             ctx = self.context()
+            ctx.time.start()
             ref = getattr(job.request, "map_id", None)
             with ctx.store.pinned(ref, ctx.settings.max_timeout_ms / 1000 + 60) as used:
                 if used is not None and used != ref:

@@ -53,25 +53,24 @@ class Warmup:
             gc.collect()
             gc.freeze()
 
-    def require(self, *groups: str) -> None:
-        """Make sure ``groups`` are compiled before a request's budget starts: while
-        warm-up runs, NOT_READY (503, Retry-After) for a group not warm yet; without
-        warm-up, compile it now."""
+    def require(self, *groups: str) -> float:
+        """Make sure ``groups`` are compiled: while warm-up runs, NOT_READY (503,
+        Retry-After) for a group not warm yet; without warm-up, compile it now. Returns
+        the seconds spent compiling (no request's budget is spent on them)."""
         if not self.enabled:
-            for g in groups:
-                compiled.ensure(g)
-            return
+            return sum(compiled.ensure(g) for g in groups)
         pending = [g for g in groups if not compiled.ready(g)]
         if pending:
             raise NotReady(f"the {', '.join(pending)} kernels are still compiling; retry "
                            "shortly", {"pending": pending, "ready": self.warm_groups()},
                            retry_after=2 if self.ready.is_set() else 5)
+        return 0.0
 
-    def require_algorithm(self, algorithm: str) -> None:
+    def require_algorithm(self, algorithm: str) -> float:
         """:meth:`require` for a planning algorithm's groups (an unknown id is left to the
         planner, which says so)."""
         spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
-        self.require(CORE, *(() if spec is None else (spec.successors,)))
+        return self.require(CORE, *(() if spec is None else (spec.successors,)))
 
     @staticmethod
     def warm_groups() -> list[str]:

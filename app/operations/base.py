@@ -59,6 +59,13 @@ class Context:
     #: who asked (a digest of the API key it came with; None without keys)
     caller: str | None = None
 
+    def require(self, *groups: str) -> None:
+        """The kernel groups compiled (:meth:`Warmup.require`), off the request's budget."""
+        self.time.exclude(self.warmup.require(*groups))
+
+    def require_algorithm(self, algorithm: str) -> None:
+        self.time.exclude(self.warmup.require_algorithm(algorithm))
+
     def answer_budget(self) -> AnswerBudget:
         return AnswerBudget(self.settings.max_answer_points)
 

@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from planner_core.budget import remaining_ms
 from planner_core.errors import InvalidRequest
 from planner_core.fleet import FleetPlan, plan_fleet
+from planner_core.fleet.plan import DEFAULT_TIME_LIMIT_MS
 from planner_core.fleet.assign import assign_tasks
 from planner_core.frames import Snapped, check_theta, poses, to_cell
 from planner_core.grid import Grid
@@ -49,7 +49,7 @@ class _Cells:
 
 def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
           options: dict[str, Any], include_paths: bool) -> FleetPlan:
-    ctx.warmup.require("grid", "fleet")
+    ctx.require("grid", "fleet")
     limit = ctx.settings.max_answer_points
     per_point = 2 if grid.resolution is not None else 1     # cells, and metres
 
@@ -64,6 +64,7 @@ def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
                 + ("; ask with include_paths: false (waypoints only)" if include_paths
                    else "; plan fewer robots at once"),
                 {"max_answer_points": limit, "least_points": least})
+    options = ctx.time.apply(options, "time_limit_ms", DEFAULT_TIME_LIMIT_MS)
     return plan_fleet(grid, robots, algorithm, max_robots=ctx.settings.max_fleet_robots,
                       reserve_s_per_step=ANSWER_S_PER_STEP, admit=admit, **options)
 
@@ -193,14 +194,13 @@ def fleet_plan(req: FleetPlanRequest, ctx: Context) -> FleetPlanResponse:
 def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
     """The assignment of least total cost (its cost-matrix rows on the bulk threads), and
     with ``plan`` the fleet planned to it; ``time_limit_ms`` bounds both together."""
-    ctx.warmup.require("grid", *(("fleet",) if req.plan else ()))
+    ctx.require("grid", *(("fleet",) if req.plan else ()))
     options = req.options
     src = MapSource.of(req)
     grid = ctx.maps.resolve(src)
     cost_opts = {k: options[k] for k in ("robot_radius_m", "allow_unknown")
                  if options.get(k) is not None}
-    cost_opts["timeout_ms"] = options.get("time_limit_ms", ctx.settings.default_timeout_ms)
-    end = ctx.time.end(cost_opts)
+    cost_opts = ctx.time.apply({**cost_opts, "timeout_ms": options.get("time_limit_ms")})
     cells = _Cells(grid, req.frame)
     starts = [cells(r.start, f"robots[{r.id}].start") for r in req.robots]
     goals = [cells(t.goal, f"tasks[{t.id}].goal") for t in req.tasks]
@@ -228,9 +228,7 @@ def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
                   for i, r in enumerate(req.robots)]
         thetas = [check_theta(req.tasks[goal_of[i]].goal.get("theta"), "tasks.goal")
                   if i in goal_of else None for i in range(len(req.robots))]
-        plan_options = options if not end else {          # what the costs left of it
-            **options, "time_limit_ms": max(remaining_ms(end), 1e-3)}
-        fp = _plan(ctx, grid, robots, req.algorithm, plan_options, req.include_paths)
+        fp = _plan(ctx, grid, robots, req.algorithm, options, req.include_paths)
         body["plan"] = _answer(ctx, fp, grid, req.include_paths, src, thetas,
                                _Cells(grid, req.frame), None)
     return FleetAssignResponse(**body)

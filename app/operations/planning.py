@@ -28,7 +28,7 @@ def run_plan(ctx: Context, grid: Grid, start, goal, algorithm: str, options: dic
              expanded_mask: bool = False) -> PlanResult:
     """One library plan with the service's default budget, counted in the metrics."""
     try:
-        ctx.warmup.require_algorithm(algorithm)
+        ctx.require_algorithm(algorithm)
         res = plan_path(grid, start, goal, algorithm, expanded_mask=expanded_mask,
                         **ctx.time.apply(options))
     except PlanningError as e:
@@ -97,8 +97,8 @@ def compare(req: CompareRequest, ctx: Context) -> ResultsResponse:
     """Several algorithms on one query; a failing algorithm is its row's error. The
     request's budget covers every row and the overlay."""
     algorithms = req.algorithms or list(PAPER_ALGORITHMS)
-    for algo in algorithms:                        # compiled before the budget starts
-        ctx.warmup.require_algorithm(algo)
+    for algo in algorithms:
+        ctx.require_algorithm(algo)
     end = ctx.time.end(req.options)
     src = MapSource.of(req)
     grid = ctx.maps.resolve(src)
@@ -107,11 +107,8 @@ def compare(req: CompareRequest, ctx: Context) -> ResultsResponse:
     render, expanded = req.render, req.include_expanded
     rows, shown, titles = [], [], []
     for algo in algorithms:
-        opts = ctx.time.left(ctx.time.apply(req.options), end)
         try:
-            if opts is None:
-                raise ctx.time.spent()
-            res = run_plan(ctx, grid, q.start, q.goal, algo, opts,
+            res = run_plan(ctx, grid, q.start, q.goal, algo, req.options,
                            expanded_mask=render or expanded)
         except PlanningError as e:
             rows.append(error_row(in_metres(e, q), algo))
@@ -129,22 +126,17 @@ def compare(req: CompareRequest, ctx: Context) -> ResultsResponse:
 
 def batch(req: BatchRequest, ctx: Context) -> ResultsResponse:
     """Every query of a batch, in parallel on the bulk threads (``ctx.map_rows``)."""
-    ctx.warmup.require_algorithm(req.algorithm)     # before the budget starts
-    end = ctx.time.end(req.options)
+    ctx.require_algorithm(req.algorithm)
     src = MapSource.of(req)
     grid = ctx.maps.resolve(src)
-    base = ctx.time.apply(req.options)
     limit = ctx.answer_budget()
 
     def one(item) -> PlanAnswer | Any:
         k, query = item
-        opts = ctx.time.left(base, end)
         q = None
         try:
             q = Points.of(grid, query.start, query.goal, req.frame, f"queries[{k}].")
-            if opts is None:
-                raise ctx.time.spent()
-            res = run_plan(ctx, grid, q.start, q.goal, req.algorithm, opts)
+            res = run_plan(ctx, grid, q.start, q.goal, req.algorithm, req.options)
         except PlanningError as e:
             return error_row(e if q is None else in_metres(e, q))
         return PlanAnswer(**answer(res, grid, req.compress_path, limit, query=q))
@@ -155,7 +147,7 @@ def batch(req: BatchRequest, ctx: Context) -> ResultsResponse:
 
 def costs(req: CostRequest, ctx: Context) -> CostResponse:
     """The cost matrix, its rows on the bulk threads."""
-    ctx.warmup.require("grid")
+    ctx.require("grid")
     t0 = time.perf_counter()
     src = MapSource.of(req)
     grid = ctx.maps.resolve(src)

@@ -58,6 +58,7 @@ class Runner:
 
     async def _run(self, op: Operation, request: Any, ctx: Context) -> Response:
         def work() -> Response:
+            ctx.time.start()
             with using(self.workspaces):
                 return respond(op.handler(request, ctx))
 

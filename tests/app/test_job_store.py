@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import pytest
 from pydantic import BaseModel
 
+from app.budgets import TimeBudget
 from app.errors import Overloaded
 from app.jobs import JobStore
 from app.operations import Operation
@@ -55,7 +56,8 @@ def job_store(max_jobs=8, ttl_s=60.0):
         return [fn(i) for i in items]
 
     def context():
-        return SimpleNamespace(settings=Settings(), store=store, map_rows=serial)
+        return SimpleNamespace(settings=Settings(), store=store, map_rows=serial,
+                               time=TimeBudget(1000.0))
     return JobStore(KINDS, context, max_jobs, ttl_s, workers=2), store
 
 
