@@ -30,6 +30,8 @@ MAX_COORDINATE = 1e9
 #: cell tests one edit may cost: each operation's bounding box (within the map) in cells,
 #: times its polygon's vertices (1 for a rectangle or a circle); about a second of numpy
 MAX_EDIT_WORK = 1 << 27
+#: cells a polygon is tested on between two deadline checks (about 10 ms per vertex)
+BAND_CELLS = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -145,13 +147,17 @@ def region(grid: Grid, o: Operation, frame: str,
     if shape is None:
         return None
     (bx0, by0, bx1, by1), cx, cy, r, poly = shape
-    ys, xs = np.mgrid[by0:by1 + 1, bx0:bx1 + 1].astype(np.float64)
-    if o.shape == "circle":
+    if poly is not None:              # in bands of rows, so the deadline is seen often
+        band = max(1, BAND_CELLS // (bx1 - bx0 + 1))
+        mask = np.concatenate([
+            _in_polygon(*np.mgrid[y:min(y + band, by1 + 1), bx0:bx1 + 1][::-1]
+                        .astype(np.float64), poly, deadline)
+            for y in range(by0, by1 + 1, band)])
+    elif o.shape == "circle":
+        ys, xs = np.ogrid[by0:by1 + 1, bx0:bx1 + 1]
         mask = (xs - cx) ** 2 + (ys - cy) ** 2 <= r * r + 1e-9
-    elif poly is not None:
-        mask = _in_polygon(xs, ys, poly, deadline)
     else:
-        mask = np.ones(xs.shape, bool)
+        mask = np.ones((by1 - by0 + 1, bx1 - bx0 + 1), bool)
     return (mask, (bx0, by0, bx1, by1)) if mask.any() else None
 
 

@@ -20,6 +20,9 @@ from .records import describe, epoch, now_stamp, with_zones
 #: compare-and-set attempts of one edit before MAP_VERSION_CONFLICT (another replica's
 #: edit landed each time), with a random pause of up to 2^k ms between them
 CAS_ATTEMPTS = 12
+#: seconds per cell an edit keeps from its budget for writing the new version (encoding
+#: and storing it: measured 26 ns per cell for a 4096² map of noise, the slowest kind)
+WRITE_S_PER_CELL = 30e-9
 #: a content no version uses is dropped only once it is this old (a version being
 #: committed right now may be about to use it); when the store is full, this much
 GRACE_S, QUOTA_GRACE_S = 600.0, 30.0
@@ -98,10 +101,11 @@ class NamedMaps:
                 raise self._unknown(name)
             effective = self.grid(prev["map_id"])
             base = effective if prev["base_id"] == prev["map_id"] else self.grid(prev["base_id"])
-            new_base = apply_operations(base, ops, frame, end)
+            stop = end - WRITE_S_PER_CELL * base.blocked.size      # the write's share
+            new_base = apply_operations(base, ops, frame, stop)
             new_eff = new_base
             if zones:   # the zones win: operations, then the zones again (see module)
-                new_eff = with_zones(apply_operations(effective, ops, frame, end), zones)
+                new_eff = with_zones(apply_operations(effective, ops, frame, stop), zones)
             return new_base, new_eff, zones, {"parent_map_id": prev["map_id"],
                                               "operations": operations, "frame": frame}
         return self._commit(name, make, if_version, "patch")

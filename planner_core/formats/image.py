@@ -195,11 +195,13 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
 
 
 def encode_png(grid: Grid) -> bytes:
-    """The map as a grayscale PNG, map_saver style: 0 occupied, 254 free, 205 unknown."""
+    """The map as a grayscale PNG, map_saver style: 0 occupied, 254 free, 205 unknown.
+    zlib level 1: a 4096² map of noise encodes in 0.47 s instead of 1.5 s at the default
+    level, for 30% more bytes (measured)."""
     img = np.full(grid.shape, 254, np.uint8)
     if grid.unknown is not None:
         img[grid.unknown] = 205
     img[grid.blocked] = 0
     buf = io.BytesIO()
-    Image.fromarray(img, "L").save(buf, format="PNG", optimize=False)
+    Image.fromarray(img, "L").save(buf, format="PNG", compress_level=1)
     return buf.getvalue()
