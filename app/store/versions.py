@@ -20,9 +20,10 @@ from .records import describe, epoch, now_stamp, with_zones
 #: compare-and-set attempts of one edit before MAP_VERSION_CONFLICT (another replica's
 #: edit landed each time), with a random pause of up to 2^k ms between them
 CAS_ATTEMPTS = 12
-#: seconds per cell an edit keeps from its budget for writing the new version (encoding
-#: and storing it: measured 26 ns per cell for a 4096² map of noise, the slowest kind)
-WRITE_S_PER_CELL = 30e-9
+#: seconds per cell an edit keeps from its budget for writing the new version: encoding and
+#: storing it took 26 ns per cell for a 4096² map of noise (the slowest kind) alone, up to
+#: twice that beside the previous version's preparation (``planner bench budgets``)
+WRITE_S_PER_CELL = 60e-9
 #: a content no version uses is dropped only once it is this old (a version being
 #: committed right now may be about to use it); when the store is full, this much
 GRACE_S, QUOTA_GRACE_S = 600.0, 30.0
