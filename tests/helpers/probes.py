@@ -2,6 +2,7 @@
 /healthz takes while something else runs, hostile maps, raw sockets."""
 from __future__ import annotations
 
+import multiprocessing
 import socket
 import threading
 import time
@@ -47,6 +48,40 @@ class Liveness:
     @property
     def worst(self) -> float:
         return max(self.times) if self.times else float("nan")
+
+
+def _probe_process(base, every, timeout, stop, out):
+    live = Liveness(base, every, timeout)
+    live._stop = stop
+    live._run()
+    out.send((live.times, live.failures))
+
+
+class LivenessProcess(Liveness):
+    """:class:`Liveness` from a process of its own, so that the test process's own work
+    (generating cases, parsing answers) cannot delay the probe's thread and be counted as
+    the server's."""
+
+    def __enter__(self):
+        ctx = multiprocessing.get_context("spawn")
+        self._stop, (self._recv, send) = ctx.Event(), ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_probe_process, daemon=True,
+                                 args=(self.base, self.every, self.timeout, self._stop, send))
+        self._proc.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self._proc is None:                # collected already
+            return
+        self._stop.set()
+        if self._recv.poll(30):
+            self.times, self.failures = self._recv.recv()
+        self._proc.join(10)
+        self._proc = None
+
+    def collect(self) -> None:
+        """Stop probing and take the figures (the process ends)."""
+        self.__exit__(None, None, None)
 
 
 def zigzag(n: int) -> np.ndarray:
