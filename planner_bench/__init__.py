@@ -1,4 +1,4 @@
-"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup``.
+"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup|cache|lifelong``.
 
 They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
 peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
@@ -22,6 +22,12 @@ def run_bench(args) -> int:
         from .paper import run
         return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
                    figures_dir=Path(args.figures) if args.figures else None)
+    if args.suite == "lifelong":
+        if not args.instance:
+            print("planner bench lifelong needs an instance JSON", file=sys.stderr)
+            return 2
+        from .lifelong import run_instance
+        return run_instance(args.instance, args.steps, args.step_ms, args.referee, out)
     if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
         print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
               "directory (give --movingai DIR)", file=sys.stderr)
@@ -34,6 +40,8 @@ def run_bench(args) -> int:
         from .budgets import run
     elif args.suite == "startup":
         from .startup import run
+    elif args.suite == "cache":
+        from .cache import run
     elif args.suite == "maps":
         from .maps import run
     elif args.suite == "load":

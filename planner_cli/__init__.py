@@ -128,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
     b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet", "maps",
-                                     "budgets", "startup"],
+                                     "budgets", "startup", "cache", "lifelong"],
                    help="fleet: multi-robot solvers (LACAM3_BIN: a LaCAM3 binary to run "
                         "beside them)")
     b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
@@ -140,6 +140,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="load: how long the clients run (default 30, --quick 8)")
     b.add_argument("--figures", default=None,
                    help="paper: directory for the figures (default OUT/figures)")
+    b.add_argument("instance", nargs="?", default=None,
+                   help="lifelong: a League of Robot Runners instance JSON")
+    b.add_argument("--steps", type=int, default=None,
+                   help="lifelong: time steps (default the instance's simulation time)")
+    b.add_argument("--step-ms", type=float, default=1000.0,
+                   help="lifelong: wall budget of a step, ms (default 1000)")
+    b.add_argument("--referee", default=None,
+                   help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.set_defaults(func=cmd_bench)
 
     w = sub.add_parser("warm", help="compile every kernel into numba's cache ahead of time")

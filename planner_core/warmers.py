@@ -22,6 +22,7 @@ from .cost_matrix import cost_matrix
 from .errors import InvalidRequest, PlanningError
 from .fleet import FLEET_ALGORITHMS, plan_fleet
 from .fleet.assign import assign_tasks
+from .fleet.lifelong import LifelongPlanner
 from .grid import Grid
 from .planning import plan
 from .algorithms import ALGORITHMS
@@ -83,6 +84,11 @@ def _fleet() -> None:
             pass
     plan_fleet(grid, robots, "lacam", time_limit_ms=300)
     assign_tasks(grid, [(0, 0)], [(11, 5)])
+    cells = np.array([r[1] for r in robots])
+    goals = np.array([r[2] for r in robots])
+    for model in ("rotation", "omni"):
+        LifelongPlanner(grid, len(robots), model).step(cells, np.zeros(len(robots)), goals,
+                                                       600_000)
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):

@@ -1,0 +1,154 @@
+"""``planner bench lifelong INSTANCE.json``: the lifelong planner
+(:class:`planner_core.fleet.lifelong.LifelongPlanner`, rotation model) on a League of Robot
+Runners instance, simulated under the 2023 rules (:mod:`.lorr`), one planner call per time
+step within ``--step-ms`` of wall time (a late call makes every robot wait that step).
+
+Writes ``OUT/<instance>.json`` (the start-kit's output format), ``OUT/<instance>.png``
+(errands finished per step) and ``OUT/summary.json`` (errands, validity, step times, the
+referee's figures); with ``--referee PATH`` (a start-kit built by
+``../shared/lorr/build-referee.sh``) the run is replayed by the official code in evaluation
+mode and its ``AllValid`` and ``numTaskFinished`` are reported beside ours.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from planner_core import Grid
+from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
+from .lorr import InstanceError, Instance, Simulation, load_instance
+from .report import machine
+
+#: the planner's share of the step (the rest: the simulator and Python around the call)
+PLANNER_SHARE = 0.8
+
+
+def simulation_time(path: Path) -> int | None:
+    """The archive's simulation time of an instance (``simulation_time.json`` beside it or
+    one level up), or None."""
+    for d in (path.parent, path.parent.parent):
+        f = d / "simulation_time.json"
+        if f.is_file():
+            try:
+                table = json.loads(f.read_text())
+            except ValueError:
+                return None
+            for key in (path.stem, path.name, path.stem.split("-", 1)[-1]):
+                if key in table:
+                    return int(table[key])
+    return None
+
+
+def _cells(inst: Instance, locs: np.ndarray) -> np.ndarray:
+    out = np.stack([locs % inst.cols, locs // inst.cols], 1)
+    out[locs < 0] = -1
+    return out
+
+
+def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
+             progress: bool = False) -> tuple[Simulation, dict]:
+    """Run ``steps`` steps; returns the simulation and the step figures."""
+    planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed)
+    sim = Simulation(inst)
+    times, timed_out, cancelled = [], 0, 0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=steps, unit="step", file=sys.stderr)
+    for t in range(steps):
+        t0 = time.perf_counter()
+        actions, rep = planner.step(_cells(inst, sim.loc), sim.head,
+                                    _cells(inst, sim.goals()), step_ms * PLANNER_SHARE)
+        ms = (time.perf_counter() - t0) * 1000.0
+        times.append(ms)
+        timed_out += rep.status == TIMED_OUT
+        cancelled += rep.cancelled
+        sim.step(None if ms > step_ms else actions)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(errands=sim.finished, per_step=f"{sim.finished / (t + 1):.2f}",
+                            ms=f"{ms:.0f}")
+    if bar is not None:
+        bar.close()
+    a = np.array(times)
+    stats = {"steps": steps, "step_ms_budget": step_ms,
+             "step_ms_median": float(np.median(a)), "step_ms_p99": float(np.percentile(a, 99)),
+             "step_ms_max": float(a.max()), "planner_timed_out_steps": int(timed_out),
+             "moves_cancelled_by_final_check": int(cancelled),
+             "distance_tables_built": planner.tables.built,
+             "distance_table_bytes": planner.tables.bytes,
+             "state_bytes_per_robot": (planner.tables.bytes + 8 * 4 * len(inst.starts))
+             / len(inst.starts)}
+    return sim, stats
+
+
+def plot(sim: Simulation, path: Path, title: str) -> None:
+    """Errands finished per step (a 20-step moving mean) and in total, as a PNG."""
+    w, h, pad = 900, 360, 40
+    per = np.array(sim.finished_per_step, float)
+    if len(per) == 0:
+        return
+    k = min(20, len(per))
+    mean = np.convolve(per, np.ones(k) / k, mode="valid")
+    img = Image.new("RGB", (w, h), "white")
+    d = ImageDraw.Draw(img)
+    d.rectangle([pad, pad, w - pad, h - pad], outline=(120, 120, 120))
+    top = max(mean.max(), 1e-9)
+    pts = [(pad + (w - 2 * pad) * i / max(len(mean) - 1, 1),
+            h - pad - (h - 2 * pad) * v / top) for i, v in enumerate(mean)]
+    d.line(pts, fill=(30, 90, 200), width=2)
+    d.text((pad, 10), f"{title}: {sim.finished} errands in {len(per)} steps; errands per "
+                      f"step (mean of {k}), max {top:.1f}", fill=(0, 0, 0))
+    img.save(path)
+
+
+def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
+    """The start-kit's evaluation of ``plan`` (its ``Planner Paths``)."""
+    proc = subprocess.run([binary, "--inputFile", str(instance), "-o", str(plan),
+                           "--evaluationMode", "true", "--simulationTime", str(steps)],
+                          capture_output=True, text=True, timeout=3600)
+    out = Path(str(plan) + ".eval.json")
+    if proc.returncode != 0 or not out.is_file():
+        return {"error": f"referee exited {proc.returncode}: {proc.stderr[-500:]}"}
+    js = json.loads(out.read_text())
+    return {"AllValid": js.get("AllValid"), "numTaskFinished": js.get("numTaskFinished")}
+
+
+def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
+                 out: Path) -> int:
+    path = Path(instance)
+    try:
+        inst = load_instance(path)
+    except InstanceError as e:
+        print(f"planner bench lifelong: {e}", file=sys.stderr)
+        return 2
+    steps = steps or simulation_time(path) or 5000
+    print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "
+          f"{inst.strategy}, {step_ms:g} ms per step", file=sys.stderr)
+    sim, stats = simulate(inst, steps, step_ms, progress=True)
+    out.mkdir(parents=True, exist_ok=True)
+    plan_file = out / f"{inst.name}.json"
+    result = sim.output()
+    result["plannerTimes"] = []
+    plan_file.write_text(json.dumps(result))
+    plot(sim, out / f"{inst.name}.png", inst.name)
+    summary = {"instance": inst.name, "robots": len(inst.starts), "errands": sim.finished,
+               "all_valid": sim.all_valid, "late_steps": sim.late_steps,
+               "invalid_steps": sim.invalid_steps, **stats, "machine": machine()}
+    if referee_bin:
+        summary["referee"] = referee(referee_bin, path.resolve(), plan_file.resolve(), steps)
+        ref = summary["referee"]
+        summary["referee_agrees"] = (ref.get("numTaskFinished") == sim.finished
+                                     and ref.get("AllValid") == result["AllValid"])
+    summaries = out / "summary.json"
+    table = json.loads(summaries.read_text()) if summaries.is_file() else {}
+    table[inst.name] = summary
+    summaries.write_text(json.dumps(table, indent=1))
+    print(json.dumps({k: v for k, v in summary.items() if k != "machine"}, indent=1))
+    return 0 if sim.all_valid and summary.get("referee_agrees", True) else 1

@@ -1,0 +1,277 @@
+"""A lifelong fleet planner: every time step, one action per robot, for robots whose errands
+keep coming (the League of Robot Runners' setting).
+
+Each step runs PIBT (priority inheritance with backtracking, Okumura et al., AIJ 2022) over
+the cells, as the 2023 winners' planners do at their core: a robot's priority grows with the
+steps since it got its errand, and it takes the free neighbour cell nearest its goal (on
+the goal's shared distance table, :mod:`.goal_tables`), pushing the robot there first. In
+the ``rotation`` model (:mod:`.models`) a robot whose chosen cell is not ahead turns toward
+it and stays, and a robot that planned to move into the cell of one that stays waits too.
+Last, :func:`.models.legalise` makes the joint action legal whatever came before, so a
+step never answers an invalid joint action; past its budget it answers every robot
+waiting.
+
+What it does not do yet, against the field's best (WPPL: a window of several steps,
+guidance graphs, LNS refinement; EPIBT: multi-action operations): see docs/BENCHMARKS.md
+for the gap this leaves.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .. import compiled
+from ..clock import clock
+from ..grid import Grid
+from ..search.moves import now
+from .goal_tables import DEFAULT_BYTES, GoalTables
+from .graph import FleetGrid, fleet_grid
+from .models import F, OMNI_WAIT, ROTATION, W, legalise, model_id, toward, turns, wait_action
+from .rng import rand, seed_state
+
+DONE, TIMED_OUT = 0, 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _dist(slab, slot, u, unreachable):
+    """Steps from ``u`` to the goal of table ``slot`` (0 without one, 1e9 unreachable)."""
+    if slot < 0:
+        return 0.0
+    d = slab[slot, u]
+    return 1e9 if d == unreachable else float(d)
+
+
+@njit(cache=True, nogil=True)
+def _candidates(i, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, clen):
+    """Robot ``i``'s next cells, best first, into ``cand[i]`` (``clen[i]`` of them): its
+    neighbours by steps to its goal (plus the turns to face them), staying last among
+    equals, random tie-breaks."""
+    v = pos[i]
+    h = head[i]
+    key = np.empty(5, np.float64)
+    n = 0
+    for d in range(4):
+        u = nbrs[v, d]
+        if u < 0:
+            continue
+        cand[i, n] = u
+        if slot[i] < 0:
+            key[n] = 1.0
+        else:
+            key[n] = _dist(slab, slot[i], u, unreachable)
+            if model == ROTATION:
+                key[n] += turns(h, d)
+        key[n] += 0.5 * rand(rng)
+        n += 1
+    cand[i, n] = v
+    key[n] = (0.0 if slot[i] < 0 else _dist(slab, slot[i], v, unreachable)
+              + (1.0 if model == ROTATION else 0.0)) + 0.5 * rand(rng)
+    n += 1
+    for a in range(1, n):                    # insertion sort by key
+        c, k = cand[i, a], key[a]
+        b = a - 1
+        while b >= 0 and key[b] > k:
+            cand[i, b + 1], key[b + 1] = cand[i, b], key[b]
+            b -= 1
+        cand[i, b + 1], key[b + 1] = c, k
+    clen[i] = n
+
+
+@njit(cache=True, nogil=True)
+def _pibt(root, model, nbrs, pos, head, slot, slab, unreachable, rng, occ_now, occ_next,
+          nxt, cand, clen, cursor, stack, parent_of):
+    """PIBT from robot ``root`` (Okumura et al.'s recursion, on an explicit stack): each
+    robot takes its best cell not taken and not its pusher's, pushing the robot there,
+    which must find a cell in turn or the cell is given up; a robot with none stays."""
+    top = 0
+    stack[0] = root
+    parent_of[root] = -1
+    _candidates(root, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, clen)
+    cursor[root] = 0
+    while top >= 0:                           # robot i tries its next cell
+        i = stack[top]
+        parent = parent_of[i]
+        found = False
+        pushed = False
+        while cursor[i] < clen[i]:
+            u = cand[i, cursor[i]]
+            cursor[i] += 1
+            if occ_next[u] >= 0 or (parent >= 0 and u == pos[parent]):
+                continue
+            occ_next[u] = i
+            nxt[i] = u
+            k = occ_now[u]
+            if k >= 0 and k != i and nxt[k] < 0:
+                parent_of[k] = i
+                _candidates(k, model, nbrs, pos, head, slot, slab, unreachable, rng, cand,
+                            clen)
+                cursor[k] = 0
+                top += 1
+                stack[top] = k
+                pushed = True
+                break
+            found = True
+            break
+        if pushed:
+            continue
+        if not found:                         # no cell: stay, and the pusher tries on
+            occ_next[pos[i]] = i
+            nxt[i] = pos[i]
+            top -= 1
+            continue
+        top -= 1                              # found: every robot below it is placed
+        while top >= 0:
+            top -= 1
+        return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _direction(nbrs, v, u):
+    for d in range(4):
+        if nbrs[v, d] == u:
+            return d
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, follow,
+                 deadline, actions):
+    """One step's joint action into ``actions``; returns ``(status, moves cancelled by
+    the final check)``. Past ``deadline`` every robot waits (TIMED_OUT)."""
+    n = pos.shape[0]
+    nv = nbrs.shape[0]
+    wait = wait_action(model)
+    occ_now = np.full(nv, -1, np.int64)
+    occ_next = np.full(nv, -1, np.int64)
+    nxt = np.full(n, -1, np.int64)
+    for i in range(n):
+        occ_now[pos[i]] = i
+    cand = np.empty((n, 5), np.int64)
+    clen = np.zeros(n, np.int64)
+    cursor = np.zeros(n, np.int64)
+    stack = np.empty(n, np.int64)
+    parent_of = np.full(n, -1, np.int64)
+    for r in range(n):
+        if deadline > 0.0 and (r & 63) == 0 and now() > deadline:
+            actions[:] = wait
+            return TIMED_OUT, 0
+        i = order[r]
+        if nxt[i] < 0:
+            _pibt(i, model, nbrs, pos, head, slot, slab, unreachable, rng, occ_now,
+                  occ_next, nxt, cand, clen, cursor, stack, parent_of)
+    stays = np.empty(n, np.int64)
+    top = 0
+    into = np.full(nv, -1, np.int64)          # the robot planned to move into a cell
+    for i in range(n):
+        v, u = pos[i], nxt[i]
+        if u == v:
+            actions[i] = wait
+            if model == ROTATION and slot[i] >= 0:     # turn toward the best way on
+                best, dv = -1, _dist(slab, slot[i], v, unreachable)
+                for d in range(4):
+                    w = nbrs[v, d]
+                    if w >= 0 and _dist(slab, slot[i], w, unreachable) < dv:
+                        dv = _dist(slab, slot[i], w, unreachable)
+                        best = d
+                if best >= 0 and best != head[i]:
+                    actions[i] = toward(model, head[i], best)
+            stays[top] = i
+            top += 1
+            continue
+        d = _direction(nbrs, v, u)
+        a = toward(model, head[i], d)
+        actions[i] = a
+        if model == ROTATION and a != F:
+            stays[top] = i
+            top += 1
+        else:
+            into[u] = i
+    while top > 0:                            # who moves into a staying robot's cell waits
+        top -= 1
+        s = stays[top]
+        j = into[pos[s]]
+        if j >= 0 and j != s:
+            into[pos[s]] = -1
+            actions[j] = wait
+            stays[top] = j
+            top += 1
+    return DONE, legalise(model, nbrs, pos, head, actions, follow)
+
+
+@dataclass
+class StepReport:
+    """What one step did: ``status`` DONE or TIMED_OUT (every robot waits), the moves the
+    final check cancelled, the tables built, and the step's time in ms."""
+    status: int
+    cancelled: int
+    tables_built: int
+    ms: float
+
+
+class LifelongPlanner:
+    """The next action of every robot, step after step, on one map.
+
+    ``grid``: the map (or a :class:`FleetGrid`); ``model``: ``"rotation"`` or ``"omni"``;
+    ``follow``: a robot may move into the cell another leaves in the same step (LoRR's
+    rules; off for robots that may run late); ``table_bytes``: the bound of the shared
+    distance tables. :meth:`step` takes the robots' cells ``(x, y)``, headings and goal
+    cells (``(-1, -1)``: none) and answers action ids (:data:`.models.ACTIONS`).
+    """
+
+    def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
+                 seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES):
+        compiled.ensure("fleet")
+        self.fg = grid if isinstance(grid, FleetGrid) else fleet_grid(grid)
+        self.model = model_id(model)
+        self.n = int(robots)
+        self.follow = bool(follow)
+        self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes)
+        self.rng = seed_state(seed)
+        self._goal = np.full(self.n, -2, np.int64)
+        self._age = np.zeros(self.n, np.float64)
+        self._tie = np.random.default_rng(seed).random(self.n)
+
+    def vertices(self, cells: np.ndarray) -> np.ndarray:
+        """Vertices of ``(n, 2)`` cells ``(x, y)``; -1 for ``(-1, -1)`` or a blocked cell."""
+        cells = np.asarray(cells, np.int64).reshape(-1, 2)
+        x, y = cells[:, 0], cells[:, 1]
+        ok = (x >= 0) & (y >= 0) & (x < self.fg.width) & (y < self.fg.height)
+        out = np.full(len(cells), -1, np.int64)
+        out[ok] = self.fg.vertex[y[ok] * self.fg.width + x[ok]]
+        return out
+
+    def step(self, cells: np.ndarray, headings: np.ndarray, goals: np.ndarray,
+             budget_ms: float) -> tuple[np.ndarray, StepReport]:
+        """Action ids for robots at ``cells`` with ``headings`` (0 east, 1 south, 2 west,
+        3 north; ignored in omni) going to ``goals``, within ``budget_ms``."""
+        t0 = time.perf_counter()
+        deadline = t0 + budget_ms / 1000.0
+        pos = self.vertices(cells)
+        if len(pos) != self.n or (pos < 0).any():
+            bad = np.flatnonzero(pos < 0)[:5].tolist()
+            raise ValueError(f"{len(pos)} robots for a planner of {self.n}, or robots off "
+                             f"the free cells: {bad}")
+        head = np.asarray(headings, np.int64) % 4
+        goal = self.vertices(goals)
+        fresh = goal != self._goal
+        self._goal = goal
+        self._age[fresh] = 0.0
+        self._age[~fresh & (goal >= 0)] += 1.0
+        self._age[goal == pos] = 0.0
+        built = self.tables.built
+        slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
+        order = np.argsort(-(self._age + self._tie), kind="stable")
+        actions = np.empty(self.n, np.int64)
+        status, cancelled = step_actions(self.model, self.fg.nbrs, pos, head, slot,
+                                         self.tables.slab, self.tables.unreachable, order,
+                                         self.rng, self.follow, deadline, actions)
+        if clock() > deadline:                   # late (or stopped): everyone waits
+            actions[:] = W if self.model == ROTATION else OMNI_WAIT
+            status = TIMED_OUT
+        return actions, StepReport(int(status), int(cancelled),
+                                   self.tables.built - built,
+                                   (time.perf_counter() - t0) * 1000.0)

@@ -1,0 +1,117 @@
+"""The lifelong planner never answers an invalid joint action, over many random small
+instances and both robot models; the checkers here (the LoRR simulator's rules for
+rotation, a plain one for omni) share no code with it."""
+import numpy as np
+import pytest
+
+from planner_bench.lorr import Instance, Simulation
+from planner_core import Grid
+from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
+from planner_core.fleet.models import ACTIONS, OMNI, ROTATION
+from tests.helpers.grids import random_grid
+
+STEP = {(1, 0): 0, (0, 1): 1, (-1, 0): 2, (0, -1): 3}
+
+
+def omni_errors(blocked, cells, actions, follow):
+    """Why a joint omni action is illegal (empty: legal), checked cell by cell."""
+    h, w = blocked.shape
+    moves = [(1, 0), (0, 1), (-1, 0), (0, -1), (0, 0)]
+    now = [tuple(c) for c in cells.tolist()]
+    nxt = []
+    errors = []
+    for i, (c, a) in enumerate(zip(now, actions)):
+        dx, dy = moves[a]
+        x, y = c[0] + dx, c[1] + dy
+        if not (0 <= x < w and 0 <= y < h) or blocked[y, x]:
+            errors.append(f"robot {i} leaves the free cells")
+        nxt.append((x, y))
+    if len(set(nxt)) < len(nxt):
+        errors.append("two robots end on one cell")
+    where = {c: i for i, c in enumerate(now)}
+    for i, (a, b) in enumerate(zip(now, nxt)):
+        j = where.get(b)
+        if j is not None and j != i and nxt[j] == a:
+            errors.append(f"robots {i} and {j} swap")
+        if j is not None and j != i and not follow and a != b:
+            errors.append(f"robot {i} follows robot {j}")
+    return errors
+
+
+def random_instance(rng, h, w, n):
+    blocked = random_grid(rng, h, w, 0.2)
+    free = np.flatnonzero(~blocked.ravel())
+    if len(free) < n + 1:
+        return None
+    return blocked, rng.choice(free, n, replace=False), rng.choice(free, 50 * n)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_rotation_steps_are_valid_under_the_lorr_rules(seed):
+    rng = np.random.default_rng(seed)
+    made = random_instance(rng, int(rng.integers(4, 14)), int(rng.integers(4, 14)),
+                           int(rng.integers(2, 30)))
+    if made is None:
+        pytest.skip("too few free cells")
+    blocked, starts, tasks = made
+    n = len(starts)
+    sim = Simulation(Instance("t", blocked, starts, tasks, 1, "roundrobin", "m"))
+    planner = LifelongPlanner(Grid(blocked), n, "rotation", seed=seed)
+    cols = blocked.shape[1]
+    for _ in range(120):
+        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
+        g = sim.goals()
+        goals = np.stack([g % cols, g // cols], 1)
+        actions, rep = planner.step(cells, sim.head, goals, 1000.0)
+        assert sim.check(actions) is None, (sim.check(actions), sim.t)
+        sim.step(actions)
+    assert sim.all_valid and sim.finished > 0
+
+
+@pytest.mark.parametrize("follow", [True, False])
+@pytest.mark.parametrize("seed", range(8))
+def test_omni_steps_are_valid(seed, follow):
+    rng = np.random.default_rng(100 + seed)
+    made = random_instance(rng, 10, 12, int(rng.integers(2, 40)))
+    blocked, starts, tasks = made
+    n = len(starts)
+    w = blocked.shape[1]
+    cells = np.stack([starts % w, starts // w], 1)
+    goal_of = tasks[:n].copy()
+    k = n
+    planner = LifelongPlanner(Grid(blocked), n, "omni", seed=seed, follow=follow)
+    moves = np.array([(1, 0), (0, 1), (-1, 0), (0, -1), (0, 0)])
+    reached = 0
+    for _ in range(100):
+        goals = np.stack([goal_of % w, goal_of // w], 1)
+        actions, _ = planner.step(cells, np.zeros(n), goals, 1000.0)
+        assert omni_errors(blocked, cells, actions, follow) == []
+        cells = cells + moves[actions]
+        at = np.flatnonzero(cells[:, 1] * w + cells[:, 0] == goal_of)
+        for i in at:
+            goal_of[i] = tasks[k % len(tasks)]
+            k += 1
+        reached += len(at)
+    assert reached > 0
+
+
+def test_a_spent_budget_answers_every_robot_waiting():
+    blocked = np.zeros((8, 8), bool)
+    cells = np.array([[0, 0], [1, 0], [2, 0]])
+    goals = np.array([[7, 7], [6, 7], [5, 7]])
+    planner = LifelongPlanner(Grid(blocked), 3, "rotation")
+    actions, rep = planner.step(cells, np.zeros(3), goals, 0.0)
+    assert rep.status == TIMED_OUT
+    assert [ACTIONS[ROTATION][a] for a in actions] == ["W", "W", "W"]
+    actions, rep = LifelongPlanner(Grid(blocked), 3, "omni").step(cells, np.zeros(3), goals,
+                                                                  0.0)
+    assert [ACTIONS[OMNI][a] for a in actions] == ["wait"] * 3
+
+
+def test_robots_off_the_free_cells_are_refused():
+    blocked = np.zeros((4, 4), bool)
+    blocked[0, 1] = True
+    planner = LifelongPlanner(Grid(blocked), 2, "rotation")
+    with pytest.raises(ValueError, match="off the free cells"):
+        planner.step(np.array([[0, 0], [1, 0]]), np.zeros(2), np.array([[3, 3], [2, 2]]),
+                     100.0)
