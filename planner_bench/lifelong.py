@@ -27,6 +27,9 @@ from .report import machine
 
 #: the planner's share of the step (the rest: the simulator and Python around the call)
 PLANNER_SHARE = 0.8
+#: steps a rollout looks ahead (:class:`LifelongPlanner`; 5, 10 and 20 gave the same
+#: errands within their spread on MR23-I-04 and I-05)
+HORIZON = 5
 
 
 def simulation_time(path: Path) -> int | None:
@@ -52,9 +55,10 @@ def _cells(inst: Instance, locs: np.ndarray) -> np.ndarray:
 
 
 def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
-             progress: bool = False) -> tuple[Simulation, dict]:
+             progress: bool = False, horizon: int = HORIZON) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures."""
-    planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed)
+    planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
+                              horizon=horizon)
     sim = Simulation(inst)
     times, timed_out, cancelled = [], 0, 0
     bar = None

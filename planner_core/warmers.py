@@ -87,8 +87,8 @@ def _fleet() -> None:
     cells = np.array([r[1] for r in robots])
     goals = np.array([r[2] for r in robots])
     for model in ("rotation", "omni"):
-        LifelongPlanner(grid, len(robots), model).step(cells, np.zeros(len(robots)), goals,
-                                                       600_000)
+        LifelongPlanner(grid, len(robots), model, horizon=2).step(
+            cells, np.zeros(len(robots)), goals, 1.0)
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):

@@ -29,7 +29,8 @@ from ..grid import Grid
 from ..search.moves import now
 from .goal_tables import DEFAULT_BYTES, GoalTables
 from .graph import FleetGrid, fleet_grid
-from .models import F, OMNI_WAIT, ROTATION, W, legalise, model_id, toward, turns, wait_action
+from .models import (F, OMNI_WAIT, ROTATION, W, legalise, model_id, successor, toward,
+                     turns, wait_action)
 from .rng import rand, seed_state
 
 DONE, TIMED_OUT = 0, 1
@@ -202,14 +203,53 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
     return DONE, legalise(model, nbrs, pos, head, actions, follow)
 
 
+@njit(cache=True, nogil=True)
+def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follow, horizon,
+            deadline, first):
+    """Steps ``horizon`` joint actions ahead from ``(pos0, head0)`` (goals held), the first
+    into ``first``; returns the score: steps of distance gained by every robot, and each
+    goal reached worth the steps left. Below 0: the deadline passed."""
+    n = pos0.shape[0]
+    pos = pos0.copy()
+    head = head0.copy()
+    acts = np.empty(n, np.int64)
+    done = np.zeros(n, np.bool_)
+    score = 0.0
+    for t in range(horizon):
+        status, _ = step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng,
+                                 follow, deadline, acts)
+        if status != DONE:
+            return -1.0
+        if t == 0:
+            first[:] = acts
+        for i in range(n):
+            v, h = successor(model, nbrs, pos[i], head[i], acts[i])
+            pos[i] = v
+            head[i] = h
+            if not done[i] and slot[i] >= 0 and _dist(slab, slot[i], v, unreachable) == 0.0:
+                done[i] = True
+                score += horizon - t
+    for i in range(n):
+        if slot[i] >= 0 and not done[i]:
+            score += _dist(slab, slot[i], pos0[i], unreachable) - \
+                _dist(slab, slot[i], pos[i], unreachable)
+    return score
+
+
+#: the priority noise of a rollout after the first (priorities are steps since an errand)
+NOISE = 8.0
+
+
 @dataclass
 class StepReport:
     """What one step did: ``status`` DONE or TIMED_OUT (every robot waits), the moves the
-    final check cancelled, the tables built, and the step's time in ms."""
+    final check cancelled, the tables built, the rollouts compared, and the step's time
+    in ms."""
     status: int
     cancelled: int
     tables_built: int
     ms: float
+    rollouts: int = 0
 
 
 class LifelongPlanner:
@@ -220,15 +260,21 @@ class LifelongPlanner:
     rules; off for robots that may run late); ``table_bytes``: the bound of the shared
     distance tables. :meth:`step` takes the robots' cells ``(x, y)``, headings and goal
     cells (``(-1, -1)``: none) and answers action ids (:data:`.models.ACTIONS`).
+
+    With ``horizon`` > 0, a step compares PIBT rollouts of that many steps (the robots'
+    priorities perturbed in all but the first) for up to ``rollout_share`` of its budget
+    and answers the first joint action of the best one.
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
-                 seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES):
+                 seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES,
+                 horizon: int = 0, rollout_share: float = 0.5):
         compiled.ensure("fleet")
         self.fg = grid if isinstance(grid, FleetGrid) else fleet_grid(grid)
         self.model = model_id(model)
         self.n = int(robots)
         self.follow = bool(follow)
+        self.horizon, self.rollout_share = int(horizon), float(rollout_share)
         self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes)
         self.rng = seed_state(seed)
         self._goal = np.full(self.n, -2, np.int64)
@@ -264,14 +310,43 @@ class LifelongPlanner:
         self._age[goal == pos] = 0.0
         built = self.tables.built
         slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
-        order = np.argsort(-(self._age + self._tie), kind="stable")
+        prio = self._age + self._tie
+        order = np.argsort(-prio, kind="stable")
         actions = np.empty(self.n, np.int64)
-        status, cancelled = step_actions(self.model, self.fg.nbrs, pos, head, slot,
-                                         self.tables.slab, self.tables.unreachable, order,
-                                         self.rng, self.follow, deadline, actions)
+        tried = 0
+        if self.horizon > 0:
+            actions, tried = self._best_rollout(pos, head, slot, prio, t0 + self.rollout_share
+                                                * budget_ms / 1000.0, deadline)
+        if tried == 0:
+            status, cancelled = step_actions(self.model, self.fg.nbrs, pos, head, slot,
+                                             self.tables.slab, self.tables.unreachable, order,
+                                             self.rng, self.follow, deadline, actions)
+        else:
+            status, cancelled = DONE, legalise(self.model, self.fg.nbrs, pos, head, actions,
+                                               self.follow)
         if clock() > deadline:                   # late (or stopped): everyone waits
             actions[:] = W if self.model == ROTATION else OMNI_WAIT
             status = TIMED_OUT
         return actions, StepReport(int(status), int(cancelled),
                                    self.tables.built - built,
-                                   (time.perf_counter() - t0) * 1000.0)
+                                   (time.perf_counter() - t0) * 1000.0, tried)
+
+    def _best_rollout(self, pos, head, slot, prio, until, deadline):
+        """The first joint action of the best rollout started before ``until`` (0 tried
+        when none finished)."""
+        best, best_score, tried = np.empty(self.n, np.int64), -np.inf, 0
+        first = np.empty(self.n, np.int64)
+        noise = np.random.default_rng(int(self.rng[0] % (1 << 32)))
+        while tried == 0 or time.perf_counter() < until:
+            p = prio if tried == 0 else prio + noise.random(self.n) * NOISE
+            order = np.argsort(-p, kind="stable")
+            score = rollout(self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
+                            self.tables.unreachable, order, self.rng, self.follow,
+                            self.horizon, deadline, first)
+            if score < 0:
+                break
+            tried += 1
+            if score > best_score:
+                best_score = score
+                best[:] = first
+        return best, tried
