@@ -1,11 +1,14 @@
 """Live map edits: regions cover the cells whose centres they hold (checked here cell by
-cell), and an edited grid's patched search arrays equal arrays built from scratch."""
+cell, and as a property over random shapes), and an edited grid's patched search arrays
+equal arrays built from scratch."""
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from planner_core import Grid, PlanningError, plan
+from planner_core import Grid, PlanningError, edits, plan
 from planner_core.edits import apply_operations, parse_operations
 from planner_core.errors import InvalidRequest
 
@@ -193,3 +196,59 @@ def test_an_edit_keeps_its_deadline_and_its_bound():
     with pytest.raises(InvalidRequest) as e:
         apply_operations(g, many)
     assert e.value.details["work"] > MAX_EDIT_WORK
+
+
+def _covered(shape, pts, w, h):
+    """The cells ``(x, y)`` a region covers, centre by centre, with no numpy: a rectangle's
+    corners included, a circle's rim included, a polygon by the even-odd rule (its edge
+    counted in)."""
+    out = set()
+    for y in range(h):
+        for x in range(w):
+            if shape == "rect":
+                x0, y0, x1, y1 = pts
+                inside = min(x0, x1) <= x <= max(x0, x1) and min(y0, y1) <= y <= max(y0, y1)
+            elif shape == "circle":
+                cx, cy, r = pts
+                inside = (x - cx) ** 2 + (y - cy) ** 2 <= r * r + 1e-9
+            else:
+                inside, edge = False, False
+                for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1]):
+                    if (ay > y) != (by > y) and x < ax + (y - ay) * (bx - ax) / (by - ay):
+                        inside = not inside
+                    cross = (bx - ax) * (y - ay) - (by - ay) * (x - ax)
+                    if (min(ax, bx) - 1e-9 <= x <= max(ax, bx) + 1e-9
+                            and min(ay, by) - 1e-9 <= y <= max(ay, by) + 1e-9
+                            and abs(cross) <= 1e-9 * max(1.0, math.hypot(bx - ax, by - ay))):
+                        edge = True
+                inside = inside or edge
+            if inside:
+                out.add((x, y))
+    return out
+
+
+coordinate = st.integers(-5, 30)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(shape=st.sampled_from(["rect", "circle", "polygon"]),
+       pts=st.lists(st.tuples(coordinate, coordinate), min_size=3, max_size=7),
+       r=st.integers(0, 12), band=st.sampled_from([1, 7, 1 << 20]))
+def test_edit_regions_hold_the_cells_whose_centres_they_hold(shape, pts, r, band):
+    """Property: rectangles, circles and polygons (any size, partly off the map) cover
+    exactly the cells a plain centre-by-centre test says, whatever the band the polygon
+    test runs in."""
+    w, h = 25, 20
+    if shape == "rect":
+        (x0, y0), (x1, y1) = pts[0], pts[1]
+        spec, ref = {"rect": {"x0": x0, "y0": y0, "x1": x1, "y1": y1}}, (x0, y0, x1, y1)
+    elif shape == "circle":
+        spec, ref = {"circle": {"x": pts[0][0], "y": pts[0][1], "r": r}}, (*pts[0], r)
+    else:
+        spec, ref = {"polygon": [list(p) for p in pts]}, [tuple(map(float, p)) for p in pts]
+    g = Grid(np.zeros((h, w), bool))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(edits, "BAND_CELLS", band)
+        e = apply_operations(g, parse_operations([{"op": "block", **spec}]))
+    got = {(int(x), int(y)) for y, x in np.argwhere(e.blocked)}
+    assert got == _covered(shape, ref, w, h)
