@@ -27,7 +27,8 @@ def run_bench(args) -> int:
             print("planner bench lifelong needs an instance JSON", file=sys.stderr)
             return 2
         from .lifelong import run_instance
-        return run_instance(args.instance, args.steps, args.step_ms, args.referee, out)
+        return run_instance(args.instance, args.steps, args.step_ms, args.referee, out,
+                            args.assigner)
     if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
         print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
               "directory (give --movingai DIR)", file=sys.stderr)

@@ -21,12 +21,15 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from planner_core import Grid
+from planner_core.fleet.errands import assign_nearest
 from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
 from .lorr import InstanceError, Instance, Simulation, load_instance
 from .report import machine
 
 #: the planner's share of the step (the rest: the simulator and Python around the call)
 PLANNER_SHARE = 0.8
+#: steps an errand of ``--assigner nearest``'s pool waits before it goes first
+MAX_WAIT = 100
 #: steps a rollout looks ahead (:class:`LifelongPlanner`; 5, 10 and 20 gave the same
 #: errands within their spread on MR23-I-04 and I-05)
 HORIZON = 5
@@ -55,11 +58,19 @@ def _cells(inst: Instance, locs: np.ndarray) -> np.ndarray:
 
 
 def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
-             progress: bool = False, horizon: int = HORIZON) -> tuple[Simulation, dict]:
-    """Run ``steps`` steps; returns the simulation and the step figures."""
+             progress: bool = False, horizon: int = HORIZON,
+             assigner: str = "instance") -> tuple[Simulation, dict]:
+    """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
+    ``instance`` (the instance's 2023 strategy) or ``nearest`` (ours,
+    :func:`planner_core.fleet.errands.assign_nearest`, on the planner's tables)."""
     planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
                               horizon=horizon)
-    sim = Simulation(inst)
+    vertex = planner.fg.vertex
+
+    def nearest(robots, robot_locs, pool_locs, ages):
+        return assign_nearest(planner.tables, vertex[robot_locs], vertex[pool_locs],
+                              urgent=ages >= MAX_WAIT)
+    sim = Simulation(inst, assigner=nearest if assigner == "nearest" else None)
     times, timed_out, cancelled = [], 0, 0
     bar = None
     if progress:
@@ -125,7 +136,7 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 
 
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
-                 out: Path) -> int:
+                 out: Path, assigner: str = "instance") -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -133,18 +144,27 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
         print(f"planner bench lifelong: {e}", file=sys.stderr)
         return 2
     steps = steps or simulation_time(path) or 5000
+    if assigner == "nearest" and referee_bin:
+        print("planner bench lifelong: the referee replays the instance's own errand "
+              "strategy, not --assigner nearest", file=sys.stderr)
+        return 2
     print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "
-          f"{inst.strategy}, {step_ms:g} ms per step", file=sys.stderr)
-    sim, stats = simulate(inst, steps, step_ms, progress=True)
+          f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
+          f"{step_ms:g} ms per step", file=sys.stderr)
+    sim, stats = simulate(inst, steps, step_ms, progress=True, assigner=assigner)
+    name = inst.name if assigner == "instance" else f"{inst.name}-{assigner}"
     out.mkdir(parents=True, exist_ok=True)
-    plan_file = out / f"{inst.name}.json"
+    plan_file = out / f"{name}.json"
     result = sim.output()
     result["plannerTimes"] = []
     plan_file.write_text(json.dumps(result))
-    plot(sim, out / f"{inst.name}.png", inst.name)
-    summary = {"instance": inst.name, "robots": len(inst.starts), "errands": sim.finished,
+    plot(sim, out / f"{name}.png", name)
+    summary = {"instance": inst.name, "assigner": assigner, "robots": len(inst.starts),
+               "errands": sim.finished,
                "all_valid": sim.all_valid, "late_steps": sim.late_steps,
                "invalid_steps": sim.invalid_steps, **stats, "machine": machine()}
+    if assigner != "instance":
+        summary["oldest_errand_waiting_steps"] = sim.oldest_waiting()
     if referee_bin:
         summary["referee"] = referee(referee_bin, path.resolve(), plan_file.resolve(), steps)
         ref = summary["referee"]
@@ -152,7 +172,7 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                                      and ref.get("AllValid") == result["AllValid"])
     summaries = out / "summary.json"
     table = json.loads(summaries.read_text()) if summaries.is_file() else {}
-    table[inst.name] = summary
+    table[name] = summary
     summaries.write_text(json.dumps(table, indent=1))
     print(json.dumps({k: v for k, v in summary.items() if k != "machine"}, indent=1))
     return 0 if sim.all_valid and summary.get("referee_agrees", True) else 1

@@ -21,6 +21,7 @@ import json
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -137,10 +138,21 @@ def load_instance(path: str | Path) -> Instance:
                     str(spec["mapFile"]))
 
 
+#: ``assigner(robots, their locations, pool locations, pool ages in steps) -> [(robot
+#: index, pool index)]``
+Assigner = Callable[[list[int], np.ndarray, np.ndarray, np.ndarray], list[tuple[int, int]]]
+
+
 @dataclass
 class Simulation:
-    """A run of an instance under the 2023 rules; :meth:`step` applies one joint action."""
+    """A run of an instance under the 2023 rules; :meth:`step` applies one joint action.
+
+    With an ``assigner`` (not a 2023 strategy: ours, for comparison) the errands come from a
+    pool of the task file's next ``teamSize`` tasks (endless for roundrobin instances, the
+    file once for greedy ones), and every robot short of errands is given one from the
+    pool by the assigner, all at once."""
     inst: Instance
+    assigner: Assigner | None = None
     loc: np.ndarray = field(init=False)
     head: np.ndarray = field(init=False)
     t: int = 0
@@ -171,6 +183,8 @@ class Simulation:
         return len(self.loc)
 
     def _reveal(self) -> None:
+        if self.assigner is not None:
+            return self._reveal_pooled()
         inst, n = self.inst, self.n
         for k in range(n):
             q = self.assigned[k]
@@ -189,6 +203,35 @@ class Simulation:
                 q.append((tid, where))
                 self.events[k].append([tid, self.t, "assigned"])
                 self.tasks_log.append([tid, where // inst.cols, where % inst.cols])
+
+    def _give(self, k: int, tid: int, where: int) -> None:
+        self.assigned[k].append((tid, where))
+        self.events[k].append([tid, self.t, "assigned"])
+        self.tasks_log.append([tid, where // self.inst.cols, where % self.inst.cols])
+
+    def _reveal_pooled(self) -> None:
+        inst, n = self.inst, self.n
+        endless = inst.strategy == "roundrobin"
+        pool = self._pool = getattr(self, "_pool", [])
+        while len(pool) < n and (endless or self._next_id < len(inst.tasks)):
+            pool.append((self._next_id, int(inst.tasks[self._next_id % len(inst.tasks)]),
+                         self.t))
+            self._next_id += 1
+        short = [k for k in range(n) if len(self.assigned[k]) < inst.reveal]
+        if not short or not pool:
+            return
+        where = np.array([w for _, w, _ in pool], np.int64)
+        ages = self.t - np.array([t for _, _, t in pool], np.int64)
+        given = set()
+        for r, j in self.assigner(short, self.loc[short], where, ages):
+            self._give(short[r], *pool[j][:2])
+            given.add(j)
+        self._pool = [e for j, e in enumerate(pool) if j not in given]
+
+    def oldest_waiting(self) -> int:
+        """Steps the oldest errand of the pool has waited (0 without a pool)."""
+        pool = getattr(self, "_pool", [])
+        return max((self.t - t for _, _, t in pool), default=0)
 
     def goals(self) -> np.ndarray:
         """Each robot's first revealed errand location (-1: none)."""

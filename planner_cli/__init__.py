@@ -146,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong: time steps (default the instance's simulation time)")
     b.add_argument("--step-ms", type=float, default=1000.0,
                    help="lifelong: wall budget of a step, ms (default 1000)")
+    b.add_argument("--assigner", choices=["instance", "nearest"], default="instance",
+                   help="lifelong: errands by the instance's 2023 strategy or by ours "
+                        "(nearest by true distance, batched)")
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.set_defaults(func=cmd_bench)

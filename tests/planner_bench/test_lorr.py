@@ -139,3 +139,18 @@ def test_the_referee_agrees_with_our_count(tmp_path):
     plan.write_text(json.dumps(sim.output()))
     ref = referee(binary, path, plan, 100)
     assert ref == {"AllValid": "Yes", "numTaskFinished": sim.finished}, ref
+
+
+def test_a_pool_assigner_gives_each_short_robot_one_errand(tmp_path):
+    """With an assigner, robots short of errands get them from the pool of the file's next
+    tasks, all at once; errands given leave the pool."""
+    calls = []
+
+    def assigner(robots, locs, pool, ages):
+        calls.append((list(robots), pool.tolist(), ages.tolist()))
+        return [(r, len(pool) - 1 - r) for r in range(len(robots))]
+    s = Simulation(load_instance(write_instance(tmp_path, ROWS, [0, 3], [1, 2, 7, 8])),
+                   assigner=assigner)
+    assert calls[0] == ([0, 1], [1, 2], [0, 0])
+    assert s.goals().tolist() == [2, 1]
+    assert s._pool == []

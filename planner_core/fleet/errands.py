@@ -1,0 +1,38 @@
+"""Errand assignment of our own: the robots that need an errand take errands from a pool,
+all at once, at least total true distance (steps on the fleet's graph, from the errands'
+shared distance tables, :mod:`.goal_tables`), by the Hungarian method (scipy's
+``linear_sum_assignment``). Errands that waited too long (``urgent``) go before the
+others whatever their distance, so a far errand is never left waiting for good."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .goal_tables import GoalTables
+
+#: the cost of a robot and an errand that cannot reach each other
+FAR = 1e9
+#: what an urgent errand's cost is lowered by (more than any distance)
+URGENT = 1e6
+
+
+def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
+                   urgent: np.ndarray | None = None,
+                   deadline: float = 0.0) -> list[tuple[int, int]]:
+    """``(robot index, errand index)`` pairs for robots at vertices ``robots`` and errands
+    at vertices ``errands``: each robot at most one errand, as many pairs as the smaller
+    side, least total distance with the ``urgent`` errands (bool per errand) first; pairs
+    that cannot reach each other are left out."""
+    if len(robots) == 0 or len(errands) == 0:
+        return []
+    slots = tables.slots(np.asarray(errands, np.int64), deadline)
+    known = np.flatnonzero(slots >= 0)
+    if len(known) == 0:
+        return []
+    d = tables.slab[slots[known]][:, np.asarray(robots, np.int64)].T.astype(np.float64)
+    far = d == tables.unreachable
+    if urgent is not None:
+        d[:, np.asarray(urgent, bool)[known]] -= URGENT
+    d[far] = FAR
+    rows, cols = linear_sum_assignment(d)
+    return [(int(r), int(known[c])) for r, c in zip(rows, cols) if not far[r, c]]
