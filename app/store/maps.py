@@ -23,6 +23,7 @@ import io
 import logging
 import threading
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +38,7 @@ from .bundled import load_bundled, scan_bundled
 from .files import CONTENT_ID, NAME, VERSION, FileBackend
 from .grids import GridCache
 from .records import content_id, describe, now_stamp, with_zones
-from .versions import NamedMaps
+from .versions import WRITE_S_PER_CELL, NamedMaps
 
 log = logging.getLogger("planner")
 #: a page of GET /v1/maps
@@ -60,6 +61,8 @@ class MapStore(NamedMaps):
         #: the latest version of each name seen here: (version, content id)
         self._latest: dict[str, tuple[int, str]] = {}
         self._name_locks: dict[str, threading.Lock] = {}
+        #: seconds per cell of this replica's last version writes (an edit's reserve)
+        self._write_costs: deque[float] = deque([WRITE_S_PER_CELL], maxlen=8)
         self.bundled = scan_bundled(bundled_dirs)
         self.backend.listen(self._on_notice)
 

@@ -20,10 +20,10 @@ from .records import describe, epoch, now_stamp, with_zones
 #: compare-and-set attempts of one edit before MAP_VERSION_CONFLICT (another replica's
 #: edit landed each time), with a random pause of up to 2^k ms between them
 CAS_ATTEMPTS = 12
-#: seconds per cell an edit keeps from its budget for writing the new version: encoding and
-#: storing it took 26 ns per cell for a 4096² map of noise (the slowest kind) alone, up to
-#: twice that beside the previous version's preparation (``planner bench budgets``)
-WRITE_S_PER_CELL = 60e-9
+#: the least seconds per cell an edit keeps of its budget for writing the new version
+#: (encoding and storing one took 26 ns per cell for a 4096² map of noise, the slowest
+#: kind, alone; :meth:`NamedMaps.write_reserve_s` follows this replica's own writes)
+WRITE_S_PER_CELL = 30e-9
 #: a content no version uses is dropped only once it is this old (a version being
 #: committed right now may be about to use it); when the store is full, this much
 GRACE_S, QUOTA_GRACE_S = 600.0, 30.0
@@ -60,6 +60,7 @@ class NamedMaps:
             zones = {} if record is None else dict(record.get("zones") or {})
             prev = None if record is None else self.backend.version(name, latest)
             base, effective, zones, parent = make(prev, zones)
+            wrote = time.perf_counter()
             # a new upload is ready to plan on when PUT answers; an edit's caches follow
             now = kind == "put"
             base_id = self._store_content(base, {"anonymous": False},
@@ -74,12 +75,21 @@ class NamedMaps:
                 self.backend.publish({"name": name, "version": latest + 1, "map_id": mid,
                                       **(parent or {})})
                 self._prune(name, latest + 1)
-                return self.describe_version(name, version, effective)
+                out = self.describe_version(name, version, effective)
+                if not now:                   # a PUT's write also prepares its arrays
+                    self._write_costs.append((time.perf_counter() - wrote) / base.blocked.size)
+                return out
             if if_version is not None:
                 raise MapVersionConflict("another edit landed first", {
                     "name": name, "if_version": if_version})
         raise MapVersionConflict(f"{CAS_ATTEMPTS} edits landed while this one was being "
                                  "made; retry", {"name": name})
+
+    def write_reserve_s(self, grid: Grid) -> float:
+        """What an edit keeps of its budget for writing a version of ``grid``: 1.25 times the
+        slowest per cell of this replica's last edits' writes, and at least
+        :data:`WRITE_S_PER_CELL`."""
+        return grid.blocked.size * max(WRITE_S_PER_CELL, 1.25 * max(self._write_costs))
 
     def put_version(self, name: str, grid: Grid, if_version: int | None = None) -> dict:
         """PUT: ``grid`` becomes the name's next version (the zones kept on top)."""
@@ -102,7 +112,7 @@ class NamedMaps:
                 raise self._unknown(name)
             effective = self.grid(prev["map_id"])
             base = effective if prev["base_id"] == prev["map_id"] else self.grid(prev["base_id"])
-            stop = end - WRITE_S_PER_CELL * base.blocked.size      # the write's share
+            stop = end - self.write_reserve_s(base)
             new_base = apply_operations(base, ops, frame, stop)
             new_eff = new_base
             if zones:   # the zones win: operations, then the zones again (see module)
