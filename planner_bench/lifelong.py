@@ -69,7 +69,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
 
     def nearest(robots, robot_locs, pool_locs, ages):
         return assign_nearest(planner.tables, vertex[robot_locs], vertex[pool_locs],
-                              urgent=ages >= MAX_WAIT)
+                              waited=ages, max_wait=MAX_WAIT)
     sim = Simulation(inst, assigner=nearest if assigner == "nearest" else None)
     times, timed_out, cancelled = [], 0, 0
     bar = None

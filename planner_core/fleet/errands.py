@@ -1,8 +1,9 @@
 """Errand assignment of our own: the robots that need an errand take errands from a pool,
 all at once, at least total true distance (steps on the fleet's graph, from the errands'
 shared distance tables, :mod:`.goal_tables`), by the Hungarian method (scipy's
-``linear_sum_assignment``). Errands that waited too long (``urgent``) go before the
-others whatever their distance, so a far errand is never left waiting for good."""
+``linear_sum_assignment``). Errands that waited ``max_wait`` steps or more go before the
+others whatever their distance, the oldest first, so a far errand is never left waiting
+for good."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,17 +13,18 @@ from .goal_tables import GoalTables
 
 #: the cost of a robot and an errand that cannot reach each other
 FAR = 1e9
-#: what an urgent errand's cost is lowered by (more than any distance)
-URGENT = 1e6
+#: what an overdue errand's cost is lowered by per step it waited (more than any distance)
+URGENT = 1e5
 
 
 def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
-                   urgent: np.ndarray | None = None,
+                   waited: np.ndarray | None = None, max_wait: int = 100,
                    deadline: float = 0.0) -> list[tuple[int, int]]:
     """``(robot index, errand index)`` pairs for robots at vertices ``robots`` and errands
     at vertices ``errands``: each robot at most one errand, as many pairs as the smaller
-    side, least total distance with the ``urgent`` errands (bool per errand) first; pairs
-    that cannot reach each other are left out."""
+    side, least total distance, with the errands that ``waited`` (steps, per errand)
+    ``max_wait`` or more first, the oldest first; pairs that cannot reach each other are
+    left out."""
     if len(robots) == 0 or len(errands) == 0:
         return []
     slots = tables.slots(np.asarray(errands, np.int64), deadline)
@@ -31,8 +33,9 @@ def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
         return []
     d = tables.slab[slots[known]][:, np.asarray(robots, np.int64)].T.astype(np.float64)
     far = d == tables.unreachable
-    if urgent is not None:
-        d[:, np.asarray(urgent, bool)[known]] -= URGENT
+    if waited is not None:
+        w = np.asarray(waited, np.float64)[known]
+        d -= URGENT * np.where(w >= max_wait, w, 0.0)[None, :]
     d[far] = FAR
     rows, cols = linear_sum_assignment(d)
     return [(int(r), int(known[c])) for r, c in zip(rows, cols) if not far[r, c]]

@@ -1,4 +1,4 @@
-"""Our errand assigner: the least total true distance (against every permutation), urgent
+"""Our errand assigner: the least total true distance (against every permutation), overdue
 errands first, unreachable pairs left out."""
 import itertools
 
@@ -48,13 +48,15 @@ def test_the_assignment_is_the_cheapest_one():
             assert got == best[0]
 
 
-def test_urgent_errands_go_first():
+def test_overdue_errands_go_first_the_oldest_first():
     fg = fleet_grid(Grid(np.zeros((1, 10), bool)))
     tables = GoalTables(fg.nbrs, 1)
-    pairs = assign_nearest(tables, np.array([0]), np.array([1, 9]),
-                           urgent=np.array([False, True]))
-    assert pairs == [(0, 1)]                 # the far one, because it waited too long
-    assert assign_nearest(tables, np.array([0]), np.array([1, 9])) == [(0, 0)]
+    robot = np.array([0])
+    assert assign_nearest(tables, robot, np.array([1, 9])) == [(0, 0)]
+    assert assign_nearest(tables, robot, np.array([1, 9]), waited=np.array([5, 100]),
+                          max_wait=100) == [(0, 1)]          # the far one: overdue
+    assert assign_nearest(tables, robot, np.array([1, 8, 9]),
+                          waited=np.array([0, 150, 300]), max_wait=100) == [(0, 2)]
 
 
 def test_unreachable_errands_are_left_out():
