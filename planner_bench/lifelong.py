@@ -82,6 +82,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
                                     _cells(inst, sim.goals()), step_ms * PLANNER_SHARE)
         ms = (time.perf_counter() - t0) * 1000.0
         times.append(ms)
+        sim.planner_times.append(ms / 1000.0)
         timed_out += rep.status == TIMED_OUT
         cancelled += rep.cancelled
         sim.step(None if ms > step_ms else actions)
@@ -156,7 +157,6 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
     out.mkdir(parents=True, exist_ok=True)
     plan_file = out / f"{name}.json"
     result = sim.output()
-    result["plannerTimes"] = []
     plan_file.write_text(json.dumps(result))
     plot(sim, out / f"{name}.png", name)
     summary = {"instance": inst.name, "assigner": assigner, "robots": len(inst.starts),

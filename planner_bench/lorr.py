@@ -174,6 +174,8 @@ class Simulation:
         self.planned: list[str] = []
         self._queue = deque(range(len(self.inst.tasks)))            # greedy
         self._counter = np.zeros(n, np.int64)                      # roundrobin
+        self._pool: list[tuple[int, int, int]] = []   # assigner: (task id, location, since)
+        self.planner_times: list[float] = []          # seconds per step, as the kit's
         self._next_id = 0
         self.finished_per_step: list[int] = []
         self._reveal()
@@ -212,7 +214,7 @@ class Simulation:
     def _reveal_pooled(self) -> None:
         inst, n = self.inst, self.n
         endless = inst.strategy == "roundrobin"
-        pool = self._pool = getattr(self, "_pool", [])
+        pool = self._pool
         while len(pool) < n and (endless or self._next_id < len(inst.tasks)):
             pool.append((self._next_id, int(inst.tasks[self._next_id % len(inst.tasks)]),
                          self.t))
@@ -230,15 +232,11 @@ class Simulation:
 
     def oldest_waiting(self) -> int:
         """Steps the oldest errand of the pool has waited (0 without a pool)."""
-        pool = getattr(self, "_pool", [])
-        return max((self.t - t for _, _, t in pool), default=0)
+        return max((self.t - t for _, _, t in self._pool), default=0)
 
     def goals(self) -> np.ndarray:
         """Each robot's first revealed errand location (-1: none)."""
         return np.array([q[0][1] if q else -1 for q in self.assigned], np.int64)
-
-    def revealed(self) -> list[list[int]]:
-        return [[w for _, w in q] for q in self.assigned]
 
     def _next(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cols = self.inst.cols
@@ -321,4 +319,5 @@ class Simulation:
                 "numTaskFinished": self.finished, "sumOfCost": int(self.costs.sum()),
                 "makespan": int(self.costs.max()) if self.n else 0,
                 "actualPaths": actual, "plannerPaths": planner, "Planner Paths": actual,
+                "plannerTimes": self.planner_times,
                 "errors": self.errors, "events": self.events, "tasks": self.tasks_log}

@@ -19,10 +19,7 @@ _stop: contextvars.ContextVar[threading.Event | None] = contextvars.ContextVar(
 def clock() -> float:
     """Seconds on the ``perf_counter`` scale; +inf once the bound stop event is set, which
     spends every deadline at once."""
-    stop = _stop.get()
-    if stop is not None and stop.is_set():
-        return math.inf
-    return time.perf_counter()
+    return math.inf if stopped() else time.perf_counter()
 
 
 def stopped() -> bool:

@@ -29,8 +29,7 @@ from ..grid import Grid
 from ..search.moves import now
 from .goal_tables import DEFAULT_BYTES, GoalTables
 from .graph import FleetGrid, fleet_grid
-from .models import (F, OMNI_WAIT, ROTATION, W, legalise, model_id, successor, toward,
-                     turns, wait_action)
+from .models import F, ROTATION, legalise, model_id, successor, toward, turns, wait_action
 from .rng import rand, seed_state
 
 DONE, TIMED_OUT = 0, 1
@@ -321,11 +320,10 @@ class LifelongPlanner:
             status, cancelled = step_actions(self.model, self.fg.nbrs, pos, head, slot,
                                              self.tables.slab, self.tables.unreachable, order,
                                              self.rng, self.follow, deadline, actions)
-        else:
-            status, cancelled = DONE, legalise(self.model, self.fg.nbrs, pos, head, actions,
-                                               self.follow)
+        else:            # a rollout's first joint action was legalised as it was made
+            status, cancelled = DONE, 0
         if clock() > deadline:                   # late (or stopped): everyone waits
-            actions[:] = W if self.model == ROTATION else OMNI_WAIT
+            actions[:] = wait_action(self.model)
             status = TIMED_OUT
         return actions, StepReport(int(status), int(cancelled),
                                    self.tables.built - built,
