@@ -96,6 +96,9 @@ def _answer(ctx: Context, fp: FleetPlan, grid: Grid, include_paths: bool, src: M
             budget.take(len(cells) * (2 if world else 1))
             steps = range(len(cells))
             row["path"] = _timed(cells, steps)
+            if fp.headings is not None:
+                for point, h in zip(row["path"], fp.headings[i].tolist()):
+                    point["heading"] = h
             if world:
                 row["world_path"] = _timed(fg.world(cells), steps)
         robots.append(row)
@@ -182,7 +185,7 @@ def fleet_plan(req: FleetPlanRequest, ctx: Context) -> FleetPlanResponse:
         metric_map(grid)
     cells = _Cells(grid, req.frame)
     robots = [(r.id, cells(r.start, f"robots[{r.id}].start"),
-               cells(r.goal, f"robots[{r.id}].goal")) for r in req.robots]
+               cells(r.goal, f"robots[{r.id}].goal"), r.heading or 0) for r in req.robots]
     thetas = [check_theta(r.goal.get("theta"), f"robots[{r.id}].goal") for r in req.robots]
     fp = _plan(ctx, grid, robots, req.algorithm, req.options, req.include_paths)
     ends = None if vda5050 is None else [

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
-from typing_extensions import TypedDict
+from typing_extensions import NotRequired, TypedDict
 
 from planner_core.fleet import FLEET_ALGORITHMS, FLEET_OPTIONS_SCHEMA
 
@@ -25,6 +25,9 @@ class FleetRobotIn(Strict):
     id: RobotId
     start: PointIn
     goal: PointIn
+    heading: int | None = Field(None, ge=0, le=3, description="the start heading in the "
+                                "rotation model (options.model): 0 east (+x), 1 south (+y), "
+                                "2 west, 3 north; default 0")
 
 
 class FleetPlanRequest(_MapRef):
@@ -50,10 +53,12 @@ class FleetPlanRequest(_MapRef):
 
 
 class TimedPoint(TypedDict):
-    """A fleet-grid cell at step ``t``."""
+    """A fleet-grid cell at step ``t`` (and, in a path of the rotation model, the robot's
+    heading: 0 east, 1 south, 2 west, 3 north)."""
     x: int
     y: int
     t: int
+    heading: NotRequired[int]
 
 
 class TimedWorldPoint(TypedDict):

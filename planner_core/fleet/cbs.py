@@ -22,6 +22,7 @@ from ..clock import clock
 from . import spacetime
 from .conflicts import ROTATION, SWAP, VERTEX, step_conflicts
 from .hashtable import key_set
+from .models import OMNI
 from .occupancy import enrol, occupancy
 from .paths import UNBOUNDED
 
@@ -121,13 +122,13 @@ class _LowLevel:
             arrivals[j] = len(p) - 1
             enrol(table, nv, j, paths[j], arrivals[j], int(self.goals[j]))
         q = spacetime.Query(self.D[i], int(self.starts[i]), goal, goal_free,
-                            key_set(list(vkeys)), key_set(list(ekeys)))
+                            key_set(list(vkeys)), key_set(list(ekeys)), OMNI, 0)
         lim = spacetime.Limits(max(last, width), spacetime.SOC, UNBOUNDED, self.max_states,
                                self.deadline)
         others_ = spacetime.Others(table, paths, arrivals, True)
         while True:
             before = self.ws.counters[1]
-            path, arrival, _ = spacetime.plan(self.nbrs, q, others_, lim, self.ws)
+            path, _, arrival, _ = spacetime.plan(self.nbrs, q, others_, lim, self.ws)
             self.states += int(self.ws.counters[1] - before)
             if arrival != spacetime.FULL:
                 break

@@ -201,9 +201,9 @@ def lns(nbrs, D, starts, goals, paths, arrivals, deadline, seed_state, max_size,
             i = nb[a]
             rest -= D[i, starts[i]]
             bound = old - new - rest
-            path, arrival, cost, ws = replan(nbrs, D[i], starts[i], goals[i], table, paths,
-                                              arrivals, horizon, bound, max_states,
-                                              deadline, ws)
+            path, _, arrival, cost, ws = replan(nbrs, D[i], starts[i], goals[i], table, paths,
+                                                 arrivals, horizon, bound, max_states,
+                                                 deadline, ws)
             if arrival < 0:
                 break
             if arrival >= new_paths.shape[1]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .models import OMNI
 from .occupancy import last_visit
 from .spacetime import FULL, LOSS, Limits, Others, Query, grown, no_constraints, plan
 
@@ -36,16 +37,17 @@ def grow_paths(paths, length):
 
 @njit(cache=True, nogil=True)
 def replan(nbrs, dist, start, goal, table, paths, arrivals, horizon, bound, max_states,
-           deadline, ws):
+           deadline, ws, model=OMNI, heading=0):
     """One robot's loss-optimal path among ``table``'s robots, as hard obstacles (the
-    scratch ``ws`` grown as needed). Returns ``(path, arrival, cost, ws)``."""
+    scratch ``ws`` grown as needed), moving by ``model`` from ``heading``. Returns
+    ``(path, headings, arrival, cost, ws)``."""
     cons_v, cons_e = no_constraints()
     goal_free = last_visit(table, nbrs.shape[0], goal, horizon) + 1
-    q = Query(dist, start, goal, goal_free, cons_v, cons_e)
+    q = Query(dist, start, goal, goal_free, cons_v, cons_e, model, heading)
     others = Others(table, paths, arrivals, False)
     lim = Limits(horizon, LOSS, bound, max_states, deadline)
     while True:
-        path, arrival, cost = plan(nbrs, q, others, lim, ws)
+        path, heads, arrival, cost = plan(nbrs, q, others, lim, ws)
         if arrival != FULL:
-            return path, arrival, cost, ws
+            return path, heads, arrival, cost, ws
         ws = grown(ws)

@@ -24,10 +24,12 @@ from ..errors import (
     TooManyRobots,
 )
 from ..grid import Grid
-from ..options import boolean, jsonable, number, optional
+from ..options import boolean, choice, jsonable, number, optional
 from .adg import Execution, execution_plan
 from .graph import UNREACHABLE, FleetGrid, distance_tables, fleet_grid
+from .models import MODELS
 from .solvers import FLEET_ALGORITHMS, Instance
+from .turning import with_turns
 
 Cell = tuple[int, int]
 #: default of ``time_limit_ms`` (LaCAM refines until it is spent)
@@ -40,10 +42,13 @@ MAX_ROBOTS = 1000
 
 @dataclass(frozen=True)
 class FleetRobot:
-    """A robot of a fleet query: ``start`` and ``goal`` are map cells ``(x, y)``."""
+    """A robot of a fleet query: ``start`` and ``goal`` are map cells ``(x, y)``;
+    ``heading`` its start heading in the ``rotation`` model (0 east, 1 south, 2 west,
+    3 north)."""
     id: str
     start: Cell
     goal: Cell
+    heading: int = 0
 
 
 #: option name -> parser(name, value); units: ms, metres
@@ -55,6 +60,7 @@ FLEET_OPTIONS = {
     "allow_unknown": boolean,
     "refine": boolean,
     "seed": lambda n, v: number(n, v, minimum=0, maximum=2 ** 31 - 1, integer=True),
+    "model": lambda n, v: choice(n, v, tuple(MODELS)),
 }
 
 #: JSON schema of fleet options (the service's OpenAPI document shows it)
@@ -76,6 +82,10 @@ FLEET_OPTIONS_SCHEMA: dict[str, Any] = {
                                                      "until time_limit_ms (default true)"},
         "seed": {"type": "integer", "minimum": 0, "maximum": 2 ** 31 - 1,
                  "description": "random seed of the solvers (default 0)"},
+        "model": {"enum": list(MODELS),
+                  "description": "omni (default): a move to a side cell or a wait per step; "
+                                 "rotation: robots with a heading that move forward or turn "
+                                 "a quarter per step (paths carry heading)"},
     },
 }
 assert set(FLEET_OPTIONS_SCHEMA["properties"]) == set(FLEET_OPTIONS)
@@ -89,6 +99,7 @@ class FleetOptions:
     allow_unknown: bool = False
     refine: bool = True
     seed: int = 0
+    model: str = "omni"
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -106,7 +117,8 @@ def parse_fleet_options(raw: dict[str, Any]) -> FleetOptions:
 
 @dataclass
 class FleetMetrics:
-    """Sums over robots, in steps (one step: a move to a side cell or a wait)."""
+    """Sums over robots, in steps (one step: a move to a side cell, a quarter turn or a
+    wait); ``lower_bound`` counts moves only."""
     sum_of_costs: int
     sum_of_loss: int
     makespan: int
@@ -125,7 +137,8 @@ class FleetMetrics:
 @dataclass
 class FleetPlan:
     """A conflict-free plan: ``paths[i]`` is robot i's vertex per step from t = 0 to its
-    arrival (it stays on its goal after), on the graph ``fleet``."""
+    arrival (it stays on its goal after), on the graph ``fleet``; in the ``rotation``
+    model ``headings[i]`` its heading per step (None in ``omni``)."""
     algorithm: str
     robots: list[FleetRobot]
     fleet: FleetGrid
@@ -133,6 +146,7 @@ class FleetPlan:
     metrics: FleetMetrics
     options: FleetOptions
     stats: dict[str, int] = field(default_factory=dict)
+    headings: list[np.ndarray] | None = None
 
     def cells(self, i: int) -> np.ndarray:
         """``(arrival + 1, 2)`` fleet-grid cells ``(x, y)`` of robot i per step."""
@@ -151,12 +165,16 @@ def _robots(robots: Sequence[Any]) -> list[FleetRobot]:
             out.append(r)
             continue
         try:
-            rid, start, goal = (r["id"], r["start"], r["goal"]) if isinstance(r, dict) else r
+            if isinstance(r, dict):
+                rid, start, goal, heading = r["id"], r["start"], r["goal"], r.get("heading", 0)
+            else:
+                rid, start, goal, heading = (*r, 0) if len(r) == 3 else r
+            heading = number("heading", heading, minimum=0, maximum=3, integer=True)
             out.append(FleetRobot(str(rid), (int(start[0]), int(start[1])),
-                                  (int(goal[0]), int(goal[1]))))
+                                  (int(goal[0]), int(goal[1])), int(heading)))
         except (KeyError, TypeError, ValueError, IndexError):
-            raise InvalidRequest(f"robot {k} must be (id, (x, y), (x, y))",
-                                 {"robot": k}) from None
+            raise InvalidRequest(f"robot {k} must be (id, (x, y), (x, y)) or (id, (x, y), "
+                                 "(x, y), heading)", {"robot": k}) from None
     return out
 
 
@@ -218,7 +236,9 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
 
     Robots move on 4 neighbours, one step or a wait per time step; no two share a cell or
     swap, no cycle of them rotates, and an arrived robot stays on its goal. ``options``:
-    see :data:`FLEET_OPTIONS` (``cell_size_m`` plans on robot-sized cells).
+    see :data:`FLEET_OPTIONS` (``cell_size_m`` plans on robot-sized cells; ``model``
+    ``rotation`` gives robots a heading: ``prioritized`` searches their turns, the other
+    solvers plan cells and time them with turns, :mod:`.turning`).
 
     Raises the library's errors naming the robot (START_OCCUPIED, NO_VALID_PATH, ...),
     ROBOTS_SHARE_CELL, TOO_MANY_ROBOTS, TIMEOUT, or FLEET_UNSOLVED from an incomplete
@@ -260,12 +280,17 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
                            "goal": {"x": r.goal[0], "y": r.goal[1]}})
     if admit is not None:
         admit(lengths)
+    headings = np.array([r.heading for r in robots], np.int64)
     ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began, end, opts.seed,
-                   opts.refine, reserve_s_per_step)
+                   opts.refine, reserve_s_per_step, MODELS[opts.model], headings)
     outcome = solver.run(ins)
     if stopped():
         raise Timeout("the fleet plan was stopped (its job was cancelled)",
                       {"reason": "stopped"})
-    metrics = _metrics(outcome.paths, goals, int(lengths.sum()), began,
-                       outcome.first_solution_ms, outcome.optimal)
-    return FleetPlan(solver.name, robots, fg, outcome.paths, metrics, opts, outcome.stats)
+    paths, heads, proven = outcome.paths, outcome.headings, outcome.optimal
+    if opts.model == "rotation" and heads is None:
+        paths, heads = with_turns(ins.nbrs, paths, headings)
+        proven = False
+    metrics = _metrics(paths, goals, int(lengths.sum()), began, outcome.first_solution_ms,
+                       proven)
+    return FleetPlan(solver.name, robots, fg, paths, metrics, opts, outcome.stats, heads)

@@ -15,6 +15,7 @@ import numpy as np
 from ..clock import clock
 from ..errors import FleetUnsolved, NoValidPath, Timeout
 from . import cbs, lacam, lns, pibt, prioritized, scatter
+from .models import OMNI
 from .paths import UNBOUNDED
 from .rng import seed_state
 
@@ -32,7 +33,8 @@ class Instance:
     """A fleet query on the fleet graph: ``starts``/``goals`` vertices, ``D`` the
     ``[robot, vertex]`` distance tables, ``deadline`` a perf_counter value;
     ``reserve_s_per_step`` the seconds per path step that the caller spends on the answer
-    after the solver (refinement stops early enough to leave them)."""
+    after the solver (refinement stops early enough to leave them); ``model`` the robot
+    model's id (:mod:`.models`) and ``headings`` the robots' start headings."""
     nbrs: np.ndarray
     D: np.ndarray
     starts: np.ndarray
@@ -42,6 +44,8 @@ class Instance:
     seed: int
     refine: bool
     reserve_s_per_step: float = 0.0
+    model: int = OMNI
+    headings: np.ndarray | None = None
 
     def elapsed_ms(self) -> float:
         return (time.perf_counter() - self.began) * 1000.0
@@ -49,12 +53,15 @@ class Instance:
 
 @dataclass
 class Outcome:
-    """Timed vertex paths (t = 0 to each arrival) and how they were found."""
+    """Timed vertex paths (t = 0 to each arrival) and how they were found; ``headings``
+    per step when the solver moved robots by the rotation model itself (None: it planned
+    cells)."""
     paths: list[np.ndarray]
     first_solution_ms: float
     #: proven optimal in sum of costs
     optimal: bool = False
     stats: dict[str, int] = field(default_factory=dict)
+    headings: list[np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -147,14 +154,18 @@ def _run_prioritized(ins: Instance) -> Outcome:
     order = np.argsort(-ins.D[np.arange(n), ins.starts], kind="stable")
     rng = np.random.default_rng(ins.seed)
     attempts = 0
+    headings = np.zeros(n, np.int64) if ins.headings is None else ins.headings
     while True:
         attempts += 1
-        status, arr, arrivals = prioritized.prioritized(ins.nbrs, ins.D, ins.starts, ins.goals,
-                                                   order, UNBOUNDED, MAX_STATES,
-                                                   ins.deadline)
+        status, arr, heads, arrivals = prioritized.prioritized(
+            ins.nbrs, ins.D, ins.starts, ins.goals, order, UNBOUNDED, MAX_STATES,
+            ins.deadline, ins.model, headings)
         if status == 0:
             paths = [arr[i, :arrivals[i] + 1].copy() for i in range(n)]
-            return Outcome(paths, ins.elapsed_ms(), stats={"orders_tried": attempts})
+            turned = None if ins.model == OMNI else [
+                heads[i, :arrivals[i] + 1].copy() for i in range(n)]
+            return Outcome(paths, ins.elapsed_ms(), stats={"orders_tried": attempts},
+                           headings=turned)
         if clock() >= ins.deadline:
             raise FleetUnsolved("prioritized planning found no order in which every robot "
                                 "has a path within time_limit_ms (it is incomplete; lacam "

@@ -4,8 +4,10 @@ and numpy over cells), so tests can hold every solver to the rules.
 Rules (MovingAI MAPF): every step a robot stays or moves to a free 4-neighbour inside the
 map; no two robots on one cell at one step (an arrived robot parks on its goal for good);
 no two swap cells in one step; and, unless ``rotations`` is True, no cycle of robots
-moves each into the cell another leaves. Metrics are computed here too, the lower bound by
-its own breadth-first search.
+moves each into the cell another leaves. With ``headings`` (the rotation model, MAPF_T)
+each step is instead a move forward one cell in the robot's heading (0 east, 1 south,
+2 west, 3 north), a quarter turn, or a wait. Metrics are computed here too, the lower
+bound by its own breadth-first search.
 """
 from __future__ import annotations
 
@@ -41,11 +43,39 @@ def _bfs(blocked: np.ndarray, goal: Cell) -> dict[Cell, int]:
     return dist
 
 
+#: (dx, dy) of a step forward per heading
+AHEAD = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
+
+
+def _check_turns(i: int, p: list[Cell], hs: list[int], start: int | None, bad) -> None:
+    """Robot ``i``'s steps by the rotation model: forward in its heading, a quarter turn in
+    place, or a wait."""
+    if len(hs) != len(p):
+        bad(f"robot {i}: {len(hs)} headings for {len(p)} steps")
+        return
+    if start is not None and hs and hs[0] != start:
+        bad(f"robot {i}: starts heading {hs[0]}, not {start}")
+    for t in range(1, len(p)):
+        (x0, y0), (x1, y1), h0, h1 = p[t - 1], p[t], hs[t - 1], hs[t]
+        if h1 not in AHEAD:
+            bad(f"robot {i}: heading {h1} at step {t}")
+        elif (x0, y0) != (x1, y1):
+            if (x1 - x0, y1 - y0) != AHEAD.get(h0) or h1 != h0:
+                bad(f"robot {i}: moves {(x0, y0)} -> {(x1, y1)} heading {h0} -> {h1} at "
+                    f"step {t}, not forward")
+        elif (h1 - h0) % 4 == 2:
+            bad(f"robot {i}: turns half round at step {t}")
+
+
 def validate_fleet(blocked: np.ndarray, starts: Sequence[Cell], goals: Sequence[Cell],
                    paths: Sequence[Sequence[Cell]], *, rotations: bool = False,
+                   headings: Sequence[Sequence[int]] | None = None,
+                   start_headings: Sequence[int] | None = None,
                    max_errors: int = 20) -> FleetReport:
     """Check ``paths`` (per robot, its cell ``(x, y)`` at steps 0, 1, ... up to its
-    arrival) on the grid ``blocked`` (bool ``[row, col]``)."""
+    arrival) on the grid ``blocked`` (bool ``[row, col]``); with ``headings`` (per robot,
+    its heading at each of those steps) by the rotation model, from ``start_headings``
+    when given."""
     errors: list[str] = []
 
     def bad(msg: str) -> None:
@@ -70,6 +100,10 @@ def validate_fleet(blocked: np.ndarray, starts: Sequence[Cell], goals: Sequence[
                 bad(f"robot {i}: step {t} at {(x, y)}, outside or blocked")
             if t and abs(x - p[t - 1][0]) + abs(y - p[t - 1][1]) > 1:
                 bad(f"robot {i}: jump {p[t - 1]} -> {(x, y)} at step {t}")
+    if headings is not None:
+        for i, p in enumerate(paths):
+            _check_turns(i, p, [int(h) for h in headings[i]],
+                         None if start_headings is None else int(start_headings[i]), bad)
     if errors:
         return FleetReport(False, errors)
     horizon = max(len(p) for p in paths)

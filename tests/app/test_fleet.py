@@ -58,6 +58,31 @@ def test_fleet_plan_swaps_an_aisle(c, algorithm):
         assert body["metrics"]["optimal"] is True
 
 
+@pytest.mark.parametrize("algorithm", ["lacam", "prioritized"])
+def test_fleet_plan_rotation_model_carries_headings(c, algorithm):
+    """options.model rotation: each path step has the robot's heading, and the steps hold
+    to MAPF_T (forward or a quarter turn), by the independent checker."""
+    room = {"format": "rows", "rows": ["@@@@@@@@@", "@.......@", "@...@...@", "@@@@@@@@@"]}
+    robots = [{**SWAP[0], "heading": 2}, {**SWAP[1], "heading": 1}]
+    r = c.post("/v1/fleet/plan", json={"map": room, "robots": robots, "algorithm": algorithm,
+                                       "options": {"time_limit_ms": 300,
+                                                   "model": "rotation"}})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    paths = [[(p["x"], p["y"]) for p in rob["path"]] for rob in body["robots"]]
+    heads = [[p["heading"] for p in rob["path"]] for rob in body["robots"]]
+    rep = validate_fleet(rows_to_blocked(room["rows"]), [(1, 1), (7, 1)], [(7, 1), (1, 1)],
+                         paths, headings=heads, start_headings=[2, 1])
+    assert rep.valid, rep.errors
+    assert body["metrics"]["sum_of_costs"] == rep.sum_of_costs > rep.lower_bound
+    bad = c.post("/v1/fleet/plan", json={"map": MAP, "robots": [{**SWAP[0], "heading": 4}],
+                                         "options": {"model": "rotation"}})
+    assert_error(bad, 422, "INVALID_REQUEST")
+    bad = c.post("/v1/fleet/plan", json={"map": MAP, "robots": SWAP,
+                                         "options": {"model": "holonomic"}})
+    assert_error(bad, 422, "INVALID_REQUEST")
+
+
 def test_fleet_plan_waypoints_only(c):
     r = c.post("/v1/fleet/plan", json={"map": MAP, "robots": SWAP, "include_paths": False,
                                        "options": {"time_limit_ms": 300}})

@@ -32,13 +32,17 @@ def _random_fleet(rng, h, w, density, n):
 
 
 def _check(fp, blocked_fleet=None):
-    """The plan passes the independent checker, and its metrics are the checker's."""
+    """The plan passes the independent checker (by its robot model), and its metrics are
+    the checker's."""
     n = len(fp.robots)
     blocked = fp.fleet.blocked if blocked_fleet is None else blocked_fleet
     k = fp.fleet.factor
+    turning = fp.options.model == "rotation"
     rep = validate_fleet(blocked, [(r.start[0] // k, r.start[1] // k) for r in fp.robots],
                          [(r.goal[0] // k, r.goal[1] // k) for r in fp.robots],
-                         [fp.cells(i) for i in range(n)])
+                         [fp.cells(i) for i in range(n)],
+                         headings=fp.headings if turning else None,
+                         start_headings=[r.heading for r in fp.robots] if turning else None)
     assert rep.valid, rep.errors
     m = fp.metrics
     assert (m.sum_of_costs, m.sum_of_loss, m.makespan, m.lower_bound) == (
@@ -72,6 +76,45 @@ def test_random_instances_pass_the_checker(algorithm):
         _check(fp)
         solved += 1
     assert solved >= 1000, (solved, failed)
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_rotation_plans_pass_the_checker(algorithm):
+    """Robots with headings (MAPF_T): every solver's plans move forward or turn a quarter
+    per step, by the independent checker, and cost at least the cell plan's lower bound."""
+    rng = np.random.default_rng(40 + ALGORITHMS.index(algorithm))
+    solved = 0
+    for _ in range(150):
+        h, w = int(rng.integers(4, 12)), int(rng.integers(4, 12))
+        n = int(rng.integers(2, 5 if algorithm == "cbs" else 12))
+        inst = _random_fleet(rng, h, w, float(rng.uniform(0.0, 0.25)), n)
+        if inst is None:
+            continue
+        blocked, starts, goals = inst
+        robots = [(f"r{i}", s, g, int(rng.integers(0, 4)))
+                  for i, (s, g) in enumerate(zip(starts, goals))]
+        try:
+            fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=20, model="rotation")
+        except PlanningError as e:
+            assert e.code in {"NO_VALID_PATH", "FLEET_UNSOLVED", "TIMEOUT"}, e
+            continue
+        assert fp.headings is not None
+        _check(fp)
+        solved += 1
+    assert solved >= 80, solved
+
+
+def test_rotation_checker_refuses_illegal_steps():
+    """The checker's rotation rules: sideways moves, moves while turning, half turns."""
+    blocked = np.zeros((3, 3), bool)
+    ok = validate_fleet(blocked, [(0, 0)], [(1, 1)], [[(0, 0), (1, 0), (1, 0), (1, 1)]],
+                        headings=[[0, 0, 1, 1]], start_headings=[0])
+    assert ok.valid, ok.errors
+    for path, heads in (([(0, 0), (0, 1)], [0, 0]),        # sideways
+                        ([(0, 0), (1, 0)], [0, 1]),        # moves while turning
+                        ([(0, 0), (0, 0)], [0, 2])):       # a half turn
+        rep = validate_fleet(blocked, [(0, 0)], [path[-1]], [path], headings=[heads])
+        assert not rep.valid
 
 
 def test_scenario_fleets_pass_the_checker(movingai_dir):
