@@ -28,6 +28,9 @@ from .report import machine, markdown_table, write
 
 SCEN_MAP, SCEN = "random-32-32-10.map", "random-32-32-10-random-1.scen"
 WAREHOUSE = "warehouse-10-20-10-2-1.map"
+LARGE_WAREHOUSE = "warehouse-20-40-10-2-2.map"
+#: LaCAM3's first solutions on LARGE_WAREHOUSE here (issue 23, 2 threads), seconds
+LACAM3_LARGE = {2000: 20.8, 5000: 43.0, 10000: None}
 #: LaCAM3 on this kind of machine (../shared/mapf-anchors.md): robots -> (first solution
 #: ms with --no-star, its quality, quality after 1 s of LaCAM*)
 LACAM3_SCEN = {50: (None, None, 1.010), 100: (20, 1.034, 1.034), 200: (64, 1.118, 1.115),
@@ -43,9 +46,10 @@ def scen_instance(movingai: Path, n: int) -> tuple[Grid, list]:
     return grid, [(f"a{i}", s, g) for i, (s, g, _) in enumerate(rows)]
 
 
-def warehouse_instance(movingai: Path, n: int, seed: int) -> tuple[Grid, list]:
+def warehouse_instance(movingai: Path, n: int, seed: int,
+                       map_name: str = WAREHOUSE) -> tuple[Grid, list]:
     """``n`` robots with distinct random free starts and distinct random free goals."""
-    grid = parse_movingai((movingai / WAREHOUSE).read_text())
+    grid = parse_movingai((movingai / map_name).read_text())
     free = np.argwhere(~grid.blocked)
     rng = np.random.default_rng(seed)
     s = free[rng.choice(len(free), n, replace=False)]
@@ -157,6 +161,43 @@ print(json.dumps({"peak_delta_kb": status("VmHWM:") - before, "makespan": fp.met
 """
 
 
+_SCALE = r"""
+import json, sys, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+from planner_bench.fleet import LARGE_WAREHOUSE, warehouse_instance
+from planner_core import warm
+from planner_core.fleet import plan_fleet, validate_fleet
+warm(["fleet"])
+grid, robots = warehouse_instance(Path(sys.argv[2]), int(sys.argv[3]), 0, LARGE_WAREHOUSE)
+t0 = time.perf_counter()
+fp = plan_fleet(grid, robots, "lacam", time_limit_ms=60_000, refine=False,
+                max_robots=len(robots))
+first_s = time.perf_counter() - t0
+peak_kb = next(int(x.split()[1]) for x in open("/proc/self/status") if x.startswith("VmHWM:"))
+rep = validate_fleet(fp.fleet.blocked, [r[1] for r in robots], [r[2] for r in robots],
+                     [fp.cells(i) for i in range(len(robots))])
+print(json.dumps({"robots": len(robots), "first_s": first_s, "peak_rss_mb": peak_kb / 1024,
+                  "valid": rep.valid, "quality": fp.metrics.sum_of_loss / fp.metrics.lower_bound,
+                  "makespan": fp.metrics.makespan, **fp.stats}))
+"""
+
+
+def scale(movingai: Path, n: int) -> dict:
+    """A first LaCAM solution for ``n`` robots on the large warehouse (random distinct
+    starts and goals), in a fresh process: its seconds, the process's peak RSS, and the
+    independent checker's verdict."""
+    root = str(Path(__file__).resolve().parents[1])
+    try:
+        r = subprocess.run([sys.executable, "-c", _SCALE, root, str(movingai), str(n)],
+                           capture_output=True, text=True, timeout=900)
+    except subprocess.TimeoutExpired:
+        return {"robots": n, "solved": False, "error": "over 900 s"}
+    if r.returncode != 0:
+        return {"robots": n, "solved": False, "error": r.stderr.strip().splitlines()[-1][:200]}
+    return {"solved": True, **json.loads(r.stdout)}
+
+
 def memory(movingai: Path, kind: str, n: int) -> dict:
     """Peak resident memory a 1 s LaCAM run adds (a fresh process, compiled code loaded
     first)."""
@@ -188,7 +229,8 @@ def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = Fal
     for algo in ("lacam", "pibt", "prioritized", "cbs"):
         ours(g, rb, algo, time_limit_ms=30_000)
     results: dict[str, Any] = {"machine": machine(), "lacam3_binary": binary,
-                               "scenario": [], "warehouse": [], "small": [], "memory": []}
+                               "scenario": [], "warehouse": [], "small": [], "memory": [],
+                               "scale": []}
 
     def suite(grid, robots, map_path, row):
         row["lacam_first"] = ours(grid, robots, "lacam", refine=False, time_limit_ms=30_000)
@@ -220,10 +262,15 @@ def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = Fal
         print(f"small {n}: done", file=sys.stderr)
     for kind, n in ([("scen", 100)] if quick else [("scen", 400), ("warehouse", 400)]):
         results["memory"].append({"instance": kind, **memory(movingai, kind, n)})
+    for n in ([] if quick else sorted(LACAM3_LARGE)):
+        results["scale"].append(scale(movingai, n))
+        print(f"scale {n}: done", file=sys.stderr)
 
     invalid = [(k, r["robots"], s) for k in ("scenario", "warehouse", "small")
                for r in results[k] for s, v in r.items()
                if isinstance(v, dict) and v.get("solved") and not v.get("valid", True)]
+    invalid += [("scale", r["robots"], "lacam") for r in results["scale"]
+                if r.get("solved") and not r["valid"]]
     results["invalid"] = invalid
     write(out, "fleet", results, _markdown(results))
     return 1 if invalid else 0
@@ -270,4 +317,13 @@ def _markdown(res: dict) -> str:
              round(m["bytes_per_robot_step"], 1)] for m in res["memory"]]
     parts.append("memory of a 1 s lacam run (peak RSS added)\n\n" + markdown_table(
         ["instance", "robots", "makespan", "MB", "bytes / (robot x step)"], rows))
+    rows = [[r["robots"], round(r["first_s"], 1) if r.get("solved") else f"✗ {r['error']}",
+             LACAM3_LARGE[r["robots"]] or "not in 60 s", r.get("peak_rss_mb") and
+             round(r["peak_rss_mb"]), r.get("quality") and round(r["quality"], 3),
+             r.get("valid")] for r in res["scale"]]
+    if rows:
+        parts.append(f"scale: {LARGE_WAREHOUSE}, random distinct starts and goals (seed 0), "
+                     "lacam's first solution in a fresh process\n\n" + markdown_table(
+                         ["robots", "lacam first (s)", "LaCAM3 first (s)",
+                          "peak RSS of the process (MB)", "quality", "valid"], rows))
     return "\n\n".join(parts)

@@ -69,19 +69,22 @@ def _grid() -> None:
 
 
 def _fleet() -> None:
-    """Every fleet solver, the refinement and the execution graph once, on robots that
-    must give way to each other, and a task assignment (the grid group's cost matrix plus
-    scipy, which compiles nothing but takes 150 ms to import: not in a request's budget)."""
+    """Every fleet solver in both robot models, the refinement and the execution graph
+    once, on robots that must give way to each other, and a task assignment (the grid
+    group's cost matrix plus scipy, which compiles nothing but takes 150 ms to import: not
+    in a request's budget)."""
     blocked = np.zeros((6, 12), bool)
     blocked[1:5, 3:9] = True
     robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
              [(f"s{i}", (11 - i, 5), (i, 0)) for i in range(4)]
     grid = Grid(blocked)
     for algo in FLEET_ALGORITHMS:
-        try:
-            plan_fleet(grid, robots, algo, time_limit_ms=600_000, refine=False).execution
-        except PlanningError:            # an incomplete solver may give up here
-            pass
+        for model in ("omni", "rotation"):
+            try:
+                plan_fleet(grid, robots, algo, time_limit_ms=600_000, refine=False,
+                           model=model).execution
+            except PlanningError:            # an incomplete solver may give up here
+                pass
     plan_fleet(grid, robots, "lacam", time_limit_ms=300)
     assign_tasks(grid, [(0, 0)], [(11, 5)])
     cells = np.array([r[1] for r in robots])

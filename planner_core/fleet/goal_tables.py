@@ -23,7 +23,8 @@ DEFAULT_BYTES = 1 << 30
 @njit(cache=True, nogil=True)
 def _fill(nbrs, goals, slots, slab, unreachable, deadline):
     """The breadth-first distances from each of ``goals`` into its row ``slots`` of
-    ``slab``; returns the count done (fewer once ``deadline`` passed, 0: none)."""
+    ``slab``; returns the count done (fewer once ``deadline`` passed, 0: none: a row
+    left part-done is not counted)."""
     nv = nbrs.shape[0]
     queue = np.empty(nv, np.int64)
     for k in range(goals.shape[0]):
@@ -36,6 +37,8 @@ def _fill(nbrs, goals, slots, slab, unreachable, deadline):
         queue[0] = g
         head, tail = 0, 1
         while head < tail:
+            if deadline > 0.0 and (head & 65535) == 65535 and now() > deadline:
+                return k
             u = queue[head]
             head += 1
             du = row[u] + 1

@@ -1,5 +1,5 @@
-"""The graph a fleet moves on: the free cells of a grid as vertices, their 4 (or 8)
-neighbours, and each robot's distance table (on the single-robot kernel's search).
+"""The graph a fleet moves on: the free cells of a grid as vertices, their 4 neighbours,
+and each robot's distance table (the shared per-goal tables of :mod:`.goal_tables`).
 
 A fleet is planned on the map's own cells or, with ``cell_size_m``, on a coarser grid of
 robot-sized cells: a coarse cell is blocked when any fine cell in it is blocked or closer
@@ -18,12 +18,13 @@ import numpy as np
 from ..clearance import inflate
 from ..errors import InvalidRequest, Timeout
 from ..grid import Grid
-from ..search.kernel import unit_distances
+from .goal_tables import GoalTables
 
 #: (dx, dy) of the moves (a wait is staying put)
 MOVES = ((1, 0), (0, 1), (-1, 0), (0, -1))
-#: distance tables of a fleet may hold at most this many entries (robots x vertices)
-MAX_TABLE = 64_000_000
+#: distance tables of a fleet may hold at most this many bytes (robots x vertices x 2,
+#: or 4 on maps of 65,535 vertices or more)
+MAX_TABLE_BYTES = 1 << 30
 
 
 @dataclass
@@ -132,25 +133,23 @@ def _neighbours(blocked: np.ndarray, cells: np.ndarray, vertex: np.ndarray) -> n
     return out
 
 
-#: what a distance table holds for an unreachable vertex
-UNREACHABLE = 2 ** 30
-
-
-def distance_tables(fg: FleetGrid, goals: np.ndarray, deadline: float = 0.0) -> np.ndarray:
-    """``int32 [robot, vertex]``: each robot's step distance to its goal (UNREACHABLE where
-    none), by the single-robot kernel's one-to-many search
-    (:func:`planner_core.search.kernel.unit_distances`); TIMEOUT past ``deadline`` (a
-    perf_counter value, 0: none)."""
-    if len(goals) * fg.size > MAX_TABLE:
-        raise InvalidRequest(
-            f"{len(goals)} robots on {fg.size} cells need {len(goals) * fg.size} distance "
-            f"entries, more than {MAX_TABLE}: plan on robot-sized cells (cell_size_m)",
-            {"robots": len(goals), "cells": fg.size, "max_entries": MAX_TABLE})
-    sg = Grid(fg.blocked).search_grid()
-    padded = (fg.cells // fg.width + 1) * sg.stride + fg.cells % fg.width + 1
-    done, out = unit_distances(sg, padded[np.asarray(goals, np.int64)], padded, UNREACHABLE,
-                               deadline)
-    if done < len(goals):
+def distance_tables(fg: FleetGrid, goals: np.ndarray, deadline: float = 0.0,
+                    max_bytes: int = MAX_TABLE_BYTES) -> tuple[np.ndarray, int]:
+    """``([robot, vertex], unreachable)``: each robot's step distance to its (distinct)
+    goal, and the entry of vertices that cannot reach it; ``uint16`` (``int32`` on maps of
+    65,535 vertices or more), from the shared per-goal tables (:mod:`.goal_tables`).
+    INVALID_REQUEST past ``max_bytes``; TIMEOUT past ``deadline`` (a perf_counter value,
+    0: none)."""
+    try:
+        tables = GoalTables(fg.nbrs, len(goals), max_bytes)
+    except ValueError as e:
+        raise InvalidRequest(f"{e}: plan on robot-sized cells (cell_size_m)",
+                             {"robots": len(goals), "cells": fg.size,
+                              "max_table_bytes": max_bytes}) from None
+    slots = tables.slots(np.asarray(goals, np.int64), deadline)
+    if (slots < 0).any():
         raise Timeout("time_limit_ms was spent on the robots' distance tables",
-                      {"reason": "time_limit_ms", "tables_done": done})
-    return out
+                      {"reason": "time_limit_ms", "tables_done": int((slots >= 0).sum())})
+    if np.array_equal(slots, np.arange(len(goals))):
+        return tables.slab[:len(goals)], tables.unreachable
+    return tables.slab[slots], tables.unreachable

@@ -29,7 +29,7 @@ from ..grid import Grid
 from ..search.moves import now
 from .goal_tables import DEFAULT_BYTES, GoalTables
 from .graph import FleetGrid, fleet_grid
-from .models import F, ROTATION, legalise, model_id, successor, toward, turns, wait_action
+from .models import (F, ROTATION, apply, legalise, model_id, toward, turns, wait_action)
 from .rng import rand, seed_state
 
 DONE, TIMED_OUT = 0, 1
@@ -206,8 +206,9 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
 def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follow, horizon,
             deadline, first):
     """Steps ``horizon`` joint actions ahead from ``(pos0, head0)`` (goals held), the first
-    into ``first``; returns the score: steps of distance gained by every robot, and each
-    goal reached worth the steps left. Below 0: the deadline passed."""
+    ``len(first)`` of them into ``first`` (``(k, robots)``); returns the score: steps of
+    distance gained by every robot, and each goal reached worth the steps left. Below 0:
+    the deadline passed."""
     n = pos0.shape[0]
     pos = pos0.copy()
     head = head0.copy()
@@ -219,13 +220,11 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
                                  follow, deadline, acts)
         if status != DONE:
             return -1.0
-        if t == 0:
-            first[:] = acts
+        if t < first.shape[0]:
+            first[t] = acts
+        pos, head = apply(model, nbrs, pos, head, acts)
         for i in range(n):
-            v, h = successor(model, nbrs, pos[i], head[i], acts[i])
-            pos[i] = v
-            head[i] = h
-            if not done[i] and slot[i] >= 0 and _dist(slab, slot[i], v, unreachable) == 0.0:
+            if not done[i] and slot[i] >= 0 and _dist(slab, slot[i], pos[i], unreachable) == 0.0:
                 done[i] = True
                 score += horizon - t
     for i in range(n):
@@ -263,17 +262,30 @@ class LifelongPlanner:
     With ``horizon`` > 0, a step compares PIBT rollouts of that many steps (the robots'
     priorities perturbed in all but the first) for up to ``rollout_share`` of its budget
     and answers the first joint action of the best one.
+
+    With ``window`` k > 1 (at most ``horizon``) the planner commits to the best rollout's
+    first k joint actions (:attr:`committed`, each legal after the one before): while the
+    robots are where the window said and keep their goals, the next steps answer its next
+    joint actions without planning; when one is not (it ran late) or a goal changes, the
+    step plans again from the robots' observed states and commits a new window.
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
                  seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES,
-                 horizon: int = 0, rollout_share: float = 0.5):
+                 horizon: int = 0, rollout_share: float = 0.5, window: int = 1):
         compiled.ensure("fleet")
+        if not 1 <= window <= max(1, horizon):
+            raise ValueError(f"window must be from 1 to the horizon ({horizon}), not {window}")
         self.fg = grid if isinstance(grid, FleetGrid) else fleet_grid(grid)
         self.model = model_id(model)
         self.n = int(robots)
         self.follow = bool(follow)
         self.horizon, self.rollout_share = int(horizon), float(rollout_share)
+        self.window = int(window)
+        #: the joint actions committed from this step on, ``(k, robots)`` (k = 0: none)
+        self.committed = np.empty((0, self.n), np.int64)
+        self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._cancelled = self._tried = 0     # the last step's legalised moves, rollouts
         self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes)
         self.rng = seed_state(seed)
         self._goal = np.full(self.n, -2, np.int64)
@@ -308,32 +320,61 @@ class LifelongPlanner:
         self._age[~fresh & (goal >= 0)] += 1.0
         self._age[goal == pos] = 0.0
         built = self.tables.built
-        slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
-        prio = self._age + self._tie
-        order = np.argsort(-prio, kind="stable")
-        actions = np.empty(self.n, np.int64)
-        tried = 0
-        if self.horizon > 0:
-            actions, tried = self._best_rollout(pos, head, slot, prio, t0 + self.rollout_share
-                                                * budget_ms / 1000.0, deadline)
-        if tried == 0:
-            status, cancelled = step_actions(self.model, self.fg.nbrs, pos, head, slot,
-                                             self.tables.slab, self.tables.unreachable, order,
-                                             self.rng, self.follow, deadline, actions)
-        else:            # a rollout's first joint action was legalised as it was made
-            status, cancelled = DONE, 0
+        self._cancelled = self._tried = 0
+        if not self._on_window(pos, head, goal):
+            self.committed = self._plan(pos, head, goal, t0, budget_ms, deadline)
+        actions = self.committed[0].copy() if len(self.committed) else \
+            np.full(self.n, wait_action(self.model), np.int64)
+        status = DONE if len(self.committed) else TIMED_OUT
         if clock() > deadline:                   # late (or stopped): everyone waits
             actions[:] = wait_action(self.model)
+            self.committed = self.committed[:0]
             status = TIMED_OUT
-        return actions, StepReport(int(status), int(cancelled),
+        self._advance(pos, head, goal, actions)
+        return actions, StepReport(int(status), int(self._cancelled),
                                    self.tables.built - built,
-                                   (time.perf_counter() - t0) * 1000.0, tried)
+                                   (time.perf_counter() - t0) * 1000.0, self._tried)
+
+    def _on_window(self, pos, head, goal) -> bool:
+        """True when a committed joint action remains and the robots stand where the window
+        put them, with the goals it was planned for."""
+        self._cancelled = self._tried = 0
+        if len(self.committed) == 0 or self._expected is None:
+            return False
+        want_pos, want_head, want_goal = self._expected
+        return bool((want_pos == pos).all() and (want_goal == goal).all()
+                    and (self.model != ROTATION or (want_head == head).all()))
+
+    def _advance(self, pos, head, goal, actions) -> None:
+        """Where the robots will be after ``actions`` (what the next step expects), and
+        the window moved on by one joint action."""
+        nxt_pos, nxt_head = apply(self.model, self.fg.nbrs, pos, head, actions)
+        self._expected = (nxt_pos, nxt_head, goal.copy())
+        self.committed = self.committed[1:]
+
+    def _plan(self, pos, head, goal, t0, budget_ms, deadline) -> np.ndarray:
+        """A new window from the observed states: ``(k, robots)`` joint actions (none when
+        the budget ran out)."""
+        slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
+        prio = self._age + self._tie
+        if self.horizon > 0:
+            window, self._tried = self._best_rollout(
+                pos, head, slot, prio, t0 + self.rollout_share * budget_ms / 1000.0, deadline)
+            if self._tried:     # a rollout's joint actions were legalised as they were made
+                return window
+        actions = np.empty(self.n, np.int64)
+        status, self._cancelled = step_actions(
+            self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
+            self.tables.unreachable, np.argsort(-prio, kind="stable"), self.rng, self.follow,
+            deadline, actions)
+        return actions[None] if status == DONE else np.empty((0, self.n), np.int64)
 
     def _best_rollout(self, pos, head, slot, prio, until, deadline):
-        """The first joint action of the best rollout started before ``until`` (0 tried
-        when none finished)."""
-        best, best_score, tried = np.empty(self.n, np.int64), -np.inf, 0
-        first = np.empty(self.n, np.int64)
+        """The first ``window`` joint actions of the best rollout started before
+        ``until`` (0 tried when none finished)."""
+        best = np.empty((self.window, self.n), np.int64)
+        best_score, tried = -np.inf, 0
+        first = np.empty((self.window, self.n), np.int64)
         noise = np.random.default_rng(int(self.rng[0] % (1 << 32)))
         while tried == 0 or time.perf_counter() < until:
             p = prio if tried == 0 else prio + noise.random(self.n) * NOISE

@@ -57,6 +57,15 @@ def successor(model, nbrs, v, h, a):
     return v, h
 
 
+@njit(cache=True, nogil=True)
+def apply(model, nbrs, pos, head, actions):
+    """The robots' ``(vertices, headings)`` after a legal joint action (new arrays)."""
+    out_v, out_h = pos.copy(), head.copy()
+    for i in range(pos.shape[0]):
+        out_v[i], out_h[i] = successor(model, nbrs, pos[i], head[i], actions[i])
+    return out_v, out_h
+
+
 @njit(cache=True, nogil=True, inline="always")
 def turns(h, d):
     """Quarter turns from heading ``h`` to heading ``d`` (0, 1 or 2)."""

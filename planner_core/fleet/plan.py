@@ -26,7 +26,7 @@ from ..errors import (
 from ..grid import Grid
 from ..options import boolean, choice, jsonable, number, optional
 from .adg import Execution, execution_plan
-from .graph import UNREACHABLE, FleetGrid, distance_tables, fleet_grid
+from .graph import FleetGrid, distance_tables, fleet_grid
 from .models import MODELS
 from .solvers import FLEET_ALGORITHMS, Instance
 from .turning import with_turns
@@ -270,9 +270,9 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     fg = fleet_grid(grid, cell_size_m=opts.cell_size_m, robot_radius_m=opts.robot_radius_m,
                     allow_unknown=opts.allow_unknown, deadline=end)
     starts, goals = _vertices(fg, grid, robots)
-    D = distance_tables(fg, goals, end)
+    D, unreachable_entry = distance_tables(fg, goals, end)
     lengths = D[np.arange(len(robots)), starts]
-    unreachable = np.flatnonzero(lengths >= UNREACHABLE)
+    unreachable = np.flatnonzero(lengths >= unreachable_entry)
     if len(unreachable):
         r = robots[int(unreachable[0])]
         raise NoValidPath(f"robot {r.id!r} cannot reach its goal",

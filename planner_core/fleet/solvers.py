@@ -31,7 +31,8 @@ MAX_STATES = 200_000
 @dataclass
 class Instance:
     """A fleet query on the fleet graph: ``starts``/``goals`` vertices, ``D`` the
-    ``[robot, vertex]`` distance tables, ``deadline`` a perf_counter value;
+    ``[robot, vertex]`` distance tables (uint16 or int32: kernels widen before they
+    subtract), ``deadline`` a perf_counter value;
     ``reserve_s_per_step`` the seconds per path step that the caller spends on the answer
     after the solver (refinement stops early enough to leave them); ``model`` the robot
     model's id (:mod:`.models`) and ``headings`` the robots' start headings."""
@@ -151,7 +152,7 @@ def _run_pibt(ins: Instance) -> Outcome:
 
 def _run_prioritized(ins: Instance) -> Outcome:
     n = len(ins.starts)
-    order = np.argsort(-ins.D[np.arange(n), ins.starts], kind="stable")
+    order = np.argsort(-ins.D[np.arange(n), ins.starts].astype(np.int64), kind="stable")
     rng = np.random.default_rng(ins.seed)
     attempts = 0
     headings = np.zeros(n, np.int64) if ins.headings is None else ins.headings

@@ -354,56 +354,6 @@ def search(sg, start: int, goal: int, *, succ: int, queue: int, connectivity: in
         return KernelResult(status, expanded, path, ws.expanded_mask() if expanded_mask else None)
 
 
-@njit(cache=True, nogil=True)
-def _unit_rows(moves, stride, sources, at, unreachable, deadline, out):
-    """Per source, a breadth-first search over 4-connected moves (Dijkstra's order when
-    every step costs 1) and its distances to the cells ``at`` into a row of ``out``
-    (``unreachable`` where none). Returns the rows done: fewer once ``deadline`` passed."""
-    n = moves.shape[0]
-    seen = np.zeros(n, np.int32)              # the row (+1) whose search reached a cell
-    dist = np.empty(n, np.int32)
-    queue = np.empty(n, np.int64)
-    off = offsets(stride)
-    for r in range(sources.shape[0]):
-        stamp = r + 1
-        s = sources[r]
-        seen[s] = stamp
-        dist[s] = 0
-        queue[0] = s
-        head, tail = 0, 1
-        while head < tail:
-            if deadline > 0.0 and (head & 65535) == 0 and now() > deadline:
-                return r
-            u = queue[head]
-            head += 1
-            legal = moves[u]
-            du = dist[u] + 1
-            for k in range(4):
-                if legal & (1 << k):
-                    v = u + off[k]
-                    if seen[v] != stamp:
-                        seen[v] = stamp
-                        dist[v] = du
-                        queue[tail] = v
-                        tail += 1
-        row = out[r]
-        for j in range(at.shape[0]):
-            c = at[j]
-            row[j] = dist[c] if seen[c] == stamp else unreachable
-    return sources.shape[0]
-
-
-def unit_distances(sg, sources, at, unreachable: int, deadline: float) -> tuple[int, np.ndarray]:
-    """``(rows done, int32 [source, cell])``: the step distance (4 neighbours, every step
-    costing 1; ``sg`` without a cost layer) from each flat cell of ``sources`` to each of
-    ``at``, ``unreachable`` where there is none; the one-to-many search of distance
-    tables. Rows past ``deadline`` (a perf_counter value, 0: none) are not done."""
-    out = np.empty((len(sources), len(at)), np.int32)
-    done = _unit_rows(sg.moves(4, False), sg.stride, np.asarray(sources, np.int64),
-                      np.asarray(at, np.int64), unreachable, deadline, out)
-    return done, out
-
-
 def distances_to(sg, source: int, targets, *, connectivity: int, corner_cutting: bool,
                  max_expansions: int, deadline: float) -> tuple[int, int, np.ndarray]:
     """``(status, expanded, distances)``: the shortest path cost from flat ``source`` to

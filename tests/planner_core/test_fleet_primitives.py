@@ -9,7 +9,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from planner_core import Grid
 from planner_core.fleet import conflicts, hashtable as ht
-from planner_core.fleet.graph import UNREACHABLE, distance_tables, fleet_grid
+from planner_core.fleet.graph import distance_tables, fleet_grid
 
 
 @njit(cache=False)
@@ -121,13 +121,14 @@ def test_the_distance_tables_are_scipys_shortest_paths(movingai_dir):
                        shape=(fg.size, fg.size))
     goals = np.random.default_rng(1).choice(fg.size, 12, replace=False)
     want = shortest_path(graph, unweighted=True, indices=goals)
-    want = np.where(np.isfinite(want), want, UNREACHABLE).astype(np.int64)
-    assert (distance_tables(fg, goals) == want).all()
+    got, unreachable = distance_tables(fg, goals)
+    want = np.where(np.isfinite(want), want, unreachable).astype(np.int64)
+    assert got.dtype == np.uint16 and (got == want).all()
 
 
 def test_a_blocked_pocket_is_unreachable_in_the_tables():
     b = np.zeros((5, 5), bool)
     b[:, 2] = True
     fg = fleet_grid(Grid(b))
-    d = distance_tables(fg, np.array([fg.vertex_of(0, 0)]))
-    assert d[0, fg.vertex_of(4, 4)] == UNREACHABLE and d[0, fg.vertex_of(1, 4)] == 5
+    d, unreachable = distance_tables(fg, np.array([fg.vertex_of(0, 0)]))
+    assert d[0, fg.vertex_of(4, 4)] == unreachable and d[0, fg.vertex_of(1, 4)] == 5

@@ -115,3 +115,38 @@ def test_robots_off_the_free_cells_are_refused():
     with pytest.raises(ValueError, match="off the free cells"):
         planner.step(np.array([[0, 0], [1, 0]]), np.zeros(2), np.array([[3, 3], [2, 2]]),
                      100.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_committed_window_is_kept_while_robots_follow_it_and_replanned_when_one_is_late(
+        seed):
+    """With a window of 3, the next steps answer the window's next joint actions while the
+    robots do them; a robot that runs late (waits instead) makes the step plan again from
+    where the robots are. Without following, every answer stays legal however late any
+    robot runs (the LoRR simulator's rules check the actions the robots really did)."""
+    rng = np.random.default_rng(300 + seed)
+    made = random_instance(rng, 12, 12, int(rng.integers(4, 25)))
+    blocked, starts, tasks = made
+    n = len(starts)
+    sim = Simulation(Instance("t", blocked, starts, tasks, 1, "roundrobin", "m"))
+    planner = LifelongPlanner(Grid(blocked), n, "rotation", seed=seed, follow=False,
+                              horizon=4, window=3)
+    cols = blocked.shape[1]
+    kept = replanned = 0
+    for _ in range(150):
+        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
+        g = sim.goals()
+        goals = np.stack([g % cols, g // cols], 1)
+        promised = planner.committed[0].copy() if len(planner.committed) else None
+        actions, rep = planner.step(cells, sim.head, goals, 40.0)
+        if promised is not None and rep.rollouts == 0 and rep.status != TIMED_OUT:
+            assert (actions == promised).all()
+            kept += 1
+        else:
+            replanned += 1
+        done = actions.copy()
+        late = rng.random(n) < 0.1
+        done[late] = 3                                     # W: these robots run late
+        assert sim.check(done) is None, (sim.check(done), sim.t)
+        sim.step(done)
+    assert kept > 0 and replanned > 0 and sim.all_valid
