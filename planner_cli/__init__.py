@@ -149,6 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--assigner", choices=["instance", "nearest"], default="instance",
                    help="lifelong: errands by the instance's 2023 strategy or by ours "
                         "(nearest by true distance, batched)")
+    b.add_argument("--window", type=int, default=1,
+                   help="lifelong: joint actions the planner commits to per plan (robots "
+                        "then never follow one another, so any may run late; default 1)")
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.set_defaults(func=cmd_bench)

@@ -287,6 +287,7 @@ class TimedPoint(TypedDict):
     x: int
     y: int
     t: int
+    heading: NotRequired[int]
 
 
 class TimedPose(TypedDict):
