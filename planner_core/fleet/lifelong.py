@@ -9,11 +9,12 @@ the ``rotation`` model (:mod:`.models`) a robot whose chosen cell is not ahead t
 it and stays, and a robot that planned to move into the cell of one that stays waits too.
 Last, :func:`.models.legalise` makes the joint action legal whatever came before, so a
 step never answers an invalid joint action; past its budget it answers every robot
-waiting.
+waiting. A step may compare rollouts of several steps and commit to a window of the best
+one's joint actions, kept while the robots follow it (:class:`LifelongPlanner`).
 
-What it does not do yet, against the field's best (WPPL: a window of several steps,
-guidance graphs, LNS refinement; EPIBT: multi-action operations): see docs/BENCHMARKS.md
-for the gap this leaves.
+What it does not do yet, against the field's best (WPPL: guidance graphs and LNS
+refinement of the window; EPIBT: multi-action operations): see docs/BENCHMARKS.md for the
+gap this leaves.
 """
 from __future__ import annotations
 

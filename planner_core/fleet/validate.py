@@ -7,15 +7,16 @@ no two swap cells in one step; and, unless ``rotations`` is True, no cycle of ro
 moves each into the cell another leaves. With ``headings`` (the rotation model, MAPF_T)
 each step is instead a move forward one cell in the robot's heading (0 east, 1 south,
 2 west, 3 north), a quarter turn, or a wait. Metrics are computed here too, the lower
-bound by its own breadth-first search.
+bound by scipy's shortest paths.
 """
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 
 Cell = tuple[int, int]
 
@@ -30,17 +31,33 @@ class FleetReport:
     lower_bound: int = 0
 
 
-def _bfs(blocked: np.ndarray, goal: Cell) -> dict[Cell, int]:
+def _distances(blocked: np.ndarray, starts: Sequence[Cell], goals: Sequence[Cell],
+               chunk: int = 256) -> list[int | None]:
+    """Each robot's shortest distance on 4 neighbours (None: none), by scipy's
+    breadth-first shortest paths from the goals, ``chunk`` goals at a time."""
     h, w = blocked.shape
-    dist = {goal: 0}
-    queue = deque([goal])
-    while queue:
-        x, y = queue.popleft()
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if 0 <= nx < w and 0 <= ny < h and not blocked[ny, nx] and (nx, ny) not in dist:
-                dist[(nx, ny)] = dist[(x, y)] + 1
-                queue.append((nx, ny))
-    return dist
+    free = ~blocked.ravel()
+    ids = np.full(h * w, -1, np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    src, dst = [], []
+    for dx, dy in ((1, 0), (0, 1)):
+        a = np.zeros((h, w), bool)
+        a[:h - dy, :w - dx] = ~blocked[:h - dy, :w - dx] & ~blocked[dy:, dx:]
+        y, x = np.nonzero(a)
+        src.append(ids[y * w + x])
+        dst.append(ids[(y + dy) * w + x + dx])
+    src, dst = np.concatenate(src), np.concatenate(dst)
+    m = int(free.sum())
+    graph = csr_matrix((np.ones(len(src)), (src, dst)), shape=(m, m))
+    at = np.array([ids[y * w + x] for x, y in starts], np.int64)
+    to = np.array([ids[y * w + x] for x, y in goals], np.int64)
+    out: list[int | None] = [None] * len(starts)
+    for k in range(0, len(to), chunk):
+        rows = shortest_path(graph, directed=False, unweighted=True, indices=to[k:k + chunk])
+        for r, i in enumerate(range(k, min(k + chunk, len(to)))):
+            d = rows[r, at[i]]
+            out[i] = int(d) if np.isfinite(d) else None
+    return out
 
 
 #: (dx, dy) of a step forward per heading
@@ -127,28 +144,33 @@ def validate_fleet(blocked: np.ndarray, starts: Sequence[Cell], goals: Sequence[
             if j is not None and j != i and nxt[j] == at(i, t) and i < j:
                 bad(f"swap conflict: robots {i} and {j} between steps {t} and {t + 1}")
         if not rotations:
-            cycles = set()
+            state: dict[int, int] = {}           # robot -> 1 on this walk, 2 walked
             for s in range(n):
-                seen = []
-                i = s
-                while nxt[i] != at(i, t):
-                    seen.append(i)
-                    j = here.get(nxt[i])
-                    if j is None or j in seen[1:]:
+                walk: list[int] = []
+                i, closed = s, False
+                while True:
+                    if i in state:
+                        closed = state[i] == 1       # the walk came back to itself
                         break
-                    if j == s:
-                        if len(seen) > 2 and frozenset(seen) not in cycles:
-                            cycles.add(frozenset(seen))
-                            bad(f"rotation: robots {sorted(seen)} rotate at step {t}")
+                    if nxt[i] == at(i, t):
+                        break
+                    state[i] = 1
+                    walk.append(i)
+                    j = here.get(nxt[i])
+                    if j is None:
                         break
                     i = j
+                if closed and len(walk) - walk.index(i) > 2:
+                    bad(f"rotation: robots {sorted(walk[walk.index(i):])} rotate at step {t}")
+                for k in walk:
+                    state[k] = 2
     soc = loss = 0
-    lb = 0
     for i, p in enumerate(paths):
         soc += len(p) - 1
         g = tuple(goals[i])
         loss += sum(1 for t in range(len(p) - 1) if not (p[t] == g and p[t + 1] == g))
-        d = _bfs(blocked, g).get(tuple(starts[i]))
+    lb = 0
+    for i, d in enumerate(_distances(blocked, starts, goals)):
         if d is None:
             bad(f"robot {i}: its goal is unreachable")
         else:

@@ -104,6 +104,20 @@ def test_rotation_plans_pass_the_checker(algorithm):
     assert solved >= 80, solved
 
 
+def test_checker_refuses_a_rotating_cycle_and_allows_a_train():
+    """Four robots turning round a 2x2 square in one step rotate (refused unless
+    rotations are allowed); three in a row each moving into the cell ahead is a train."""
+    blocked = np.zeros((2, 4), bool)
+    square = [[(0, 0), (1, 0)], [(1, 0), (1, 1)], [(1, 1), (0, 1)], [(0, 1), (0, 0)]]
+    starts, goals = [p[0] for p in square], [p[1] for p in square]
+    rep = validate_fleet(blocked, starts, goals, square)
+    assert not rep.valid and any("rotate" in e for e in rep.errors)
+    assert validate_fleet(blocked, starts, goals, square, rotations=True).valid
+    train = [[(2, 0), (3, 0)], [(1, 0), (2, 0)], [(0, 0), (1, 0)]]
+    rep = validate_fleet(blocked, [p[0] for p in train], [p[1] for p in train], train)
+    assert rep.valid and rep.lower_bound == 3 and rep.sum_of_costs == 3
+
+
 def test_rotation_checker_refuses_illegal_steps():
     """The checker's rotation rules: sideways moves, moves while turning, half turns."""
     blocked = np.zeros((3, 3), bool)
