@@ -15,8 +15,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 
 Cell = tuple[int, int]
 
@@ -34,7 +32,10 @@ class FleetReport:
 def _distances(blocked: np.ndarray, starts: Sequence[Cell], goals: Sequence[Cell],
                chunk: int = 256) -> list[int | None]:
     """Each robot's shortest distance on 4 neighbours (None: none), by scipy's
-    breadth-first shortest paths from the goals, ``chunk`` goals at a time."""
+    breadth-first shortest paths from the goals, ``chunk`` goals at a time (scipy is
+    imported here: the core imports without it, as its layer test checks)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
     h, w = blocked.shape
     free = ~blocked.ravel()
     ids = np.full(h * w, -1, np.int64)
