@@ -14,7 +14,7 @@ from . import errors
 from .access import Access
 from .metrics import ServiceMetrics
 from .middleware import ServiceMiddleware
-from .routes import costs, fleet, jobs, maps, meta, plan
+from .routes import costs, fleet, fleets, jobs, maps, meta, plan
 from .routes.meta import STATIC
 from .services import Services
 from .settings import Settings
@@ -47,8 +47,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                          lifespan=lifespan, redirect_slashes=False, description=DESCRIPTION)
     app.state.settings, app.state.metrics = settings, metrics
     errors.install(app)
-    for r in (plan.router, plan.alias_router, costs.router, fleet.router, jobs.router,
-              maps.router, meta.router):
+    for r in (plan.router, plan.alias_router, costs.router, fleet.router, fleets.router,
+              jobs.router, maps.router, meta.router):
         app.include_router(r)
     if STATIC.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC), name="static")

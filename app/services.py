@@ -1,6 +1,6 @@
 """An app's resources, made when its lifespan starts and closed when it ends: the map
 store and its backend, the planner threads, the job threads, the workspace pool, the
-warm-up and the operation runner."""
+warm-up, the fleet sessions and the operation runner."""
 from __future__ import annotations
 
 import logging
@@ -10,6 +10,7 @@ from functools import partial
 from planner_core.search.workspace import WorkspacePool, bind
 
 from .budgets import TimeBudget
+from .fleet_sessions import Fleets
 from .jobs import JobStore
 from .metrics import ServiceMetrics
 from .operations import JOBS, Context
@@ -34,6 +35,7 @@ class Services:
     workspaces: WorkspacePool
     jobs: JobStore
     runner: Runner
+    fleets: Fleets
 
     @classmethod
     def open(cls, settings: Settings, metrics: ServiceMetrics) -> "Services":
@@ -54,7 +56,9 @@ class Services:
         scheduler = Scheduler(settings.planner_concurrency, settings.queue_limit, on_thread)
         metrics.watch(store, scheduler)
         svc = cls(settings, metrics, store, scheduler, Warmup(settings.warm_up),
-                  MapResolver(store, settings), workspaces, None, None)  # type: ignore[arg-type]
+                  MapResolver(store, settings), workspaces, None, None,  # type: ignore[arg-type]
+                  Fleets(store.backend, settings.max_fleets, settings.fleet_idle_s,
+                         settings.fleet_table_bytes))
         svc.jobs = JobStore(JOBS, svc.context, settings.max_jobs, settings.job_ttl_s,
                             settings.job_workers, on_thread)
         svc.runner = Runner(scheduler, svc.context, workspaces)
@@ -65,7 +69,7 @@ class Services:
         """A handler's context: rows go to the bulk threads."""
         return Context(self.settings, self.store, self.maps, self.metrics, self.warmup,
                        TimeBudget(self.settings.default_timeout_ms), self.scheduler.bulk.map,
-                       self.jobs, wants_png, caller)
+                       self.jobs, wants_png, caller, self.fleets)
 
     def close(self) -> None:
         """Cancel the jobs, let the threads finish what is queued, close the store and its

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..schemas import (BatchRequest, CostRequest, FleetAssignRequest,
                        FleetPlanRequest, JOB_KINDS, PlanRequest)
-from . import fleet, jobs, maps, planning
+from . import fleet, fleets, jobs, maps, planning
 from .base import Context, Created, Operation, Png
 
 _OPERATIONS = [
@@ -22,6 +22,13 @@ _OPERATIONS = [
     Operation("fleet_assign", fleet.fleet_assign, admit="bulk", runs="orchestrate",
               request=FleetAssignRequest),
     Operation("fleet_order_update", fleet.order_update, admit="bulk", runs="bulk"),
+    # fleet sessions: a step plans on the bulk threads; the rest is bookkeeping
+    Operation("create_fleet", fleets.create_fleet),
+    Operation("get_fleet", fleets.get_fleet, admit=None),
+    Operation("delete_fleet", fleets.delete_fleet, admit=None),
+    Operation("add_errands", fleets.add_errands),
+    Operation("list_errands", fleets.list_errands, admit=None),
+    Operation("step_fleet", fleets.step_fleet, admit="bulk", runs="bulk"),
     # maps: writes take a planner slot (they decode and edit), reads do not
     Operation("store_map", maps.store_map),
     Operation("store_map_upload", maps.store_map_upload, prepare=maps.read_map_upload),

@@ -58,6 +58,8 @@ class Context:
     wants_png: bool = False
     #: who asked (a digest of the API key it came with; None without keys)
     caller: str | None = None
+    #: the fleet sessions (:class:`app.fleet_sessions.Fleets`)
+    fleets: Any = None
 
     def require(self, *groups: str) -> None:
         """The kernel groups compiled (:meth:`Warmup.require`), off the request's budget."""

@@ -10,6 +10,7 @@ robots, time budgets) come from its settings, passed as validation context
 """
 from .common import *  # noqa: F401,F403
 from .fleet import *  # noqa: F401,F403
+from .fleets import *  # noqa: F401,F403
 from .jobs import *  # noqa: F401,F403
 from .maps import *  # noqa: F401,F403
 from .meta import *  # noqa: F401,F403

@@ -1,0 +1,227 @@
+"""What a fleet session does: take robots and errands, check observations, advance
+errands, assign them, and plan the next commands with the lifelong planner
+(:class:`planner_core.fleet.lifelong.LifelongPlanner`).
+
+Every step answer is safe under delays: the planner never lets a robot follow another
+(``follow=False``), so whichever robots fail to do their first action and wait instead,
+the others never share a cell or swap with them. ``actions[0]`` is what each robot does
+now; the rest of its list is the planner's committed window (each joint action legal after
+the one before, if every robot did its part).
+
+An errand is a sequence of cells (pick, then drop). Its robot's goal is its next cell; the
+robot visits them in order, and the errand is done at the step its robot is observed on
+the last one. Errands wait in a pool; each step the robots without one take errands from
+it: those naming the robot first, then the pool's first ``2 x free robots`` errands (by
+priority, then age), matched at least total true distance
+(:func:`planner_core.fleet.errands.assign_nearest`).
+"""
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from planner_core.errors import InvalidRequest
+from planner_core.fleet.errands import assign_nearest
+from planner_core.fleet.graph import fleet_grid
+from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
+from planner_core.fleet.models import ACTIONS, MODELS
+from planner_core.grid import Grid
+
+from .state import Session
+
+#: rollout steps the planner looks ahead (at least the window)
+HORIZON = 5
+#: errands that waited this many steps go before nearer ones
+MAX_WAIT = 100
+
+
+class ObservationConflict(InvalidRequest):
+    """Observed robot states that cannot all be true (answered 422, the session
+    unchanged)."""
+    code = "OBSERVATION_CONFLICT"
+
+
+@dataclass
+class Runtime:
+    """What a replica keeps for a session on one map version: the planner (its distance
+    tables) and the map's connected regions."""
+    planner: LifelongPlanner
+    regions: np.ndarray
+    lock: threading.Lock
+
+
+class Runtimes:
+    """Planners by ``(session id, map version)``, the least recently used dropped past
+    ``size``; each session's is made on the first step a replica serves."""
+
+    def __init__(self, size: int, table_bytes: int):
+        self.size, self.table_bytes = size, table_bytes
+        self._items: OrderedDict[tuple[str, str], Runtime] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
+            robots: int) -> Runtime:
+        key = (fid, version)
+        with self._lock:
+            rt = self._items.get(key)
+            if rt is not None:
+                self._items.move_to_end(key)
+                return rt
+        fg = fleet_grid(grid)
+        regions, _ = ndimage.label(~fg.blocked)
+        planner = LifelongPlanner(fg, robots, model, follow=False,
+                                  table_bytes=self.table_bytes,
+                                  horizon=max(HORIZON, window), window=window)
+        rt = Runtime(planner, regions, threading.Lock())
+        with self._lock:
+            for k in [k for k in self._items if k[0] == fid]:
+                del self._items[k]                     # the session's older versions
+            self._items[key] = rt
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        return rt
+
+    def drop(self, fid: str) -> None:
+        with self._lock:
+            for k in [k for k in self._items if k[0] == fid]:
+                del self._items[k]
+
+
+def heading_of(theta: float) -> int:
+    """The heading (0 east, 1 south, 2 west, 3 north) nearest a map-frame angle (radians,
+    counter-clockwise from +x, y up)."""
+    return int(-round(theta / (np.pi / 2))) % 4
+
+
+def check_observations(blocked: np.ndarray, ids: list[str], prev: list[list[int]],
+                       prev_heads: list[int], cells: np.ndarray, heads: np.ndarray,
+                       rotation: bool) -> None:
+    """OBSERVATION_CONFLICT naming the robots when states cannot all be true: a robot off
+    the free cells, two on one cell, or a jump (more than one cell, or a half turn, since
+    the last step)."""
+    h, w = blocked.shape
+    x, y = cells[:, 0], cells[:, 1]
+    inside = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+    off = ~inside
+    off[inside] = blocked[y[inside], x[inside]]
+    if off.any():
+        bad = [ids[i] for i in np.flatnonzero(off)[:20]]
+        raise ObservationConflict(f"robot(s) {', '.join(bad)} observed off the free cells",
+                                  {"robots": bad, "reason": "blocked"})
+    flat = y * w + x
+    order = np.argsort(flat, kind="stable")
+    same = np.flatnonzero(flat[order][1:] == flat[order][:-1])
+    if len(same):
+        a, b = ids[order[same[0]]], ids[order[same[0] + 1]]
+        raise ObservationConflict(f"robots {a} and {b} observed on one cell",
+                                  {"robots": [a, b], "reason": "shared_cell",
+                                   "cell": {"x": int(x[order[same[0]]]),
+                                            "y": int(y[order[same[0]]])}})
+    before = np.asarray(prev, np.int64).reshape(-1, 2)
+    jump = np.abs(cells - before).sum(axis=1) > 1
+    if rotation:
+        jump |= (np.asarray(heads) - np.asarray(prev_heads)) % 4 == 2
+    if jump.any():
+        bad = [ids[i] for i in np.flatnonzero(jump)[:20]]
+        raise ObservationConflict(f"robot(s) {', '.join(bad)} moved further than one step "
+                                  "allows since the last step", {"robots": bad,
+                                                                 "reason": "jump"})
+
+
+def reachable(rt: Runtime, cells: list[tuple[int, int]],
+              robots: np.ndarray) -> str | None:
+    """Why an errand's cells cannot be reached (None: they can): a cell off the free
+    cells, or cells apart from each other or from every robot."""
+    h, w = rt.regions.shape
+    marks = set()
+    for x, y in cells:
+        if not (0 <= x < w and 0 <= y < h) or rt.regions[y, x] == 0:
+            return f"cell {(x, y)} is blocked or outside the map"
+        marks.add(int(rt.regions[y, x]))
+    if len(marks) > 1:
+        return "its cells are not connected to each other"
+    if not (rt.regions[robots[:, 1], robots[:, 0]] == marks.pop()).any():
+        return "no robot can reach its cells"
+    return None
+
+
+def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.ndarray,
+                 budget_ms: float) -> dict:
+    """Advance ``session`` by one step from the observed ``cells`` (``(n, 2)`` x, y) and
+    ``heads``: errands progress and end, free robots take errands, and the planner gives
+    each robot its actions. Returns the step's answer (the protocol's JSON shape)."""
+    t = session.step
+    planner = rt.planner
+    vertex = planner.vertices(cells)
+    finished = []
+    for i, eid in enumerate(session.errand):
+        if eid is None:
+            continue
+        e = session.errands[eid]
+        nxt = e["cells"][e["next"]]
+        if cells[i, 0] == nxt[0] and cells[i, 1] == nxt[1]:
+            e["next"] += 1
+            if e["next"] == len(e["cells"]):
+                session.end(eid, "done")
+                finished.append({"errand": eid, "robot": session.ids[i], "step": t})
+    assigned = _assign(session, planner, vertex, t)
+    goals = np.full((len(session.ids), 2), -1, np.int64)
+    for i, eid in enumerate(session.errand):
+        if eid is not None:
+            e = session.errands[eid]
+            goals[i] = e["cells"][e["next"]]
+    with rt.lock:
+        first, report = planner.step(cells, heads, goals, budget_ms)
+        window = first[None] if report.status == TIMED_OUT else np.concatenate(
+            [first[None], planner.committed], axis=0)
+    names = ACTIONS[MODELS[session.model]]
+    per_robot = window.T.tolist()
+    session.cells = cells.tolist()
+    session.heads = [int(h) for h in heads]
+    session.step = t + 1
+    return {"step": t, "robots": [{"id": rid, "actions": [names[a] for a in acts]}
+                                  for rid, acts in zip(session.ids, per_robot)],
+            "finished": finished, "assigned": assigned,
+            "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3)}
+
+
+def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray,
+            t: int) -> list[dict]:
+    """Free robots take errands: those naming them first, then the pool's first
+    ``2 x free`` by priority and age, at least total true distance."""
+    free = {i for i, e in enumerate(session.errand) if e is None}
+    out = []
+    index = {rid: i for i, rid in enumerate(session.ids)}
+    pool = []
+    for eid, e in session.errands.items():
+        if e["status"] != "waiting":
+            continue
+        i = index.get(e.get("robot")) if e.get("robot") is not None else None
+        if i is not None:
+            if i in free:
+                free.discard(i)
+                _give(session, i, eid, t, out)
+            continue
+        pool.append((-e.get("priority", 0.0), e["added"], eid))
+    if not free or not pool:
+        return out
+    robots = sorted(free)
+    chosen = [eid for _, _, eid in sorted(pool)[:2 * len(robots)]]
+    starts = np.array([session.errands[eid]["cells"][0] for eid in chosen], np.int64)
+    waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
+    pairs = assign_nearest(planner.tables, vertex[robots], planner.vertices(starts),
+                           waited=waited, max_wait=MAX_WAIT)
+    for r, k in pairs:
+        _give(session, robots[r], chosen[k], t, out)
+    return out
+
+
+def _give(session: Session, i: int, eid: str, t: int, out: list[dict]) -> None:
+    e = session.errands[eid]
+    e["status"], e["robot"], e["assigned_step"] = "assigned", session.ids[i], t
+    session.errand[i] = eid
+    out.append({"errand": eid, "robot": session.ids[i]})

@@ -1,0 +1,244 @@
+"""Fleet session operations: create, read, end a session; add and list errands; step.
+
+A session's state lives in the session store (:mod:`app.fleet_sessions.store`: this
+process, or Redis for every replica); each replica keeps the planner of a session it
+served (:class:`app.fleet_sessions.stepping.Runtimes`). A step holds the session's lease
+while it plans and writes its answer by compare-and-set, so a retry of step t returns
+the answer that was written, and no step is applied twice.
+"""
+from __future__ import annotations
+
+import time
+import uuid
+from dataclasses import dataclass
+
+import numpy as np
+import orjson
+from fastapi.responses import Response
+
+from planner_core.errors import InvalidRequest
+from planner_core.frames import to_cell
+from planner_core.grid import Grid
+
+from ..fleet_sessions.state import Session
+from ..fleet_sessions.stepping import (ObservationConflict, check_observations, heading_of,
+                                       reachable, step_session)
+from ..fleet_sessions.store import LeaseLost, StepConflict, unknown_fleet
+from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
+from .base import Context, Created
+
+#: how long a change waits for the session's lease held by another (errands), seconds
+LEASE_WAIT_S = 5.0
+#: what a step's lease lasts beyond its budget, seconds (a replica killed mid-step holds
+#: the session no longer than this)
+LEASE_SLACK_S = 5.0
+#: seconds per robot a step keeps for its answer after planning (checks, JSON, write)
+ANSWER_S_PER_ROBOT = 5e-6
+
+
+@dataclass
+class FleetRef:
+    fleet_id: str
+
+
+@dataclass
+class ErrandsRef:
+    fleet_id: str
+    body: ErrandsIn
+
+
+@dataclass
+class StepRef:
+    fleet_id: str
+    body: StepIn
+
+
+def _states(grid: Grid, robots) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Robots' cells ``(n, 2)`` and headings from their cells or poses."""
+    cells = np.empty((len(robots), 2), np.int64)
+    heads = np.zeros(len(robots), np.int64)
+    for k, r in enumerate(robots):
+        point, frame = (r.cell, "cell") if r.cell is not None else (r.pose, "map")
+        (x, y), _ = to_cell(grid, point["x"], point["y"], frame, f"robots[{r.id}]")
+        cells[k] = (x, y)
+        if r.heading is not None:
+            heads[k] = r.heading
+        elif r.pose is not None and "theta" in r.pose:
+            heads[k] = heading_of(float(r.pose["theta"]))
+    return cells, heads, [r.id for r in robots]
+
+
+def _info(s: Session, ctx: Context, robots: bool = True) -> FleetInfo:
+    body = {"fleet_id": s.id, "step": s.step, "map_id": s.map_ref, "map_version":
+            s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
+            "assigner": s.assigner, "counts": s.counts(), "created_at": s.created_at,
+            "idle_expiry_s": ctx.settings.fleet_idle_s}
+    if robots:
+        body["robots"] = [{"id": rid, "cell": {"x": c[0], "y": c[1]}, "heading": h,
+                           "errand": e}
+                          for rid, c, h, e in zip(s.ids, s.cells, s.heads, s.errand)]
+    return FleetInfo(**body)
+
+
+def _owned(s: Session, ctx: Context) -> Session:
+    if s.owner is not None and s.owner != ctx.caller:
+        raise unknown_fleet(s.id)
+    return s
+
+
+def create_fleet(req: FleetCreate, ctx: Context) -> Created:
+    """A session on a stored map, its robots checked (free cells, one per cell)."""
+    grid, label = ctx.store.resolve(req.map_id)
+    cells, heads, ids = _states(grid, req.robots)
+    blocked = grid.impassable(False)
+    check_observations(blocked, ids, cells.tolist(), heads.tolist(), cells, heads, False)
+    s = Session(id=uuid.uuid4().hex[:16], map_ref=req.map_id, map_version=label,
+                model=req.model, window=req.window, step_ms=req.step_ms,
+                assigner=req.assigner, ids=ids, cells=cells.tolist(),
+                heads=[int(h) for h in heads], errand=[None] * len(ids), owner=ctx.caller)
+    ctx.fleets.sessions.create(s)
+    return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
+
+
+def get_fleet(req: FleetRef, ctx: Context) -> FleetInfo:
+    _, s = ctx.fleets.sessions.get(req.fleet_id)
+    return _info(_owned(s, ctx), ctx)
+
+
+def delete_fleet(req: FleetRef, ctx: Context) -> None:
+    _, s = ctx.fleets.sessions.get(req.fleet_id)
+    _owned(s, ctx)
+    ctx.fleets.sessions.delete(req.fleet_id)
+    ctx.fleets.runtimes.drop(req.fleet_id)
+
+
+def add_errands(req: ErrandsRef, ctx: Context) -> ErrandsAnswer:
+    """Accept the errands whose cells a robot can reach; refuse the others, saying why."""
+    store = ctx.fleets.sessions
+    with store.lease(req.fleet_id, LEASE_WAIT_S + LEASE_SLACK_S, LEASE_WAIT_S):
+        rev, s = store.get(req.fleet_id)
+        _owned(s, ctx)
+        grid, _ = ctx.store.resolve(s.map_version)
+        rt = ctx.fleets.runtime(s, grid)
+        robots = np.asarray(s.cells, np.int64).reshape(-1, 2)
+        accepted, refused = [], []
+        for e in req.body.errands:
+            try:
+                cells = [to_cell(grid, p["x"], p["y"], "cell", f"errands[{e.id}]")[0]
+                         for p in e.cells]
+                if e.id in s.errands:
+                    raise InvalidRequest(f"errand {e.id!r} exists in this session",
+                                         {"errand": e.id, "reason": "duplicate"})
+                if e.robot is not None and e.robot not in s.ids:
+                    raise InvalidRequest(f"errand {e.id!r} names robot {e.robot!r}, not "
+                                         "in this session", {"errand": e.id,
+                                                             "robot": e.robot})
+                why = reachable(rt, cells, robots)
+                if why is not None:
+                    raise InvalidRequest(f"errand {e.id!r} cannot be reached: {why}",
+                                         {"errand": e.id, "reason": "unreachable"})
+            except InvalidRequest as err:
+                refused.append({"id": e.id, "error": {"code": err.code,
+                                                      "message": err.message,
+                                                      "details": err.details}})
+                continue
+            s.errands[e.id] = {"cells": [list(c) for c in cells], "next": 0,
+                               "status": "waiting", "priority": e.priority,
+                               "robot": e.robot, "added": s.step}
+            accepted.append(e.id)
+        if accepted:
+            s.touched_at = time.time()
+            store.write(s, rev)
+    return ErrandsAnswer(accepted=accepted, refused=refused)
+
+
+def list_errands(req: FleetRef, ctx: Context) -> ErrandList:
+    _, s = ctx.fleets.sessions.get(req.fleet_id)
+    _owned(s, ctx)
+    out = []
+    for eid, e in s.errands.items():
+        row = {"id": eid, "status": e["status"], "next": e["next"],
+               "cells": [{"x": x, "y": y} for x, y in e["cells"]],
+               "priority": e["priority"], "robot": e.get("robot")}
+        for k in ("step", "reason"):
+            if k in e:
+                row[k] = e[k]
+        out.append(row)
+    return ErrandList(errands=out)
+
+
+def step_fleet(req: StepRef, ctx: Context) -> Response:
+    """Step ``t`` of a session: a retry of the last step answers what it answered; a
+    step neither next nor last is STEP_CONFLICT; observations that cannot be true are
+    OBSERVATION_CONFLICT, and the session is left as it was."""
+    body = req.body
+    store = ctx.fleets.sessions
+    rev, s = store.get(req.fleet_id)
+    _owned(s, ctx)
+    if body.step == s.step - 1 and s.last is not None:
+        return Response(s.last, media_type="application/json")
+    budget_ms = body.budget_ms or s.step_ms
+    with store.lease(req.fleet_id, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
+        rev, s = store.get(req.fleet_id)
+        if body.step == s.step - 1 and s.last is not None:
+            return Response(s.last, media_type="application/json")
+        if body.step != s.step:
+            raise StepConflict(f"step {body.step} is not this session's next step "
+                               f"({s.step})", {"step": body.step, "expected": s.step,
+                                               "reason": "stale" if body.step < s.step
+                                               else "ahead"})
+        answer = _step(s, body, ctx, budget_ms)
+        try:
+            store.write(s, rev)
+        except LeaseLost:
+            raise StepConflict("the session changed while this step planned (its lease "
+                               "ran out): nothing was applied; retry the step",
+                               {"step": body.step, "reason": "lease_lost"}) from None
+    return Response(answer, media_type="application/json")
+
+
+def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
+    began = time.perf_counter()
+    grid, label = ctx.store.resolve(s.map_ref)
+    moved = label != s.map_version
+    s.map_version = label
+    rt = ctx.fleets.runtime(s, grid)
+    index = {rid: i for i, rid in enumerate(s.ids)}
+    given = [r.id for r in body.robots]
+    unknown = [rid for rid in given if rid not in index][:20]
+    missing = sorted(set(s.ids) - set(given))[:20]
+    if unknown or missing or len(given) != len(s.ids):
+        raise ObservationConflict("a step reports every robot of the session once",
+                                  {"unknown": unknown, "missing": missing,
+                                   "reason": "robots"})
+    order = np.array([index[rid] for rid in given], np.int64)
+    cells, heads, _ = _states(grid, body.robots)
+    at = np.empty_like(cells)
+    at[order] = cells
+    hd = np.empty_like(heads)
+    hd[order] = heads
+    check_observations(rt.planner.fg.blocked, s.ids, s.cells, s.heads, at, hd,
+                       s.model == "rotation")
+    failed = _fail_unreachable(s, rt, at) if moved else []
+    spent_ms = (time.perf_counter() - began) * 1000.0
+    left = budget_ms - spent_ms - ANSWER_S_PER_ROBOT * 1000.0 * len(s.ids)
+    answer = step_session(s, rt, at, hd, max(left, 0.0))
+    answer["failed"] = failed
+    answer["map_version"] = label
+    s.touched_at = time.time()
+    s.last = orjson.dumps(answer)
+    return s.last
+
+
+def _fail_unreachable(s: Session, rt, at: np.ndarray) -> list[dict]:
+    """After a map edit: the errands whose remaining cells no robot can reach fail."""
+    out = []
+    for eid, e in list(s.errands.items()):
+        if e["status"] not in ("waiting", "assigned"):
+            continue
+        why = reachable(rt, [tuple(c) for c in e["cells"][e["next"]:]], at)
+        if why is not None:
+            robot = e.get("robot") if e["status"] == "assigned" else None
+            s.end(eid, "failed", f"after a map edit: {why}")
+            out.append({"errand": eid, "robot": robot, "step": s.step, "reason": why})
+    return out

@@ -1,0 +1,79 @@
+"""Fleet sessions: POST /v1/fleets, GET and DELETE /v1/fleets/{id}, its errands and its
+steps."""
+from __future__ import annotations
+
+from fastapi import APIRouter
+from fastapi.responses import Response
+
+from ..bodies import BodyRoute
+from ..dependencies import KEYED, RunnerDep
+from ..operations.fleets import ErrandsRef, FleetRef, StepRef
+from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, ErrorBody, FleetCreate, FleetInfo,
+                       StepAnswer, StepIn)
+
+router = APIRouter(prefix="/v1/fleets", tags=["fleet sessions"], route_class=BodyRoute,
+                   dependencies=KEYED)
+ERRORS = {c: {"model": ErrorBody} for c in (401, 404, 408, 413, 415, 422, 503)}
+
+
+@router.post("", status_code=201, response_model=FleetInfo, responses={
+    **ERRORS, 201: {"description": "the session", "headers": {"Location": {
+        "description": "the session: /v1/fleets/{fleet_id}", "schema": {"type": "string"}}}}},
+             summary="Start a fleet session", operation_id="create_fleet")
+async def create_fleet(req: FleetCreate, run: RunnerDep):
+    """A live fleet on a stored map: its robots (a cell or a pose each, and a heading in
+    the `rotation` model), stepped by `POST /v1/fleets/{id}/step`. Sessions live in the
+    shared store with `PLANNER_STORE_URL=redis://...` (any replica serves any step), in
+    this process otherwise; one ends after `PLANNER_FLEET_IDLE_S` without a change.
+    Errors: OBSERVATION_CONFLICT (robots on blocked cells or on one cell, naming them),
+    UNKNOWN_MAP (404), TOO_MANY_ROBOTS (413), OVERLOADED (503: `PLANNER_MAX_FLEETS`)."""
+    return await run("create_fleet", req)
+
+
+@router.get("/{fleet_id}", response_model=FleetInfo, responses=ERRORS,
+            summary="A fleet session's state", operation_id="get_fleet")
+async def get_fleet(fleet_id: str, run: RunnerDep):
+    """The next step, each robot's last observed state and errand, and the errand
+    counts."""
+    return await run("get_fleet", FleetRef(fleet_id))
+
+
+@router.delete("/{fleet_id}", status_code=204, response_class=Response, responses=ERRORS,
+               summary="End a fleet session", operation_id="delete_fleet")
+async def delete_fleet(fleet_id: str, run: RunnerDep):
+    return await run("delete_fleet", FleetRef(fleet_id))
+
+
+@router.post("/{fleet_id}/errands", response_model=ErrandsAnswer, responses=ERRORS,
+             summary="Add errands to a fleet session", operation_id="add_errands")
+async def add_errands(fleet_id: str, req: ErrandsIn, run: RunnerDep):
+    """Errands (an id, the cells to visit in order, an optional priority and robot) join
+    the session's pool. One that cannot be reached (a cell blocked or outside the map,
+    cells apart, or no robot that can get there) is refused with the reason; a
+    duplicate id too."""
+    return await run("add_errands", ErrandsRef(fleet_id, req))
+
+
+@router.get("/{fleet_id}/errands", response_model=ErrandList, responses=ERRORS,
+            summary="A fleet session's errands", operation_id="list_errands")
+async def list_errands(fleet_id: str, run: RunnerDep):
+    """Every errand with its status (waiting, assigned, done, failed), the index of its
+    next cell, its robot, and for ended ones the step and (failed) the reason; the last
+    10,000 ended errands are kept."""
+    return await run("list_errands", FleetRef(fleet_id))
+
+
+@router.post("/{fleet_id}/step", response_model=StepAnswer, responses={
+    **ERRORS, 409: {"model": ErrorBody}},
+             summary="The next commands of every robot", operation_id="step_fleet")
+async def step_fleet(fleet_id: str, req: StepIn, run: RunnerDep):
+    """Step `t`: the robots' observed states in, each robot's actions out (`actions[0]`
+    now, then its committed window), with the errands finished and assigned. A step is
+    safe under delays: any robot may wait instead of doing its first action and the
+    others still never collide. A retry of the last step answers the same; another step
+    number, or a change of the session in flight, is STEP_CONFLICT (409). Observations
+    that cannot all be true (a robot on a blocked cell, two on one cell, a jump, a robot
+    missing) are OBSERVATION_CONFLICT (422) naming the robots, and the session is left
+    as it was. A map edit of the session's map is taken in at the next step; errands it
+    cut off fail (`failed`)."""
+    return await run("step_fleet", StepRef(fleet_id, req))

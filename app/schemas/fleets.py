@@ -1,0 +1,190 @@
+"""Fleet sessions: a live fleet that a dispatcher steps (``/v1/fleets``)."""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+from typing_extensions import NotRequired, TypedDict
+
+from planner_core.errors import TooManyRobots
+
+from .common import PointIn, Strict, optional
+from .fleet import RobotId
+
+ErrandId = str
+Heading = int
+
+
+class SessionRobotIn(Strict):
+    """A robot's state: a ``cell`` (x column, y row) or a ``pose`` (metres and radians in
+    the map frame; it gives the heading when ``heading`` is left out), and a heading (0
+    east +x, 1 south +y, 2 west, 3 north)."""
+    id: RobotId
+    cell: PointIn | None = None
+    pose: PointIn | None = None
+    heading: Heading | None = Field(None, ge=0, le=3)
+
+    @model_validator(mode="after")
+    def _one_place(self):
+        if (self.cell is None) == (self.pose is None):
+            raise ValueError("give a robot's cell or its pose, one of them")
+        return self
+
+
+def _robot_limit(info: ValidationInfo, n: int) -> None:
+    limit = getattr((info.context or {}).get("settings"), "max_session_robots", None)
+    if limit is not None and n > limit:
+        raise TooManyRobots(f"{n} robots, more than the {limit} a session may hold",
+                            {"robots": n, "max_robots": limit})
+
+
+class FleetCreate(Strict):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "map_id": "warehouse-300x200", "model": "rotation", "step_ms": 1000, "window": 3,
+        "robots": [{"id": "r1", "cell": {"x": 10, "y": 10}, "heading": 0},
+                   {"id": "r2", "cell": {"x": 12, "y": 10}, "heading": 2}]}]})
+    map_id: str = Field(..., description="a stored map (a name follows its edits; "
+                        "name@3 stays on that version), or a bundled map")
+    model: Literal["rotation", "omni"] = "rotation"
+    robots: list[SessionRobotIn] = Field(..., min_length=1)
+    assigner: Literal["nearest"] = Field("nearest", description="nearest: free robots take "
+                                         "pool errands at least total true distance, "
+                                         "errands that waited 100 steps first")
+    step_ms: float = Field(1000.0, gt=0, le=60_000, description="the default budget of a "
+                           "step, ms")
+    window: int = Field(3, ge=1, le=20, description="actions per robot in a step answer: "
+                        "what it does now, then the committed window")
+
+    @model_validator(mode="after")
+    def _count(self, info: ValidationInfo):
+        _robot_limit(info, len(self.robots))
+        ids = [r.id for r in self.robots]
+        if len(set(ids)) != len(ids):
+            raise ValueError("robot ids must be unique")
+        return self
+
+
+class FleetCounts(BaseModel):
+    robots: int
+    waiting: int
+    assigned: int
+    done: int
+    failed: int
+
+
+class SessionRobot(TypedDict):
+    id: str
+    cell: dict
+    heading: int
+    errand: str | None
+
+
+class FleetInfo(BaseModel):
+    fleet_id: str
+    step: int = Field(..., description="the next step to plan (0 first)")
+    map_id: str
+    map_version: str = Field(..., description="the map planned on (name@3)")
+    model: str
+    window: int
+    step_ms: float
+    assigner: str
+    counts: FleetCounts
+    robots: list[SessionRobot] | None = optional("each robot's last observed state and "
+                                                 "errand")
+    created_at: float
+    idle_expiry_s: float = Field(..., description="the session ends after this long "
+                                 "without a change")
+
+
+class ErrandIn(Strict):
+    id: str = Field(..., min_length=1, max_length=64)
+    cells: list[PointIn] = Field(..., min_length=1, max_length=64,
+                                 description="cells to visit in order (pick, then drop)")
+    priority: float = Field(0.0, ge=-1e6, le=1e6, description="higher goes first")
+    robot: RobotId | None = Field(None, description="the robot that must do it")
+
+
+class ErrandsIn(Strict):
+    errands: list[ErrandIn] = Field(..., min_length=1, max_length=10_000)
+
+
+class Refused(BaseModel):
+    id: str
+    error: dict
+
+
+class ErrandsAnswer(BaseModel):
+    accepted: list[str]
+    refused: list[Refused]
+
+
+class ErrandOut(TypedDict):
+    id: str
+    status: Literal["waiting", "assigned", "done", "failed"]
+    cells: list[dict]
+    next: int
+    priority: float
+    robot: NotRequired[str | None]
+    step: NotRequired[int]
+    reason: NotRequired[str]
+
+
+class ErrandList(BaseModel):
+    errands: list[ErrandOut]
+
+
+class StepIn(Strict):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "step": 0, "budget_ms": 500,
+        "robots": [{"id": "r1", "cell": {"x": 10, "y": 10}, "heading": 0},
+                   {"id": "r2", "cell": {"x": 12, "y": 10}, "heading": 2}]}]})
+    step: int = Field(..., ge=0, description="the step being planned (0 first)")
+    robots: list[SessionRobotIn] = Field(..., min_length=1)
+    budget_ms: float | None = Field(None, gt=0, le=60_000, description="this step's budget "
+                                    "(default the session's step_ms)")
+
+    @model_validator(mode="after")
+    def _count(self, info: ValidationInfo):
+        _robot_limit(info, len(self.robots))
+        return self
+
+
+class RobotActions(TypedDict):
+    id: str
+    actions: list[str]
+
+
+class Finished(TypedDict):
+    errand: str
+    robot: str
+    step: int
+
+
+class Assigned(TypedDict):
+    errand: str
+    robot: str
+
+
+class Failed(TypedDict):
+    errand: str
+    robot: str | None
+    step: int
+    reason: str
+
+
+class StepAnswer(BaseModel):
+    step: int
+    robots: list[RobotActions] = Field(..., description="per robot: actions[0] now, then "
+                                       "its committed window (F R C W, or east south west "
+                                       "north wait in omni)")
+    finished: list[Finished]
+    assigned: list[Assigned]
+    failed: list[Failed] = Field(default_factory=list, description="errands that became "
+                                 "unreachable (a map edit), with the robot they had")
+    map_version: str
+    late: bool = Field(..., description="the budget ran out: every robot waits")
+    planning_ms: float
+
+
+__all__ = ["ErrandList", "ErrandsAnswer", "ErrandsIn", "FleetCreate", "FleetInfo",
+           "StepAnswer", "StepIn"]

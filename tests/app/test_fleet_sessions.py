@@ -1,0 +1,231 @@
+"""Fleet sessions (/v1/fleets): the step protocol, robots that run late, map edits during
+a session, and expiry. The robots here are simulated by the test's own rules (MAPF_T and
+omni moves, written below), which share no code with the planner."""
+import time
+
+import numpy as np
+import pytest
+
+from tests.helpers.api import assert_error, client
+
+AHEAD = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
+OMNI = {"east": (1, 0), "south": (0, 1), "west": (-1, 0), "north": (0, -1), "wait": (0, 0)}
+
+
+def do(state, action):
+    """A robot's (x, y, heading) after an action, by the test's rules."""
+    x, y, h = state
+    if action in OMNI:
+        dx, dy = OMNI[action]
+        return x + dx, y + dy, h
+    if action == "F":
+        dx, dy = AHEAD[h]
+        return x + dx, y + dy, h
+    if action == "R":
+        return x, y, (h + 1) % 4
+    if action == "C":
+        return x, y, (h + 3) % 4
+    assert action == "W", action
+    return x, y, h
+
+
+def collisions(before, after, blocked):
+    """What is wrong with a joint move: a robot off the free cells, two on one cell, a
+    swap."""
+    h, w = blocked.shape
+    out = []
+    cells = [(a[0], a[1]) for a in after]
+    for i, (x, y) in enumerate(cells):
+        if not (0 <= x < w and 0 <= y < h) or blocked[y, x]:
+            out.append(f"robot {i} off the free cells at {(x, y)}")
+    if len(set(cells)) < len(cells):
+        out.append("two robots on one cell")
+    now = {(b[0], b[1]): i for i, b in enumerate(before)}
+    for i, c in enumerate(cells):
+        j = now.get(c)
+        if j is not None and j != i and (after[j][0], after[j][1]) == (before[i][0],
+                                                                        before[i][1]):
+            out.append(f"robots {i} and {j} swap")
+    return out
+
+
+def _map(c, name, rows):
+    r = c.put(f"/v1/maps/{name}", json={"map": {"format": "rows", "rows": rows}})
+    assert r.status_code in (200, 201), r.text
+    return np.array([[ch == "@" for ch in row] for row in rows])
+
+
+def _robots(states, ids):
+    return [{"id": rid, "cell": {"x": int(x), "y": int(y)}, "heading": int(h)}
+            for rid, (x, y, h) in zip(ids, states)]
+
+
+ROOM = ["............", "..@@....@@..", "............", "..@@....@@..", "............",
+        "............"]
+
+
+def test_the_step_protocol(tmp_path):
+    with client(tmp_path) as c:
+        _map(c, "room", ROOM)
+        states = [(0, 0, 0), (11, 0, 2), (0, 5, 3), (11, 5, 1)]
+        ids = ["a", "b", "c", "d"]
+        r = c.post("/v1/fleets", json={"map_id": "room", "robots": _robots(states, ids),
+                                       "step_ms": 50})
+        assert r.status_code == 201, r.text
+        fid = r.json()["fleet_id"]
+        assert r.headers["location"] == f"/v1/fleets/{fid}"
+        assert r.json()["step"] == 0 and r.json()["map_version"] == "room@1"
+        r = c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": "e1", "cells": [{"x": 5, "y": 2}, {"x": 6, "y": 4}]},
+            {"id": "wall", "cells": [{"x": 2, "y": 1}]},
+            {"id": "e2", "cells": [{"x": 1, "y": 4}], "robot": "b", "priority": 5}]})
+        assert r.status_code == 200, r.text
+        assert r.json()["accepted"] == ["e1", "e2"]
+        (refused,) = r.json()["refused"]
+        assert refused["id"] == "wall" and refused["error"]["details"]["reason"] == \
+            "unreachable"
+        again = c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": "e1", "cells": [{"x": 0, "y": 2}]}]})
+        assert again.json()["refused"][0]["error"]["details"]["reason"] == "duplicate"
+
+        first = c.post(f"/v1/fleets/{fid}/step", json={"step": 0,
+                                                       "robots": _robots(states, ids)})
+        assert first.status_code == 200, first.text
+        body = first.json()
+        assert body["step"] == 0 and [r["id"] for r in body["robots"]] == ids
+        assert all(len(r["actions"]) == 3 for r in body["robots"])
+        assert {"errand": "e2", "robot": "b"} in body["assigned"]
+        retry = c.post(f"/v1/fleets/{fid}/step", json={"step": 0,
+                                                       "robots": _robots(states, ids)})
+        assert retry.status_code == 200 and retry.content == first.content
+        moved = [do(s, r["actions"][0]) for s, r in zip(states, body["robots"])]
+
+        # observations that cannot be true: 422 naming the robots, the session unchanged
+        stacked = [moved[0], moved[0], moved[2], moved[3]]
+        e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 1, "robots": _robots(stacked, ids)}), 422, "OBSERVATION_CONFLICT")
+        assert set(e["details"]["robots"]) == {"a", "b"}
+        jumped = [(moved[0][0] + 3, moved[0][1], moved[0][2])] + moved[1:]
+        e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 1, "robots": _robots(jumped, ids)}), 422, "OBSERVATION_CONFLICT")
+        assert e["details"]["robots"] == ["a"]
+        on_wall = moved[:3] + [(8, 1, 0)]
+        assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 1, "robots": _robots(on_wall, ids)}), 422, "OBSERVATION_CONFLICT")
+        assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 1, "robots": _robots(moved[:3], ids[:3])}), 422, "OBSERVATION_CONFLICT")
+        info = c.get(f"/v1/fleets/{fid}").json()
+        assert info["step"] == 1
+        assert [(r["cell"]["x"], r["cell"]["y"]) for r in info["robots"]] == \
+            [s[:2] for s in states]
+
+        nxt = c.post(f"/v1/fleets/{fid}/step", json={"step": 1,
+                                                     "robots": _robots(moved, ids)})
+        assert nxt.status_code == 200, nxt.text
+        e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 0, "robots": _robots(states, ids)}), 409, "STEP_CONFLICT")
+        assert e["details"]["reason"] == "stale"
+        e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 7, "robots": _robots(moved, ids)}), 409, "STEP_CONFLICT")
+        assert e["details"]["reason"] == "ahead"
+        assert c.delete(f"/v1/fleets/{fid}").status_code == 204
+        assert_error(c.get(f"/v1/fleets/{fid}"), 404, "UNKNOWN_FLEET")
+        assert_error(c.post("/v1/fleets", json={"map_id": "room", "robots": _robots(
+            [(2, 1, 0)], ["x"])}), 422, "OBSERVATION_CONFLICT")
+
+
+def test_sessions_expire_when_idle(tmp_path):
+    with client(tmp_path, fleet_idle_s=0.3) as c:
+        _map(c, "room", ROOM)
+        fid = c.post("/v1/fleets", json={"map_id": "room", "robots": _robots(
+            [(0, 0, 0)], ["a"])}).json()["fleet_id"]
+        assert c.get(f"/v1/fleets/{fid}").status_code == 200
+        time.sleep(0.5)
+        assert_error(c.get(f"/v1/fleets/{fid}"), 404, "UNKNOWN_FLEET")
+
+
+def run_fleet(c, fid, blocked, states, ids, steps, rng, late=0.2, edit=None):
+    """Drive a session: each step some robots (``late`` of them) wait instead of doing
+    their first action; every joint move the robots really make is checked. Returns the
+    errands finished and the cells robots entered after ``edit`` (step, cells) came in."""
+    finished = 0
+    entered_after_edit = set()
+    for t in range(steps):
+        if edit is not None and t == edit[0]:
+            edit[1]()
+        r = c.post(f"/v1/fleets/{fid}/step", json={"step": t, "robots": _robots(states, ids)})
+        assert r.status_code == 200, r.text
+        body = r.json()
+        finished += len(body["finished"])
+        acts = [row["actions"][0] for row in body["robots"]]
+        wait = "wait" if acts[0] in OMNI else "W"
+        done = [wait if rng.random() < late else a for a in acts]
+        after = [do(s, a) for s, a in zip(states, done)]
+        problems = collisions(states, after, blocked)
+        assert not problems, (t, problems)
+        if edit is not None and t >= edit[0]:
+            entered_after_edit |= {(a[0], a[1]) for a in after}
+        states = after
+    return finished, entered_after_edit, states
+
+
+@pytest.mark.parametrize("model", ["rotation", "omni"])
+def test_robots_that_run_late_never_collide(tmp_path, model):
+    """A third of the fleet's commands are not done on random steps: the commands the
+    others do never collide (the test's own rules), and errands still get done."""
+    rng = np.random.default_rng(7)
+    with client(tmp_path) as c:
+        blocked = _map(c, "room", ROOM)
+        free = np.argwhere(~blocked)
+        pick = free[rng.choice(len(free), 14, replace=False)]
+        states = [(int(x), int(y), int(rng.integers(0, 4))) for y, x in pick]
+        ids = [f"r{i}" for i in range(len(states))]
+        fid = c.post("/v1/fleets", json={"map_id": "room", "model": model, "step_ms": 30,
+                                         "robots": _robots(states, ids)}).json()["fleet_id"]
+        spots = free[rng.choice(len(free), 60)]
+        r = c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": f"e{k}", "cells": [{"x": int(x), "y": int(y)}]}
+            for k, (y, x) in enumerate(spots)]})
+        assert len(r.json()["accepted"]) == 60
+        finished, _, _ = run_fleet(c, fid, blocked, states, ids, 80, rng, late=0.3)
+        assert finished >= 5
+        info = c.get(f"/v1/fleets/{fid}").json()
+        assert info["counts"]["done"] == finished and info["step"] == 80
+
+
+def test_a_map_edit_is_taken_in_at_the_next_step(tmp_path):
+    """Blocking a column mid-session: from the next step no robot enters it, and the
+    errand behind it fails with the reason."""
+    rng = np.random.default_rng(3)
+    rows = ["....#....", "....#....", ".........", "....#....", "....#...."]
+    rows = [r.replace("#", "@") for r in rows]
+    with client(tmp_path) as c:
+        blocked = _map(c, "hall", rows)
+        states = [(0, 0, 0), (0, 4, 0), (1, 2, 0)]
+        ids = ["a", "b", "c"]
+        fid = c.post("/v1/fleets", json={"map_id": "hall", "step_ms": 30,
+                                         "robots": _robots(states, ids)}).json()["fleet_id"]
+        c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": "far", "cells": [{"x": 8, "y": 2}]}]})
+        wall = [{"op": "block", "rect": {"x0": 4, "y0": 2, "x1": 4, "y1": 2}}]
+        now_blocked = blocked.copy()
+        now_blocked[2, 4] = True
+
+        def edit():
+            assert c.patch("/v1/maps/hall", json={"operations": wall}).status_code == 200
+
+        _, entered, _ = run_fleet(c, fid, blocked, states, ids, 3, rng, late=0.0,
+                                  edit=(1, edit))
+        assert (4, 2) not in entered
+        errands = {e["id"]: e for e in c.get(f"/v1/fleets/{fid}/errands").json()["errands"]}
+        assert errands["far"]["status"] == "failed" and "map edit" in errands["far"]["reason"]
+        info = c.get(f"/v1/fleets/{fid}").json()
+        assert info["map_version"] == "hall@2"
+        states = [(r["cell"]["x"], r["cell"]["y"], r["heading"]) for r in info["robots"]]
+        for t in range(3, 9):             # the stored states: the robots did not move
+            r = c.post(f"/v1/fleets/{fid}/step", json={"step": t,
+                                                       "robots": _robots(states, ids)})
+            assert r.status_code == 200, r.text
+            after = [do(s, row["actions"][0]) for s, row in zip(states, r.json()["robots"])]
+            assert not collisions(states, after, now_blocked), t
+            states = after
