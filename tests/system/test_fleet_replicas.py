@@ -1,0 +1,116 @@
+"""A fleet session on two `planner serve` replicas sharing one real Redis: steps alternate
+between them, concurrent steps of one session never both apply, and a replica killed
+mid-step leaves the step either applied or not."""
+import signal
+import threading
+import time
+
+import httpx
+import pytest
+
+from tests.helpers.redis_server import running_redis
+from tests.helpers.server import running_server
+
+pytestmark = pytest.mark.slow
+ROWS = ["." * 10] * 6
+ROBOTS = [{"id": f"r{i}", "cell": {"x": i, "y": 0}, "heading": 1} for i in range(5)]
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    with running_redis(tmp_path / "redis") as redis, \
+            running_server(tmp_path / "a", store_url=redis.url, warm_up="false") as (a, pa), \
+            running_server(tmp_path / "b", store_url=redis.url, warm_up="false") as (b, pb):
+        yield redis, (a, pa), (b, pb)
+
+
+def _session(base, step_ms=40):
+    assert httpx.put(base + "/v1/maps/bay", json={"map": {"format": "rows", "rows": ROWS}},
+                     timeout=30).status_code in (200, 201)
+    r = httpx.post(base + "/v1/fleets", json={"map_id": "bay", "robots": ROBOTS,
+                                              "step_ms": step_ms}, timeout=60)
+    assert r.status_code == 201, r.text
+    fid = r.json()["fleet_id"]
+    r = httpx.post(f"{base}/v1/fleets/{fid}/errands", json={"errands": [
+        {"id": f"e{k}", "cells": [{"x": k % 10, "y": 5}, {"x": (3 * k) % 10, "y": 2}]}
+        for k in range(20)]}, timeout=30)
+    assert len(r.json()["accepted"]) == 20
+    return fid
+
+
+def _step(base, fid, t, robots=ROBOTS, budget_ms=None, timeout=60):
+    body = {"step": t, "robots": robots}
+    if budget_ms:
+        body["budget_ms"] = budget_ms
+    return httpx.post(f"{base}/v1/fleets/{fid}/step", json=body, timeout=timeout)
+
+
+def test_steps_alternate_between_replicas(cluster):
+    _, (a, _), (b, _) = cluster
+    fid = _session(a)
+    last = None
+    for t in range(12):                  # the robots report where they started: all late
+        r = _step(a if t % 2 == 0 else b, fid, t)
+        assert r.status_code == 200, r.text
+        assert r.json()["step"] == t
+        last = r
+    again = _step(a, fid, 11)             # b answered step 11; a's retry is the same answer
+    assert again.status_code == 200 and again.content == last.content
+    for base in (a, b):
+        info = httpx.get(f"{base}/v1/fleets/{fid}", timeout=30).json()
+        assert info["step"] == 12
+
+
+def test_concurrent_steps_of_one_session_never_both_apply(cluster):
+    _, (a, _), (b, _) = cluster
+    fid = _session(a, step_ms=300)
+    for t in range(4):
+        out = {}
+
+        def go(base, key):
+            out[key] = _step(base, fid, t)
+        threads = [threading.Thread(target=go, args=(a, "a")),
+                   threading.Thread(target=go, args=(b, "b"))]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+        codes = sorted(r.status_code for r in out.values())
+        assert codes in ([200, 200], [200, 409]), [r.text for r in out.values()]
+        if codes == [200, 200]:            # the later one was a retry of the applied step
+            assert out["a"].content == out["b"].content
+        info = httpx.get(f"{a}/v1/fleets/{fid}", timeout=30).json()
+        assert info["step"] == t + 1
+
+
+def test_a_replica_killed_mid_step_loses_nothing(tmp_path):
+    with running_redis(tmp_path / "redis") as redis, \
+            running_server(tmp_path / "b", store_url=redis.url, warm_up="false") as (b, _):
+        fid = _session(b)
+        assert _step(b, fid, 0).status_code == 200
+        for attempt in range(3):
+            with running_server(tmp_path / f"a{attempt}", store_url=redis.url,
+                                warm_up="false") as (a, pa):
+                t = httpx.get(f"{b}/v1/fleets/{fid}", timeout=30).json()["step"]
+
+                def step():
+                    try:
+                        _step(a, fid, t, budget_ms=4000)
+                    except httpx.HTTPError:
+                        pass
+                th = threading.Thread(target=step)
+                th.start()
+                time.sleep(0.5 + 0.8 * attempt)
+                pa.send_signal(signal.SIGKILL)
+                pa.wait(20)
+                th.join()
+            # b serves step t once the dead replica's lease runs out; the step is applied
+            # once, whether a had written it or not
+            until = time.monotonic() + 30
+            while True:
+                r = _step(b, fid, t)
+                if r.status_code != 409 or time.monotonic() > until:
+                    break
+                time.sleep(0.25)
+            assert r.status_code == 200, r.text
+            assert httpx.get(f"{b}/v1/fleets/{fid}", timeout=30).json()["step"] == t + 1
