@@ -12,8 +12,8 @@ from typing import Any, Iterator, Literal
 
 import httpx
 
-from .types import (Assignment, CostMatrix, FleetPlan, Job, MapInfo, MapList, PlanResponse,
-                    Results)
+from .types import (Assignment, CostMatrix, ErrandList, ErrandsAnswer, FleetInfo, FleetPlan, Job,
+                    MapInfo, MapList, PlanResponse, Results, StepAnswer)
 
 PointLike = tuple[float, float] | tuple[float, float, float] | dict[str, float]
 FileLike = bytes | str | Path
@@ -280,6 +280,45 @@ class _Endpoints:
     @operation("delete_zone")
     def delete_zone(self, name: str, zone: str) -> MapInfo:
         return self._send(_Call("DELETE", f"/v1/maps/{name}/zones/{zone}"))
+
+    # ---- fleet sessions ----------------------------------------------------------------
+    @operation("create_fleet")
+    def create_fleet(self, map_id: str, robots: list[dict], *, model: str = "rotation",
+                     step_ms: float = 1000.0, window: int = 3,
+                     assigner: str = "nearest") -> FleetInfo:
+        """POST /v1/fleets: ``robots`` ``{"id", "cell": {"x", "y"} | "pose": {"x", "y",
+        "theta"}, "heading"}``; the answer's ``fleet_id`` names the session."""
+        return self._send(_Call("POST", "/v1/fleets", json={
+            "map_id": map_id, "robots": robots, "model": model, "step_ms": step_ms,
+            "window": window, "assigner": assigner}))
+
+    @operation("get_fleet")
+    def get_fleet(self, fleet_id: str) -> FleetInfo:
+        return self._send(_Call("GET", f"/v1/fleets/{fleet_id}"))
+
+    @operation("delete_fleet")
+    def delete_fleet(self, fleet_id: str) -> None:
+        return self._send(_Call("DELETE", f"/v1/fleets/{fleet_id}", answer="none"))
+
+    @operation("add_errands")
+    def add_errands(self, fleet_id: str, errands: list[dict]) -> ErrandsAnswer:
+        """``errands`` ``{"id", "cells": [{"x", "y"}, ...], "priority"?, "robot"?}``."""
+        return self._send(_Call("POST", f"/v1/fleets/{fleet_id}/errands",
+                                json={"errands": errands}))
+
+    @operation("list_errands")
+    def list_errands(self, fleet_id: str) -> ErrandList:
+        return self._send(_Call("GET", f"/v1/fleets/{fleet_id}/errands"))
+
+    @operation("step_fleet")
+    def step_fleet(self, fleet_id: str, step: int, robots: list[dict], *,
+                   budget_ms: float | None = None) -> StepAnswer:
+        """Step ``step`` from the robots' observed states: every robot's actions, the
+        errands finished and assigned (a retry of the last step answers the same)."""
+        body: dict[str, Any] = {"step": step, "robots": robots}
+        if budget_ms is not None:
+            body["budget_ms"] = budget_ms
+        return self._send(_Call("POST", f"/v1/fleets/{fleet_id}/step", json=body))
 
     # ---- jobs --------------------------------------------------------------------------
     @operation("create_job")

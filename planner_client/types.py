@@ -26,6 +26,11 @@ class AlgorithmsResponse(TypedDict):
     fleet_algorithms: list[FleetAlgorithmInfo]
 
 
+class Assigned(TypedDict):
+    errand: str
+    robot: str
+
+
 class AssignmentOut(TypedDict):
     robot: str
     task: str
@@ -53,13 +58,34 @@ class Dependency(TypedDict):
     waypoint: int
 
 
+class ErrandList(TypedDict):
+    errands: list[ErrandOut]
+
+
+class ErrandOut(TypedDict):
+    id: str
+    status: Literal['waiting', 'assigned', 'done', 'failed']
+    cells: list[dict[str, Any]]
+    next: int
+    priority: float
+    robot: NotRequired[str | None]
+    step: NotRequired[int]
+    reason: NotRequired[str]
+
+
+class ErrandsAnswer(TypedDict):
+    accepted: list[str]
+    refused: list[Refused]
+
+
 ErrorCode = Literal['START_OUTSIDE_MAP', 'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', 'GOAL_OCCUPIED',
         'NO_VALID_PATH', 'TIMEOUT', 'INVALID_PLANNER', 'INVALID_MAP', 'INVALID_REQUEST',
         'MAP_TOO_LARGE', 'ROBOTS_SHARE_CELL', 'TOO_MANY_ROBOTS', 'FLEET_UNSOLVED',
         'PAYLOAD_TOO_LARGE', 'ANSWER_TOO_LARGE', 'UNKNOWN_MAP', 'READ_ONLY_MAP',
         'MAP_VERSION_CONFLICT', 'STORE_UNAVAILABLE', 'UNAUTHORIZED', 'OVERLOADED', 'NOT_READY',
-        'NOT_FOUND', 'METHOD_NOT_ALLOWED', 'UNSUPPORTED_MEDIA_TYPE', 'REQUEST_TIMEOUT',
-        'STORAGE_FULL', 'QUOTA_EXCEEDED', 'INTERNAL']
+        'NOT_FOUND', 'UNKNOWN_FLEET', 'STEP_CONFLICT', 'OBSERVATION_CONFLICT',
+        'METHOD_NOT_ALLOWED', 'UNSUPPORTED_MEDIA_TYPE', 'REQUEST_TIMEOUT', 'STORAGE_FULL',
+        'QUOTA_EXCEEDED', 'INTERNAL']
 
 
 class ErrorInfo(TypedDict):
@@ -83,6 +109,19 @@ class ExpandedMask(TypedDict):
     data: str
 
 
+class Failed(TypedDict):
+    errand: str
+    robot: str | None
+    step: int
+    reason: str
+
+
+class Finished(TypedDict):
+    errand: str
+    robot: str
+    step: int
+
+
 class FleetAlgorithmInfo(TypedDict):
     name: str
     summary: str
@@ -104,11 +143,34 @@ class FleetAssignResponse(TypedDict):
     plan: NotRequired[FleetPlanResponse | None]
 
 
+class FleetCounts(TypedDict):
+    robots: int
+    waiting: int
+    assigned: int
+    done: int
+    failed: int
+
+
 class FleetGridInfo(TypedDict):
     width: int
     height: int
     cells_per_side: int
     cell_size_m: NotRequired[float | None]
+
+
+class FleetInfo(TypedDict):
+    fleet_id: str
+    step: int
+    map_id: str
+    map_version: str
+    model: str
+    window: int
+    step_ms: float
+    assigner: str
+    counts: FleetCounts
+    robots: NotRequired[list[SessionRobot] | None]
+    created_at: float
+    idle_expiry_s: float
 
 
 class FleetMetricsOut(TypedDict):
@@ -265,10 +327,27 @@ class Pose(TypedDict):
     theta: float
 
 
+class Refused(TypedDict):
+    id: str
+    error: dict[str, Any]
+
+
 class ResultsResponse(TypedDict):
     results: list[PlanAnswer | ErrorRow]
     overlay_png: NotRequired[str | None]
     map_version: NotRequired[str | None]
+
+
+class RobotActions(TypedDict):
+    id: str
+    actions: list[str]
+
+
+class SessionRobot(TypedDict):
+    id: str
+    cell: dict[str, Any]
+    heading: int
+    errand: str | None
 
 
 class SnappedPoint(TypedDict):
@@ -281,6 +360,17 @@ class SnappedPoint(TypedDict):
 class Status(TypedDict):
     status: Literal['ok', 'ready', 'warming', 'store_unavailable']
     kernels: NotRequired[dict[str, KernelGroup] | None]
+
+
+class StepAnswer(TypedDict):
+    step: int
+    robots: list[RobotActions]
+    finished: list[Finished]
+    assigned: list[Assigned]
+    failed: NotRequired[list[Failed]]
+    map_version: str
+    late: bool
+    planning_ms: float
 
 
 class TimedPoint(TypedDict):

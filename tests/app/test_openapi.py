@@ -115,7 +115,32 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
         for _ in range(500):
             if c.get(job.headers["location"]).json()["status"] == "done":
                 break
-        extra = [("get_job", "get", job.headers["location"], {}),
+        c.put("/v1/maps/fleet-bay", json={"map": {"format": "rows", "rows": ["....", "...."],
+                                                  "resolution": 1.0}})
+        robots = [{"id": "a", "cell": {"x": 0, "y": 0}, "heading": 0},
+                  {"id": "b", "pose": {"x": 3.5, "y": 0.5, "theta": 3.1}}]
+        made = c.post("/v1/fleets", json={"map_id": "fleet-bay", "robots": robots,
+                                          "step_ms": 20})
+        fleet = made.headers["location"]
+        cells = [{"id": "a", "cell": {"x": 0, "y": 0}}, {"id": "b", "cell": {"x": 3, "y": 1}}]
+        extra = [("create_fleet", "post", "/v1/fleets", {"json": {"map_id": "fleet-bay",
+                                                                  "robots": robots[:1]}}),
+                 ("create_fleet", "post", "/v1/fleets", {"json": {"map_id": "nowhere",
+                                                                  "robots": robots}}),  # 404
+                 ("get_fleet", "get", fleet, {}),
+                 ("add_errands", "post", fleet + "/errands", {"json": {"errands": [
+                     {"id": "e", "cells": [{"x": 2, "y": 1}]},
+                     {"id": "out", "cells": [{"x": 9, "y": 9}]}]}}),
+                 ("list_errands", "get", fleet + "/errands", {}),
+                 ("step_fleet", "post", fleet + "/step", {"json": {"step": 0,
+                                                                   "robots": cells}}),
+                 ("step_fleet", "post", fleet + "/step", {"json": {"step": 5,
+                                                                   "robots": cells}}),  # 409
+                 ("step_fleet", "post", fleet + "/step", {"json": {"step": 1, "robots": [
+                     cells[0], {**cells[1], "cell": cells[0]["cell"]}]}}),              # 422
+                 ("delete_fleet", "delete", fleet, {}),
+                 ("get_fleet", "get", fleet, {}),                                       # 404
+                 ("get_job", "get", job.headers["location"], {}),
                  ("cancel_job", "delete", job.headers["location"], {}),
                  ("plan", "post", "/v1/plan", {"json": {
                      "map": {**MAP, "resolution": 0.5, "origin": {"x": 1, "y": 2, "yaw": 0.3}},

@@ -122,7 +122,43 @@ def test_async_client(server):
             with pytest.raises(PlannerError) as e:
                 await c.plan(map=MAP, start=(0, 0), goal=(99, 4))
             assert e.value.code == "GOAL_OUTSIDE_MAP"
+            fleet = await c.create_fleet("paper-maze-60", [{"id": "r", "cell": {"x": 1,
+                                                                                "y": 1}}],
+                                         model="omni", step_ms=50)
+            fid = fleet["fleet_id"]
+            assert (await c.add_errands(fid, [{"id": "e", "cells": [{"x": 1, "y": 2}]}])
+                    )["accepted"] == ["e"]
+            step = await c.step_fleet(fid, 0, [{"id": "r", "cell": {"x": 1, "y": 1}}])
+            assert step["assigned"] == [{"errand": "e", "robot": "r"}]
+            assert (await c.list_errands(fid))["errands"][0]["status"] == "assigned"
+            assert (await c.get_fleet(fid))["step"] == 1
+            await c.delete_fleet(fid)
     asyncio.run(main())
+
+
+def test_sync_client_drives_a_fleet_session(server):
+    with PlannerClient(server, api_key="s3cret") as c:
+        fid = c.create_fleet("paper-maze-60", [{"id": "r", "cell": {"x": 1, "y": 1},
+                                                "heading": 0}], step_ms=50)["fleet_id"]
+        c.add_errands(fid, [{"id": "e", "cells": [{"x": 1, "y": 2}]}])
+        state, done = (1, 1, 0), []
+        for t in range(12):
+            step = c.step_fleet(fid, t, [{"id": "r", "cell": {"x": state[0], "y": state[1]},
+                                          "heading": state[2]}])
+            done += step["finished"]
+            a = step["robots"][0]["actions"][0]
+            x, y, h = state
+            if a == "F":
+                dx, dy = ((1, 0), (0, 1), (-1, 0), (0, -1))[h]
+                state = (x + dx, y + dy, h)
+            elif a in ("R", "C"):
+                state = (x, y, (h + (1 if a == "R" else 3)) % 4)
+        assert [d["errand"] for d in done] == ["e"]
+        assert c.get_fleet(fid)["counts"]["done"] == 1
+        c.delete_fleet(fid)
+        with pytest.raises(PlannerError) as e:
+            c.get_fleet(fid)
+        assert e.value.code == "UNKNOWN_FLEET" and e.value.status == 404
 
 
 def test_retry_after_is_honoured():
@@ -149,7 +185,7 @@ def test_retry_after_is_honoured():
 
 def test_generated_client_works_unchanged(server, tmp_path):
     """openapi-python-client, default settings, on the live document: plan (JSON), the
-    upload twin (multipart), the map list and the PNG endpoint."""
+    upload twin (multipart), the map list, the PNG endpoint and a fleet session's step."""
     pytest.importorskip("openapi_python_client")
     spec = tmp_path / "openapi.json"
     spec.write_bytes(httpx.get(server + "/openapi.json").content)
@@ -182,5 +218,14 @@ def test_generated_client_works_unchanged(server, tmp_path):
         assert any(m.map_id == "paper-maze-60" for m in maps.maps)
         image = api("maps.get_map_image").sync_detailed(client=client, map_id="paper-maze-60")
         assert image.status_code == 200 and image.content[:8] == PNG_MAGIC
+        made = api("fleet_sessions.create_fleet").sync_detailed(
+            client=client, body=models.FleetCreate.from_dict({
+                "map_id": "paper-maze-60", "step_ms": 50,
+                "robots": [{"id": "r", "cell": {"x": 1, "y": 1}, "heading": 0}]}))
+        assert made.status_code == 201, made.content[:500]
+        step = api("fleet_sessions.step_fleet").sync(
+            client=client, fleet_id=made.parsed.fleet_id, body=models.StepIn.from_dict(
+                {"step": 0, "robots": [{"id": "r", "cell": {"x": 1, "y": 1}}]}))
+        assert step.step == 0 and step.robots[0].actions
     finally:
         sys.path.remove(str(out))

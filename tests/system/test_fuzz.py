@@ -16,7 +16,7 @@ from tests.helpers.server import running_server
 
 pytestmark = pytest.mark.slow
 LIMITS = {"max_cells": 200_000, "max_request_bytes": 1 << 20, "max_timeout_ms": 2000,
-          "default_timeout_ms": 500}
+          "default_timeout_ms": 500, "max_fleets": 1000}      # (sessions are never deleted)
 #: the cases come from the app's own OpenAPI document; they are sent to a real server
 schema = schemathesis.openapi.from_asgi("/openapi.json", create_app(Settings(
     data_dir=tempfile.mkdtemp(prefix="fuzz-schema-"), warm_up=False, **LIMITS)))
