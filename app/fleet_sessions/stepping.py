@@ -12,12 +12,13 @@ An errand is a sequence of cells (pick, then drop). Its robot's goal is its next
 robot visits them in order, and the errand is done at the step its robot is observed on
 the last one. Errands wait in a pool; each step the robots without one take errands from
 it: those naming the robot first, then the pool's first ``2 x free robots`` errands (by
-priority, then age), matched at least total true distance
+priority, then age; :data:`MAX_MATCH` at most), matched at least total true distance
 (:func:`planner_core.fleet.errands.assign_nearest`).
 """
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -37,6 +38,9 @@ from .state import Session
 HORIZON = 5
 #: errands that waited this many steps go before nearer ones
 MAX_WAIT = 100
+#: robots and errands one step's assignment matches at most (the rest wait a step: a
+#: 10,000-robot session's first steps hand errands out 256 robots at a time)
+MAX_MATCH = 256
 
 
 class ObservationConflict(InvalidRequest):
@@ -150,10 +154,11 @@ def reachable(rt: Runtime, cells: list[tuple[int, int]],
 
 
 def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.ndarray,
-                 budget_ms: float) -> dict:
+                 deadline: float) -> dict:
     """Advance ``session`` by one step from the observed ``cells`` (``(n, 2)`` x, y) and
     ``heads``: errands progress and end, free robots take errands, and the planner gives
-    each robot its actions. Returns the step's answer (the protocol's JSON shape)."""
+    each robot its actions with what is left before ``deadline`` (a perf_counter value).
+    Returns the step's answer (the protocol's JSON shape)."""
     t = session.step
     planner = rt.planner
     vertex = planner.vertices(cells)
@@ -174,6 +179,7 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
         if eid is not None:
             e = session.errands[eid]
             goals[i] = e["cells"][e["next"]]
+    budget_ms = max(0.0, (deadline - time.perf_counter()) * 1000.0)
     with rt.lock:
         first, report = planner.step(cells, heads, goals, budget_ms)
         window = first[None] if report.status == TIMED_OUT else np.concatenate(
@@ -209,8 +215,8 @@ def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray,
         pool.append((-e.get("priority", 0.0), e["added"], eid))
     if not free or not pool:
         return out
-    robots = sorted(free)
-    chosen = [eid for _, _, eid in sorted(pool)[:2 * len(robots)]]
+    robots = sorted(free)[:MAX_MATCH]
+    chosen = [eid for _, _, eid in sorted(pool)[:min(2 * len(robots), MAX_MATCH)]]
     starts = np.array([session.errands[eid]["cells"][0] for eid in chosen], np.int64)
     waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
     pairs = assign_nearest(planner.tables, vertex[robots], planner.vertices(starts),

@@ -32,8 +32,10 @@ LEASE_WAIT_S = 5.0
 #: what a step's lease lasts beyond its budget, seconds (a replica killed mid-step holds
 #: the session no longer than this)
 LEASE_SLACK_S = 5.0
-#: seconds per robot a step keeps for its answer after planning (checks, JSON, write)
-ANSWER_S_PER_ROBOT = 5e-6
+#: seconds a step keeps for its answer after planning (JSON, the session's state written),
+#: per robot and per errand kept: 10,000 robots and 20,000 errands took ~150 ms here
+ANSWER_S_PER_ROBOT = 20e-6
+ANSWER_S_PER_ERRAND = 5e-6
 
 
 @dataclass
@@ -220,9 +222,9 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     check_observations(rt.planner.fg.blocked, s.ids, s.cells, s.heads, at, hd,
                        s.model == "rotation")
     failed = _fail_unreachable(s, rt, at) if moved else []
-    spent_ms = (time.perf_counter() - began) * 1000.0
-    left = budget_ms - spent_ms - ANSWER_S_PER_ROBOT * 1000.0 * len(s.ids)
-    answer = step_session(s, rt, at, hd, max(left, 0.0))
+    deadline = began + budget_ms / 1000.0 - ANSWER_S_PER_ROBOT * len(s.ids) \
+        - ANSWER_S_PER_ERRAND * len(s.errands)
+    answer = step_session(s, rt, at, hd, deadline)
     answer["failed"] = failed
     answer["map_version"] = label
     s.touched_at = time.time()
