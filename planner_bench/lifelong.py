@@ -107,6 +107,30 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     return sim, stats
 
 
+def _run_service(inst: Instance, steps: int, step_ms: float, urls: list[str], out: Path,
+                 window: int) -> int:
+    from .lifelong_service import drive
+    print(f"{inst.name}: {len(inst.starts)} robots over HTTP ({', '.join(urls)}), {steps} "
+          f"steps, {step_ms:g} ms per step, window {window}", file=sys.stderr)
+    sim, stats = drive(inst, steps, step_ms, urls, window, progress=True)
+    name = f"{inst.name}-service"
+    summary = {"instance": inst.name, "assigner": "service", "robots": len(inst.starts),
+               "all_valid": sim.all_valid, "invalid_steps": sim.invalid_steps, **stats,
+               "machine": machine()}
+    _record(out, name, summary)
+    return 0 if sim.all_valid else 1
+
+
+def _record(out: Path, name: str, summary: dict) -> None:
+    """``summary`` under ``name`` in ``OUT/summary.json`` (kept beside earlier runs)."""
+    out.mkdir(parents=True, exist_ok=True)
+    summaries = out / "summary.json"
+    table = json.loads(summaries.read_text()) if summaries.is_file() else {}
+    table[name] = summary
+    summaries.write_text(json.dumps(table, indent=1))
+    print(json.dumps({k: v for k, v in summary.items() if k != "machine"}, indent=1))
+
+
 def plot(sim: Simulation, path: Path, title: str) -> None:
     """Errands finished per step (a 20-step moving mean) and in total, as a PNG."""
     w, h, pad = 900, 360, 40
@@ -140,7 +164,8 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 
 
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
-                 out: Path, assigner: str = "instance", window: int = 1) -> int:
+                 out: Path, assigner: str = "instance", window: int = 1,
+                 service: str | None = None) -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -148,10 +173,12 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
         print(f"planner bench lifelong: {e}", file=sys.stderr)
         return 2
     steps = steps or simulation_time(path) or 5000
-    if assigner == "nearest" and referee_bin:
+    if (assigner == "nearest" or service) and referee_bin:
         print("planner bench lifelong: the referee replays the instance's own errand "
-              "strategy, not --assigner nearest", file=sys.stderr)
+              "strategy, not --assigner nearest or a service's", file=sys.stderr)
         return 2
+    if service:
+        return _run_service(inst, steps, step_ms, service.split(","), out, window)
     print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "
           f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
           f"{step_ms:g} ms per step", file=sys.stderr)
@@ -177,9 +204,5 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
         ref = summary["referee"]
         summary["referee_agrees"] = (ref.get("numTaskFinished") == sim.finished
                                      and ref.get("AllValid") == result["AllValid"])
-    summaries = out / "summary.json"
-    table = json.loads(summaries.read_text()) if summaries.is_file() else {}
-    table[name] = summary
-    summaries.write_text(json.dumps(table, indent=1))
-    print(json.dumps({k: v for k, v in summary.items() if k != "machine"}, indent=1))
+    _record(out, name, summary)
     return 0 if sim.all_valid and summary.get("referee_agrees", True) else 1

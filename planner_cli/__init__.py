@@ -149,6 +149,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--assigner", choices=["instance", "nearest"], default="instance",
                    help="lifelong: errands by the instance's 2023 strategy or by ours "
                         "(nearest by true distance, batched)")
+    b.add_argument("--service", default=None,
+                   help="lifelong: drive the instance over HTTP through a fleet session on "
+                        "this service (URL, or URL,URL,... for replicas on one Redis: the "
+                        "steps go round them)")
     b.add_argument("--window", type=int, default=1,
                    help="lifelong: joint actions the planner commits to per plan (robots "
                         "then never follow one another, so any may run late; default 1)")

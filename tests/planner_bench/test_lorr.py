@@ -154,3 +154,22 @@ def test_a_pool_assigner_gives_each_short_robot_one_errand(tmp_path):
     assert calls[0] == ([0, 1], [1, 2], [0, 0])
     assert s.goals().tolist() == [2, 1]
     assert s._pool == []
+
+
+@pytest.mark.slow
+def test_an_instance_driven_over_http_through_a_fleet_session(tmp_path):
+    """``planner bench lifelong --service``'s driver against a real server: every joint
+    action the service answered is valid by the LoRR rules, errands get done, and the
+    session's own count is the driver's."""
+    from planner_bench.lifelong_service import drive
+    from tests.helpers.server import running_server
+    rng = np.random.default_rng(9)
+    rows = ["".join("@" if v else "." for v in r) for r in rng.random((10, 14)) < 0.12]
+    free = [k for k in range(140) if rows[k // 14][k % 14] == "."]
+    starts = [int(v) for v in rng.choice(free, 12, replace=False)]
+    tasks = [int(v) for v in rng.choice(free, 200)]
+    inst = load_instance(write_instance(tmp_path, rows, starts, tasks))
+    with running_server(tmp_path / "data", warm_up="false") as (base, _):
+        sim, stats = drive(inst, 60, 300.0, [base], window=3)
+    assert sim.invalid_steps == 0 and sim.all_valid == (stats["late_steps"] == 0)
+    assert stats["errands"] >= 10
