@@ -85,7 +85,7 @@ class _Call:
     files: dict[str, tuple[str, bytes]] | None = None
     data: dict[str, str] | None = None
     headers: dict[str, str] = field(default_factory=dict)
-    answer: Literal["json", "bytes", "text", "none"] = "json"
+    answer: Literal["json", "bytes", "text", "events", "none"] = "json"
 
 
 class _Endpoints:
@@ -320,6 +320,13 @@ class _Endpoints:
             body["budget_ms"] = budget_ms
         return self._send(_Call("POST", f"/v1/fleets/{fleet_id}/step", json=body))
 
+    @operation("fleet_events")
+    def fleet_events(self, fleet_id: str, *, limit: int) -> list[dict[str, Any]]:
+        """The session's next ``limit`` step events (``{"event": "step", "data": {...}}``;
+        an ``end`` event when the session ends first)."""
+        return self._send(_Call("GET", f"/v1/fleets/{fleet_id}/events",
+                                params={"limit": limit}, answer="events"))
+
     # ---- jobs --------------------------------------------------------------------------
     @operation("create_job")
     def create_job(self, kind: str, request: dict) -> Job:
@@ -373,7 +380,25 @@ def _answer(r: httpx.Response, call: _Call):
         return r.content
     if call.answer == "text":
         return r.text
+    if call.answer == "events":
+        return server_events(r.text)
     return None
+
+
+def server_events(text: str) -> list[dict[str, Any]]:
+    """Server-Sent Events as ``{"event", "data"}`` (``data`` parsed as JSON), comments
+    left out."""
+    out = []
+    for block in text.split("\n\n"):
+        event, data = "message", []
+        for line in block.split("\n"):
+            if line.startswith("event:"):
+                event = line[6:].strip()
+            elif line.startswith("data:"):
+                data.append(line[5:].strip())
+        if data:
+            out.append({"event": event, "data": json.loads("\n".join(data))})
+    return out
 
 
 def _retry_after(r: httpx.Response, attempt: int, retries: int, cap: float) -> float | None:

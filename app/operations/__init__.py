@@ -29,6 +29,7 @@ _OPERATIONS = [
     Operation("add_errands", fleets.add_errands),
     Operation("list_errands", fleets.list_errands, admit=None),
     Operation("step_fleet", fleets.step_fleet, admit="bulk", runs="bulk"),
+    Operation("fleet_events", fleets.fleet_events, admit=None),
     # maps: writes take a planner slot (they decode and edit), reads do not
     Operation("store_map", maps.store_map),
     Operation("store_map_upload", maps.store_map_upload, prepare=maps.read_map_upload),

@@ -8,13 +8,14 @@ the answer that was written, and no step is applied twice.
 """
 from __future__ import annotations
 
+import asyncio
 import time
 import uuid
 from dataclasses import dataclass
 
 import numpy as np
 import orjson
-from fastapi.responses import Response
+from fastapi.responses import Response, StreamingResponse
 
 from planner_core.errors import InvalidRequest
 from planner_core.frames import to_cell
@@ -23,7 +24,7 @@ from planner_core.grid import Grid
 from ..fleet_sessions.state import Session
 from ..fleet_sessions.stepping import (ObservationConflict, check_observations, heading_of,
                                        reachable, step_session)
-from ..fleet_sessions.store import LeaseLost, StepConflict, unknown_fleet
+from ..fleet_sessions.store import LeaseLost, StepConflict, UnknownFleet, unknown_fleet
 from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
 from .base import Context, Created
 
@@ -32,6 +33,10 @@ LEASE_WAIT_S = 5.0
 #: what a step's lease lasts beyond its budget, seconds (a replica killed mid-step holds
 #: the session no longer than this)
 LEASE_SLACK_S = 5.0
+#: how often an event stream looks for a new step, seconds, and sends a comment when
+#: nothing happened (proxies close silent connections)
+EVENTS_POLL_S = 0.05
+EVENTS_KEEPALIVE_S = 15.0
 #: seconds a step keeps for its answer after planning (JSON, the session's state written),
 #: per robot and per errand kept: 10,000 robots and 20,000 errands took ~150 ms here
 ANSWER_S_PER_ROBOT = 20e-6
@@ -41,6 +46,13 @@ ANSWER_S_PER_ERRAND = 5e-6
 @dataclass
 class FleetRef:
     fleet_id: str
+
+
+@dataclass
+class EventsRef:
+    fleet_id: str
+    #: the stream ends after this many step events (None: when the session ends)
+    limit: int | None = None
 
 
 @dataclass
@@ -56,9 +68,10 @@ class StepRef:
 
 
 def _states(grid: Grid, robots) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Robots' cells ``(n, 2)`` and headings from their cells or poses."""
+    """Robots' cells ``(n, 2)`` and headings from their cells or poses (-1: a robot that
+    gave neither a heading nor a pose's theta)."""
     cells = np.empty((len(robots), 2), np.int64)
-    heads = np.zeros(len(robots), np.int64)
+    heads = np.full(len(robots), -1, np.int64)
     for k, r in enumerate(robots):
         point, frame = (r.cell, "cell") if r.cell is not None else (r.pose, "map")
         (x, y), _ = to_cell(grid, point["x"], point["y"], frame, f"robots[{r.id}]")
@@ -92,6 +105,7 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
     """A session on a stored map, its robots checked (free cells, one per cell)."""
     grid, label = ctx.store.resolve(req.map_id)
     cells, heads, ids = _states(grid, req.robots)
+    heads[heads < 0] = 0
     blocked = grid.impassable(False)
     check_observations(blocked, ids, cells.tolist(), heads.tolist(), cells, heads, False)
     s = Session(id=uuid.uuid4().hex[:16], map_ref=req.map_id, map_version=label,
@@ -219,6 +233,8 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     at[order] = cells
     hd = np.empty_like(heads)
     hd[order] = heads
+    unknown_heading = hd < 0                 # left out: the robot kept its heading
+    hd[unknown_heading] = np.asarray(s.heads, np.int64)[unknown_heading]
     check_observations(rt.planner.fg.blocked, s.ids, s.cells, s.heads, at, hd,
                        s.model == "rotation")
     failed = _fail_unreachable(s, rt, at) if moved else []
@@ -244,3 +260,48 @@ def _fail_unreachable(s: Session, rt, at: np.ndarray) -> list[dict]:
             s.end(eid, "failed", f"after a map edit: {why}")
             out.append({"errand": eid, "robot": robot, "step": s.step, "reason": why})
     return out
+
+
+def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:
+    """Server-Sent Events: one ``step`` event per step the session takes (the step's
+    answer without the actions, the counts, and every robot's observed state), then an
+    ``end`` event when the session ends. Steps taken faster than the stream polls
+    (every 50 ms) are sent as the latest one."""
+    store = ctx.fleets.sessions
+    _, s = store.get(req.fleet_id)
+    _owned(s, ctx)
+    fid = req.fleet_id
+
+    def poll(seen: int) -> tuple[bytes | None, int]:
+        """The event of a step after ``seen`` (None: none yet); raises UnknownFleet."""
+        _, s = store.get(fid)
+        if s.last is None or s.step - 1 <= seen:
+            return None, seen
+        answer = orjson.loads(s.last)
+        answer.pop("robots", None)
+        answer["counts"] = s.counts()
+        answer["robots"] = [{"id": rid, "x": c[0], "y": c[1], "heading": h, "errand": e}
+                            for rid, c, h, e in zip(s.ids, s.cells, s.heads, s.errand)]
+        return b"event: step\ndata: " + orjson.dumps(answer) + b"\n\n", s.step - 1
+
+    async def stream():
+        seen, sent, quiet = -1, 0, 0.0
+        yield b": fleet session " + fid.encode() + b"\n\n"
+        while req.limit is None or sent < req.limit:
+            try:
+                event, seen = await asyncio.to_thread(poll, seen)
+            except UnknownFleet:
+                yield b"event: end\ndata: {}\n\n"
+                return
+            if event is not None:
+                sent += 1
+                quiet = 0.0
+                yield event
+                continue
+            await asyncio.sleep(EVENTS_POLL_S)
+            quiet += EVENTS_POLL_S
+            if quiet >= EVENTS_KEEPALIVE_S:
+                quiet = 0.0
+                yield b": keep-alive\n\n"
+    return StreamingResponse(stream(), media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache"})

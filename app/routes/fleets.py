@@ -2,12 +2,12 @@
 steps."""
 from __future__ import annotations
 
-from fastapi import APIRouter
-from fastapi.responses import Response
+from fastapi import APIRouter, Query
+from fastapi.responses import Response, StreamingResponse
 
 from ..bodies import BodyRoute
 from ..dependencies import KEYED, RunnerDep
-from ..operations.fleets import ErrandsRef, FleetRef, StepRef
+from ..operations.fleets import ErrandsRef, EventsRef, FleetRef, StepRef
 from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, ErrorBody, FleetCreate, FleetInfo,
                        StepAnswer, StepIn)
 
@@ -77,3 +77,19 @@ async def step_fleet(fleet_id: str, req: StepIn, run: RunnerDep):
     as it was. A map edit of the session's map is taken in at the next step; errands it
     cut off fail (`failed`)."""
     return await run("step_fleet", StepRef(fleet_id, req))
+
+
+@router.get("/{fleet_id}/events", response_class=StreamingResponse, responses={
+    **ERRORS, 200: {"description": "the step events", "content": {"text/event-stream": {}}}},
+            summary="A fleet session's steps as they happen (Server-Sent Events)",
+            operation_id="fleet_events")
+async def fleet_events(fleet_id: str, run: RunnerDep,
+                       limit: int | None = Query(None, ge=1, le=1_000_000,
+                                                 description="end after this many step "
+                                                             "events")):
+    """`text/event-stream`: an `event: step` per step the session takes — its `step`,
+    `finished`, `assigned`, `failed`, `map_version`, `late`, `planning_ms`, the errand
+    `counts`, and `robots` (each robot's observed cell, heading and errand at that step) —
+    and `event: end` once the session ends. Steps that come faster than the stream polls
+    (every 50 ms) arrive as the latest one; a comment every 15 s keeps proxies open."""
+    return await run("fleet_events", EventsRef(fleet_id, limit))

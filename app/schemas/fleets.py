@@ -18,7 +18,8 @@ Heading = int
 class SessionRobotIn(Strict):
     """A robot's state: a ``cell`` (x column, y row) or a ``pose`` (metres and radians in
     the map frame; it gives the heading when ``heading`` is left out), and a heading (0
-    east +x, 1 south +y, 2 west, 3 north)."""
+    east +x, 1 south +y, 2 west, 3 north; left out, a new robot heads east and a robot of a
+    step keeps its last heading)."""
     id: RobotId
     cell: PointIn | None = None
     pose: PointIn | None = None

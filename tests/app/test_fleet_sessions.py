@@ -128,8 +128,16 @@ def test_the_step_protocol(tmp_path):
         e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={
             "step": 7, "robots": _robots(moved, ids)}), 409, "STEP_CONFLICT")
         assert e["details"]["reason"] == "ahead"
+        events = c.get(f"/v1/fleets/{fid}/events", params={"limit": 1})
+        assert events.headers["content-type"].startswith("text/event-stream")
+        from planner_client.client import server_events
+        (ev,) = server_events(events.text)
+        assert ev["event"] == "step" and ev["data"]["step"] == 1
+        assert ev["data"]["counts"]["robots"] == 4
+        assert [(r["x"], r["y"]) for r in ev["data"]["robots"]] == [m[:2] for m in moved]
         assert c.delete(f"/v1/fleets/{fid}").status_code == 204
         assert_error(c.get(f"/v1/fleets/{fid}"), 404, "UNKNOWN_FLEET")
+        assert_error(c.get(f"/v1/fleets/{fid}/events"), 404, "UNKNOWN_FLEET")
         assert_error(c.post("/v1/fleets", json={"map_id": "room", "robots": _robots(
             [(2, 1, 0)], ["x"])}), 422, "OBSERVATION_CONFLICT")
 

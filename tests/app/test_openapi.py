@@ -134,6 +134,8 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
                  ("list_errands", "get", fleet + "/errands", {}),
                  ("step_fleet", "post", fleet + "/step", {"json": {"step": 0,
                                                                    "robots": cells}}),
+                 ("fleet_events", "get", fleet + "/events?limit=1", {}),
+                 ("fleet_events", "get", "/v1/fleets/none/events", {}),                 # 404
                  ("step_fleet", "post", fleet + "/step", {"json": {"step": 5,
                                                                    "robots": cells}}),  # 409
                  ("step_fleet", "post", fleet + "/step", {"json": {"step": 1, "robots": [
