@@ -2,6 +2,7 @@
 set start and goal with the mouse, plan, compare, upload, see errors. Screenshots go to
 test-artifacts/ (not committed)."""
 import os
+import time
 from pathlib import Path
 
 import httpx
@@ -445,3 +446,39 @@ def test_random_robots_stay_in_the_largest_connected_region(page, server):
         cells = page.evaluate("state.fleet.robots.flatMap(r => [r.start, r.goal])")
         assert len(cells) == 400
         assert all(labels[c["y"], c["x"]] == biggest for c in cells)
+
+
+def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
+    """Live mode: a session on the shown map runs step after step, its event stream fills
+    the chart (errands finished per step), a cell blocked with the mouse is a map edit the
+    next step plans on, and Stop ends the session."""
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#live-n", "8")
+    page.fill("#live-ms", "120")
+    page.click("#live-start")
+    page.wait_for_function("document.getElementById('canvas').dataset.live")
+    fid = page.get_attribute("#canvas", "data-live")
+    page.wait_for_function("Number(document.getElementById('live-chart').dataset.steps) >= 10",
+                           timeout=60000)
+    assert page.get_attribute("#canvas", "data-robots") == "8"
+    info = httpx.get(f"{server}/v1/fleets/{fid}").json()
+    assert info["counts"]["robots"] == 8 and info["step"] >= 10
+    taken = {(r["cell"]["x"], r["cell"]["y"]) for r in info["robots"]}
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
+                               ).blocked
+    y, x = next((y, x) for y, x in zip(*np.nonzero(~blocked)) if (x, y) not in taken
+                and 5 < x < 25 and 5 < y < 25)
+    click_cell(page, int(x), int(y), 30, 30, tool="draw")
+    page.wait_for_function("document.getElementById('live-status').textContent.includes('@2')",
+                           timeout=30000)
+    page.wait_for_function("Number(document.getElementById('live-chart').dataset.finished) > 0",
+                           timeout=90000)
+    page.screenshot(path=str(ARTIFACTS / "live-fleet.png"))
+    page.click("#live-stop")
+    page.wait_for_function("!document.getElementById('canvas').dataset.live")
+    for _ in range(50):
+        if httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404:
+            break
+        time.sleep(0.1)
+    assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404
