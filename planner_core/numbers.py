@@ -14,6 +14,8 @@ import numbers as abc
 import re
 from typing import Any, Callable
 
+import numpy as np
+
 from .errors import InvalidRequest, PlanningError
 
 #: the largest magnitude of any number of a request (ms, cells, metres, multipliers)
@@ -65,6 +67,16 @@ def number(v: Any, field: str, *, minimum: float = -MAX_MAGNITUDE,
     if v > hi:
         raise refuse(field, v, f"must be at most {hi:g}")
     return int(v) if integer else float(v)
+
+
+def all_whole(values: Any, limit: float = MAX_MAGNITUDE) -> bool:
+    """True when every one of ``values`` (an array of floats, as a parsed body holds them)
+    is a number that :func:`number` takes as a whole number within ``±limit``: the fast
+    path of many cells at once. When it is False, parse each with :func:`number` for the
+    error that names the field."""
+    a = np.asarray(values, np.float64)
+    lim = min(limit, MAX_MAGNITUDE)
+    return bool(np.isfinite(a).all() and (a == np.round(a)).all() and (np.abs(a) <= lim).all())
 
 
 def number_text(text: str, field: str, **bounds: Any) -> float | int:

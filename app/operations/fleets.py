@@ -18,7 +18,8 @@ import orjson
 from fastapi.responses import Response, StreamingResponse
 
 from planner_core.errors import InvalidRequest
-from planner_core.frames import to_cell
+from planner_core.frames import MAX_CELL, check_theta, to_cell
+from planner_core.numbers import all_whole
 from planner_core.grid import Grid
 
 from ..fleet_sessions.state import Session
@@ -37,9 +38,10 @@ LEASE_SLACK_S = 5.0
 #: nothing happened (proxies close silent connections)
 EVENTS_POLL_S = 0.05
 EVENTS_KEEPALIVE_S = 15.0
-#: seconds a step keeps for its answer after planning (JSON, the session's state written),
-#: per robot and per errand kept: 10,000 robots and 20,000 errands took ~150 ms here
-ANSWER_S_PER_ROBOT = 20e-6
+#: seconds a step's budget keeps for the work around planning, per robot and per errand
+#: kept: the request parsed before the handler and the answer and state written after it
+#: (10,000 robots and 20,000 errands: ~350 ms here, over HTTP)
+ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6
 
 
@@ -69,17 +71,23 @@ class StepRef:
 
 def _states(grid: Grid, robots) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Robots' cells ``(n, 2)`` and headings from their cells or poses (-1: a robot that
-    gave neither a heading nor a pose's theta)."""
-    cells = np.empty((len(robots), 2), np.int64)
-    heads = np.full(len(robots), -1, np.int64)
+    gave neither a heading nor a pose's theta). Cells are read at once when every robot
+    gives whole cell numbers; poses (and anything else) go through :func:`to_cell`."""
+    n = len(robots)
+    heads = np.array([-1 if r.heading is None else r.heading for r in robots], np.int64)
+    if all(r.cell is not None for r in robots):
+        xy = np.array([(r.cell["x"], r.cell["y"]) for r in robots], np.float64).reshape(n, 2)
+        if all_whole(xy, MAX_CELL):
+            return xy.astype(np.int64), heads, [r.id for r in robots]
+    cells = np.empty((n, 2), np.int64)
     for k, r in enumerate(robots):
         point, frame = (r.cell, "cell") if r.cell is not None else (r.pose, "map")
         (x, y), _ = to_cell(grid, point["x"], point["y"], frame, f"robots[{r.id}]")
         cells[k] = (x, y)
-        if r.heading is not None:
-            heads[k] = r.heading
-        elif r.pose is not None and "theta" in r.pose:
-            heads[k] = heading_of(float(r.pose["theta"]))
+        theta = None if r.pose is None else check_theta(r.pose.get("theta"),
+                                                        f"robots[{r.id}].pose")
+        if r.heading is None and theta is not None:
+            heads[k] = heading_of(theta)
     return cells, heads, [r.id for r in robots]
 
 

@@ -53,3 +53,26 @@ def test_hostile_numbers_are_refused_not_crashed_on(tmp_path, v):
             r = c.post("/v1/plan/upload", data=form,
                        files={"map": ("m.map", b"type octile\nheight 2\nwidth 2\nmap\n..\n..\n")})
             assert r.status_code == 422, (form, r.status_code, r.text[:300])
+        # fleet sessions: robots' cells and poses, errands' cells, a step's states
+        p, q = '{"x": %s, "y": 1}' % v, '{"x": 1, "y": 1}'
+        fid = c.post("/v1/fleets", json={"map_id": "bay", "robots": [
+            {"id": "a", "cell": {"x": 1, "y": 1}}]}).json()["fleet_id"]
+        for path, body in (
+                ("/v1/fleets", '{"map_id": "bay", "robots": [{"id": "a", "cell": %s}]}' % p),
+                ("/v1/fleets", '{"map_id": "bay", "robots": [{"id": "a", "pose": %s}]}' % p),
+                ("/v1/fleets", '{"map_id": "bay", "robots": [{"id": "a", "pose": '
+                               '{"x": 0.5, "y": 0.5, "theta": %s}}]}' % v),
+                (f"/v1/fleets/{fid}/errands", '{"errands": [{"id": "e", "cells": [%s]}]}' % p),
+                (f"/v1/fleets/{fid}/errands", '{"errands": [{"id": "e", "cells": [%s], '
+                                              '"priority": %s}]}' % (q, v)),
+                (f"/v1/fleets/{fid}/step", '{"step": 0, "robots": [{"id": "a", "cell": %s}]}' % p),
+                (f"/v1/fleets/{fid}/step", '{"step": %s, "robots": [{"id": "a", "cell": %s}]}'
+                                           % (v, q)),
+                (f"/v1/fleets/{fid}/step", '{"step": 0, "budget_ms": %s, "robots": '
+                                           '[{"id": "a", "cell": %s}]}' % (v, q))):
+            r = c.post(path, content=body, headers={"Content-Type": "application/json"})
+            if r.status_code == 200 and path.endswith("/errands"):
+                assert r.json()["accepted"] == [] and r.json()["refused"], (body, r.text)
+                continue
+            assert 400 <= r.status_code < 500, (path, body[:200], r.status_code, r.text[:300])
+            assert set(r.json()) == {"error"}

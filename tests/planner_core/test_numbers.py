@@ -111,3 +111,15 @@ def test_any_numbers_in_an_edit_are_applied_or_refused(vals):
             apply_operations(GRID, parse_operations([op]))
         except PlanningError as e:
             assert e.code == "INVALID_REQUEST" and "operations[0]" in e.message
+
+
+def test_all_whole_accepts_only_what_number_takes_as_whole():
+    """The many-cells fast path says yes only where number(..., integer=True) would."""
+    for values in ([0.0, 3.0, -7.0], [1e15], [2.5], [float("nan")], [float("inf")], [1e16]):
+        want = True
+        for v in values:
+            try:
+                numbers.number(v, "x", integer=True)
+            except PlanningError:
+                want = False
+        assert numbers.all_whole(np.array(values)) is want, values
