@@ -108,12 +108,13 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
 
 
 def _run_service(inst: Instance, steps: int, step_ms: float, urls: list[str], out: Path,
-                 window: int) -> int:
+                 window: int, before_step=None, suffix: str = "") -> int:
     from .lifelong_service import drive
     print(f"{inst.name}: {len(inst.starts)} robots over HTTP ({', '.join(urls)}), {steps} "
           f"steps, {step_ms:g} ms per step, window {window}", file=sys.stderr)
-    sim, stats = drive(inst, steps, step_ms, urls, window, progress=True)
-    name = f"{inst.name}-service"
+    sim, stats = drive(inst, steps, step_ms, urls, window, progress=True,
+                       before_step=before_step)
+    name = f"{inst.name}-service{suffix}"
     summary = {"instance": inst.name, "assigner": "service", "robots": len(inst.starts),
                "all_valid": sim.all_valid, "invalid_steps": sim.invalid_steps, **stats,
                "machine": machine()}
@@ -165,7 +166,7 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
                  out: Path, assigner: str = "instance", window: int = 1,
-                 service: str | None = None) -> int:
+                 service: str | None = None, replicas: int = 0, kill_every: int = 0) -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -173,10 +174,19 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
         print(f"planner bench lifelong: {e}", file=sys.stderr)
         return 2
     steps = steps or simulation_time(path) or 5000
-    if (assigner == "nearest" or service) and referee_bin:
+    if (assigner == "nearest" or service or replicas) and referee_bin:
         print("planner bench lifelong: the referee replays the instance's own errand "
               "strategy, not --assigner nearest or a service's", file=sys.stderr)
         return 2
+    if replicas:
+        from .replicas import Cluster
+        with Cluster(replicas) as cluster:
+            def kill(t: int) -> None:
+                if kill_every and t and t % kill_every == 0:
+                    cluster.kill_and_restart((t // kill_every) % replicas)
+            return _run_service(inst, steps, step_ms, cluster.urls, out, window, kill,
+                                f"-replicas{replicas}" + (f"-kill{kill_every}"
+                                                          if kill_every else ""))
     if service:
         return _run_service(inst, steps, step_ms, service.split(","), out, window)
     print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "

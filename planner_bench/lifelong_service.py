@@ -7,12 +7,15 @@ from the task file in order, the session's pool kept at ``teamSize`` waiting err
 the library's ``--assigner nearest`` keeps its pool). The robots do every step's first
 actions; the LoRR simulator's rules (:class:`.lorr.Simulation`) check each joint action,
 so an invalid one is counted and replaced by waits, as the kit does. A step whose answer
-comes later than ``--step-ms`` makes every robot wait that step.
+comes later than ``--step-ms`` makes every robot wait that step. With ``--replicas N``
+the bench starts Redis and N replicas itself (:mod:`.replicas`), and ``--kill-every K``
+kills one with SIGKILL every K steps (it is started again at once).
 """
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from itertools import cycle
 
 import httpx
@@ -33,33 +36,62 @@ def _robots(inst: Instance, sim: Simulation) -> list[dict]:
              "heading": int(h)} for k, (v, h) in enumerate(zip(sim.loc, sim.head))]
 
 
+class Replicas:
+    """Calls that go round ``urls``; a call a replica cannot take (it is down, or it
+    answers 503 or 409 while a dead replica's lease runs out) goes to the next one."""
+
+    def __init__(self, urls: list[str], http: httpx.Client, patience_s: float = 60.0):
+        self.urls, self.http, self.patience_s = urls, http, patience_s
+        self.turn = cycle(range(len(urls)))
+        self.failovers = 0
+        self.conflicts = 0
+
+    def call(self, method: str, path: str, body: dict) -> httpx.Response:
+        until = time.monotonic() + self.patience_s
+        while True:
+            url = self.urls[next(self.turn)]
+            try:
+                r = self.http.request(method, url + path, json=body)
+                if r.status_code == 409:
+                    self.conflicts += 1
+                elif r.status_code != 503:
+                    return r
+            except httpx.TransportError:
+                self.failovers += 1
+            if time.monotonic() > until:
+                raise RuntimeError(f"no replica took {method} {path} in {self.patience_s} s")
+            time.sleep(0.01)
+
+
 def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: int = 3,
-          progress: bool = False, api_key: str | None = None) -> tuple[Simulation, dict]:
+          progress: bool = False, api_key: str | None = None,
+          before_step: Callable[[int], None] | None = None) -> tuple[Simulation, dict]:
     """Run ``steps`` steps over HTTP; returns the simulation (positions, validity) and the
     figures: errands finished by the service, step times (the whole HTTP call, ms), late
-    and refused steps."""
+    steps, and what the replicas did (``before_step(t)`` may kill one).
+    """
     headers = {"X-API-Key": api_key} if api_key else {}
     http = httpx.Client(headers=headers, timeout=max(30.0, 4 * step_ms / 1000.0))
-    base = urls[0]
+    rep = Replicas(urls, http)
     name = f"lorr-{inst.name}".lower()[:60]
-    r = http.put(f"{base}/v1/maps/{name}", json={"map": {"format": "rows",
-                                                         "rows": _rows(inst)}})
+    r = rep.call("PUT", f"/v1/maps/{name}", {"map": {"format": "rows", "rows": _rows(inst)}})
     r.raise_for_status()
     sim = Simulation(inst, assigner=lambda *a: [])
-    made = http.post(f"{base}/v1/fleets", json={"map_id": name, "model": "rotation",
-                                                "robots": _robots(inst, sim),
-                                                "step_ms": step_ms, "window": window})
+    made = rep.call("POST", "/v1/fleets", {"map_id": name, "model": "rotation",
+                                           "robots": _robots(inst, sim), "step_ms": step_ms,
+                                           "window": window})
     made.raise_for_status()
     fid = made.json()["fleet_id"]
     pool_size, added, gone, finished = len(inst.starts), 0, 0, 0   # gone: taken or refused
     endless = inst.strategy == "roundrobin"
-    times, late, conflicts = [], 0, 0
+    times, late, answered = [], 0, set()
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=steps, unit="step", file=sys.stderr)
-    targets = cycle(urls)
     for t in range(steps):
+        if before_step is not None:
+            before_step(t)
         want = pool_size - (added - gone)
         if want > 0 and (endless or added < len(inst.tasks)):
             batch = []
@@ -68,20 +100,19 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
                 v = int(inst.tasks[k % len(inst.tasks)])
                 batch.append({"id": f"t{k}", "cells": [{"x": v % inst.cols,
                                                         "y": v // inst.cols}]})
-            r = http.post(f"{base}/v1/fleets/{fid}/errands", json={"errands": batch})
+            r = rep.call("POST", f"/v1/fleets/{fid}/errands", {"errands": batch})
             r.raise_for_status()
             added += len(batch)
-            gone += len(r.json()["refused"])
+            # a retry after a replica died may find its errands in already: not gone
+            gone += sum(1 for e in r.json()["refused"]
+                        if e["error"]["details"].get("reason") != "duplicate")
         t0 = time.perf_counter()
-        while True:
-            r = http.post(f"{next(targets)}/v1/fleets/{fid}/step",
-                          json={"step": t, "robots": _robots(inst, sim)})
-            if r.status_code != 409:
-                break
-            conflicts += 1                               # a replica's lease: try again
+        r = rep.call("POST", f"/v1/fleets/{fid}/step", {"step": t,
+                                                        "robots": _robots(inst, sim)})
         ms = (time.perf_counter() - t0) * 1000.0
         r.raise_for_status()
         body = r.json()
+        answered.add(body["step"])
         times.append(ms)
         sim.planner_times.append(ms / 1000.0)
         finished += len(body["finished"])
@@ -95,11 +126,17 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
                             ms=f"{ms:.0f}")
     if bar is not None:
         bar.close()
-    http.delete(f"{base}/v1/fleets/{fid}")
+    final = rep.call("GET", f"/v1/fleets/{fid}", None).json()
+    rep.call("DELETE", f"/v1/fleets/{fid}", None)
     a = np.array(times)
     return sim, {"steps": steps, "errands": finished, "step_ms_budget": step_ms,
                  "step_ms_median": float(np.median(a)),
                  "step_ms_p99": float(np.percentile(a, 99)), "step_ms_max": float(a.max()),
-                 "late_steps": int(late), "step_conflicts_retried": conflicts,
-                 "replicas": len(urls), "window": window}
+                 "late_steps": int(late), "replicas": len(urls), "window": window,
+                 "calls_refused_409": rep.conflicts, "failovers": rep.failovers,
+                 # every step answered once under its own number, and the session took
+                 # exactly as many: none lost, none applied twice
+                 "lost_steps": steps - len(answered), "session_steps": final["step"],
+                 "session_errands_done": final["counts"]["done"],
+                 "state_bytes_per_robot": final["state_bytes"] / len(inst.starts)}
 

@@ -153,6 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong: drive the instance over HTTP through a fleet session on "
                         "this service (URL, or URL,URL,... for replicas on one Redis: the "
                         "steps go round them)")
+    b.add_argument("--replicas", type=int, default=0,
+                   help="lifelong: start Redis and this many replicas and drive the instance "
+                        "through them, the steps going round (needs redis-server)")
+    b.add_argument("--kill-every", type=int, default=0,
+                   help="lifelong, with --replicas: SIGKILL a replica every this many steps "
+                        "(it starts again at once)")
     b.add_argument("--window", type=int, default=1,
                    help="lifelong: joint actions the planner commits to per plan (robots "
                         "then never follow one another, so any may run late; default 1)")

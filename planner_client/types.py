@@ -171,6 +171,7 @@ class FleetInfo(TypedDict):
     robots: NotRequired[list[SessionRobot] | None]
     created_at: float
     idle_expiry_s: float
+    state_bytes: int
 
 
 class FleetMetricsOut(TypedDict):

@@ -1,23 +1,26 @@
 """A fleet session's state: what a dispatcher's fleet is, step after step, as one JSON
 document (so that any replica can take the next step from the shared store).
 
-Robots are kept as parallel lists (ids, cells, headings, errands) to stay small: a robot
-costs ~60 bytes of state plus its part of the last answer (the retry of a step returns it
-as it was sent). Errands are kept by id with their cells, the index of the next cell to
+Robots are kept as parallel lists (ids, cells, headings, errands), and the document is
+stored compressed (zlib level 1: a step's ids, actions and cells repeat), to stay small in
+the shared store; the last answer is kept for the retry of a step, which returns it as it
+was sent. Errands are kept by id with their cells, the index of the next cell to
 visit, their status (``waiting``, ``assigned``, ``done``, ``failed``) and, once ended, the
-step and the reason; at most :data:`KEEP_ENDED` ended errands are kept (the oldest go
-first).
+step and the reason; at most as many ended errands as robots (and at least
+:data:`KEEP_ENDED`) are kept, the oldest going first.
 """
 from __future__ import annotations
 
 import time
+import zlib
 from dataclasses import dataclass, field
 from typing import Any
 
 import orjson
 
-#: ended (done or failed) errands a session keeps for ``GET .../errands``
-KEEP_ENDED = 10_000
+#: ended (done or failed) errands a session keeps for ``GET .../errands``: as many as
+#: its robots, and at least this many
+KEEP_ENDED = 100
 #: what an errand may be
 STATUSES = ("waiting", "assigned", "done", "failed")
 
@@ -47,19 +50,21 @@ class Session:
     touched_at: float = field(default_factory=time.time)
     owner: str | None = None
     last: bytes | None = None
-    #: ids of ended errands, oldest first (bounded by KEEP_ENDED)
+    #: ids of ended errands, oldest first (bounded: see KEEP_ENDED)
     ended: list[str] = field(default_factory=list)
+    #: bytes of the stored document this state was read from (0: not read)
+    stored_bytes: int = field(default=0, compare=False)
 
     def dumps(self) -> bytes:
-        d = {k: v for k, v in self.__dict__.items() if k != "last"}
+        d = {k: v for k, v in self.__dict__.items() if k not in ("last", "stored_bytes")}
         d["last"] = None if self.last is None else self.last.decode()
-        return orjson.dumps(d)
+        return zlib.compress(orjson.dumps(d), 1)
 
     @classmethod
     def loads(cls, raw: bytes) -> "Session":
-        d = orjson.loads(raw)
+        d = orjson.loads(zlib.decompress(raw))
         last = d.pop("last")
-        return cls(**d, last=None if last is None else last.encode())
+        return cls(**d, last=None if last is None else last.encode(), stored_bytes=len(raw))
 
     def counts(self) -> dict[str, int]:
         waiting = sum(1 for e in self.errands.values() if e["status"] == "waiting")
@@ -80,5 +85,8 @@ class Session:
         else:
             self.failed += 1
         self.ended.append(eid)
-        while len(self.ended) > KEEP_ENDED:
-            self.errands.pop(self.ended.pop(0), None)
+        keep = max(KEEP_ENDED, len(self.ids))
+        if len(self.ended) > keep:
+            for old in self.ended[:len(self.ended) - keep]:
+                self.errands.pop(old, None)
+            del self.ended[:len(self.ended) - keep]

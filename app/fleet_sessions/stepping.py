@@ -11,8 +11,8 @@ the one before, if every robot did its part).
 An errand is a sequence of cells (pick, then drop). Its robot's goal is its next cell; the
 robot visits them in order, and the errand is done at the step its robot is observed on
 the last one. Errands wait in a pool; each step the robots without one take errands from
-it: those naming the robot first, then the pool's first ``2 x free robots`` errands (by
-priority, then age; :data:`MAX_MATCH` at most), matched at least total true distance
+it: those naming the robot first, then the pool's first :data:`MAX_CHOICE` errands (by
+priority, then age), matched at least total true distance
 (:func:`planner_core.fleet.errands.assign_nearest`).
 """
 from __future__ import annotations
@@ -38,9 +38,13 @@ from .state import Session
 HORIZON = 5
 #: errands that waited this many steps go before nearer ones
 MAX_WAIT = 100
-#: robots and errands one step's assignment matches at most (the rest wait a step: a
-#: 10,000-robot session's first steps hand errands out 256 robots at a time)
-MAX_MATCH = 256
+#: robots and pool errands one step's assignment matches at most (the rest wait a step:
+#: a 10,000-robot session's first steps hand errands out 256 robots at a time, each
+#: choosing among the pool's 512 first errands)
+MAX_MATCH, MAX_CHOICE = 256, 512
+#: the share of what is left of a step's budget its matching may spend (building the
+#: errands' distance tables); errands without one by then wait for the next step
+ASSIGN_SHARE = 0.3
 
 
 class ObservationConflict(InvalidRequest):
@@ -173,7 +177,8 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
             if e["next"] == len(e["cells"]):
                 session.end(eid, "done")
                 finished.append({"errand": eid, "robot": session.ids[i], "step": t})
-    assigned = _assign(session, planner, vertex, t)
+    assigned = _assign(session, planner, vertex, t,
+                       time.perf_counter() + ASSIGN_SHARE * (deadline - time.perf_counter()))
     goals = np.full((len(session.ids), 2), -1, np.int64)
     for i, eid in enumerate(session.errand):
         if eid is not None:
@@ -195,10 +200,10 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
             "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3)}
 
 
-def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray,
-            t: int) -> list[dict]:
+def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray, t: int,
+            deadline: float) -> list[dict]:
     """Free robots take errands: those naming them first, then the pool's first
-    ``2 x free`` by priority and age, at least total true distance."""
+    :data:`MAX_CHOICE` by priority and age, at least total true distance."""
     free = {i for i, e in enumerate(session.errand) if e is None}
     out = []
     index = {rid: i for i, rid in enumerate(session.ids)}
@@ -216,11 +221,11 @@ def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray,
     if not free or not pool:
         return out
     robots = sorted(free)[:MAX_MATCH]
-    chosen = [eid for _, _, eid in sorted(pool)[:min(2 * len(robots), MAX_MATCH)]]
+    chosen = [eid for _, _, eid in sorted(pool)[:MAX_CHOICE]]
     starts = np.array([session.errands[eid]["cells"][0] for eid in chosen], np.int64)
     waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
     pairs = assign_nearest(planner.tables, vertex[robots], planner.vertices(starts),
-                           waited=waited, max_wait=MAX_WAIT)
+                           waited=waited, max_wait=MAX_WAIT, deadline=deadline)
     for r, k in pairs:
         _give(session, robots[r], chosen[k], t, out)
     return out

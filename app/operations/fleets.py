@@ -38,9 +38,10 @@ LEASE_SLACK_S = 5.0
 #: nothing happened (proxies close silent connections)
 EVENTS_POLL_S = 0.05
 EVENTS_KEEPALIVE_S = 15.0
-#: seconds a step's budget keeps for the work around planning, per robot and per errand
-#: kept: the request parsed before the handler and the answer and state written after it
-#: (10,000 robots and 20,000 errands: ~350 ms here, over HTTP)
+#: seconds a step's budget keeps for the work around planning, at least and per robot and
+#: errand kept: the request parsed before the handler and the answer and state written
+#: after it (10,000 robots and 20,000 errands: ~350 ms here, over HTTP)
+ANSWER_S = 0.005
 ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6
 
@@ -95,7 +96,8 @@ def _info(s: Session, ctx: Context, robots: bool = True) -> FleetInfo:
     body = {"fleet_id": s.id, "step": s.step, "map_id": s.map_ref, "map_version":
             s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
             "assigner": s.assigner, "counts": s.counts(), "created_at": s.created_at,
-            "idle_expiry_s": ctx.settings.fleet_idle_s}
+            "idle_expiry_s": ctx.settings.fleet_idle_s,
+            "state_bytes": s.stored_bytes or len(s.dumps())}
     if robots:
         body["robots"] = [{"id": rid, "cell": {"x": c[0], "y": c[1]}, "heading": h,
                            "errand": e}
@@ -246,7 +248,7 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     check_observations(rt.planner.fg.blocked, s.ids, s.cells, s.heads, at, hd,
                        s.model == "rotation")
     failed = _fail_unreachable(s, rt, at) if moved else []
-    deadline = began + budget_ms / 1000.0 - ANSWER_S_PER_ROBOT * len(s.ids) \
+    deadline = began + budget_ms / 1000.0 - ANSWER_S - ANSWER_S_PER_ROBOT * len(s.ids) \
         - ANSWER_S_PER_ERRAND * len(s.errands)
     answer = step_session(s, rt, at, hd, deadline)
     answer["failed"] = failed

@@ -59,7 +59,7 @@ async def add_errands(fleet_id: str, req: ErrandsIn, run: RunnerDep):
 async def list_errands(fleet_id: str, run: RunnerDep):
     """Every errand with its status (waiting, assigned, done, failed), the index of its
     next cell, its robot, and for ended ones the step and (failed) the reason; the last
-    10,000 ended errands are kept."""
+    ended errands are kept, as many as the session has robots (at least 100)."""
     return await run("list_errands", FleetRef(fleet_id))
 
 

@@ -95,6 +95,8 @@ class FleetInfo(BaseModel):
     created_at: float
     idle_expiry_s: float = Field(..., description="the session ends after this long "
                                  "without a change")
+    state_bytes: int = Field(..., description="the bytes the session's state takes in the "
+                             "session store (compressed)")
 
 
 class ErrandIn(Strict):
