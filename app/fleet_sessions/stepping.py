@@ -80,6 +80,7 @@ class Runtimes:
                 self._items.move_to_end(key)
                 return rt
         fg = fleet_grid(grid)
+        check_tables(fg.size, robots, self.table_bytes)
         regions, _ = ndimage.label(~fg.blocked)
         planner = LifelongPlanner(fg, robots, model, follow=False,
                                   table_bytes=self.table_bytes,
@@ -97,6 +98,18 @@ class Runtimes:
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:
                 del self._items[k]
+
+
+def check_tables(vertices: int, robots: int, table_bytes: int) -> None:
+    """INVALID_REQUEST unless a distance table per robot fits ``table_bytes`` (uint16
+    entries below 65,535 vertices, int32 above: :mod:`planner_core.fleet.goal_tables`)."""
+    need = robots * vertices * (2 if vertices < 65535 else 4)
+    if need > table_bytes:
+        raise InvalidRequest(
+            f"{robots} robots on {vertices} free cells need {need} bytes of distance "
+            f"tables, more than the {table_bytes} a session may hold "
+            "(PLANNER_FLEET_TABLE_BYTES): fewer robots, or a smaller map",
+            {"robots": robots, "cells": vertices, "bytes": need, "max_bytes": table_bytes})
 
 
 def heading_of(theta: float) -> int:

@@ -23,8 +23,8 @@ from planner_core.numbers import all_whole
 from planner_core.grid import Grid
 
 from ..fleet_sessions.state import Session
-from ..fleet_sessions.stepping import (ObservationConflict, check_observations, heading_of,
-                                       reachable, step_session)
+from ..fleet_sessions.stepping import (ObservationConflict, check_observations, check_tables,
+                                       heading_of, reachable, step_session)
 from ..fleet_sessions.store import LeaseLost, StepConflict, UnknownFleet, unknown_fleet
 from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
 from .base import Context, Created
@@ -117,6 +117,7 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
     cells, heads, ids = _states(grid, req.robots)
     heads[heads < 0] = 0
     blocked = grid.impassable(False)
+    check_tables(int(blocked.size - blocked.sum()), len(ids), ctx.settings.fleet_table_bytes)
     check_observations(blocked, ids, cells.tolist(), heads.tolist(), cells, heads, False)
     s = Session(id=uuid.uuid4().hex[:16], map_ref=req.map_id, map_version=label,
                 model=req.model, window=req.window, step_ms=req.step_ms,

@@ -142,6 +142,29 @@ def test_the_step_protocol(tmp_path):
             [(2, 1, 0)], ["x"])}), 422, "OBSERVATION_CONFLICT")
 
 
+def test_distance_tables_past_the_bound_are_refused_not_crashed_on(tmp_path):
+    """A session whose robots' distance tables would pass PLANNER_FLEET_TABLE_BYTES is
+    refused at once; a map edit that frees enough cells to pass it makes the step a 422."""
+    half = ["." * 200 if y < 100 else "@" * 200 for y in range(200)]
+    with client(tmp_path, fleet_table_bytes=1 << 20) as c:
+        _map(c, "yard", half)
+        robots = _robots([(k, 0, 0) for k in range(14)], [f"r{k}" for k in range(14)])
+        r = c.post("/v1/fleets", json={"map_id": "yard", "robots": robots, "step_ms": 50})
+        assert r.status_code == 201, r.text            # 14 x 20,000 cells x 2 bytes fit
+        fid = r.json()["fleet_id"]
+        assert c.post(f"/v1/fleets/{fid}/step", json={"step": 0, "robots": robots}
+                      ).status_code == 200
+        wide = robots + _robots([(k, 1, 0) for k in range(30)], [f"s{k}" for k in range(30)])
+        e = assert_error(c.post("/v1/fleets", json={"map_id": "yard", "robots": wide}), 422,
+                         "INVALID_REQUEST")
+        assert e["details"]["max_bytes"] == 1 << 20
+        clear = [{"op": "clear", "rect": {"x0": 0, "y0": 100, "x1": 199, "y1": 199}}]
+        assert c.patch("/v1/maps/yard", json={"operations": clear}).status_code == 200
+        e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={"step": 1, "robots": robots}),
+                         422, "INVALID_REQUEST")
+        assert e["details"]["cells"] == 40_000
+
+
 def test_sessions_expire_when_idle(tmp_path):
     with client(tmp_path, fleet_idle_s=0.3) as c:
         _map(c, "room", ROOM)

@@ -1,7 +1,8 @@
 """Nothing heavy on the event loop: every kind of route is driven at once with the largest
 inputs its limits allow (JSON near the value limit, a file upload with its YAML, an edit at
-its work bound, a compare of every algorithm, a full batch and cost matrix, a fleet, job
-results of megabytes polled by several clients, metrics scrapes) while a probe times
+its work bound, a compare of every algorithm, a full batch and cost matrix, a fleet, a
+fleet session's errands and step for 200 robots, job results of megabytes polled by
+several clients, metrics scrapes) while a probe times
 ``/healthz`` on fresh connections; the worst probe stays under 100 ms. The clients run in
 processes of their own, so that their work does not delay the probe's own thread."""
 import base64
@@ -35,7 +36,7 @@ def server(tmp_path_factory):
         yield base
 
 
-def heavy_requests(base: str, mid: str):
+def heavy_requests(base: str, mid: str, fleet: tuple[str, list[dict]]):
     rng = np.random.default_rng(0)
     b = rng.random((N, N)) < 0.15
     b[:2, :2] = b[-2:, -2:] = False
@@ -68,6 +69,12 @@ def heavy_requests(base: str, mid: str):
                                               "robots": [{"id": f"r{k}", "start": cells[k],
                                                           "goal": cells[-1 - k]}
                                                          for k in range(150)]}}
+    fid, robots = fleet
+    yield "post", f"/v1/fleets/{fid}/errands", {"json": {"errands": [
+        {"id": f"e{k}-{rng.integers(1 << 30)}", "cells": [cells[k]]} for k in range(200)]}}
+    yield "post", f"/v1/fleets/{fid}/step", {"json": {"step": 0, "robots": robots,
+                                                      "budget_ms": 2000}}
+    yield "get", f"/v1/fleets/{fid}", {}
     yield "get", "/metrics", {}
 
 
@@ -96,13 +103,19 @@ def test_the_worst_liveness_probe_stays_under_100_ms(server):
         if info.json()["status"] == "done":
             break
     assert len(info.content) > 1_000_000                  # a job result of megabytes
-    work = [(base, *item) for item in heavy_requests(base, mid)] * 2
+    free = np.argwhere(~b)
+    pick = free[rng.choice(len(free), 200, replace=False)]
+    robots = [{"id": f"r{k}", "cell": {"x": int(x), "y": int(y)}}
+              for k, (y, x) in enumerate(pick)]
+    fid = httpx.post(base + "/v1/fleets", json={"map_id": "big", "robots": robots},
+                     timeout=60).json()["fleet_id"]
+    work = [(base, *item) for item in heavy_requests(base, mid, (fid, robots))] * 2
     polls = [(base, "get", f"/v1/jobs/{job}", {}), (base, "get", "/metrics", {})] * 20
     with ProcessPoolExecutor(6) as pool:
         list(pool.map(send, work[:2]))                     # the processes are up
         with Liveness(base) as live:
             statuses = list(pool.map(send, work + polls))
-    assert all(s < 500 for _, s in statuses), statuses
+    assert all(s < 500 for _, s in statuses), [x for x in statuses if x[1] >= 500]
     assert sum(s == 200 for _, s in statuses) >= len(statuses) * 0.8, statuses
     assert live.failures == 0 and len(live.times) > 20
     print(f"worst /healthz {live.worst * 1000:.1f} ms over {len(live.times)} probes, "
