@@ -27,6 +27,7 @@ from scipy import ndimage
 
 from planner_core.errors import InvalidRequest
 from planner_core.fleet.errands import assign_nearest
+from planner_core.fleet.goal_tables import bytes_needed
 from planner_core.fleet.graph import fleet_grid
 from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
 from planner_core.fleet.models import ACTIONS, MODELS
@@ -101,9 +102,9 @@ class Runtimes:
 
 
 def check_tables(vertices: int, robots: int, table_bytes: int) -> None:
-    """INVALID_REQUEST unless a distance table per robot fits ``table_bytes`` (uint16
-    entries below 65,535 vertices, int32 above: :mod:`planner_core.fleet.goal_tables`)."""
-    need = robots * vertices * (2 if vertices < 65535 else 4)
+    """INVALID_REQUEST unless a distance table per robot fits ``table_bytes``
+    (:func:`planner_core.fleet.goal_tables.bytes_needed`)."""
+    need = bytes_needed(vertices, robots)
     if need > table_bytes:
         raise InvalidRequest(
             f"{robots} robots on {vertices} free cells need {need} bytes of distance "

@@ -40,7 +40,8 @@ EVENTS_POLL_S = 0.05
 EVENTS_KEEPALIVE_S = 15.0
 #: seconds a step's budget keeps for the work around planning, at least and per robot and
 #: errand kept: the request parsed before the handler and the answer and state written
-#: after it (10,000 robots and 20,000 errands: ~350 ms here, over HTTP)
+#: after it (with these, 10,000 robots and 20,000 errands answered in 782-878 ms over HTTP
+#: at a 1000 ms budget, one step in six late: docs/BENCHMARKS.md)
 ANSWER_S = 0.005
 ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6

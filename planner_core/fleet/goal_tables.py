@@ -51,6 +51,17 @@ def _fill(nbrs, goals, slots, slab, unreachable, deadline):
     return goals.shape[0]
 
 
+def entry_dtype(vertices: int) -> type:
+    """The dtype of a table's entries on a graph of ``vertices``: uint16 below 65,535,
+    int32 from there."""
+    return np.uint16 if vertices < 65535 else np.int32
+
+
+def bytes_needed(vertices: int, robots: int) -> int:
+    """Bytes of one table per robot on a graph of ``vertices``."""
+    return robots * vertices * np.dtype(entry_dtype(vertices)).itemsize
+
+
 class GoalTables:
     """Distance tables by goal vertex in a slab of at most ``max_bytes`` (at least one table
     per robot must fit: ValueError says how many bytes that needs)."""
@@ -58,13 +69,14 @@ class GoalTables:
     def __init__(self, nbrs: np.ndarray, robots: int, max_bytes: int = DEFAULT_BYTES):
         self.nbrs = nbrs
         nv = nbrs.shape[0]
-        self.dtype = np.uint16 if nv < 65535 else np.int32
+        self.dtype = entry_dtype(nv)
         self.unreachable = int(np.iinfo(self.dtype).max)
-        row = nv * np.dtype(self.dtype).itemsize
+        row = bytes_needed(nv, 1)
         capacity = max(1, max_bytes // max(row, 1))
         if capacity < robots:
-            raise ValueError(f"{robots} robots need {robots * row} bytes of distance tables "
-                             f"on {nv} vertices, more than the {max_bytes} allowed")
+            raise ValueError(f"{robots} robots need {bytes_needed(nv, robots)} bytes of "
+                             f"distance tables on {nv} vertices, more than the {max_bytes} "
+                             "allowed")
         self.capacity = int(min(capacity, nv))
         self.slab = np.empty((0, nv), self.dtype)
         self._slot: OrderedDict[int, int] = OrderedDict()     # goal -> slot, oldest first
