@@ -285,12 +285,16 @@ class _Endpoints:
     @operation("create_fleet")
     def create_fleet(self, map_id: str, robots: list[dict], *, model: str = "rotation",
                      step_ms: float = 1000.0, window: int = 3,
-                     assigner: str = "nearest") -> FleetInfo:
+                     assigner: str = "nearest", vda5050: dict | None = None) -> FleetInfo:
         """POST /v1/fleets: ``robots`` ``{"id", "cell": {"x", "y"} | "pose": {"x", "y",
-        "theta"}, "heading"}``; the answer's ``fleet_id`` names the session."""
-        return self._send(_Call("POST", "/v1/fleets", json={
-            "map_id": map_id, "robots": robots, "model": model, "step_ms": step_ms,
-            "window": window, "assigner": assigner}))
+        "theta"}, "heading"}``; the answer's ``fleet_id`` names the session. ``vda5050``
+        (``{"manufacturer", "version"?, "mapId"?}``): every step answers each robot's VDA
+        5050 order update too."""
+        body: dict[str, Any] = {"map_id": map_id, "robots": robots, "model": model,
+                                "step_ms": step_ms, "window": window, "assigner": assigner}
+        if vda5050 is not None:
+            body["vda5050"] = vda5050
+        return self._send(_Call("POST", "/v1/fleets", json=body))
 
     @operation("get_fleet")
     def get_fleet(self, fleet_id: str) -> FleetInfo:
@@ -311,11 +315,18 @@ class _Endpoints:
         return self._send(_Call("GET", f"/v1/fleets/{fleet_id}/errands"))
 
     @operation("step_fleet")
-    def step_fleet(self, fleet_id: str, step: int, robots: list[dict], *,
+    def step_fleet(self, fleet_id: str, step: int, robots: list[dict] | None = None, *,
+                   states: list[dict] | None = None,
                    budget_ms: float | None = None) -> StepAnswer:
-        """Step ``step`` from the robots' observed states: every robot's actions, the
-        errands finished and assigned (a retry of the last step answers the same)."""
-        body: dict[str, Any] = {"step": step, "robots": robots}
+        """Step ``step`` from the robots' observed states (``robots``, or their VDA 5050
+        ``states`` messages): every robot's actions, the errands finished and assigned,
+        and with VDA 5050 each robot's order update (a retry of the last step answers the
+        same)."""
+        body: dict[str, Any] = {"step": step}
+        if robots is not None:
+            body["robots"] = robots
+        if states is not None:
+            body["states"] = states
         if budget_ms is not None:
             body["budget_ms"] = budget_ms
         return self._send(_Call("POST", f"/v1/fleets/{fleet_id}/step", json=body))

@@ -172,6 +172,7 @@ class FleetInfo(TypedDict):
     created_at: float
     idle_expiry_s: float
     state_bytes: int
+    vda5050: NotRequired[FleetVda | None]
 
 
 class FleetMetricsOut(TypedDict):
@@ -208,6 +209,13 @@ class FleetRobotPlan(TypedDict):
     world_waypoints: NotRequired[list[TimedWorldPoint] | None]
     poses: NotRequired[list[TimedPose] | None]
     depends_on: list[list[Dependency]]
+
+
+class FleetVda(TypedDict):
+    manufacturer: str
+    version: NotRequired[Literal['2.0.0', '2.1.0']]
+    mapId: NotRequired[str | None]
+    allowedDeviationXY: NotRequired[float | None]
 
 
 class HoldRelease(TypedDict):
@@ -344,6 +352,11 @@ class RobotActions(TypedDict):
     actions: list[str]
 
 
+class RobotOrder(TypedDict):
+    robot: str
+    order: dict[str, Any]
+
+
 class SessionRobot(TypedDict):
     id: str
     cell: dict[str, Any]
@@ -372,6 +385,7 @@ class StepAnswer(TypedDict):
     map_version: str
     late: bool
     planning_ms: float
+    orders: NotRequired[list[RobotOrder] | None]
 
 
 class TimedPoint(TypedDict):

@@ -21,26 +21,34 @@ def order(poses: list[dict], *, manufacturer: str, serial_number: str, order_id:
           map_id: str, order_update_id: int = 0, header_id: int = 0,
           version: str = "2.0.0", allowed_deviation_xy: float = 0.0,
           released: int | None = None, timestamp: datetime | None = None,
-          actions: dict[int, list[dict]] | None = None) -> dict[str, Any]:
-    """An order through ``poses`` (``[{"x", "y", "theta"}]``); ``released``: the index of
-    the last base node (default: all); ``actions``: node index (negative from the end) ->
-    VDA 5050 actions (``actionType``, ``blockingType``, ...; an ``actionId`` is made when
-    missing)."""
+          actions: dict[int, list[dict]] | None = None, first_node: int = 0
+          ) -> dict[str, Any]:
+    """An order through ``poses`` (``[{"x", "y", "theta"}]``; a theta of None leaves the
+    node's orientation free); ``released``: the index of the last base node (default:
+    all); ``actions``: node index (negative from the end) -> VDA 5050 actions
+    (``actionType``, ``blockingType``, ...; an ``actionId`` is made when missing).
+    ``first_node``: the number of the first node of the order (an order update goes on
+    from its stitching node: ``sequenceId`` ``2 * first_node``, id ``{orderId}-n{k}``)."""
     last = len(poses) - 1 if released is None else released
     at = {k % len(poses): v for k, v in (actions or {}).items()}
     nodes = []
     for k, p in enumerate(poses):
+        n = first_node + k
+        place = {"x": p["x"], "y": p["y"], "theta": p["theta"], "mapId": map_id,
+                 "allowedDeviationXY": allowed_deviation_xy}
+        if p["theta"] is None:
+            del place["theta"]
         nodes.append({
-            "nodeId": f"{order_id}-n{k}", "sequenceId": 2 * k, "released": k <= last,
-            "actions": [{**a, "actionId": a.get("actionId") or f"{order_id}-n{k}-a{j}"}
+            "nodeId": f"{order_id}-n{n}", "sequenceId": 2 * n, "released": k <= last,
+            "actions": [{**a, "actionId": a.get("actionId") or f"{order_id}-n{n}-a{j}"}
                         for j, a in enumerate(at.get(k, ()))],
-            "nodePosition": {"x": p["x"], "y": p["y"], "theta": p["theta"], "mapId": map_id,
-                             "allowedDeviationXY": allowed_deviation_xy}})
+            "nodePosition": place})
     edges = []
     for k in range(len(poses) - 1):
         a, b = poses[k], poses[k + 1]
+        n = first_node + k
         edges.append({
-            "edgeId": f"{order_id}-e{k}", "sequenceId": 2 * k + 1, "released": k + 1 <= last,
+            "edgeId": f"{order_id}-e{n}", "sequenceId": 2 * n + 1, "released": k + 1 <= last,
             "startNodeId": nodes[k]["nodeId"], "endNodeId": nodes[k + 1]["nodeId"],
             "actions": [], "length": math.hypot(b["x"] - a["x"], b["y"] - a["y"])})
     stamp = (timestamp or datetime.now(timezone.utc)).isoformat(timespec="milliseconds")

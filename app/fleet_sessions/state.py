@@ -52,6 +52,11 @@ class Session:
     last: bytes | None = None
     #: ids of ended errands, oldest first (bounded: see KEEP_ENDED)
     ended: list[str] = field(default_factory=list)
+    #: VDA 5050 orders per step (:mod:`.orders`): the header fields, None without
+    vda: dict[str, Any] | None = None
+    #: per robot, its order's last base node: ``[x, y, heading, node number, order
+    #: number, first step of the order]``
+    base: list[list[int]] | None = None
     #: bytes of the stored document this state was read from (0: not read)
     stored_bytes: int = field(default=0, compare=False)
 

@@ -33,6 +33,7 @@ from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
 from planner_core.fleet.models import ACTIONS, MODELS
 from planner_core.grid import Grid
 
+from . import orders
 from .state import Session
 
 #: rollout steps the planner looks ahead (at least the window)
@@ -114,8 +115,9 @@ def check_tables(vertices: int, robots: int, table_bytes: int) -> None:
 
 
 def heading_of(theta: float) -> int:
-    """The heading (0 east, 1 south, 2 west, 3 north) nearest a map-frame angle (radians,
-    counter-clockwise from +x, y up)."""
+    """The heading (0 east, 1 south, 2 west, 3 north) nearest an angle (radians,
+    counter-clockwise from the map's +x column axis: a map-frame angle less the map's
+    yaw)."""
     return int(-round(theta / (np.pi / 2))) % 4
 
 
@@ -172,14 +174,18 @@ def reachable(rt: Runtime, cells: list[tuple[int, int]],
 
 
 def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.ndarray,
-                 deadline: float) -> dict:
+                 deadline: float, grid: Grid) -> dict:
     """Advance ``session`` by one step from the observed ``cells`` (``(n, 2)`` x, y) and
     ``heads``: errands progress and end, free robots take errands, and the planner gives
-    each robot its actions with what is left before ``deadline`` (a perf_counter value).
-    Returns the step's answer (the protocol's JSON shape)."""
+    each robot its actions with what is left before ``deadline`` (a perf_counter value);
+    a session with VDA 5050 orders holds robots to their released moves and answers
+    each robot's order update too (:mod:`.orders`). Returns the step's answer (the
+    protocol's JSON shape)."""
     t = session.step
     planner = rt.planner
     vertex = planner.vertices(cells)
+    fixed, renew = orders.held(session, planner, vertex, cells, heads) \
+        if session.vda is not None else (None, [])
     finished = []
     for i, eid in enumerate(session.errand):
         if eid is None:
@@ -200,18 +206,22 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
             goals[i] = e["cells"][e["next"]]
     budget_ms = max(0.0, (deadline - time.perf_counter()) * 1000.0)
     with rt.lock:
-        first, report = planner.step(cells, heads, goals, budget_ms)
+        first, report = planner.step(cells, heads, goals, budget_ms, fixed)
         window = first[None] if report.status == TIMED_OUT else np.concatenate(
             [first[None], planner.committed], axis=0)
     names = ACTIONS[MODELS[session.model]]
     per_robot = window.T.tolist()
+    answer = {"step": t, "robots": [{"id": rid, "actions": [names[a] for a in acts]}
+                                    for rid, acts in zip(session.ids, per_robot)],
+              "finished": finished, "assigned": assigned,
+              "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3)}
+    if session.vda is not None:
+        answer["orders"] = orders.step_orders(session, grid, planner, window, cells, heads,
+                                              renew, t)
     session.cells = cells.tolist()
     session.heads = [int(h) for h in heads]
     session.step = t + 1
-    return {"step": t, "robots": [{"id": rid, "actions": [names[a] for a in acts]}
-                                  for rid, acts in zip(session.ids, per_robot)],
-            "finished": finished, "assigned": assigned,
-            "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3)}
+    return answer
 
 
 def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray, t: int,

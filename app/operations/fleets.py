@@ -22,11 +22,14 @@ from planner_core.frames import MAX_CELL, check_theta, to_cell
 from planner_core.numbers import all_whole
 from planner_core.grid import Grid
 
+from ..fleet_sessions import orders
 from ..fleet_sessions.state import Session
 from ..fleet_sessions.stepping import (ObservationConflict, check_observations, check_tables,
                                        heading_of, reachable, step_session)
 from ..fleet_sessions.store import LeaseLost, StepConflict, UnknownFleet, unknown_fleet
 from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
+from ..schemas.fleets import SessionRobotIn
+from ..vda import metric_map
 from .base import Context, Created
 
 #: how long a change waits for the session's lease held by another (errands), seconds
@@ -89,7 +92,7 @@ def _states(grid: Grid, robots) -> tuple[np.ndarray, np.ndarray, list[str]]:
         theta = None if r.pose is None else check_theta(r.pose.get("theta"),
                                                         f"robots[{r.id}].pose")
         if r.heading is None and theta is not None:
-            heads[k] = heading_of(theta)
+            heads[k] = heading_of(theta - grid.yaw)
     return cells, heads, [r.id for r in robots]
 
 
@@ -98,7 +101,7 @@ def _info(s: Session, ctx: Context, robots: bool = True) -> FleetInfo:
             s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
             "assigner": s.assigner, "counts": s.counts(), "created_at": s.created_at,
             "idle_expiry_s": ctx.settings.fleet_idle_s,
-            "state_bytes": s.stored_bytes or len(s.dumps())}
+            "state_bytes": s.stored_bytes or len(s.dumps()), "vda5050": s.vda}
     if robots:
         body["robots"] = [{"id": rid, "cell": {"x": c[0], "y": c[1]}, "heading": h,
                            "errand": e}
@@ -124,6 +127,10 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
                 model=req.model, window=req.window, step_ms=req.step_ms,
                 assigner=req.assigner, ids=ids, cells=cells.tolist(),
                 heads=[int(h) for h in heads], errand=[None] * len(ids), owner=ctx.caller)
+    if req.vda5050 is not None:
+        metric_map(grid)
+        s.vda = req.vda5050.model_dump(exclude_none=True)
+        orders.start(s)
     ctx.fleets.sessions.create(s)
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
 
@@ -232,7 +239,8 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     s.map_version = label
     rt = ctx.fleets.runtime(s, grid)
     index = {rid: i for i, rid in enumerate(s.ids)}
-    given = [r.id for r in body.robots]
+    robots = body.robots if body.states is None else _from_states(s, body.states)
+    given = [r.id for r in robots]
     unknown = [rid for rid in given if rid not in index][:20]
     missing = sorted(set(s.ids) - set(given))[:20]
     if unknown or missing or len(given) != len(s.ids):
@@ -240,7 +248,7 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
                                   {"unknown": unknown, "missing": missing,
                                    "reason": "robots"})
     order = np.array([index[rid] for rid in given], np.int64)
-    cells, heads, _ = _states(grid, body.robots)
+    cells, heads, _ = _states(grid, robots)
     at = np.empty_like(cells)
     at[order] = cells
     hd = np.empty_like(heads)
@@ -252,12 +260,25 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     failed = _fail_unreachable(s, rt, at) if moved else []
     deadline = began + budget_ms / 1000.0 - ANSWER_S - ANSWER_S_PER_ROBOT * len(s.ids) \
         - ANSWER_S_PER_ERRAND * len(s.errands)
-    answer = step_session(s, rt, at, hd, deadline)
+    answer = step_session(s, rt, at, hd, deadline, grid)
     answer["failed"] = failed
     answer["map_version"] = label
     s.touched_at = time.time()
     s.last = orjson.dumps(answer)
     return s.last
+
+
+def _from_states(s: Session, states) -> list[SessionRobotIn]:
+    """Robots' observed states from their VDA 5050 state messages
+    (:func:`app.fleet_sessions.orders.observed`); OBSERVATION_CONFLICT names those that
+    give no position (not on their order's route, and no initialised ``agvPosition``)."""
+    seen = [orders.observed(s, st) for st in states]
+    lost = [o["id"] for o in seen if "cell" not in o and "pose" not in o][:20]
+    if lost:
+        raise ObservationConflict(
+            f"robot(s) {', '.join(lost)} report neither a node of their order nor an "
+            "initialised agvPosition", {"robots": lost, "reason": "no_position"})
+    return [SessionRobotIn(**o) for o in seen]
 
 
 def _fail_unreachable(s: Session, rt, at: np.ndarray) -> list[dict]:

@@ -10,6 +10,7 @@ from planner_core.errors import TooManyRobots
 
 from .common import PointIn, Strict, optional
 from .fleet import RobotId
+from .vda_state import VdaState
 
 ErrandId = str
 Heading = int
@@ -39,6 +40,17 @@ def _robot_limit(info: ValidationInfo, n: int) -> None:
                             {"robots": n, "max_robots": limit})
 
 
+class FleetVda(Strict):
+    """VDA 5050 orders per step: each robot's id is its ``serialNumber``, its orders
+    ``{fleet}-{robot}-{k}`` (needs a map with a resolution)."""
+    manufacturer: str = Field(..., min_length=1, max_length=200)
+    version: Literal["2.0.0", "2.1.0"] = "2.0.0"
+    mapId: str | None = Field(None, max_length=200, description="default: the session's "
+                              "map_id")
+    allowedDeviationXY: float | None = Field(None, ge=0, le=1e6, description="metres "
+                                             "(default and least: half a cell)")
+
+
 class FleetCreate(Strict):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "map_id": "warehouse-300x200", "model": "rotation", "step_ms": 1000, "window": 3,
@@ -55,6 +67,8 @@ class FleetCreate(Strict):
                            "step, ms")
     window: int = Field(3, ge=1, le=20, description="actions per robot in a step answer: "
                         "what it does now, then the committed window")
+    vda5050: FleetVda | None = Field(None, description="answer every step with each "
+                                     "robot's VDA 5050 order update too")
 
     @model_validator(mode="after")
     def _count(self, info: ValidationInfo):
@@ -97,6 +111,7 @@ class FleetInfo(BaseModel):
                                  "without a change")
     state_bytes: int = Field(..., description="the bytes the session's state takes in the "
                              "session store (compressed)")
+    vda5050: FleetVda | None = optional("the VDA 5050 fields it answers orders with")
 
 
 class ErrandIn(Strict):
@@ -142,13 +157,20 @@ class StepIn(Strict):
         "robots": [{"id": "r1", "cell": {"x": 10, "y": 10}, "heading": 0},
                    {"id": "r2", "cell": {"x": 12, "y": 10}, "heading": 2}]}]})
     step: int = Field(..., ge=0, description="the step being planned (0 first)")
-    robots: list[SessionRobotIn] = Field(..., min_length=1)
+    robots: list[SessionRobotIn] | None = Field(None, min_length=1, description="every "
+                                                "robot's observed state (or states)")
+    states: list[VdaState] | None = Field(None, min_length=1, description="every robot's "
+                                          "VDA 5050 state message (its serialNumber its "
+                                          "id), instead of robots")
     budget_ms: float | None = Field(None, gt=0, le=60_000, description="this step's budget "
                                     "(default the session's step_ms)")
 
     @model_validator(mode="after")
     def _count(self, info: ValidationInfo):
-        _robot_limit(info, len(self.robots))
+        if (self.robots is None) == (self.states is None):
+            raise ValueError("give the robots' states as robots or as VDA 5050 states, "
+                             "one of them")
+        _robot_limit(info, len(self.robots or self.states))
         return self
 
 
@@ -175,6 +197,11 @@ class Failed(TypedDict):
     reason: str
 
 
+class RobotOrder(TypedDict):
+    robot: str
+    order: dict
+
+
 class StepAnswer(BaseModel):
     step: int
     robots: list[RobotActions] = Field(..., description="per robot: actions[0] now, then "
@@ -185,8 +212,12 @@ class StepAnswer(BaseModel):
     failed: list[Failed] = Field(default_factory=list, description="errands that became "
                                  "unreachable (a map edit), with the robot they had")
     map_version: str
-    late: bool = Field(..., description="the budget ran out: every robot waits")
+    late: bool = Field(..., description="the budget ran out: every robot waits (but those "
+                       "held to a released move)")
     planning_ms: float
+    orders: list[RobotOrder] | None = optional(
+        "a session with vda5050: each robot's VDA 5050 order update (the stitching node, "
+        "the node its first action reaches released, the rest of its window as horizon)")
 
 
 __all__ = ["ErrandList", "ErrandsAnswer", "ErrandsIn", "FleetCreate", "FleetInfo",

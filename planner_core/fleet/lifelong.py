@@ -30,7 +30,8 @@ from ..grid import Grid
 from ..search.moves import now
 from .goal_tables import DEFAULT_BYTES, GoalTables
 from .graph import FleetGrid, fleet_grid
-from .models import (F, ROTATION, apply, legalise, model_id, toward, turns, wait_action)
+from .models import (F, ROTATION, apply, legalise, model_id, successor, toward, turns,
+                     wait_action)
 from .rng import rand, seed_state
 
 DONE, TIMED_OUT = 0, 1
@@ -140,9 +141,11 @@ def _direction(nbrs, v, u):
 
 @njit(cache=True, nogil=True)
 def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, follow,
-                 deadline, actions):
+                 deadline, fixed, actions):
     """One step's joint action into ``actions``; returns ``(status, moves cancelled by
-    the final check)``. Past ``deadline`` every robot waits (TIMED_OUT)."""
+    the final check)``. ``fixed[i]`` >= 0 is robot i's action whatever the others do (a
+    move released to it before, into a cell no robot stands on: the others plan around
+    it); past ``deadline`` every other robot waits (TIMED_OUT)."""
     n = pos.shape[0]
     nv = nbrs.shape[0]
     wait = wait_action(model)
@@ -151,6 +154,11 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
     nxt = np.full(n, -1, np.int64)
     for i in range(n):
         occ_now[pos[i]] = i
+    for i in range(n):
+        if fixed[i] >= 0:
+            u, _ = successor(model, nbrs, pos[i], head[i], fixed[i])
+            nxt[i] = u
+            occ_next[u] = i
     cand = np.empty((n, 5), np.int64)
     clen = np.zeros(n, np.int64)
     cursor = np.zeros(n, np.int64)
@@ -158,7 +166,8 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
     parent_of = np.full(n, -1, np.int64)
     for r in range(n):
         if deadline > 0.0 and (r & 63) == 0 and now() > deadline:
-            actions[:] = wait
+            for k in range(n):
+                actions[k] = fixed[k] if fixed[k] >= 0 else wait
             return TIMED_OUT, 0
         i = order[r]
         if nxt[i] < 0:
@@ -169,6 +178,14 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
     into = np.full(nv, -1, np.int64)          # the robot planned to move into a cell
     for i in range(n):
         v, u = pos[i], nxt[i]
+        if fixed[i] >= 0:
+            actions[i] = fixed[i]
+            if u == v or (model == ROTATION and fixed[i] != F):
+                stays[top] = i
+                top += 1
+            else:
+                into[u] = i
+            continue
         if u == v:
             actions[i] = wait
             if model == ROTATION and slot[i] >= 0:     # turn toward the best way on
@@ -205,12 +222,13 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
 
 @njit(cache=True, nogil=True)
 def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follow, horizon,
-            deadline, first):
-    """Steps ``horizon`` joint actions ahead from ``(pos0, head0)`` (goals held), the first
-    ``len(first)`` of them into ``first`` (``(k, robots)``); returns the score: steps of
-    distance gained by every robot, and each goal reached worth the steps left. Below 0:
-    the deadline passed."""
+            deadline, fixed, first):
+    """Steps ``horizon`` joint actions ahead from ``(pos0, head0)`` (goals held, the first
+    one's ``fixed`` actions kept), the first ``len(first)`` of them into ``first``
+    (``(k, robots)``); returns the score: steps of distance gained by every robot, and
+    each goal reached worth the steps left. Below 0: the deadline passed."""
     n = pos0.shape[0]
+    free = np.full(n, -1, np.int64)
     pos = pos0.copy()
     head = head0.copy()
     acts = np.empty(n, np.int64)
@@ -218,7 +236,7 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
     score = 0.0
     for t in range(horizon):
         status, _ = step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng,
-                                 follow, deadline, acts)
+                                 follow, deadline, fixed if t == 0 else free, acts)
         if status != DONE:
             return -1.0
         if t < first.shape[0]:
@@ -303,9 +321,12 @@ class LifelongPlanner:
         return out
 
     def step(self, cells: np.ndarray, headings: np.ndarray, goals: np.ndarray,
-             budget_ms: float) -> tuple[np.ndarray, StepReport]:
+             budget_ms: float, fixed: np.ndarray | None = None
+             ) -> tuple[np.ndarray, StepReport]:
         """Action ids for robots at ``cells`` with ``headings`` (0 east, 1 south, 2 west,
-        3 north; ignored in omni) going to ``goals``, within ``budget_ms``."""
+        3 north; ignored in omni) going to ``goals``, within ``budget_ms``. ``fixed``: per
+        robot an action id it does whatever is answered (a move released to it before, into
+        a cell no robot stands on), or -1; the answer keeps them, late or not."""
         t0 = time.perf_counter()
         deadline = t0 + budget_ms / 1000.0
         pos = self.vertices(cells)
@@ -314,6 +335,9 @@ class LifelongPlanner:
             raise ValueError(f"{len(pos)} robots for a planner of {self.n}, or robots off "
                              f"the free cells: {bad}")
         head = np.asarray(headings, np.int64) % 4
+        fixed = np.full(self.n, -1, np.int64) if fixed is None else \
+            np.asarray(fixed, np.int64)
+        pinned = fixed >= 0
         goal = self.vertices(goals)
         fresh = goal != self._goal
         self._goal = goal
@@ -322,8 +346,9 @@ class LifelongPlanner:
         self._age[goal == pos] = 0.0
         built = self.tables.built
         self._cancelled = self._tried = 0
-        if not self._on_window(pos, head, goal):
-            self.committed = self._plan(pos, head, goal, t0, budget_ms, deadline)
+        if not self._on_window(pos, head, goal) or \
+                (self.committed[0][pinned] != fixed[pinned]).any():
+            self.committed = self._plan(pos, head, goal, fixed, t0, budget_ms, deadline)
         actions = self.committed[0].copy() if len(self.committed) else \
             np.full(self.n, wait_action(self.model), np.int64)
         status = DONE if len(self.committed) else TIMED_OUT
@@ -331,6 +356,7 @@ class LifelongPlanner:
             actions[:] = wait_action(self.model)
             self.committed = self.committed[:0]
             status = TIMED_OUT
+        actions[pinned] = fixed[pinned]
         self._advance(pos, head, goal, actions)
         return actions, StepReport(int(status), int(self._cancelled),
                                    self.tables.built - built,
@@ -353,24 +379,25 @@ class LifelongPlanner:
         self._expected = (nxt_pos, nxt_head, goal.copy())
         self.committed = self.committed[1:]
 
-    def _plan(self, pos, head, goal, t0, budget_ms, deadline) -> np.ndarray:
+    def _plan(self, pos, head, goal, fixed, t0, budget_ms, deadline) -> np.ndarray:
         """A new window from the observed states: ``(k, robots)`` joint actions (none when
         the budget ran out)."""
         slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
         prio = self._age + self._tie
         if self.horizon > 0:
             window, self._tried = self._best_rollout(
-                pos, head, slot, prio, t0 + self.rollout_share * budget_ms / 1000.0, deadline)
+                pos, head, slot, prio, fixed, t0 + self.rollout_share * budget_ms / 1000.0,
+                deadline)
             if self._tried:     # a rollout's joint actions were legalised as they were made
                 return window
         actions = np.empty(self.n, np.int64)
         status, self._cancelled = step_actions(
             self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
             self.tables.unreachable, np.argsort(-prio, kind="stable"), self.rng, self.follow,
-            deadline, actions)
+            deadline, fixed, actions)
         return actions[None] if status == DONE else np.empty((0, self.n), np.int64)
 
-    def _best_rollout(self, pos, head, slot, prio, until, deadline):
+    def _best_rollout(self, pos, head, slot, prio, fixed, until, deadline):
         """The first ``window`` joint actions of the best rollout started before
         ``until`` (0 tried when none finished)."""
         best = np.empty((self.window, self.n), np.int64)
@@ -382,7 +409,7 @@ class LifelongPlanner:
             order = np.argsort(-p, kind="stable")
             score = rollout(self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
                             self.tables.unreachable, order, self.rng, self.follow,
-                            self.horizon, deadline, first)
+                            self.horizon, deadline, fixed, first)
             if score < 0:
                 break
             tried += 1

@@ -123,6 +123,19 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
                                           "step_ms": 20})
         fleet = made.headers["location"]
         cells = [{"id": "a", "cell": {"x": 0, "y": 0}}, {"id": "b", "cell": {"x": 3, "y": 1}}]
+        vda = c.post("/v1/fleets", json={"map_id": "fleet-bay", "robots": robots,
+                                         "step_ms": 20, "vda5050": {"manufacturer": "acme"}})
+        vda_fleet = vda.headers["location"]
+        state = {"headerId": 0, "timestamp": "2026-12-18T10:00:00Z", "version": "2.0.0",
+                 "manufacturer": "acme", "orderId": "", "orderUpdateId": 0,
+                 "lastNodeId": "", "lastNodeSequenceId": 0, "nodeStates": [],
+                 "edgeStates": [], "driving": False, "actionStates": [], "errors": [],
+                 "batteryState": {"batteryCharge": 50, "charging": False},
+                 "operatingMode": "AUTOMATIC",
+                 "safetyState": {"eStop": "NONE", "fieldViolation": False}}
+        states = [{**state, "serialNumber": r["id"], "agvPosition": {
+            "x": r["cell"]["x"] + 0.5, "y": 1.5 - r["cell"]["y"], "theta": 0.0,
+            "mapId": "fleet-bay", "positionInitialized": True}} for r in cells]
         extra = [("create_fleet", "post", "/v1/fleets", {"json": {"map_id": "fleet-bay",
                                                                   "robots": robots[:1]}}),
                  ("create_fleet", "post", "/v1/fleets", {"json": {"map_id": "nowhere",
@@ -134,6 +147,9 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
                  ("list_errands", "get", fleet + "/errands", {}),
                  ("step_fleet", "post", fleet + "/step", {"json": {"step": 0,
                                                                    "robots": cells}}),
+                 ("get_fleet", "get", vda_fleet, {}),
+                 ("step_fleet", "post", vda_fleet + "/step", {"json": {"step": 0,
+                                                                       "states": states}}),
                  ("fleet_events", "get", fleet + "/events?limit=1", {}),
                  ("fleet_events", "get", "/v1/fleets/none/events", {}),                 # 404
                  ("step_fleet", "post", fleet + "/step", {"json": {"step": 5,

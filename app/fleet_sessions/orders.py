@@ -1,0 +1,172 @@
+"""VDA 5050 orders of a fleet session's steps, and ``state`` messages as its observations.
+
+A session made with ``vda5050`` answers every step with one order message per robot:
+
+- robot r's order is ``{fleet}-{r}-{k}``; each step sends its next update, so that
+  ``orderUpdateId`` (steps since the order began) and ``headerId`` (the step) count up by
+  one per message and robot;
+- an update begins at the previous base's last node (the stitching node: the same
+  ``nodeId`` and ``sequenceId``), releases the node the step's first action reaches (the
+  base holds what the step answer makes safe whatever the other robots' delays), and
+  carries the rest of the committed window as its horizon (``released: false``);
+- a robot observed short of its base's end (it ran late, or it is still driving) keeps
+  going there: the step holds it to that move (the planner plans the others around it),
+  and its update releases nothing new;
+- a robot found off its order (somewhere else, or its base's end blocked by a map edit or
+  taken by another robot) gets a new order from where it stands (the order's number + 1,
+  ``orderUpdateId`` 0); the dispatcher cancels the running one first (``cancelOrder``).
+
+Nodes are cell centres in metres (the map frame); in the ``rotation`` model a node's
+``theta`` is the robot's heading there, a turn in place being a node of its own; in
+``omni`` the orientation is left free. Orders carry no actions: picks and drops are the
+dispatcher's.
+"""
+from __future__ import annotations
+
+import math
+from datetime import datetime, timezone
+
+import numpy as np
+
+from planner_core.fleet.models import C, F, MODELS, R, ROTATION, apply
+from planner_core.grid import Grid
+from planner_core.vda5050 import order
+
+from .state import Session
+
+#: the columns of :attr:`Session.base`
+X, Y, H, NODE, ORDER, SINCE = range(6)
+
+
+def start(session: Session) -> None:
+    """Every robot's first order begins where it stands, at step 0."""
+    session.base = [[c[0], c[1], h, 0, 0, 0] for c, h in zip(session.cells, session.heads)]
+
+
+def order_id(session: Session, i: int) -> str:
+    return f"{session.id}-{session.ids[i]}-{session.base[i][ORDER]}"
+
+
+def theta_of(grid: Grid, heading: int) -> float:
+    """The map-frame angle (radians, in (-pi, pi]) of a heading (0 east, 1 south, ...)."""
+    a = grid.yaw - heading * math.pi / 2
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def observed(session: Session, state) -> dict:
+    """A robot's observed state (``{"id", "cell" | "pose", "heading"?}``) from its VDA 5050
+    ``state`` message: its last node when that is its order's base end or the node before
+    (the order's own record of where that is), else its ``agvPosition``; None when it
+    gives neither."""
+    rid = state.serialNumber
+    if session.base is not None and rid in session.ids:
+        i = session.ids.index(rid)
+        b = session.base[i]
+        if state.orderId == order_id(session, i):
+            if state.lastNodeSequenceId == 2 * b[NODE]:
+                return {"id": rid, "cell": {"x": b[X], "y": b[Y]}, "heading": b[H]}
+            if state.lastNodeSequenceId == 2 * b[NODE] - 2 and _moved(session, i):
+                x, y = session.cells[i]
+                return {"id": rid, "cell": {"x": x, "y": y}, "heading": session.heads[i]}
+    p = state.agvPosition
+    if p is not None and p.positionInitialized:
+        return {"id": rid, "pose": {"x": p.x, "y": p.y, "theta": p.theta}}
+    return {"id": rid}
+
+
+def _moved(session: Session, i: int) -> bool:
+    """Robot i's base end is not where it was last observed (its last step released a
+    move)."""
+    b, (x, y), h = session.base[i], session.cells[i], session.heads[i]
+    return (b[X], b[Y]) != (x, y) or (session.model == "rotation" and b[H] != h)
+
+
+def held(session: Session, planner, vertex: np.ndarray, at: np.ndarray,
+         hd: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """Per robot the action it is held to (-1: none), and the robots that get a new order.
+    ``planner``: the session's :class:`~planner_core.fleet.lifelong.LifelongPlanner`;
+    ``vertex``, ``at``, ``hd``: the observed robots' vertices, cells and headings."""
+    n = len(session.ids)
+    fixed = np.full(n, -1, np.int64)
+    renew = []
+    rotation = session.model == "rotation"
+    base = np.asarray(session.base, np.int64).reshape(n, 6)
+    target = planner.vertices(base[:, [X, Y]])
+    on_end = (base[:, X] == at[:, 0]) & (base[:, Y] == at[:, 1])
+    if rotation:
+        on_end &= base[:, H] == hd
+    taken = np.zeros(planner.fg.nbrs.shape[0] + 1, bool)
+    taken[vertex] = True
+    nbrs = planner.fg.nbrs
+    for i in np.flatnonzero(~on_end).tolist():
+        v, h, u, want = int(vertex[i]), int(hd[i]), int(target[i]), int(base[i, H])
+        a = -1
+        if _moved(session, i) and (at[i].tolist() == session.cells[i]) and \
+                (not rotation or h == session.heads[i]) and u >= 0:
+            if u == v:                       # a turn in place (rotation only)
+                a = {1: R, 3: C}.get((want - h) % 4, -1)
+            elif not taken[u]:
+                d = [int(w) for w in nbrs[v]].index(u) if u in nbrs[v] else -1
+                a = d if not rotation else (F if d == h == want else -1)
+        if a >= 0:
+            fixed[i] = a
+        else:
+            renew.append(i)
+    return fixed, renew
+
+
+def step_orders(session: Session, grid: Grid, planner, window: np.ndarray,
+                at: np.ndarray, hd: np.ndarray, renew: list[int], t: int) -> list[dict]:
+    """Step ``t``'s order message per robot from its committed ``window`` (``(k, n)``
+    action ids, the first what it does now, from the observed cells ``at`` and headings
+    ``hd``), each robot's base moved on to where its first action takes it."""
+    n = len(session.ids)
+    model = MODELS[session.model]
+    for i in renew:
+        session.base[i] = [int(at[i, 0]), int(at[i, 1]), int(hd[i]), 0,
+                           session.base[i][ORDER] + 1, t]
+    pos, head = planner.vertices(at), np.asarray(hd, np.int64)
+    steps = []                                   # vertex and heading per action, per robot
+    for k in range(window.shape[0]):
+        pos, head = apply(model, planner.fg.nbrs, pos, head, window[k])
+        steps.append((pos, head if model == ROTATION else np.zeros(n, np.int64)))
+    base = np.asarray(session.base, np.int64).reshape(n, 6)
+    ends = planner.vertices(base[:, [X, Y]])
+    used = np.unique(np.concatenate([ends] + [p for p, _ in steps]))
+    xy = planner.fg.xy(used)
+    metres = planner.fg.world(xy)
+    world = dict(zip(used.tolist(), zip(metres[:, 0].tolist(), metres[:, 1].tolist(),
+                                        xy[:, 0].tolist(), xy[:, 1].tolist())))
+    steps = [(p.tolist(), h.tolist()) for p, h in steps]
+    ends = ends.tolist()
+    vda = session.vda
+    stamp = datetime.now(timezone.utc)
+    deviation = max(vda.get("allowedDeviationXY") or 0.0, grid.resolution / 2)
+    out = []
+    for i in range(n):
+        b = session.base[i]
+        prev = (ends[i], b[H] if model == ROTATION else 0)
+        nodes, released = [prev], 0
+        for k, (p, h) in enumerate(steps):
+            st = (p[i], h[i])
+            if st != prev:
+                nodes.append(st)
+                released = released or int(k == 0)
+                prev = st
+        poses = []
+        for v, h in nodes:
+            wx, wy, _, _ = world[v]
+            poses.append({"x": wx, "y": wy,
+                          "theta": theta_of(grid, h) if model == ROTATION else None})
+        out.append({"robot": session.ids[i], "order": order(
+            poses, manufacturer=vda["manufacturer"], serial_number=session.ids[i],
+            order_id=order_id(session, i), map_id=vda.get("mapId") or session.map_ref,
+            order_update_id=t - b[SINCE], header_id=t, version=vda["version"],
+            allowed_deviation_xy=deviation, released=released, timestamp=stamp,
+            first_node=b[NODE])})
+        if released:
+            v, h = nodes[1]
+            _, _, x, y = world[v]
+            session.base[i] = [x, y, h if model == ROTATION else int(hd[i]),
+                               b[NODE] + 1, b[ORDER], b[SINCE]]
+    return out
