@@ -52,6 +52,9 @@ class Session:
     last: bytes | None = None
     #: ids of ended errands, oldest first (bounded: see KEEP_ENDED)
     ended: list[str] = field(default_factory=list)
+    #: cells a map edit blocked while a robot stood there, kept free until it leaves
+    #: (``[x, y]``: it drives out; no other robot enters them)
+    kept: list[list[int]] = field(default_factory=list)
     #: VDA 5050 orders per step (:mod:`.orders`): the header fields, None without
     vda: dict[str, Any] | None = None
     #: per robot, its order's last base node: ``[x, y, heading, node number, order

@@ -65,8 +65,8 @@ class Runtime:
 
 
 class Runtimes:
-    """Planners by ``(session id, map version)``, the least recently used dropped past
-    ``size``; each session's is made on the first step a replica serves."""
+    """Planners by ``(session id, map version, kept cells)``, the least recently used
+    dropped past ``size``; each session's is made on the first step a replica serves."""
 
     def __init__(self, size: int, table_bytes: int):
         self.size, self.table_bytes = size, table_bytes
@@ -74,14 +74,15 @@ class Runtimes:
         self._lock = threading.Lock()
 
     def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
-            robots: int) -> Runtime:
-        key = (fid, version)
+            robots: int, kept: tuple[tuple[int, int], ...] = ()) -> Runtime:
+        """``kept``: cells taken as free (:attr:`Session.kept`)."""
+        key = (fid, version, kept)
         with self._lock:
             rt = self._items.get(key)
             if rt is not None:
                 self._items.move_to_end(key)
                 return rt
-        fg = fleet_grid(grid)
+        fg = fleet_grid(grid, kept=kept)
         check_tables(fg.size, robots, self.table_bytes)
         regions, _ = ndimage.label(~fg.blocked)
         planner = LifelongPlanner(fg, robots, model, follow=False,

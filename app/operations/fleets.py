@@ -17,7 +17,7 @@ import numpy as np
 import orjson
 from fastapi.responses import Response, StreamingResponse
 
-from planner_core.errors import InvalidRequest
+from planner_core.errors import InvalidRequest, PlanningError
 from planner_core.frames import MAX_CELL, check_theta, to_cell
 from planner_core.numbers import all_whole
 from planner_core.grid import Grid
@@ -235,9 +235,6 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
 def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     began = time.perf_counter()
     grid, label = ctx.store.resolve(s.map_ref)
-    moved = label != s.map_version
-    s.map_version = label
-    rt = ctx.fleets.runtime(s, grid)
     index = {rid: i for i, rid in enumerate(s.ids)}
     robots = body.robots if body.states is None else _from_states(s, body.states)
     given = [r.id for r in robots]
@@ -255,9 +252,13 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     hd[order] = heads
     unknown_heading = hd < 0                 # left out: the robot kept its heading
     hd[unknown_heading] = np.asarray(s.heads, np.int64)[unknown_heading]
+    kept = _kept(s, ctx, grid, label, at)
+    changed = label != s.map_version or kept != s.kept
+    s.map_version, s.kept = label, kept
+    rt = ctx.fleets.runtime(s, grid)
     check_observations(rt.planner.fg.blocked, s.ids, s.cells, s.heads, at, hd,
                        s.model == "rotation")
-    failed = _fail_unreachable(s, rt, at) if moved else []
+    failed = _fail_unreachable(s, rt, at) if changed else []
     deadline = began + budget_ms / 1000.0 - ANSWER_S - ANSWER_S_PER_ROBOT * len(s.ids) \
         - ANSWER_S_PER_ERRAND * len(s.errands)
     answer = step_session(s, rt, at, hd, deadline, grid)
@@ -266,6 +267,30 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     s.touched_at = time.time()
     s.last = orjson.dumps(answer)
     return s.last
+
+
+def _kept(s: Session, ctx: Context, grid: Grid, label: str, at: np.ndarray) -> list[list[int]]:
+    """The cells robots stand on that the map (version ``label``) blocks but that were
+    free when they got there (free on the session's last version, or kept already):
+    kept free until their robot leaves (the others never enter a cell a robot stands on).
+    A robot on a cell blocked before is left to :func:`check_observations`."""
+    blocked = grid.impassable(False)
+    h, w = blocked.shape
+    x, y = at[:, 0], at[:, 1]
+    inside = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+    on = np.zeros(len(at), bool)
+    on[inside] = blocked[y[inside], x[inside]]
+    if not on.any():
+        return []
+    try:
+        before = blocked if label == s.map_version else \
+            ctx.store.resolve(s.map_version)[0].impassable(False)
+    except PlanningError:                    # the last version is gone: keep none anew
+        before = blocked
+    was = {tuple(c) for c in s.kept}
+    return sorted([int(x[i]), int(y[i])] for i in np.flatnonzero(on)
+                  if (int(x[i]), int(y[i])) in was or (before.shape == blocked.shape and
+                                                        not before[y[i], x[i]]))
 
 
 def _from_states(s: Session, states) -> list[SessionRobotIn]:

@@ -78,23 +78,19 @@ class GoalTables:
                              f"distance tables on {nv} vertices, more than the {max_bytes} "
                              "allowed")
         self.capacity = int(min(capacity, nv))
-        self.slab = np.empty((0, nv), self.dtype)
+        # all of it at once, never copied to grow (a copy of a slab of a gigabyte took
+        # most of a second): the pages of rows never used are never touched, so they
+        # take address space only
+        self.slab = np.empty((self.capacity, nv), self.dtype)
         self._slot: OrderedDict[int, int] = OrderedDict()     # goal -> slot, oldest first
-        self._free: list[int] = []
+        self._free: list[int] = list(range(self.capacity - 1, -1, -1))   # 0 first
+        self._rows = 0                                        # slots ever used
         self.built = 0
 
     @property
     def bytes(self) -> int:
-        return int(self.slab.nbytes)
-
-    def _grow(self, need: int) -> None:
-        rows = min(self.capacity, max(need, 2 * self.slab.shape[0], 64))
-        had = self.slab.shape[0]
-        if rows > had:
-            grown = np.empty((rows, self.slab.shape[1]), self.dtype)
-            grown[:had] = self.slab
-            self.slab = grown
-            self._free.extend(range(rows - 1, had - 1, -1))
+        """Bytes of the tables built (the slab's rows ever used)."""
+        return self._rows * int(self.slab.shape[1]) * self.slab.itemsize
 
     def slots(self, goals: np.ndarray, deadline: float = 0.0) -> np.ndarray:
         """The slot of each goal vertex (-1: no goal, or its table not built before
@@ -112,13 +108,14 @@ class GoalTables:
                 out[i] = s
         if missing:
             in_use = {int(s) for s in out if s >= 0}
-            self._grow(len(self._slot) + len(missing))
+            spare = (k for k, v in list(self._slot.items()) if v not in in_use)
             new_goals, new_slots = [], []
             for g in missing:
                 if self._free:
                     s = self._free.pop()
+                    self._rows = max(self._rows, s + 1)
                 else:                      # the least recently used table not in use
-                    old = next((k for k, v in self._slot.items() if v not in in_use), None)
+                    old = next(spare, None)
                     if old is None:
                         break
                     s = self._slot.pop(old)

@@ -89,11 +89,16 @@ def coarse_factor(grid: Grid, cell_size_m: float | None) -> int:
 
 def fleet_grid(grid: Grid, *, cell_size_m: float | None = None,
                robot_radius_m: float | None = None, allow_unknown: bool = False,
-               deadline: float = 0.0) -> FleetGrid:
+               deadline: float = 0.0, kept: tuple[tuple[int, int], ...] = ()) -> FleetGrid:
     """The fleet's graph for a map and its options. ``robot_radius_m`` is at most the
     map's longer side, and its inflation keeps ``deadline`` (a perf_counter value, 0:
-    none; TIMEOUT past it)."""
+    none; TIMEOUT past it). ``kept``: map cells ``(x, y)`` taken as free whatever the map
+    says (a fleet session's robots that stood there when an edit blocked them)."""
     obstacles = grid.impassable(allow_unknown)
+    if kept:
+        obstacles = obstacles.copy()
+        for x, y in kept:
+            obstacles[y, x] = False
     if robot_radius_m:
         if grid.resolution is None:
             raise InvalidRequest("robot_radius_m needs a map with a resolution",

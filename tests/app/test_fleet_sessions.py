@@ -260,3 +260,41 @@ def test_a_map_edit_is_taken_in_at_the_next_step(tmp_path):
             after = [do(s, row["actions"][0]) for s, row in zip(states, r.json()["robots"])]
             assert not collisions(states, after, now_blocked), t
             states = after
+
+
+def test_a_robot_on_a_cell_an_edit_blocks_drives_out(tmp_path):
+    """An edit blocks the block of cells a robot stands in: the session is not stuck, the
+    robot gets out by its errand, no robot ever enters a blocked cell, and once out it
+    never goes back."""
+    rng = np.random.default_rng(4)
+    with client(tmp_path) as c:
+        blocked = _map(c, "yard", ["........", "........", "........", "........"])
+        states = [(3, 1, 0), (0, 3, 0), (7, 0, 2)]
+        ids = ["a", "b", "c"]
+        fid = c.post("/v1/fleets", json={"map_id": "yard", "step_ms": 30,
+                                         "robots": _robots(states, ids)}).json()["fleet_id"]
+        c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": "out", "cells": [{"x": 7, "y": 3}], "robot": "a"},
+            {"id": "in", "cells": [{"x": 3, "y": 2}], "robot": "b"}]})
+        assert c.patch("/v1/maps/yard", json={"operations": [
+            {"op": "block", "rect": {"x0": 2, "y0": 1, "x1": 4, "y1": 2}}]}).status_code == 200
+        now_blocked = blocked.copy()
+        now_blocked[1:3, 2:5] = True
+        left = None
+        for t in range(30):
+            r = c.post(f"/v1/fleets/{fid}/step", json={"step": t, "robots": _robots(states, ids)})
+            assert r.status_code == 200, r.text
+            acts = [row["actions"][0] for row in r.json()["robots"]]
+            after = [do(s, a) for s, a in zip(states, acts)]
+            entered = [i for i, (s, a) in enumerate(zip(states, after))
+                       if (s[0], s[1]) != (a[0], a[1]) and now_blocked[a[1], a[0]]]
+            assert not entered, (t, entered)
+            assert not collisions(states, after, np.zeros_like(now_blocked)), t
+            if left is None and not now_blocked[after[0][1], after[0][0]]:
+                left = t
+            if left is not None:
+                assert not now_blocked[after[0][1], after[0][0]]
+            states = after
+        assert left is not None and left < 10
+        errands = {e["id"]: e for e in c.get(f"/v1/fleets/{fid}/errands").json()["errands"]}
+        assert errands["in"]["status"] == "failed" and errands["out"]["status"] == "done"

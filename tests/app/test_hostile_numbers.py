@@ -27,6 +27,19 @@ def bodies(v: str):
     yield "/v1/fleet/plan", '{"map": %s, "robots": [{"id": "a", "start": %s, "goal": %s}], "options": {"robot_radius_m": %s}}' % (MAP, q, q, v)
 
 
+def vda_state(v: str, k: int) -> str:
+    """A VDA 5050 state message of robot ``a`` with ``v`` as its k-th number."""
+    n = ["1", "1", "0.75", "1.75", "0", "80"]      # (1, 1): a's cell
+    n[k] = v
+    return ('{"headerId": %s, "timestamp": "t", "version": "2.0.0", "manufacturer": "m", '
+            '"serialNumber": "a", "orderId": "", "orderUpdateId": 0, "lastNodeId": "", '
+            '"lastNodeSequenceId": %s, "nodeStates": [], "edgeStates": [], "driving": false, '
+            '"agvPosition": {"x": %s, "y": %s, "theta": %s, "mapId": "bay", '
+            '"positionInitialized": true}, "actionStates": [], "batteryState": '
+            '{"batteryCharge": %s, "charging": false}, "operatingMode": "AUTOMATIC", '
+            '"errors": [], "safetyState": {"eStop": "NONE", "fieldViolation": false}}') % tuple(n)
+
+
 @pytest.mark.parametrize("v", BAD)
 def test_hostile_numbers_are_refused_not_crashed_on(tmp_path, v):
     with client(tmp_path) as c:
@@ -69,7 +82,9 @@ def test_hostile_numbers_are_refused_not_crashed_on(tmp_path, v):
                 (f"/v1/fleets/{fid}/step", '{"step": %s, "robots": [{"id": "a", "cell": %s}]}'
                                            % (v, q)),
                 (f"/v1/fleets/{fid}/step", '{"step": 0, "budget_ms": %s, "robots": '
-                                           '[{"id": "a", "cell": %s}]}' % (v, q))):
+                                           '[{"id": "a", "cell": %s}]}' % (v, q)),
+                *((f"/v1/fleets/{fid}/step", '{"step": 0, "states": [%s]}' % vda_state(v, k))
+                  for k in range(6))):
             r = c.post(path, content=body, headers={"Content-Type": "application/json"})
             if r.status_code == 200 and path.endswith("/errands"):
                 assert r.json()["accepted"] == [] and r.json()["refused"], (body, r.text)
