@@ -74,6 +74,14 @@ class LocalSessions:
             raise unknown_fleet(fid)
         return item[0], Session.loads(item[1])
 
+    def rev(self, fid: str) -> int:
+        """The session's revision (cheaper than :meth:`get`: nothing decoded)."""
+        with self._lock:
+            item = self._items.get(fid)
+        if item is None:
+            raise unknown_fleet(fid)
+        return item[0]
+
     def delete(self, fid: str) -> None:
         with self._lock:
             if self._items.pop(fid, None) is None:
@@ -162,6 +170,13 @@ class RedisSessions:
         if rev is None or state is None:
             raise unknown_fleet(fid)
         return int(rev), Session.loads(state)
+
+    def rev(self, fid: str) -> int:
+        """The session's revision (cheaper than :meth:`get`: nothing decoded)."""
+        rev = self._call(self.r.hget, self._key(fid), "rev")
+        if rev is None:
+            raise unknown_fleet(fid)
+        return int(rev)
 
     def delete(self, fid: str) -> None:
         if not self._call(self.r.delete, self._key(fid)):

@@ -48,6 +48,9 @@ EVENTS_KEEPALIVE_S = 15.0
 ANSWER_S = 0.005
 ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6
+#: and per robot of a session with VDA 5050 orders, whose answer is about ten times the
+#: size (10,000 robots' orders took 250-280 ms to build and 5-8.5 MB)
+ANSWER_S_PER_ORDER = 10e-6
 
 
 @dataclass
@@ -214,7 +217,8 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
         return Response(s.last, media_type="application/json")
     budget_ms = body.budget_ms or s.step_ms
     with store.lease(req.fleet_id, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
-        rev, s = store.get(req.fleet_id)
+        if store.rev(req.fleet_id) != rev:   # changed since it was read: read it again
+            rev, s = store.get(req.fleet_id)
         if body.step == s.step - 1 and s.last is not None:
             return Response(s.last, media_type="application/json")
         if body.step != s.step:
@@ -236,7 +240,7 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     began = time.perf_counter()
     grid, label = ctx.store.resolve(s.map_ref)
     index = {rid: i for i, rid in enumerate(s.ids)}
-    robots = body.robots if body.states is None else _from_states(s, body.states)
+    robots = body.robots if body.states is None else _from_states(s, index, body.states)
     given = [r.id for r in robots]
     unknown = [rid for rid in given if rid not in index][:20]
     missing = sorted(set(s.ids) - set(given))[:20]
@@ -259,7 +263,8 @@ def _step(s: Session, body: StepIn, ctx: Context, budget_ms: float) -> bytes:
     check_observations(rt.planner.fg.blocked, s.ids, s.cells, s.heads, at, hd,
                        s.model == "rotation")
     failed = _fail_unreachable(s, rt, at) if changed else []
-    deadline = began + budget_ms / 1000.0 - ANSWER_S - ANSWER_S_PER_ROBOT * len(s.ids) \
+    per_robot = ANSWER_S_PER_ROBOT + (ANSWER_S_PER_ORDER if s.vda is not None else 0.0)
+    deadline = began + budget_ms / 1000.0 - ANSWER_S - per_robot * len(s.ids) \
         - ANSWER_S_PER_ERRAND * len(s.errands)
     answer = step_session(s, rt, at, hd, deadline, grid)
     answer["failed"] = failed
@@ -293,11 +298,12 @@ def _kept(s: Session, ctx: Context, grid: Grid, label: str, at: np.ndarray) -> l
                                                         not before[y[i], x[i]]))
 
 
-def _from_states(s: Session, states) -> list[SessionRobotIn]:
+def _from_states(s: Session, index: dict[str, int], states) -> list[SessionRobotIn]:
     """Robots' observed states from their VDA 5050 state messages
-    (:func:`app.fleet_sessions.orders.observed`); OBSERVATION_CONFLICT names those that
-    give no position (not on their order's route, and no initialised ``agvPosition``)."""
-    seen = [orders.observed(s, st) for st in states]
+    (:func:`app.fleet_sessions.orders.observed`; ``index``: robot id -> its index);
+    OBSERVATION_CONFLICT names those that give no position (not on their order's route,
+    and no initialised ``agvPosition``)."""
+    seen = [orders.observed(s, index.get(st.serialNumber), st) for st in states]
     lost = [o["id"] for o in seen if "cell" not in o and "pose" not in o][:20]
     if lost:
         raise ObservationConflict(
