@@ -59,15 +59,17 @@ def _cells(inst: Instance, locs: np.ndarray) -> np.ndarray:
 
 def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              progress: bool = False, horizon: int = HORIZON,
-             assigner: str = "instance", window: int = 1) -> tuple[Simulation, dict]:
+             assigner: str = "instance", window: int = 1,
+             replan: bool = False) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
     ``instance`` (the instance's 2023 strategy) or ``nearest`` (ours,
     :func:`planner_core.fleet.errands.assign_nearest`, on the planner's tables).
     ``window`` > 1: the planner commits to that many joint actions, robots never follow
-    one another (so that a robot may run late: what a dispatcher's session needs)."""
+    one another (so that a robot may run late: what a dispatcher's session needs);
+    ``replan``: every step plans afresh, the window not followed (a session's rule)."""
     planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
                               horizon=max(horizon, window), window=window,
-                              follow=window == 1)
+                              follow=window == 1, replan=replan)
     vertex = planner.fg.vertex
 
     def nearest(robots, robot_locs, pool_locs, ages):
@@ -166,7 +168,8 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
                  out: Path, assigner: str = "instance", window: int = 1,
-                 service: str | None = None, replicas: int = 0, kill_every: int = 0) -> int:
+                 service: str | None = None, replicas: int = 0, kill_every: int = 0,
+                 replan: bool = False) -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -193,16 +196,19 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
           f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
           f"{step_ms:g} ms per step", file=sys.stderr)
     sim, stats = simulate(inst, steps, step_ms, progress=True, assigner=assigner,
-                          window=window)
+                          window=window, replan=replan)
     name = inst.name if assigner == "instance" else f"{inst.name}-{assigner}"
     if window > 1:
         name += f"-window{window}"
+    if replan:
+        name += "-replan"
     out.mkdir(parents=True, exist_ok=True)
     plan_file = out / f"{name}.json"
     result = sim.output()
     plan_file.write_text(json.dumps(result))
     plot(sim, out / f"{name}.png", name)
     summary = {"instance": inst.name, "assigner": assigner, "window": window,
+               "replan": replan,
                "robots": len(inst.starts),
                "errands": sim.finished,
                "all_valid": sim.all_valid, "late_steps": sim.late_steps,

@@ -162,6 +162,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--window", type=int, default=1,
                    help="lifelong: joint actions the planner commits to per plan (robots "
                         "then never follow one another, so any may run late; default 1)")
+    b.add_argument("--replan", action="store_true",
+                   help="lifelong, in process: plan afresh every step, the window answered "
+                        "but not followed (a fleet session's rule, to compare with --service)")
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.set_defaults(func=cmd_bench)

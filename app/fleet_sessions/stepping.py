@@ -5,8 +5,10 @@ errands, assign them, and plan the next commands with the lifelong planner
 Every step answer is safe under delays: the planner never lets a robot follow another
 (``follow=False``), so whichever robots fail to do their first action and wait instead,
 the others never share a cell or swap with them. ``actions[0]`` is what each robot does
-now; the rest of its list is the planner's committed window (each joint action legal after
-the one before, if every robot did its part).
+now; the rest of its list is the window the planner chose (each joint action legal after
+the one before, if every robot did its part). Every step plans afresh from what the robots
+report (``replan``): the window is answered, not followed, so that whichever replica
+serves a step plans it as another would.
 
 An errand is a sequence of cells (pick, then drop). Its robot's goal is its next cell; the
 robot visits them in order, and the errand is done at the step its robot is observed on
@@ -87,7 +89,7 @@ class Runtimes:
         regions, _ = ndimage.label(~fg.blocked)
         planner = LifelongPlanner(fg, robots, model, follow=False,
                                   table_bytes=self.table_bytes,
-                                  horizon=max(HORIZON, window), window=window)
+                                  horizon=max(HORIZON, window), window=window, replan=True)
         rt = Runtime(planner, regions, threading.Lock())
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:

@@ -286,12 +286,16 @@ class LifelongPlanner:
     first k joint actions (:attr:`committed`, each legal after the one before): while the
     robots are where the window said and keep their goals, the next steps answer its next
     joint actions without planning; when one is not (it ran late) or a goal changes, the
-    step plans again from the robots' observed states and commits a new window.
+    step plans again from the robots' observed states and commits a new window. With
+    ``replan``, every step plans afresh and the window is only answered (a fleet session's
+    rule: whichever replica serves a step plans it alike; and on MR23-I-03 and I-05 it
+    finished more errands than following the window, docs/BENCHMARKS.md).
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
                  seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES,
-                 horizon: int = 0, rollout_share: float = 0.5, window: int = 1):
+                 horizon: int = 0, rollout_share: float = 0.5, window: int = 1,
+                 replan: bool = False):
         compiled.ensure("fleet")
         if not 1 <= window <= max(1, horizon):
             raise ValueError(f"window must be from 1 to the horizon ({horizon}), not {window}")
@@ -300,7 +304,7 @@ class LifelongPlanner:
         self.n = int(robots)
         self.follow = bool(follow)
         self.horizon, self.rollout_share = int(horizon), float(rollout_share)
-        self.window = int(window)
+        self.window, self.replan = int(window), bool(replan)
         #: the joint actions committed from this step on, ``(k, robots)`` (k = 0: none)
         self.committed = np.empty((0, self.n), np.int64)
         self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -346,7 +350,7 @@ class LifelongPlanner:
         self._age[goal == pos] = 0.0
         built = self.tables.built
         self._cancelled = self._tried = 0
-        if not self._on_window(pos, head, goal) or \
+        if self.replan or not self._on_window(pos, head, goal) or \
                 (self.committed[0][pinned] != fixed[pinned]).any():
             self.committed = self._plan(pos, head, goal, fixed, t0, budget_ms, deadline)
         actions = self.committed[0].copy() if len(self.committed) else \

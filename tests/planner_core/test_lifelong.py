@@ -150,3 +150,35 @@ def test_a_committed_window_is_kept_while_robots_follow_it_and_replanned_when_on
         assert sim.check(done) is None, (sim.check(done), sim.t)
         sim.step(done)
     assert kept > 0 and replanned > 0 and sim.all_valid
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_robots_held_to_a_move_they_owe_keep_it_and_the_others_plan_around(seed):
+    """A robot that ran late on a move still owes it (a VDA 5050 robot drives to its
+    released node): the next step holds it to that move (``fixed``), the answer keeps it,
+    and every joint action the robots really do stays legal by the LoRR simulator's rules,
+    late robots included. With ``replan`` every step plans afresh."""
+    rng = np.random.default_rng(500 + seed)
+    blocked, starts, tasks = random_instance(rng, 12, 12, int(rng.integers(4, 25)))
+    n = len(starts)
+    sim = Simulation(Instance("t", blocked, starts, tasks, 1, "roundrobin", "m"))
+    planner = LifelongPlanner(Grid(blocked), n, "rotation", seed=seed, follow=False,
+                              horizon=4, window=3, replan=True)
+    cols = blocked.shape[1]
+    owed = np.full(n, -1)
+    held = planned = 0
+    for _ in range(150):
+        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
+        g = sim.goals()
+        actions, rep = planner.step(cells, sim.head, np.stack([g % cols, g // cols], 1),
+                                    40.0, fixed=owed)
+        assert (actions[owed >= 0] == owed[owed >= 0]).all()
+        held += int((owed >= 0).sum())
+        planned += rep.rollouts > 0
+        late = rng.random(n) < 0.2
+        done = actions.copy()
+        done[late] = 3                                     # W: these robots run late
+        assert sim.check(done) is None, (sim.check(done), sim.t)
+        sim.step(done)
+        owed = np.where(late & (actions != 3), actions, -1)
+    assert held > 50 and planned > 140 and sim.all_valid
