@@ -110,13 +110,13 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
 
 
 def _run_service(inst: Instance, steps: int, step_ms: float, urls: list[str], out: Path,
-                 window: int, before_step=None, suffix: str = "") -> int:
+                 window: int, before_step=None, suffix: str = "", vda: bool = False) -> int:
     from .lifelong_service import drive
     print(f"{inst.name}: {len(inst.starts)} robots over HTTP ({', '.join(urls)}), {steps} "
           f"steps, {step_ms:g} ms per step, window {window}", file=sys.stderr)
     sim, stats = drive(inst, steps, step_ms, urls, window, progress=True,
-                       before_step=before_step)
-    name = f"{inst.name}-service{suffix}"
+                       before_step=before_step, vda=vda)
+    name = f"{inst.name}-service{suffix}" + ("-vda5050" if vda else "")
     summary = {"instance": inst.name, "assigner": "service", "robots": len(inst.starts),
                "all_valid": sim.all_valid, "invalid_steps": sim.invalid_steps, **stats,
                "machine": machine()}
@@ -169,7 +169,7 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
                  out: Path, assigner: str = "instance", window: int = 1,
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
-                 replan: bool = False) -> int:
+                 replan: bool = False, vda: bool = False) -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -189,9 +189,9 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                     cluster.kill_and_restart((t // kill_every) % replicas)
             return _run_service(inst, steps, step_ms, cluster.urls, out, window, kill,
                                 f"-replicas{replicas}" + (f"-kill{kill_every}"
-                                                          if kill_every else ""))
+                                                          if kill_every else ""), vda)
     if service:
-        return _run_service(inst, steps, step_ms, service.split(","), out, window)
+        return _run_service(inst, steps, step_ms, service.split(","), out, window, vda=vda)
     print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "
           f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
           f"{step_ms:g} ms per step", file=sys.stderr)

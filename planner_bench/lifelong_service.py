@@ -63,28 +63,74 @@ class Replicas:
             time.sleep(0.01)
 
 
+class VdaRobots:
+    """The fleet's robots as VDA 5050 vehicles: each drives to the node its last order
+    update released (the step's first action) unless the step was late, and reports a
+    state message with its order, its last node and its position."""
+
+    def __init__(self, inst: Instance, map_id: str):
+        self.inst, self.map_id = inst, map_id
+        self.order = [""] * len(inst.starts)        # its order's id
+        self.node = [0] * len(inst.starts)          # sequenceId of the node it is on
+        self.base = [0] * len(inst.starts)          # its order's last released node
+        self.update = [0] * len(inst.starts)        # the last orderUpdateId it took
+
+    def take(self, orders: list[dict], moved: bool) -> None:
+        for k, o in enumerate(orders):
+            order = o["order"]
+            if order["orderId"] != self.order[k]:   # a new order: from where it stands
+                self.order[k], self.node[k] = order["orderId"], order["nodes"][0]["sequenceId"]
+            self.base[k] = max(n["sequenceId"] for n in order["nodes"] if n["released"])
+            self.update[k] = order["orderUpdateId"]
+            if moved:
+                self.node[k] = self.base[k]
+
+    def states(self, sim: Simulation, t: int) -> list[dict]:
+        rows = self.inst.rows
+        return [{"headerId": t, "timestamp": "2026-01-01T00:00:00.00Z", "version": "2.0.0",
+                 "manufacturer": "planner-bench", "serialNumber": f"r{k}",
+                 "orderId": self.order[k], "orderUpdateId": self.update[k],
+                 "lastNodeId": f"{self.order[k]}-n{self.node[k] // 2}" if self.order[k] else "",
+                 "lastNodeSequenceId": self.node[k], "nodeStates": [], "edgeStates": [],
+                 "agvPosition": {"x": v % self.inst.cols + 0.5, "y": rows - v // self.inst.cols
+                                 - 0.5, "theta": -float(h) * np.pi / 2, "mapId": self.map_id,
+                                 "positionInitialized": True},
+                 "driving": self.node[k] != self.base[k], "actionStates": [],
+                 "batteryState": {"batteryCharge": 80.0, "charging": False},
+                 "operatingMode": "AUTOMATIC", "errors": [],
+                 "safetyState": {"eStop": "NONE", "fieldViolation": False}}
+                for k, (v, h) in enumerate(zip(sim.loc.tolist(), sim.head.tolist()))]
+
+
 def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: int = 3,
           progress: bool = False, api_key: str | None = None,
-          before_step: Callable[[int], None] | None = None) -> tuple[Simulation, dict]:
+          before_step: Callable[[int], None] | None = None,
+          vda: bool = False) -> tuple[Simulation, dict]:
     """Run ``steps`` steps over HTTP; returns the simulation (positions, validity) and the
     figures: errands finished by the service, step times (the whole HTTP call, ms), late
-    steps, and what the replicas did (``before_step(t)`` may kill one).
+    steps, and what the replicas did (``before_step(t)`` may kill one). With ``vda`` the
+    session answers VDA 5050 order updates and the robots report VDA 5050 state messages
+    (:class:`VdaRobots`).
     """
     headers = {"X-API-Key": api_key} if api_key else {}
     http = httpx.Client(headers=headers, timeout=max(30.0, 4 * step_ms / 1000.0))
     rep = Replicas(urls, http)
     name = f"lorr-{inst.name}".lower()[:60]
-    r = rep.call("PUT", f"/v1/maps/{name}", {"map": {"format": "rows", "rows": _rows(inst)}})
+    r = rep.call("PUT", f"/v1/maps/{name}", {"map": {"format": "rows", "rows": _rows(inst),
+                                                     "resolution": 1.0}})
     r.raise_for_status()
     sim = Simulation(inst, assigner=lambda *a: [])
     made = rep.call("POST", "/v1/fleets", {"map_id": name, "model": "rotation",
                                            "robots": _robots(inst, sim), "step_ms": step_ms,
-                                           "window": window})
+                                           "window": window,
+                                           **({"vda5050": {"manufacturer": "planner-bench"}}
+                                              if vda else {})})
     made.raise_for_status()
     fid = made.json()["fleet_id"]
     pool_size, added, gone, finished = len(inst.starts), 0, 0, 0   # gone: taken or refused
     endless = inst.strategy == "roundrobin"
-    times, late, answered = [], 0, set()
+    times, late, answered, sizes = [], 0, set(), []
+    agvs = VdaRobots(inst, name) if vda else None
     bar = None
     if progress:
         from tqdm import tqdm
@@ -107,8 +153,8 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
             gone += sum(1 for e in r.json()["refused"]
                         if e["error"]["details"].get("reason") != "duplicate")
         t0 = time.perf_counter()
-        r = rep.call("POST", f"/v1/fleets/{fid}/step", {"step": t,
-                                                        "robots": _robots(inst, sim)})
+        seen = {"states": agvs.states(sim, t)} if vda else {"robots": _robots(inst, sim)}
+        r = rep.call("POST", f"/v1/fleets/{fid}/step", {"step": t, **seen})
         ms = (time.perf_counter() - t0) * 1000.0
         r.raise_for_status()
         body = r.json()
@@ -119,6 +165,9 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
         gone += len(body["assigned"])
         actions = np.array([ACTION_IDS[row["actions"][0]] for row in body["robots"]])
         late += ms > step_ms
+        sizes.append(len(r.content))
+        if vda:
+            agvs.take(body["orders"], moved=ms <= step_ms)
         sim.step(None if ms > step_ms else actions)
         if bar is not None:
             bar.update(1)
@@ -132,6 +181,7 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
     return sim, {"steps": steps, "errands": finished, "step_ms_budget": step_ms,
                  "step_ms_median": float(np.median(a)),
                  "step_ms_p99": float(np.percentile(a, 99)), "step_ms_max": float(a.max()),
+                 "answer_bytes_median": float(np.median(sizes)), "vda5050": vda,
                  "late_steps": int(late), "replicas": len(urls), "window": window,
                  "calls_refused_409": rep.conflicts, "failovers": rep.failovers,
                  # every step answered once under its own number, and the session took

@@ -165,6 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--replan", action="store_true",
                    help="lifelong, in process: plan afresh every step, the window answered "
                         "but not followed (a fleet session's rule, to compare with --service)")
+    b.add_argument("--vda5050", action="store_true",
+                   help="lifelong, over HTTP: the session answers VDA 5050 order updates and "
+                        "the robots report VDA 5050 state messages")
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.set_defaults(func=cmd_bench)

@@ -203,13 +203,15 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
     assigned = _assign(session, planner, vertex, t,
                        time.perf_counter() + ASSIGN_SHARE * (deadline - time.perf_counter()))
     goals = np.full((len(session.ids), 2), -1, np.int64)
+    ages = np.zeros(len(session.ids), np.float64)     # steps since each errand was given
     for i, eid in enumerate(session.errand):
         if eid is not None:
             e = session.errands[eid]
             goals[i] = e["cells"][e["next"]]
+            ages[i] = t - e["assigned_step"]
     budget_ms = max(0.0, (deadline - time.perf_counter()) * 1000.0)
     with rt.lock:
-        first, report = planner.step(cells, heads, goals, budget_ms, fixed)
+        first, report = planner.step(cells, heads, goals, budget_ms, fixed, ages)
         window = first[None] if report.status == TIMED_OUT else np.concatenate(
             [first[None], planner.committed], axis=0)
     names = ACTIONS[MODELS[session.model]]

@@ -253,8 +253,12 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
     return score
 
 
-#: the priority noise of a rollout after the first (priorities are steps since an errand)
-NOISE = 8.0
+#: the priority noise of a rollout after the first (priorities are steps since an errand),
+#: with following and without: robots that may not follow one another jam, and rollouts
+#: of nearly random priorities find the ways out (500 steps at 100 ms without following:
+#: MR23-I-03 4561 and 5239 errands at 8, 15606 at 1000; I-05 4643 at 8, 9244 at 1000;
+#: with following, 1000 did no better than 8)
+NOISE, NOISE_NO_FOLLOW = 8.0, 1000.0
 
 
 @dataclass
@@ -305,6 +309,7 @@ class LifelongPlanner:
         self.follow = bool(follow)
         self.horizon, self.rollout_share = int(horizon), float(rollout_share)
         self.window, self.replan = int(window), bool(replan)
+        self.noise = NOISE if self.follow else NOISE_NO_FOLLOW
         #: the joint actions committed from this step on, ``(k, robots)`` (k = 0: none)
         self.committed = np.empty((0, self.n), np.int64)
         self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -325,12 +330,15 @@ class LifelongPlanner:
         return out
 
     def step(self, cells: np.ndarray, headings: np.ndarray, goals: np.ndarray,
-             budget_ms: float, fixed: np.ndarray | None = None
-             ) -> tuple[np.ndarray, StepReport]:
+             budget_ms: float, fixed: np.ndarray | None = None,
+             ages: np.ndarray | None = None) -> tuple[np.ndarray, StepReport]:
         """Action ids for robots at ``cells`` with ``headings`` (0 east, 1 south, 2 west,
         3 north; ignored in omni) going to ``goals``, within ``budget_ms``. ``fixed``: per
         robot an action id it does whatever is answered (a move released to it before, into
-        a cell no robot stands on), or -1; the answer keeps them, late or not."""
+        a cell no robot stands on), or -1; the answer keeps them, late or not. ``ages``:
+        the steps each robot has had its goal, its priority (default: counted here, from
+        the goals each step gives; a fleet session gives its own, the same on every
+        replica)."""
         t0 = time.perf_counter()
         deadline = t0 + budget_ms / 1000.0
         pos = self.vertices(cells)
@@ -345,9 +353,12 @@ class LifelongPlanner:
         goal = self.vertices(goals)
         fresh = goal != self._goal
         self._goal = goal
-        self._age[fresh] = 0.0
-        self._age[~fresh & (goal >= 0)] += 1.0
-        self._age[goal == pos] = 0.0
+        if ages is not None:
+            self._age = np.asarray(ages, np.float64).copy()
+        else:
+            self._age[fresh] = 0.0
+            self._age[~fresh & (goal >= 0)] += 1.0
+            self._age[goal == pos] = 0.0
         built = self.tables.built
         self._cancelled = self._tried = 0
         if self.replan or not self._on_window(pos, head, goal) or \
@@ -409,7 +420,7 @@ class LifelongPlanner:
         first = np.empty((self.window, self.n), np.int64)
         noise = np.random.default_rng(int(self.rng[0] % (1 << 32)))
         while tried == 0 or time.perf_counter() < until:
-            p = prio if tried == 0 else prio + noise.random(self.n) * NOISE
+            p = prio if tried == 0 else prio + noise.random(self.n) * self.noise
             order = np.argsort(-p, kind="stable")
             score = rollout(self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
                             self.tables.unreachable, order, self.rng, self.follow,

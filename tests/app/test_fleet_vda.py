@@ -89,9 +89,11 @@ class Agv:
             self.cell, self.h = self.place(nxt)
             self.seq, self.node_id = nxt["sequenceId"], nxt["nodeId"]
 
-    def state(self, t: int) -> dict:
+    def state(self, t: int, position: bool = True) -> dict:
+        """Its state message; without ``position`` no ``agvPosition`` (optional in the
+        schema): the session must place it by its last node alone."""
         o = self.order or {}
-        return {
+        msg = {
             "headerId": t, "timestamp": "2026-12-18T10:00:00.00Z", "version": "2.0.0",
             "manufacturer": "acme", "serialNumber": self.serial,
             "orderId": o.get("orderId", ""), "orderUpdateId": o.get("orderUpdateId", 0),
@@ -110,6 +112,9 @@ class Agv:
             "batteryState": {"batteryCharge": 80.0, "charging": False},
             "operatingMode": "AUTOMATIC", "errors": [],
             "safetyState": {"eStop": "NONE", "fieldViolation": False}}
+        if not position:
+            del msg["agvPosition"]
+        return msg
 
 
 VALIDATORS = {v: schema("order", v) for v in ("2.0.0", "2.1.0")}
@@ -150,7 +155,8 @@ def test_robots_driving_released_nodes_late_never_collide(tmp_path, model, versi
         fid, agvs, blocked = _session(c, model, version, 14, rng)
         finished = held = 0
         for t in range(80):
-            states = [a.state(t) for a in agvs]
+            # rotation: after the first, states name the last node only (no agvPosition)
+            states = [a.state(t, position=model == "omni" or t == 0) for a in agvs]
             for s in states:
                 assert not list(state_schema.iter_errors(s))
             r = c.post(f"/v1/fleets/{fid}/step", json={"step": t, "states": states})

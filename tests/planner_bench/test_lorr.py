@@ -157,10 +157,12 @@ def test_a_pool_assigner_gives_each_short_robot_one_errand(tmp_path):
 
 
 @pytest.mark.slow
-def test_an_instance_driven_over_http_through_a_fleet_session(tmp_path):
+@pytest.mark.parametrize("vda", [False, True])
+def test_an_instance_driven_over_http_through_a_fleet_session(tmp_path, vda):
     """``planner bench lifelong --service``'s driver against a real server: every joint
     action the service answered is valid by the LoRR rules, errands get done, and the
-    session's own count is the driver's."""
+    session's own count is the driver's; with ``vda`` the robots report VDA 5050 state
+    messages built from the order updates they were sent."""
     from planner_bench.lifelong_service import drive
     from tests.helpers.server import running_server
     rng = np.random.default_rng(9)
@@ -170,6 +172,6 @@ def test_an_instance_driven_over_http_through_a_fleet_session(tmp_path):
     tasks = [int(v) for v in rng.choice(free, 200)]
     inst = load_instance(write_instance(tmp_path, rows, starts, tasks))
     with running_server(tmp_path / "data", warm_up="false") as (base, _):
-        sim, stats = drive(inst, 60, 300.0, [base], window=3)
+        sim, stats = drive(inst, 60, 300.0, [base], window=3, vda=vda)
     assert sim.invalid_steps == 0 and sim.all_valid == (stats["late_steps"] == 0)
     assert stats["errands"] >= 10
