@@ -28,8 +28,6 @@ from .report import machine
 
 #: the planner's share of the step (the rest: the simulator and Python around the call)
 PLANNER_SHARE = 0.8
-#: steps an errand of ``--assigner nearest``'s pool waits before it goes first
-MAX_WAIT = 100
 #: steps a rollout looks ahead (:class:`LifelongPlanner`; 5, 10 and 20 gave the same
 #: errands within their spread on MR23-I-04 and I-05)
 HORIZON = 5
@@ -74,7 +72,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
 
     def nearest(robots, robot_locs, pool_locs, ages):
         return assign_nearest(planner.tables, vertex[robot_locs], vertex[pool_locs],
-                              waited=ages, max_wait=MAX_WAIT)
+                              waited=ages)
     sim = Simulation(inst, assigner=nearest if assigner == "nearest" else None)
     times, timed_out, cancelled = [], 0, 0
     bar = None

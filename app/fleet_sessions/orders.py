@@ -53,22 +53,22 @@ def theta_of(grid: Grid, heading: int) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
 
-def observed(session: Session, i: int | None, state) -> dict:
+def observed(session: Session, i: int | None, state: dict) -> dict:
     """Robot ``i``'s observed state (``{"id", "cell" | "pose", "heading"?}``; ``i`` None:
     not a robot of the session) from its VDA 5050 ``state`` message: its last node when
     that is its order's base end or the node before (the order's own record of where that
     is), else its ``agvPosition``; neither: just its id."""
-    rid = state.serialNumber
-    if session.base is not None and i is not None and state.orderId == order_id(session, i):
+    rid = state["serialNumber"]
+    if session.base is not None and i is not None and state["orderId"] == order_id(session, i):
         b = session.base[i]
-        if state.lastNodeSequenceId == 2 * b[NODE]:
+        if state["lastNodeSequenceId"] == 2 * b[NODE]:
             return {"id": rid, "cell": {"x": b[X], "y": b[Y]}, "heading": b[H]}
-        if state.lastNodeSequenceId == 2 * b[NODE] - 2 and _moved(session, i):
+        if state["lastNodeSequenceId"] == 2 * b[NODE] - 2 and _moved(session, i):
             x, y = session.cells[i]
             return {"id": rid, "cell": {"x": x, "y": y}, "heading": session.heads[i]}
-    p = state.agvPosition
-    if p is not None and p.positionInitialized:
-        return {"id": rid, "pose": {"x": p.x, "y": p.y, "theta": p.theta}}
+    p = state.get("agvPosition")
+    if p is not None and p["positionInitialized"]:
+        return {"id": rid, "pose": {"x": p["x"], "y": p["y"], "theta": p["theta"]}}
     return {"id": rid}
 
 

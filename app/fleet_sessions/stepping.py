@@ -14,7 +14,8 @@ An errand is a sequence of cells (pick, then drop). Its robot's goal is its next
 robot visits them in order, and the errand is done at the step its robot is observed on
 the last one. Errands wait in a pool; each step the robots without one take errands from
 it: those naming the robot first, then the pool's first :data:`MAX_CHOICE` errands (by
-priority, then age), matched at least total true distance
+priority, then age), matched at least total true distance, errands that waited
+:data:`planner_core.fleet.errands.MAX_WAIT` steps first
 (:func:`planner_core.fleet.errands.assign_nearest`).
 """
 from __future__ import annotations
@@ -40,8 +41,6 @@ from .state import Session
 
 #: rollout steps the planner looks ahead (at least the window)
 HORIZON = 5
-#: errands that waited this many steps go before nearer ones
-MAX_WAIT = 100
 #: robots and pool errands one step's assignment matches at most (the rest wait a step:
 #: a 10,000-robot session's first steps hand errands out 256 robots at a time, each
 #: choosing among the pool's 512 first errands)
@@ -254,7 +253,7 @@ def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray, t: i
     starts = np.array([session.errands[eid]["cells"][0] for eid in chosen], np.int64)
     waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
     pairs = assign_nearest(planner.tables, vertex[robots], planner.vertices(starts),
-                           waited=waited, max_wait=MAX_WAIT, deadline=deadline)
+                           waited=waited, deadline=deadline)
     for r, k in pairs:
         _give(session, robots[r], chosen[k], t, out)
     return out

@@ -303,13 +303,13 @@ def _from_states(s: Session, index: dict[str, int], states) -> list[SessionRobot
     (:func:`app.fleet_sessions.orders.observed`; ``index``: robot id -> its index);
     OBSERVATION_CONFLICT names those that give no position (not on their order's route,
     and no initialised ``agvPosition``)."""
-    seen = [orders.observed(s, index.get(st.serialNumber), st) for st in states]
+    seen = [orders.observed(s, index.get(st["serialNumber"]), st) for st in states]
     lost = [o["id"] for o in seen if "cell" not in o and "pose" not in o][:20]
     if lost:
         raise ObservationConflict(
             f"robot(s) {', '.join(lost)} report neither a node of their order nor an "
             "initialised agvPosition", {"robots": lost, "reason": "no_position"})
-    return [SessionRobotIn(**o) for o in seen]
+    return [SessionRobotIn.model_construct(**o) for o in seen]     # their parts checked
 
 
 def _fail_unreachable(s: Session, rt, at: np.ndarray) -> list[dict]:

@@ -15,10 +15,12 @@ from .goal_tables import GoalTables
 FAR = 1e9
 #: what an overdue errand's cost is lowered by per step it waited (more than any distance)
 URGENT = 1e5
+#: steps an errand waits before it goes before nearer ones
+MAX_WAIT = 100
 
 
 def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
-                   waited: np.ndarray | None = None, max_wait: int = 100,
+                   waited: np.ndarray | None = None, max_wait: int = MAX_WAIT,
                    deadline: float = 0.0) -> list[tuple[int, int]]:
     """``(robot index, errand index)`` pairs for robots at vertices ``robots`` and errands
     at vertices ``errands``: each robot at most one errand, as many pairs as the smaller
