@@ -70,10 +70,14 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
                               follow=window == 1, replan=replan)
     vertex = planner.fg.vertex
 
+    made = []                 # the simulation (it gives its first errands as it is made)
+
     def nearest(robots, robot_locs, pool_locs, ages):
+        goals = made[0].goals() if made else np.empty(0, np.int64)
         return assign_nearest(planner.tables, vertex[robot_locs], vertex[pool_locs],
-                              waited=ages)
+                              waited=ages, busy=vertex[goals[goals >= 0]])
     sim = Simulation(inst, assigner=nearest if assigner == "nearest" else None)
+    made.append(sim)
     times, timed_out, cancelled = [], 0, 0
     bar = None
     if progress:

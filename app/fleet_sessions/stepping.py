@@ -15,8 +15,8 @@ robot visits them in order, and the errand is done at the step its robot is obse
 the last one. Errands wait in a pool; each step the robots without one take errands from
 it: those naming the robot first, then the pool's first :data:`MAX_CHOICE` errands (by
 priority, then age), matched at least total true distance, errands that waited
-:data:`planner_core.fleet.errands.MAX_WAIT` steps first
-(:func:`planner_core.fleet.errands.assign_nearest`).
+:data:`planner_core.fleet.errands.MAX_WAIT` steps first, one robot at a time bound for a
+cell (:func:`planner_core.fleet.errands.assign_nearest`).
 """
 from __future__ import annotations
 
@@ -252,8 +252,11 @@ def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray, t: i
     chosen = [eid for _, _, eid in sorted(pool)[:MAX_CHOICE]]
     starts = np.array([session.errands[eid]["cells"][0] for eid in chosen], np.int64)
     waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
+    busy = [session.errands[e]["cells"][session.errands[e]["next"]]
+            for e in session.errand if e is not None]
     pairs = assign_nearest(planner.tables, vertex[robots], planner.vertices(starts),
-                           waited=waited, deadline=deadline)
+                           waited=waited, deadline=deadline,
+                           busy=planner.vertices(np.array(busy, np.int64).reshape(-1, 2)))
     for r, k in pairs:
         _give(session, robots[r], chosen[k], t, out)
     return out

@@ -21,19 +21,31 @@ MAX_WAIT = 100
 
 def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
                    waited: np.ndarray | None = None, max_wait: int = MAX_WAIT,
-                   deadline: float = 0.0) -> list[tuple[int, int]]:
+                   deadline: float = 0.0, busy: np.ndarray | None = None
+                   ) -> list[tuple[int, int]]:
     """``(robot index, errand index)`` pairs for robots at vertices ``robots`` and errands
     at vertices ``errands``: each robot at most one errand, as many pairs as the smaller
     side, least total distance, with the errands that ``waited`` (steps, per errand)
     ``max_wait`` or more first, the oldest first; pairs that cannot reach each other are
-    left out."""
+    left out. One robot at a time is bound for a cell: errands at the vertices ``busy``
+    (the goals of robots on errands) wait, and of errands at one vertex only the first is
+    matched (robots that may not follow one another jam around a cell several go to)."""
     if len(robots) == 0 or len(errands) == 0:
         return []
-    slots = tables.slots(np.asarray(errands, np.int64), deadline)
-    known = np.flatnonzero(slots >= 0)
+    errands = np.asarray(errands, np.int64)
+    _, first = np.unique(errands, return_index=True)
+    open_ = np.zeros(len(errands), bool)
+    open_[first] = True
+    if busy is not None and len(busy):
+        open_ &= ~np.isin(errands, np.asarray(busy, np.int64))
+    cand = np.flatnonzero(open_)
+    if len(cand) == 0:
+        return []
+    slots = tables.slots(errands[cand], deadline)
+    known = cand[slots >= 0]
     if len(known) == 0:
         return []
-    d = tables.slab[slots[known]][:, np.asarray(robots, np.int64)].T.astype(np.float64)
+    d = tables.slab[slots[slots >= 0]][:, np.asarray(robots, np.int64)].T.astype(np.float64)
     far = d == tables.unreachable
     if waited is not None:
         w = np.asarray(waited, np.float64)[known]

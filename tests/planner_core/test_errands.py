@@ -66,3 +66,14 @@ def test_unreachable_errands_are_left_out():
     tables = GoalTables(fg.nbrs, 1)
     right = fg.vertex_of(4, 1)
     assert assign_nearest(tables, np.array([fg.vertex_of(0, 0)]), np.array([right])) == []
+
+
+def test_one_robot_at_a_time_is_bound_for_a_cell():
+    """Of errands at one cell only the first is matched, and errands at a cell a busy
+    robot is bound for wait: two free robots beside cell 5 do not both go there."""
+    fg = fleet_grid(Grid(np.zeros((1, 10), bool)))
+    tables = GoalTables(fg.nbrs, 2)
+    robots = np.array([4, 6])
+    assert sorted(assign_nearest(tables, robots, np.array([5, 5, 9]))) == [(0, 0), (1, 2)]
+    assert assign_nearest(tables, robots, np.array([5, 9]), busy=np.array([5])) == [(1, 1)]
+    assert assign_nearest(tables, robots, np.array([5]), busy=np.array([5])) == []
