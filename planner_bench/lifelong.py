@@ -58,16 +58,17 @@ def _cells(inst: Instance, locs: np.ndarray) -> np.ndarray:
 def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              progress: bool = False, horizon: int = HORIZON,
              assigner: str = "instance", window: int = 1,
-             replan: bool = False) -> tuple[Simulation, dict]:
+             replan: bool = False, rollouts: int = 0) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
     ``instance`` (the instance's 2023 strategy) or ``nearest`` (ours,
     :func:`planner_core.fleet.errands.assign_nearest`, on the planner's tables).
     ``window`` > 1: the planner commits to that many joint actions, robots never follow
     one another (so that a robot may run late: what a dispatcher's session needs);
-    ``replan``: every step plans afresh, the window not followed (a session's rule)."""
+    ``replan``: every step plans afresh, the window not followed, its random draws from
+    the step's number (a session's rules); ``rollouts`` > 0: exactly that many a step."""
     planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
                               horizon=max(horizon, window), window=window,
-                              follow=window == 1, replan=replan)
+                              follow=window == 1, replan=replan, rollouts=rollouts)
     vertex = planner.fg.vertex
 
     made = []                 # the simulation (it gives its first errands as it is made)
@@ -78,7 +79,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
                               waited=ages, busy=vertex[goals[goals >= 0]])
     sim = Simulation(inst, assigner=nearest if assigner == "nearest" else None)
     made.append(sim)
-    times, timed_out, cancelled = [], 0, 0
+    times, tried, timed_out, cancelled = [], [], 0, 0
     bar = None
     if progress:
         from tqdm import tqdm
@@ -86,9 +87,11 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     for t in range(steps):
         t0 = time.perf_counter()
         actions, rep = planner.step(_cells(inst, sim.loc), sim.head,
-                                    _cells(inst, sim.goals()), step_ms * PLANNER_SHARE)
+                                    _cells(inst, sim.goals()), step_ms * PLANNER_SHARE,
+                                    seed=t if replan else None)
         ms = (time.perf_counter() - t0) * 1000.0
         times.append(ms)
+        tried.append(rep.rollouts)
         sim.planner_times.append(ms / 1000.0)
         timed_out += rep.status == TIMED_OUT
         cancelled += rep.cancelled
@@ -103,6 +106,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     stats = {"steps": steps, "step_ms_budget": step_ms,
              "step_ms_median": float(np.median(a)), "step_ms_p99": float(np.percentile(a, 99)),
              "step_ms_max": float(a.max()), "planner_timed_out_steps": int(timed_out),
+             "rollouts_per_step_median": float(np.median(tried)),
              "moves_cancelled_by_final_check": int(cancelled),
              "distance_tables_built": planner.tables.built,
              "distance_table_bytes": planner.tables.bytes,
@@ -112,13 +116,15 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
 
 
 def _run_service(inst: Instance, steps: int, step_ms: float, urls: list[str], out: Path,
-                 window: int, before_step=None, suffix: str = "", vda: bool = False) -> int:
+                 window: int, before_step=None, suffix: str = "", vda: bool = False,
+                 rollouts: int = 0) -> int:
     from .lifelong_service import drive
     print(f"{inst.name}: {len(inst.starts)} robots over HTTP ({', '.join(urls)}), {steps} "
           f"steps, {step_ms:g} ms per step, window {window}", file=sys.stderr)
     sim, stats = drive(inst, steps, step_ms, urls, window, progress=True,
-                       before_step=before_step, vda=vda)
-    name = f"{inst.name}-service{suffix}" + ("-vda5050" if vda else "")
+                       before_step=before_step, vda=vda, rollouts=rollouts)
+    name = f"{inst.name}-service{suffix}" + ("-vda5050" if vda else "") + \
+        (f"-rollouts{rollouts}" if rollouts else "")
     summary = {"instance": inst.name, "assigner": "service", "robots": len(inst.starts),
                "all_valid": sim.all_valid, "invalid_steps": sim.invalid_steps, **stats,
                "machine": machine()}
@@ -171,7 +177,7 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
                  out: Path, assigner: str = "instance", window: int = 1,
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
-                 replan: bool = False, vda: bool = False) -> int:
+                 replan: bool = False, vda: bool = False, rollouts: int = 0) -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -191,26 +197,30 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                     cluster.kill_and_restart((t // kill_every) % replicas)
             return _run_service(inst, steps, step_ms, cluster.urls, out, window, kill,
                                 f"-replicas{replicas}" + (f"-kill{kill_every}"
-                                                          if kill_every else ""), vda)
+                                                          if kill_every else ""), vda,
+                                rollouts)
     if service:
-        return _run_service(inst, steps, step_ms, service.split(","), out, window, vda=vda)
+        return _run_service(inst, steps, step_ms, service.split(","), out, window, vda=vda,
+                            rollouts=rollouts)
     print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "
           f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
           f"{step_ms:g} ms per step", file=sys.stderr)
     sim, stats = simulate(inst, steps, step_ms, progress=True, assigner=assigner,
-                          window=window, replan=replan)
+                          window=window, replan=replan, rollouts=rollouts)
     name = inst.name if assigner == "instance" else f"{inst.name}-{assigner}"
     if window > 1:
         name += f"-window{window}"
     if replan:
         name += "-replan"
+    if rollouts:
+        name += f"-rollouts{rollouts}"
     out.mkdir(parents=True, exist_ok=True)
     plan_file = out / f"{name}.json"
     result = sim.output()
     plan_file.write_text(json.dumps(result))
     plot(sim, out / f"{name}.png", name)
     summary = {"instance": inst.name, "assigner": assigner, "window": window,
-               "replan": replan,
+               "replan": replan, "rollouts": rollouts,
                "robots": len(inst.starts),
                "errands": sim.finished,
                "all_valid": sim.all_valid, "late_steps": sim.late_steps,

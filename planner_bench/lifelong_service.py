@@ -13,6 +13,7 @@ kills one with SIGKILL every K steps (it is started again at once).
 """
 from __future__ import annotations
 
+import hashlib
 import sys
 import time
 from collections.abc import Callable
@@ -105,12 +106,14 @@ class VdaRobots:
 def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: int = 3,
           progress: bool = False, api_key: str | None = None,
           before_step: Callable[[int], None] | None = None,
-          vda: bool = False) -> tuple[Simulation, dict]:
+          vda: bool = False, rollouts: int = 0) -> tuple[Simulation, dict]:
     """Run ``steps`` steps over HTTP; returns the simulation (positions, validity) and the
     figures: errands finished by the service, step times (the whole HTTP call, ms), late
-    steps, and what the replicas did (``before_step(t)`` may kill one). With ``vda`` the
+    steps, a digest of every action answered (equal in runs that planned alike), and what
+    the replicas did (``before_step(t)`` may kill one). With ``vda`` the
     session answers VDA 5050 order updates and the robots report VDA 5050 state messages
-    (:class:`VdaRobots`).
+    (:class:`VdaRobots`); ``rollouts``: the session's per step (0: as many as the budget
+    allows).
     """
     headers = {"X-API-Key": api_key} if api_key else {}
     http = httpx.Client(headers=headers, timeout=max(30.0, 4 * step_ms / 1000.0))
@@ -122,7 +125,7 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
     sim = Simulation(inst, assigner=lambda *a: [])
     made = rep.call("POST", "/v1/fleets", {"map_id": name, "model": "rotation",
                                            "robots": _robots(inst, sim), "step_ms": step_ms,
-                                           "window": window,
+                                           "window": window, "rollouts": rollouts,
                                            **({"vda5050": {"manufacturer": "planner-bench"}}
                                               if vda else {})})
     made.raise_for_status()
@@ -130,6 +133,7 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
     pool_size, added, gone, finished = len(inst.starts), 0, 0, 0   # gone: taken or refused
     endless = inst.strategy == "roundrobin"
     times, late, answered, sizes = [], 0, set(), []
+    digest = hashlib.sha256()        # of every answered action: runs that planned alike
     agvs = VdaRobots(inst, name) if vda else None
     bar = None
     if progress:
@@ -164,6 +168,8 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
         finished += len(body["finished"])
         gone += len(body["assigned"])
         actions = np.array([ACTION_IDS[row["actions"][0]] for row in body["robots"]])
+        for row in body["robots"]:
+            digest.update(" ".join(row["actions"]).encode() + b";")
         late += ms > step_ms
         sizes.append(len(r.content))
         if vda:
@@ -188,5 +194,6 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
                  # exactly as many: none lost, none applied twice
                  "lost_steps": steps - len(answered), "session_steps": final["step"],
                  "session_errands_done": final["counts"]["done"],
+                 "actions_sha256": digest.hexdigest()[:16], "rollouts": rollouts,
                  "state_bytes_per_robot": final["state_bytes"] / len(inst.starts)}
 

@@ -165,6 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--replan", action="store_true",
                    help="lifelong, in process: plan afresh every step, the window answered "
                         "but not followed (a fleet session's rule, to compare with --service)")
+    b.add_argument("--rollouts", type=int, default=0,
+                   help="lifelong: the planner compares exactly this many rollouts a step "
+                        "(a session's 'rollouts': runs then do not depend on the machine's "
+                        "speed; default 0, as many as half the step allows)")
     b.add_argument("--vda5050", action="store_true",
                    help="lifelong, over HTTP: the session answers VDA 5050 order updates and "
                         "the robots report VDA 5050 state messages")

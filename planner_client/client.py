@@ -285,13 +285,16 @@ class _Endpoints:
     @operation("create_fleet")
     def create_fleet(self, map_id: str, robots: list[dict], *, model: str = "rotation",
                      step_ms: float = 1000.0, window: int = 3,
-                     assigner: str = "nearest", vda5050: dict | None = None) -> FleetInfo:
+                     assigner: str = "nearest", vda5050: dict | None = None,
+                     rollouts: int = 0) -> FleetInfo:
         """POST /v1/fleets: ``robots`` ``{"id", "cell": {"x", "y"} | "pose": {"x", "y",
         "theta"}, "heading"}``; the answer's ``fleet_id`` names the session. ``vda5050``
         (``{"manufacturer", "version"?, "mapId"?}``): every step answers each robot's VDA
-        5050 order update too."""
+        5050 order update too. ``rollouts`` > 0: the planner compares exactly that many
+        per step (answers that depend only on the session's state)."""
         body: dict[str, Any] = {"map_id": map_id, "robots": robots, "model": model,
-                                "step_ms": step_ms, "window": window, "assigner": assigner}
+                                "step_ms": step_ms, "window": window, "assigner": assigner,
+                                "rollouts": rollouts}
         if vda5050 is not None:
             body["vda5050"] = vda5050
         return self._send(_Call("POST", "/v1/fleets", json=body))

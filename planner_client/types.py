@@ -167,6 +167,7 @@ class FleetInfo(TypedDict):
     window: int
     step_ms: float
     assigner: str
+    rollouts: int
     counts: FleetCounts
     robots: NotRequired[list[SessionRobot] | None]
     created_at: float

@@ -20,7 +20,7 @@ class Fleets:
     def runtime(self, s: Session, grid: Grid) -> Runtime:
         """The planner of session ``s`` on its map version (made on first use here)."""
         return self.runtimes.get(s.id, s.map_version, grid, s.model, s.window, len(s.ids),
-                                 tuple(map(tuple, s.kept)))
+                                 tuple(map(tuple, s.kept)), s.rollouts)
 
 
 __all__ = ["Fleets"]

@@ -60,6 +60,9 @@ class Session:
     #: per robot, its order's last base node: ``[x, y, heading, node number, order
     #: number, first step of the order]``
     base: list[list[int]] | None = None
+    #: PIBT rollouts the planner compares per step (0: as many as half the budget allows;
+    #: n > 0: exactly n, so that a step's answer depends only on the session's state)
+    rollouts: int = 0
     #: bytes of the stored document this state was read from (0: not read)
     stored_bytes: int = field(default=0, compare=False)
 

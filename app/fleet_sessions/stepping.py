@@ -7,8 +7,9 @@ Every step answer is safe under delays: the planner never lets a robot follow an
 the others never share a cell or swap with them. ``actions[0]`` is what each robot does
 now; the rest of its list is the window the planner chose (each joint action legal after
 the one before, if every robot did its part). Every step plans afresh from what the robots
-report (``replan``): the window is answered, not followed, so that whichever replica
-serves a step plans it as another would.
+report (``replan``): the window is answered, not followed, and its random draws start
+from the step's number, so that whichever replica serves a step plans it as another would
+(and exactly as another would with a fixed number of rollouts, :attr:`Session.rollouts`).
 
 An errand is a sequence of cells (pick, then drop). Its robot's goal is its next cell; the
 robot visits them in order, and the errand is done at the step its robot is observed on
@@ -75,8 +76,10 @@ class Runtimes:
         self._lock = threading.Lock()
 
     def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
-            robots: int, kept: tuple[tuple[int, int], ...] = ()) -> Runtime:
-        """``kept``: cells taken as free (:attr:`Session.kept`)."""
+            robots: int, kept: tuple[tuple[int, int], ...] = (),
+            rollouts: int = 0) -> Runtime:
+        """``kept``: cells taken as free (:attr:`Session.kept`); ``rollouts``: the
+        planner's per step (:attr:`Session.rollouts`)."""
         key = (fid, version, kept)
         with self._lock:
             rt = self._items.get(key)
@@ -88,7 +91,8 @@ class Runtimes:
         regions, _ = ndimage.label(~fg.blocked)
         planner = LifelongPlanner(fg, robots, model, follow=False,
                                   table_bytes=self.table_bytes,
-                                  horizon=max(HORIZON, window), window=window, replan=True)
+                                  horizon=max(HORIZON, window), window=window, replan=True,
+                                  rollouts=rollouts)
         rt = Runtime(planner, regions, threading.Lock())
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:
@@ -210,7 +214,7 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
             ages[i] = t - e["assigned_step"]
     budget_ms = max(0.0, (deadline - time.perf_counter()) * 1000.0)
     with rt.lock:
-        first, report = planner.step(cells, heads, goals, budget_ms, fixed, ages)
+        first, report = planner.step(cells, heads, goals, budget_ms, fixed, ages, seed=t)
         window = first[None] if report.status == TIMED_OUT else np.concatenate(
             [first[None], planner.committed], axis=0)
     names = ACTIONS[MODELS[session.model]]

@@ -102,7 +102,7 @@ def _states(grid: Grid, robots) -> tuple[np.ndarray, np.ndarray, list[str]]:
 def _info(s: Session, ctx: Context, robots: bool = True) -> FleetInfo:
     body = {"fleet_id": s.id, "step": s.step, "map_id": s.map_ref, "map_version":
             s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
-            "assigner": s.assigner, "counts": s.counts(), "created_at": s.created_at,
+            "assigner": s.assigner, "rollouts": s.rollouts, "counts": s.counts(), "created_at": s.created_at,
             "idle_expiry_s": ctx.settings.fleet_idle_s,
             "state_bytes": s.stored_bytes or len(s.dumps()), "vda5050": s.vda}
     if robots:
@@ -128,7 +128,7 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
     check_observations(blocked, ids, cells.tolist(), heads.tolist(), cells, heads, False)
     s = Session(id=uuid.uuid4().hex[:16], map_ref=req.map_id, map_version=label,
                 model=req.model, window=req.window, step_ms=req.step_ms,
-                assigner=req.assigner, ids=ids, cells=cells.tolist(),
+                assigner=req.assigner, rollouts=req.rollouts, ids=ids, cells=cells.tolist(),
                 heads=[int(h) for h in heads], errand=[None] * len(ids), owner=ctx.caller)
     if req.vda5050 is not None:
         metric_map(grid)

@@ -284,7 +284,8 @@ class LifelongPlanner:
 
     With ``horizon`` > 0, a step compares PIBT rollouts of that many steps (the robots'
     priorities perturbed in all but the first) for up to ``rollout_share`` of its budget
-    and answers the first joint action of the best one.
+    (or exactly ``rollouts`` of them, within the whole budget: a step's answer then does
+    not depend on the machine's speed) and answers the first joint action of the best one.
 
     With ``window`` k > 1 (at most ``horizon``) the planner commits to the best rollout's
     first k joint actions (:attr:`committed`, each legal after the one before): while the
@@ -298,8 +299,8 @@ class LifelongPlanner:
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
                  seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES,
-                 horizon: int = 0, rollout_share: float = 0.5, window: int = 1,
-                 replan: bool = False):
+                 horizon: int = 0, rollout_share: float = 0.5, rollouts: int = 0,
+                 window: int = 1, replan: bool = False):
         compiled.ensure("fleet")
         if not 1 <= window <= max(1, horizon):
             raise ValueError(f"window must be from 1 to the horizon ({horizon}), not {window}")
@@ -308,6 +309,7 @@ class LifelongPlanner:
         self.n = int(robots)
         self.follow = bool(follow)
         self.horizon, self.rollout_share = int(horizon), float(rollout_share)
+        self.rollouts = int(rollouts)
         self.window, self.replan = int(window), bool(replan)
         self.noise = NOISE if self.follow else NOISE_NO_FOLLOW
         #: the joint actions committed from this step on, ``(k, robots)`` (k = 0: none)
@@ -331,15 +333,20 @@ class LifelongPlanner:
 
     def step(self, cells: np.ndarray, headings: np.ndarray, goals: np.ndarray,
              budget_ms: float, fixed: np.ndarray | None = None,
-             ages: np.ndarray | None = None) -> tuple[np.ndarray, StepReport]:
+             ages: np.ndarray | None = None,
+             seed: int | None = None) -> tuple[np.ndarray, StepReport]:
         """Action ids for robots at ``cells`` with ``headings`` (0 east, 1 south, 2 west,
         3 north; ignored in omni) going to ``goals``, within ``budget_ms``. ``fixed``: per
         robot an action id it does whatever is answered (a move released to it before, into
         a cell no robot stands on), or -1; the answer keeps them, late or not. ``ages``:
         the steps each robot has had its goal, its priority (default: counted here, from
         the goals each step gives; a fleet session gives its own, the same on every
-        replica)."""
+        replica). ``seed``: the step's random state starts from it (a fleet session's
+        step number: every replica draws alike); default: it goes on from the last
+        step's."""
         t0 = time.perf_counter()
+        if seed is not None:
+            self.rng = seed_state(seed)
         deadline = t0 + budget_ms / 1000.0
         pos = self.vertices(cells)
         if len(pos) != self.n or (pos < 0).any():
@@ -414,12 +421,13 @@ class LifelongPlanner:
 
     def _best_rollout(self, pos, head, slot, prio, fixed, until, deadline):
         """The first ``window`` joint actions of the best rollout started before
-        ``until`` (0 tried when none finished)."""
+        ``until``, or of the best of :attr:`rollouts` (0 tried when none finished)."""
         best = np.empty((self.window, self.n), np.int64)
         best_score, tried = -np.inf, 0
         first = np.empty((self.window, self.n), np.int64)
         noise = np.random.default_rng(int(self.rng[0] % (1 << 32)))
-        while tried == 0 or time.perf_counter() < until:
+        while (tried < self.rollouts) if self.rollouts else \
+                (tried == 0 or time.perf_counter() < until):
             p = prio if tried == 0 else prio + noise.random(self.n) * self.noise
             order = np.argsort(-p, kind="stable")
             score = rollout(self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,

@@ -40,7 +40,7 @@ from .jumps import jump, successor_dirs, octile
 from .line_of_sight import visible_kernel
 from .moves import (DX, DY, FOUND, H_EUCLIDEAN, H_OCTILE, H_ZERO, NEED_SPACE, NO_PATH,
                     adaptive_weight, budget_spent, distance, grid_successor, heuristic, improve,
-                    now, offsets, step_cost)
+                    offsets, step_cost)
 from .radix import BUCKETS, radix_pop, radix_push
 from .workspace import Workspace, pool
 

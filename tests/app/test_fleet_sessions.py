@@ -266,7 +266,6 @@ def test_a_robot_on_a_cell_an_edit_blocks_drives_out(tmp_path):
     """An edit blocks the block of cells a robot stands in: the session is not stuck, the
     robot gets out by its errand, no robot ever enters a blocked cell, and once out it
     never goes back."""
-    rng = np.random.default_rng(4)
     with client(tmp_path) as c:
         blocked = _map(c, "yard", ["........", "........", "........", "........"])
         states = [(3, 1, 0), (0, 3, 0), (7, 0, 2)]

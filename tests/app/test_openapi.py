@@ -2,12 +2,9 @@
 errors — validate against /openapi.json (openapi-core), and every operation in the
 document is exercised here, so an endpoint whose answers drift from its declared models
 fails."""
-import io
-
-import numpy as np
 import pytest
 
-from tests.helpers.api import ROWS, client, png, rows_png
+from tests.helpers.api import ROWS, client, rows_png
 from tests.helpers.openapi import validate, validator
 
 MAP = {"format": "rows", "rows": ROWS}

@@ -182,3 +182,30 @@ def test_robots_held_to_a_move_they_owe_keep_it_and_the_others_plan_around(seed)
         sim.step(done)
         owed = np.where(late & (actions != 3), actions, -1)
     assert held > 50 and planned > 140 and sim.all_valid
+
+
+def test_with_fixed_rollouts_and_a_step_seed_a_fresh_planner_answers_as_a_used_one():
+    """A fleet session's step on any replica: every step planned afresh, its draws from
+    the step's number and exactly ``rollouts`` rollouts compared, so a planner made at step
+    t answers as the one that served the steps before (whatever the budget left over)."""
+    rng = np.random.default_rng(7)
+    blocked, starts, tasks = random_instance(rng, 14, 14, 30)
+    n = len(starts)
+    sim = Simulation(Instance("t", blocked, starts, tasks, 1, "roundrobin", "m"))
+
+    def planner():
+        return LifelongPlanner(Grid(blocked), n, "rotation", follow=False, horizon=5,
+                               window=3, replan=True, rollouts=6)
+    used = planner()
+    cols = blocked.shape[1]
+    for t in range(60):
+        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
+        g = sim.goals()
+        goals = np.stack([g % cols, g // cols], 1)
+        ages = np.full(n, float(t % 7))
+        actions, rep = used.step(cells, sim.head, goals, 5000.0, ages=ages, seed=t)
+        fresh, frep = planner().step(cells, sim.head, goals, 800.0 + t, ages=ages, seed=t)
+        assert rep.rollouts == frep.rollouts == 6
+        assert (actions == fresh).all(), t
+        sim.step(actions)
+    assert sim.all_valid and sim.finished > 0

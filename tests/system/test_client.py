@@ -139,7 +139,8 @@ def test_async_client(server):
 def test_sync_client_drives_a_fleet_session(server):
     with PlannerClient(server, api_key="s3cret") as c:
         fid = c.create_fleet("paper-maze-60", [{"id": "r", "cell": {"x": 1, "y": 1},
-                                                "heading": 0}], step_ms=50)["fleet_id"]
+                                                "heading": 0}], step_ms=50,
+                           rollouts=3)["fleet_id"]
         c.add_errands(fid, [{"id": "e", "cells": [{"x": 1, "y": 2}]}])
         state, done = (1, 1, 0), []
         for t in range(12):
@@ -154,7 +155,8 @@ def test_sync_client_drives_a_fleet_session(server):
             elif a in ("R", "C"):
                 state = (x, y, (h + (1 if a == "R" else 3)) % 4)
         assert [d["errand"] for d in done] == ["e"]
-        assert c.get_fleet(fid)["counts"]["done"] == 1
+        info = c.get_fleet(fid)
+        assert info["counts"]["done"] == 1 and info["rollouts"] == 3
         c.delete_fleet(fid)
         with pytest.raises(PlannerError) as e:
             c.get_fleet(fid)

@@ -24,11 +24,11 @@ def cluster(tmp_path):
         yield redis, (a, pa), (b, pb)
 
 
-def _session(base, step_ms=40):
+def _session(base, step_ms=40, **options):
     assert httpx.put(base + "/v1/maps/bay", json={"map": {"format": "rows", "rows": ROWS}},
                      timeout=30).status_code in (200, 201)
     r = httpx.post(base + "/v1/fleets", json={"map_id": "bay", "robots": ROBOTS,
-                                              "step_ms": step_ms}, timeout=60)
+                                              "step_ms": step_ms, **options}, timeout=60)
     assert r.status_code == 201, r.text
     fid = r.json()["fleet_id"]
     r = httpx.post(f"{base}/v1/fleets/{fid}/errands", json={"errands": [
@@ -59,6 +59,46 @@ def test_steps_alternate_between_replicas(cluster):
     for base in (a, b):
         info = httpx.get(f"{base}/v1/fleets/{fid}", timeout=30).json()
         assert info["step"] == 12
+
+
+#: a rotation robot's forward move by heading (0 east, 1 south, 2 west, 3 north)
+AHEAD = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
+
+
+def _done(robots, answer):
+    """The robots after each does its first action."""
+    out = []
+    for r, row in zip(robots, answer["robots"]):
+        x, y, h = r["cell"]["x"], r["cell"]["y"], r["heading"]
+        a = row["actions"][0]
+        if a == "F":
+            x, y = x + AHEAD[h][0], y + AHEAD[h][1]
+        h = (h + {"R": 1, "C": -1}.get(a, 0)) % 4
+        out.append({"id": r["id"], "cell": {"x": x, "y": y}, "heading": h})
+    return out
+
+
+def test_with_fixed_rollouts_two_replicas_plan_exactly_as_one(cluster):
+    """Every step is planned afresh from the stored state and its draws from the step's
+    number: with a fixed number of rollouts the answers cannot depend on which replica
+    served the step before, nor on its planner's history."""
+    _, (a, _), (b, _) = cluster
+    alone, shared = _session(a, 10_000, rollouts=4), _session(a, 10_000, rollouts=4)
+    robots = {alone: ROBOTS, shared: ROBOTS}
+    finished = 0
+    for t in range(30):
+        answers = {}
+        for fid, base in ((alone, a), (shared, a if t % 2 else b)):
+            r = _step(base, fid, t, robots[fid])
+            assert r.status_code == 200, r.text
+            answers[fid] = r.json()
+            assert not answers[fid]["late"]
+            robots[fid] = _done(robots[fid], answers[fid])
+        for body in answers.values():
+            body.pop("planning_ms")
+        assert answers[alone] == answers[shared], t
+        finished += len(answers[alone]["finished"])
+    assert finished > 0
 
 
 def test_concurrent_steps_of_one_session_never_both_apply(cluster):

@@ -5,7 +5,6 @@ service, the benchmarks or the CLI."""
 import ast
 import os
 import subprocess
-import sys
 import venv
 from pathlib import Path
 
