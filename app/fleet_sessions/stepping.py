@@ -30,7 +30,7 @@ import numpy as np
 from scipy import ndimage
 
 from planner_core.errors import InvalidRequest
-from planner_core.fleet.errands import assign_nearest
+from planner_core.fleet.errands import assign_nearest, open_errands
 from planner_core.fleet.goal_tables import bytes_needed
 from planner_core.fleet.graph import fleet_grid
 from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
@@ -234,7 +234,8 @@ def step_session(session: Session, rt: Runtime, cells: np.ndarray, heads: np.nda
 
 def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray, t: int,
             deadline: float) -> list[dict]:
-    """Free robots take errands: those naming them first, then the pool's first
+    """Free robots take errands: those naming them first, then, of the pool's errands
+    that may be matched now (:func:`planner_core.fleet.errands.open_errands`), the first
     :data:`MAX_CHOICE` by priority and age, at least total true distance."""
     free = {i for i, e in enumerate(session.errand) if e is None}
     out = []
@@ -253,14 +254,17 @@ def _assign(session: Session, planner: LifelongPlanner, vertex: np.ndarray, t: i
     if not free or not pool:
         return out
     robots = sorted(free)[:MAX_MATCH]
-    chosen = [eid for _, _, eid in sorted(pool)[:MAX_CHOICE]]
-    starts = np.array([session.errands[eid]["cells"][0] for eid in chosen], np.int64)
-    waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
+    order = [eid for _, _, eid in sorted(pool)]
+    starts = planner.vertices(np.array([session.errands[eid]["cells"][0] for eid in order],
+                                       np.int64))
     busy = [session.errands[e]["cells"][session.errands[e]["next"]]
             for e in session.errand if e is not None]
-    pairs = assign_nearest(planner.tables, vertex[robots], planner.vertices(starts),
-                           waited=waited, deadline=deadline,
-                           busy=planner.vertices(np.array(busy, np.int64).reshape(-1, 2)))
+    ok = open_errands(starts, planner.vertices(np.array(busy, np.int64).reshape(-1, 2)))
+    pick = np.flatnonzero(ok)[:MAX_CHOICE]     # errands behind busy cells do not crowd out
+    chosen = [order[k] for k in pick]
+    waited = np.array([t - session.errands[eid]["added"] for eid in chosen], np.float64)
+    pairs = assign_nearest(planner.tables, vertex[robots], starts[pick], waited=waited,
+                           deadline=deadline)
     for r, k in pairs:
         _give(session, robots[r], chosen[k], t, out)
     return out

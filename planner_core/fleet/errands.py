@@ -19,6 +19,19 @@ URGENT = 1e5
 MAX_WAIT = 100
 
 
+def open_errands(errands: np.ndarray, busy: np.ndarray | None = None) -> np.ndarray:
+    """The errands (at vertices ``errands``, in the order they are to be served) that may
+    be matched now, one robot at a time bound for a cell: not at a vertex of ``busy`` (the
+    goals of robots on errands), and of errands at one vertex only the first."""
+    errands = np.asarray(errands, np.int64)
+    _, first = np.unique(errands, return_index=True)
+    out = np.zeros(len(errands), bool)
+    out[first] = True
+    if busy is not None and len(busy):
+        out &= ~np.isin(errands, np.asarray(busy, np.int64))
+    return out
+
+
 def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
                    waited: np.ndarray | None = None, max_wait: int = MAX_WAIT,
                    deadline: float = 0.0, busy: np.ndarray | None = None
@@ -27,18 +40,12 @@ def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
     at vertices ``errands``: each robot at most one errand, as many pairs as the smaller
     side, least total distance, with the errands that ``waited`` (steps, per errand)
     ``max_wait`` or more first, the oldest first; pairs that cannot reach each other are
-    left out. One robot at a time is bound for a cell: errands at the vertices ``busy``
-    (the goals of robots on errands) wait, and of errands at one vertex only the first is
-    matched (robots that may not follow one another jam around a cell several go to)."""
+    left out. One robot at a time is bound for a cell (:func:`open_errands`: robots that
+    may not follow one another jam around a cell several go to)."""
     if len(robots) == 0 or len(errands) == 0:
         return []
     errands = np.asarray(errands, np.int64)
-    _, first = np.unique(errands, return_index=True)
-    open_ = np.zeros(len(errands), bool)
-    open_[first] = True
-    if busy is not None and len(busy):
-        open_ &= ~np.isin(errands, np.asarray(busy, np.int64))
-    cand = np.flatnonzero(open_)
+    cand = np.flatnonzero(open_errands(errands, busy))
     if len(cand) == 0:
         return []
     slots = tables.slots(errands[cand], deadline)

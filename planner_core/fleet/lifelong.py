@@ -226,7 +226,8 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
     """Steps ``horizon`` joint actions ahead from ``(pos0, head0)`` (goals held, the first
     one's ``fixed`` actions kept), the first ``len(first)`` of them into ``first``
     (``(k, robots)``); returns the score: steps of distance gained by every robot, and
-    each goal reached worth the steps left. Below 0: the deadline passed."""
+    each goal reached worth the steps left (below 0 when robots were pushed away from
+    their goals); ``-inf``: the deadline passed."""
     n = pos0.shape[0]
     free = np.full(n, -1, np.int64)
     pos = pos0.copy()
@@ -238,7 +239,7 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
         status, _ = step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng,
                                  follow, deadline, fixed if t == 0 else free, acts)
         if status != DONE:
-            return -1.0
+            return -np.inf
         if t < first.shape[0]:
             first[t] = acts
         pos, head = apply(model, nbrs, pos, head, acts)
@@ -433,7 +434,7 @@ class LifelongPlanner:
             score = rollout(self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
                             self.tables.unreachable, order, self.rng, self.follow,
                             self.horizon, deadline, fixed, first)
-            if score < 0:
+            if score == -np.inf:
                 break
             tried += 1
             if score > best_score:

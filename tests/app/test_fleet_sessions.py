@@ -297,3 +297,25 @@ def test_a_robot_on_a_cell_an_edit_blocks_drives_out(tmp_path):
         assert left is not None and left < 10
         errands = {e["id"]: e for e in c.get(f"/v1/fleets/{fid}/errands").json()["errands"]}
         assert errands["in"]["status"] == "failed" and errands["out"]["status"] == "done"
+
+
+def test_errands_behind_a_busy_cell_do_not_crowd_out_the_others(tmp_path, monkeypatch):
+    """One robot at a time is bound for a cell: errands at a cell another robot is going
+    to wait, and the errands a step chooses among are taken from the others (here more
+    such waiting errands than a step looks at come first)."""
+    from app.fleet_sessions import stepping
+    monkeypatch.setattr(stepping, "MAX_CHOICE", 3)
+    with client(tmp_path) as c:
+        _map(c, "room", ROOM)
+        fid = c.post("/v1/fleets", json={"map_id": "room", "step_ms": 200, "robots":
+                                         _robots([(0, 0, 0), (11, 5, 2)], ["a", "b"])}
+                     ).json()["fleet_id"]
+        dock = [{"id": f"dock-{k}", "cells": [{"x": 1, "y": 0}]} for k in range(6)]
+        far = [{"id": "far", "cells": [{"x": 10, "y": 5}]}]
+        assert len(c.post(f"/v1/fleets/{fid}/errands", json={"errands": dock + far}
+                          ).json()["accepted"]) == 7
+        r = c.post(f"/v1/fleets/{fid}/step", json={"step": 0, "robots": _robots(
+            [(0, 0, 0), (11, 5, 2)], ["a", "b"])})
+        assert r.status_code == 200, r.text
+        assert sorted((x["errand"], x["robot"]) for x in r.json()["assigned"]) == \
+            [("dock-0", "a"), ("far", "b")]

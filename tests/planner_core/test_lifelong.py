@@ -209,3 +209,24 @@ def test_with_fixed_rollouts_and_a_step_seed_a_fresh_planner_answers_as_a_used_o
         assert (actions == fresh).all(), t
         sim.step(actions)
     assert sim.all_valid and sim.finished > 0
+
+
+def test_rollouts_that_push_robots_away_from_their_goals_still_count():
+    """In a jam the best rollout may leave the robots farther from their goals (a score
+    below 0): it is still a rollout, compared with the others, not a spent budget."""
+    rng = np.random.default_rng(11)
+    blocked, starts, tasks = random_instance(rng, 9, 9, 40)
+    n = len(starts)
+    sim = Simulation(Instance("t", blocked, starts, tasks, 1, "roundrobin", "m"))
+    planner = LifelongPlanner(Grid(blocked), n, "rotation", follow=False, horizon=5,
+                              window=3, replan=True, rollouts=4)
+    cols = blocked.shape[1]
+    tried = []
+    for t in range(80):
+        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
+        g = sim.goals()
+        actions, rep = planner.step(cells, sim.head, np.stack([g % cols, g // cols], 1),
+                                    5000.0, seed=t)
+        tried.append(rep.rollouts)
+        sim.step(actions)
+    assert tried == [4] * 80 and sim.all_valid
