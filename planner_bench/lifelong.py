@@ -23,7 +23,7 @@ from PIL import Image, ImageDraw
 from planner_core import Grid
 from planner_core.fleet.errands import assign_nearest
 from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
-from .lorr import InstanceError, Instance, Simulation, load_instance
+from .lorr import InstanceError, Instance, Simulation, load_instance, per_250
 from .report import machine
 
 #: the planner's share of the step (the rest: the simulator and Python around the call)
@@ -223,6 +223,7 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                "replan": replan, "rollouts": rollouts,
                "robots": len(inst.starts),
                "errands": sim.finished,
+               "errands_per_250_steps": per_250(sim.finished_per_step),
                "all_valid": sim.all_valid, "late_steps": sim.late_steps,
                "invalid_steps": sim.invalid_steps, **stats, "machine": machine()}
     if assigner != "instance":

@@ -22,7 +22,7 @@ from itertools import cycle
 import httpx
 import numpy as np
 
-from .lorr import Instance, Simulation
+from .lorr import Instance, Simulation, per_250
 
 #: the step answer's action names, as the simulator's ids
 ACTION_IDS = {"F": 0, "R": 1, "C": 2, "W": 3}
@@ -132,7 +132,7 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
     fid = made.json()["fleet_id"]
     pool_size, added, gone, finished = len(inst.starts), 0, 0, 0   # gone: taken or refused
     endless = inst.strategy == "roundrobin"
-    times, late, answered, sizes = [], 0, set(), []
+    times, late, answered, sizes, per_step = [], 0, set(), [], []
     digest = hashlib.sha256()        # of every answered action: runs that planned alike
     agvs = VdaRobots(inst, name) if vda else None
     bar = None
@@ -166,6 +166,7 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
         times.append(ms)
         sim.planner_times.append(ms / 1000.0)
         finished += len(body["finished"])
+        per_step.append(len(body["finished"]))
         gone += len(body["assigned"])
         actions = np.array([ACTION_IDS[row["actions"][0]] for row in body["robots"]])
         for row in body["robots"]:
@@ -184,7 +185,8 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
     final = rep.call("GET", f"/v1/fleets/{fid}", None).json()
     rep.call("DELETE", f"/v1/fleets/{fid}", None)
     a = np.array(times)
-    return sim, {"steps": steps, "errands": finished, "step_ms_budget": step_ms,
+    return sim, {"steps": steps, "errands": finished,
+                 "errands_per_250_steps": per_250(per_step), "step_ms_budget": step_ms,
                  "step_ms_median": float(np.median(a)),
                  "step_ms_p99": float(np.percentile(a, 99)), "step_ms_max": float(a.max()),
                  "answer_bytes_median": float(np.median(sizes)), "vda5050": vda,

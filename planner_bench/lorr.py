@@ -321,3 +321,9 @@ class Simulation:
                 "actualPaths": actual, "plannerPaths": planner, "Planner Paths": actual,
                 "plannerTimes": self.planner_times,
                 "errors": self.errors, "events": self.events, "tasks": self.tasks_log}
+
+
+def per_250(finished_per_step: list[int]) -> list[int]:
+    """Errands finished in each 250 steps (a fleet that jams shows it as a falling row)."""
+    a = np.asarray(finished_per_step, np.int64)
+    return np.add.reduceat(a, np.arange(0, len(a), 250)).tolist() if len(a) else []
