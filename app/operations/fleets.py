@@ -102,8 +102,8 @@ def _states(grid: Grid, robots) -> tuple[np.ndarray, np.ndarray, list[str]]:
 def _info(s: Session, ctx: Context, robots: bool = True) -> FleetInfo:
     body = {"fleet_id": s.id, "step": s.step, "map_id": s.map_ref, "map_version":
             s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
-            "assigner": s.assigner, "rollouts": s.rollouts, "counts": s.counts(), "created_at": s.created_at,
-            "idle_expiry_s": ctx.settings.fleet_idle_s,
+            "assigner": s.assigner, "rollouts": s.rollouts, "counts": s.counts(),
+            "created_at": s.created_at, "idle_expiry_s": ctx.settings.fleet_idle_s,
             "state_bytes": s.stored_bytes or len(s.dumps()), "vda5050": s.vda}
     if robots:
         body["robots"] = [{"id": rid, "cell": {"x": c[0], "y": c[1]}, "heading": h,
