@@ -28,7 +28,7 @@ def planner_command() -> list[str]:
 
 @contextmanager
 def running_server(data_dir, ready_timeout: float = 300.0, all_kernels: bool | None = None,
-                   **env):
+                   loop_watch: Path | None = None, **env):
     """``(base URL, process)`` of a server on ``data_dir``; ``env`` sets PLANNER_* settings.
     It is ready when ``/readyz`` is 200 and, with ``all_kernels`` (default: unless
     ``warm_up`` is off, when kernels compile on first use), every kernel group is warm.
@@ -43,7 +43,10 @@ def running_server(data_dir, ready_timeout: float = 300.0, all_kernels: bool | N
     logs.mkdir(parents=True, exist_ok=True)
     out_path, err_path = logs / f"server-{port}.out", logs / f"server-{port}.err"
     with open(out_path, "wb") as out, open(err_path, "wb") as err:
-        proc = subprocess.Popen(planner_command() + ["serve"], env=e, stdout=out, stderr=err)
+        command = planner_command() if loop_watch is None else [
+            sys.executable, "-m", "tests.helpers.loopwatch", str(loop_watch)]
+        proc = subprocess.Popen(command + ["serve"], env=e, stdout=out, stderr=err,
+                                cwd=None if loop_watch is None else Path(__file__).parents[2])
     proc.stdout_path, proc.stderr_path = out_path, err_path
     base = f"http://127.0.0.1:{port}"
     try:

@@ -2,9 +2,16 @@
 inputs its limits allow (JSON near the value limit, a file upload with its YAML, an edit at
 its work bound, a compare of every algorithm, a full batch and cost matrix, a fleet, a
 fleet session's errands and step for 200 robots, job results of megabytes polled by
-several clients, metrics scrapes) while a probe times
-``/healthz`` on fresh connections; the worst probe stays under 100 ms. The clients run in
-processes of their own, so that their work does not delay the probe's own thread."""
+several clients, metrics scrapes), and meanwhile:
+
+- no callback of the server's event loop uses more than ``LOOP_CPU_MS`` of the loop
+  thread's CPU (:mod:`tests.helpers.loopwatch`): the mechanism itself, which a machine's
+  load cannot move, where wall-clock times on two shared cores can;
+- a probe on fresh connections gets every ``/healthz`` within a kubelet's default timeout
+  (1 s), the worst printed.
+
+The clients run in processes of their own, so that their work does not delay the probe's
+own thread."""
 import base64
 import io
 from concurrent.futures import ProcessPoolExecutor
@@ -14,11 +21,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from tests.helpers.loopwatch import slowest
 from tests.helpers.probes import Liveness
 from tests.helpers.server import running_server
 
 pytestmark = pytest.mark.slow
 N = 512                                           # the largest map here: max_cells = N²
+LOOP_CPU_MS = 20                                  # the most one loop callback may compute
 
 
 def png(blocked: np.ndarray) -> bytes:
@@ -29,11 +38,13 @@ def png(blocked: np.ndarray) -> bytes:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with running_server(tmp_path_factory.mktemp("loop") / "data", max_cells=N * N,
+    watch = tmp_path_factory.mktemp("watch") / "callbacks.jsonl"
+    with running_server(tmp_path_factory.mktemp("loop") / "data", loop_watch=watch,
+                        max_cells=N * N,
                         max_batch_queries=2000, max_cost_pairs=40_000,
                         max_answer_points=2_000_000, max_json_values=600_000,
                         max_timeout_ms=3000, queue_limit=64) as (base, _):
-        yield base
+        yield base, watch
 
 
 def heavy_requests(base: str, mid: str, fleet: tuple[str, list[dict]]):
@@ -84,8 +95,8 @@ def send(item) -> tuple[str, int]:
         return path, c.request(method, base + path, **kw).status_code
 
 
-def test_the_worst_liveness_probe_stays_under_100_ms(server):
-    base = server
+def test_no_heavy_work_on_the_event_loop(server):
+    base, watch = server
     rng = np.random.default_rng(1)
     b = rng.random((N, N)) < 0.15
     b[:2, :2] = b[-2:, -2:] = False
@@ -113,11 +124,14 @@ def test_the_worst_liveness_probe_stays_under_100_ms(server):
     polls = [(base, "get", f"/v1/jobs/{job}", {}), (base, "get", "/metrics", {})] * 20
     with ProcessPoolExecutor(6) as pool:
         list(pool.map(send, work[:2]))                     # the processes are up
+        watch.write_text("")                               # from here on
         with Liveness(base) as live:
             statuses = list(pool.map(send, work + polls))
     assert all(s < 500 for _, s in statuses), [x for x in statuses if x[1] >= 500]
     assert sum(s == 200 for _, s in statuses) >= len(statuses) * 0.8, statuses
     assert live.failures == 0 and len(live.times) > 20
+    top = slowest(watch)
     print(f"worst /healthz {live.worst * 1000:.1f} ms over {len(live.times)} probes, "
-          f"{len(statuses)} requests")
-    assert live.worst < 0.1, f"worst /healthz {live.worst * 1000:.0f} ms"
+          f"{len(statuses)} requests; the loop's heaviest callbacks: {top}")
+    assert not top or top[0]["cpu_ms"] < LOOP_CPU_MS, top
+    assert live.worst < 1.0, f"worst /healthz {live.worst * 1000:.0f} ms"

@@ -1,7 +1,9 @@
 """Property-based fuzzing of the API from its own OpenAPI schema (schemathesis), against a
 real server: whatever the schema lets a client send, the answer is never a 5xx, every
 error has the design's body, every answer is valid against the schema the document gives
-it, and meanwhile ``/healthz`` answers a probe (a process of its own) within 100 ms."""
+it, and meanwhile no event-loop callback of the server computes for more than
+``LOOP_CPU_MS`` (:mod:`tests.helpers.loopwatch`) and ``/healthz`` answers a probe (a
+process of its own) every time within a kubelet's default timeout of 1 s."""
 import tempfile
 
 import pytest
@@ -11,12 +13,14 @@ from schemathesis.checks import response_schema_conformance
 
 from app.main import create_app
 from app.settings import Settings
+from tests.helpers.loopwatch import slowest
 from tests.helpers.probes import LivenessProcess
 from tests.helpers.server import running_server
 
 pytestmark = pytest.mark.slow
 LIMITS = {"max_cells": 200_000, "max_request_bytes": 1 << 20, "max_timeout_ms": 2000,
           "default_timeout_ms": 500, "max_fleets": 1000}      # (sessions are never deleted)
+LOOP_CPU_MS = 20                                  # the most one loop callback may compute
 #: the cases come from the app's own OpenAPI document; they are sent to a real server
 schema = schemathesis.openapi.from_asgi("/openapi.json", create_app(Settings(
     data_dir=tempfile.mkdtemp(prefix="fuzz-schema-"), warm_up=False, **LIMITS)))
@@ -24,10 +28,13 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", create_app(Settings(
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    """The server, and a liveness probe running for the module's life."""
-    with running_server(tmp_path_factory.mktemp("fuzz") / "data", **LIMITS) as (base, _), \
-            LivenessProcess(base) as live:
-        yield base, live
+    """The server, a liveness probe running for the module's life, and the file of the
+    server's heavier loop callbacks."""
+    watch = tmp_path_factory.mktemp("watch") / "callbacks.jsonl"
+    with running_server(tmp_path_factory.mktemp("fuzz") / "data", loop_watch=watch,
+                        **LIMITS) as (base, _), LivenessProcess(base) as live:
+        watch.write_text("")                      # from ready on
+        yield base, live, watch
 
 
 @schema.parametrize()
@@ -46,11 +53,15 @@ def test_no_server_errors_and_error_bodies(case, served):
 
 
 def test_liveness_held_during_the_fuzz(served):
-    """Runs after the fuzz (file order): every probe meanwhile answered 200 within 100 ms."""
-    _, live = served
+    """Runs after the fuzz (file order): no heavy loop callback, and every probe meanwhile
+    answered 200 within 1 s."""
+    _, live, watch = served
     live.collect()
     if len(live.times) < 20:
         pytest.skip("the fuzz did not run in this session (the probe has nothing to judge)")
     assert live.failures == 0
-    print(f"worst /healthz {live.worst * 1000:.1f} ms over {len(live.times)} probes")
-    assert live.worst < 0.1, f"worst /healthz {live.worst * 1000:.0f} ms"
+    top = slowest(watch)
+    print(f"worst /healthz {live.worst * 1000:.1f} ms over {len(live.times)} probes; "
+          f"the loop's heaviest callbacks: {top}")
+    assert not top or top[0]["cpu_ms"] < LOOP_CPU_MS, top
+    assert live.worst < 1.0, f"worst /healthz {live.worst * 1000:.0f} ms"
