@@ -83,11 +83,28 @@ def _candidates(i, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, c
 
 
 @njit(cache=True, nogil=True)
-def _pibt(root, model, nbrs, pos, head, slot, slab, unreachable, rng, occ_now, occ_next,
-          nxt, cand, clen, cursor, stack, parent_of):
+def _closes_cycle(i, u, pos, nxt, occ_now):
+    """True when robot ``i`` moving into ``u`` closes a cycle of robots each moving into
+    the cell the next one leaves (robots not placed yet stay)."""
+    x = occ_now[u]
+    for _ in range(pos.shape[0]):
+        if x < 0 or x == i or nxt[x] < 0 or nxt[x] == pos[x]:
+            return False
+        if nxt[x] == pos[i]:
+            return True
+        x = occ_now[nxt[x]]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _pibt(root, model, nbrs, pos, head, slot, slab, unreachable, rng, follow, occ_now,
+          occ_next, nxt, cand, clen, cursor, stack, parent_of):
     """PIBT from robot ``root`` (Okumura et al.'s recursion, on an explicit stack): each
     robot takes its best cell not taken and not its pusher's, pushing the robot there,
-    which must find a cell in turn or the cell is given up; a robot with none stays."""
+    which must find a cell in turn or the cell is given up; a robot with none stays.
+    Without ``follow`` no cell closes a cycle of robots moving into one another's cells:
+    none of them could move (each would follow the next), and the next step would plan
+    the same cycle again."""
     top = 0
     stack[0] = root
     parent_of[root] = -1
@@ -101,7 +118,8 @@ def _pibt(root, model, nbrs, pos, head, slot, slab, unreachable, rng, occ_now, o
         while cursor[i] < clen[i]:
             u = cand[i, cursor[i]]
             cursor[i] += 1
-            if occ_next[u] >= 0 or (parent >= 0 and u == pos[parent]):
+            if occ_next[u] >= 0 or (parent >= 0 and u == pos[parent]) or (
+                    not follow and u != pos[i] and _closes_cycle(i, u, pos, nxt, occ_now)):
                 continue
             occ_next[u] = i
             nxt[i] = u
@@ -171,7 +189,7 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
             return TIMED_OUT, 0
         i = order[r]
         if nxt[i] < 0:
-            _pibt(i, model, nbrs, pos, head, slot, slab, unreachable, rng, occ_now,
+            _pibt(i, model, nbrs, pos, head, slot, slab, unreachable, rng, follow, occ_now,
                   occ_next, nxt, cand, clen, cursor, stack, parent_of)
     stays = np.empty(n, np.int64)
     top = 0

@@ -230,3 +230,50 @@ def test_rollouts_that_push_robots_away_from_their_goals_still_count():
         tried.append(rep.rollouts)
         sim.step(actions)
     assert tried == [4] * 80 and sim.all_valid
+
+
+def rotation_errors(blocked, cells, heads, actions):
+    """Why a joint rotation action is illegal for robots that never follow one another
+    (empty: legal), and the robots' cells and headings after it; checked cell by cell."""
+    h, w = blocked.shape
+    ahead = [(1, 0), (0, 1), (-1, 0), (0, -1)]
+    nxt, new_heads, errors = [], [], []
+    for i, ((x, y), hd, a) in enumerate(zip(cells.tolist(), heads.tolist(), actions)):
+        if a == 0:
+            x, y = x + ahead[hd][0], y + ahead[hd][1]
+        hd = (hd + {1: 1, 2: 3}.get(a, 0)) % 4
+        if not (0 <= x < w and 0 <= y < h) or blocked[y, x]:
+            errors.append(f"robot {i} leaves the free cells")
+        nxt.append((x, y))
+        new_heads.append(hd)
+    now = [tuple(c) for c in cells.tolist()]
+    if len(set(nxt)) < len(nxt):
+        errors.append("two robots end on one cell")
+    errors += [f"robot {i} moves into a cell a robot stands on" for i, (a, b) in
+               enumerate(zip(now, nxt)) if a != b and b in now]
+    return errors, np.array(nxt), np.array(new_heads)
+
+
+def test_robots_that_may_not_follow_never_plan_a_cycle_of_moves():
+    """Robots that may not follow one another cannot move round a cycle (each would enter
+    the cell the next leaves): a step that planned one answered every robot in it waiting,
+    and the next step planned it again. On this crowded map (12 robots, 17 free cells)
+    that kept 10 of the 12 robots from their goals for good; every goal is reached now."""
+    rng = np.random.default_rng(68)
+    blocked = rng.random((4, 5)) < 0.15
+    free = np.flatnonzero(~blocked.ravel())
+    n = 12
+    starts, ends = rng.choice(free, n, replace=False), rng.choice(free, n, replace=False)
+    cells = np.stack([starts % 5, starts // 5], 1)
+    goals = np.stack([ends % 5, ends // 5], 1)
+    heads = rng.integers(0, 4, n)
+    planner = LifelongPlanner(Grid(blocked), n, "rotation", follow=False)
+    reached = 0
+    for t in range(60):
+        actions, _ = planner.step(cells, heads, goals, 1000.0, seed=t)
+        errors, cells, heads = rotation_errors(blocked, cells, heads, actions.tolist())
+        assert not errors, (t, errors)
+        at = (goals[:, 0] >= 0) & (cells == goals).all(axis=1)
+        reached += int(at.sum())
+        goals[at] = -1
+    assert reached == n
