@@ -7,14 +7,18 @@ steps since it got its errand, and it takes the free neighbour cell nearest its 
 the goal's shared distance table, :mod:`.goal_tables`), pushing the robot there first. In
 the ``rotation`` model (:mod:`.models`) a robot whose chosen cell is not ahead turns toward
 it and stays, and a robot that planned to move into the cell of one that stays waits too.
-Last, :func:`.models.legalise` makes the joint action legal whatever came before, so a
-step never answers an invalid joint action; past its budget it answers every robot
-waiting. A step may compare rollouts of several steps and commit to a window of the best
-one's joint actions, kept while the robots follow it (:class:`LifelongPlanner`).
+Two rules keep dense fleets from locking up: a robot leaving a dead end (:func:`way_out`)
+toward its goal goes before every other, since the robot bound into the pocket cannot push
+it out; and robots that may not follow one another never plan a cycle of moves, which none
+of them could make. Last, :func:`.models.legalise` makes the joint action legal whatever
+came before, so a step never answers an invalid joint action; past its budget it answers
+every robot waiting. A step may compare rollouts of several steps and commit to a window
+of the best one's joint actions, kept while the robots follow it (:class:`LifelongPlanner`).
 
 What it does not do yet, against the field's best (WPPL: guidance graphs and LNS
 refinement of the window; EPIBT: multi-action operations): see docs/BENCHMARKS.md for the
-gap this leaves.
+gap this leaves, and for the jams of opposing streams in one-cell aisles that traffic
+rules would prevent.
 """
 from __future__ import annotations
 
@@ -80,6 +84,41 @@ def _candidates(i, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, c
             b -= 1
         cand[i, b + 1], key[b + 1] = c, k
     clen[i] = n
+
+
+@njit(cache=True, nogil=True)
+def way_out(nbrs):
+    """Per vertex in a dead end, its neighbour on the way out, else -1. Dead ends are what
+    pruning cells with one neighbour leaves out, over and over: a pocket with one way in,
+    and the corridors and trees of cells that lead only to pockets. (A map that is all
+    tree has no way out of its last vertex.)"""
+    n = nbrs.shape[0]
+    degree = np.zeros(n, np.int64)
+    for v in range(n):
+        for k in range(4):
+            degree[v] += nbrs[v, k] >= 0
+    out = np.full(n, -1, np.int64)
+    pruned = np.zeros(n, np.bool_)
+    queue = np.empty(n, np.int64)
+    tail = 0
+    for v in range(n):
+        if degree[v] <= 1:
+            queue[tail] = v
+            tail += 1
+    for head in range(n):
+        if head == tail:
+            break
+        v = queue[head]
+        pruned[v] = True
+        for k in range(4):
+            u = nbrs[v, k]
+            if u >= 0 and not pruned[u]:
+                out[v] = u
+                degree[u] -= 1
+                if degree[u] == 1:
+                    queue[tail] = u
+                    tail += 1
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -272,12 +311,15 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
     return score
 
 
-#: the priority noise of a rollout after the first (priorities are steps since an errand),
-#: with following and without: robots that may not follow one another jam, and rollouts
-#: of nearly random priorities find the ways out (500 steps at 100 ms without following:
-#: MR23-I-03 4561 and 5239 errands at 8, 15606 at 1000; I-05 4643 at 8, 9244 at 1000;
-#: with following, 1000 did no better than 8)
-NOISE, NOISE_NO_FOLLOW = 8.0, 1000.0
+#: the priority noise of a rollout after the first (priorities are steps since an errand;
+#: without following, 1000 had found ways out of the cycles robots planned before they
+#: could not: with no cycle planned and robots leaving dead ends first, 8 finished 118297
+#: errands on MR23-I-03 in 3000 steps, 1000 64505, docs/BENCHMARKS.md)
+NOISE = 8.0
+#: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
+#: bound into a pocket cannot push out the one that stands in it (that one's only way is
+#: the pusher's cell) and would wait at its mouth for good; the leaving one goes first
+LEAVING = 1e9
 
 
 @dataclass
@@ -330,7 +372,6 @@ class LifelongPlanner:
         self.horizon, self.rollout_share = int(horizon), float(rollout_share)
         self.rollouts = int(rollouts)
         self.window, self.replan = int(window), bool(replan)
-        self.noise = NOISE if self.follow else NOISE_NO_FOLLOW
         #: the joint actions committed from this step on, ``(k, robots)`` (k = 0: none)
         self.committed = np.empty((0, self.n), np.int64)
         self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -340,6 +381,7 @@ class LifelongPlanner:
         self._goal = np.full(self.n, -2, np.int64)
         self._age = np.zeros(self.n, np.float64)
         self._tie = np.random.default_rng(seed).random(self.n)
+        self._way_out = way_out(self.fg.nbrs)
 
     def vertices(self, cells: np.ndarray) -> np.ndarray:
         """Vertices of ``(n, 2)`` cells ``(x, y)``; -1 for ``(-1, -1)`` or a blocked cell."""
@@ -424,7 +466,7 @@ class LifelongPlanner:
         """A new window from the observed states: ``(k, robots)`` joint actions (none when
         the budget ran out)."""
         slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
-        prio = self._age + self._tie
+        prio = self._age + self._tie + LEAVING * self._leaving(pos, slot)
         if self.horizon > 0:
             window, self._tried = self._best_rollout(
                 pos, head, slot, prio, fixed, t0 + self.rollout_share * budget_ms / 1000.0,
@@ -438,6 +480,14 @@ class LifelongPlanner:
             deadline, fixed, actions)
         return actions[None] if status == DONE else np.empty((0, self.n), np.int64)
 
+    def _leaving(self, pos, slot) -> np.ndarray:
+        """The robots in a dead end whose way to their goal leads out of it."""
+        out = self._way_out[pos]
+        go = (out >= 0) & (slot >= 0)
+        s, slab = slot[go], self.tables.slab
+        go[go] = slab[s, out[go]] < slab[s, pos[go]]
+        return go
+
     def _best_rollout(self, pos, head, slot, prio, fixed, until, deadline):
         """The first ``window`` joint actions of the best rollout started before
         ``until``, or of the best of :attr:`rollouts` (0 tried when none finished)."""
@@ -447,7 +497,7 @@ class LifelongPlanner:
         noise = np.random.default_rng(int(self.rng[0] % (1 << 32)))
         while (tried < self.rollouts) if self.rollouts else \
                 (tried == 0 or time.perf_counter() < until):
-            p = prio if tried == 0 else prio + noise.random(self.n) * self.noise
+            p = prio if tried == 0 else prio + noise.random(self.n) * NOISE
             order = np.argsort(-p, kind="stable")
             score = rollout(self.model, self.fg.nbrs, pos, head, slot, self.tables.slab,
                             self.tables.unreachable, order, self.rng, self.follow,

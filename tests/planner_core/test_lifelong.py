@@ -232,9 +232,10 @@ def test_rollouts_that_push_robots_away_from_their_goals_still_count():
     assert tried == [4] * 80 and sim.all_valid
 
 
-def rotation_errors(blocked, cells, heads, actions):
-    """Why a joint rotation action is illegal for robots that never follow one another
-    (empty: legal), and the robots' cells and headings after it; checked cell by cell."""
+def rotation_errors(blocked, cells, heads, actions, follow=False):
+    """Why a joint rotation action is illegal (empty: legal), and the robots' cells and
+    headings after it; checked cell by cell. Without ``follow`` no robot enters a cell a
+    robot stands on; with it, no two swap."""
     h, w = blocked.shape
     ahead = [(1, 0), (0, 1), (-1, 0), (0, -1)]
     nxt, new_heads, errors = [], [], []
@@ -249,8 +250,9 @@ def rotation_errors(blocked, cells, heads, actions):
     now = [tuple(c) for c in cells.tolist()]
     if len(set(nxt)) < len(nxt):
         errors.append("two robots end on one cell")
-    errors += [f"robot {i} moves into a cell a robot stands on" for i, (a, b) in
-               enumerate(zip(now, nxt)) if a != b and b in now]
+    for i, (a, b) in enumerate(zip(now, nxt)):
+        if a != b and b in now and (not follow or nxt[now.index(b)] == a):
+            errors.append(f"robot {i} moves into the cell of robot {now.index(b)}")
     return errors, np.array(nxt), np.array(new_heads)
 
 
@@ -277,3 +279,29 @@ def test_robots_that_may_not_follow_never_plan_a_cycle_of_moves():
         reached += int(at.sum())
         goals[at] = -1
     assert reached == n
+
+
+@pytest.mark.parametrize("follow", [False, True])
+def test_a_robot_leaving_a_dead_end_goes_before_one_bound_into_it(follow):
+    """B (the older errand) waits at the mouth of a one-cell pocket for the pocket, where A
+    stands; A's only way out is B's cell. By age B would push A, which cannot move, and
+    both would wait for good; A, leaving, goes first: B steps aside and both arrive."""
+    blocked = np.array([[1, 1, 1, 1, 1],
+                        [1, 0, 0, 0, 1],
+                        [1, 1, 0, 1, 1],
+                        [1, 1, 1, 1, 1]], bool)
+    cells = np.array([[2, 2], [2, 1]])                     # A in the pocket, B at its mouth
+    heads = np.array([3, 1])                               # facing each other
+    goals = np.array([[1, 1], [2, 2]])
+    planner = LifelongPlanner(Grid(blocked), 2, "rotation", follow=follow)
+    arrived = [None, None]
+    for t in range(30):
+        ages = np.where(goals[:, 0] >= 0, [t, 100 + t], 0).astype(float)
+        actions, _ = planner.step(cells, heads, goals, 1000.0, ages=ages, seed=t)
+        errors, cells, heads = rotation_errors(blocked, cells, heads, actions.tolist(),
+                                               follow)
+        assert not errors, (t, errors)
+        for i in range(2):
+            if arrived[i] is None and (cells[i] == goals[i]).all():
+                arrived[i], goals[i] = t, -1
+    assert None not in arrived, arrived
