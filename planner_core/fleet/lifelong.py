@@ -88,10 +88,10 @@ def _candidates(i, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, c
 
 @njit(cache=True, nogil=True)
 def way_out(nbrs):
-    """Per vertex in a dead end, its neighbour on the way out, else -1. Dead ends are what
-    pruning cells with one neighbour leaves out, over and over: a pocket with one way in,
-    and the corridors and trees of cells that lead only to pockets. (A map that is all
-    tree has no way out of its last vertex.)"""
+    """Per vertex in a dead end, its neighbour on the way out, else -1. Dead ends are the
+    cells that removing cells with one neighbour, over and over, removes: a pocket with
+    one way in, and the corridors and trees of cells that lead only to pockets. (A map
+    that is all tree has no way out of its last vertex.)"""
     n = nbrs.shape[0]
     degree = np.zeros(n, np.int64)
     for v in range(n):
