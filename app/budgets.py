@@ -7,7 +7,7 @@ import threading
 import time
 from typing import Any
 
-from planner_core.budget import deadline, remaining_ms
+from planner_core.budget import Deadline, deadline, remaining_ms
 from planner_core.errors import Timeout
 
 from .errors import AnswerTooLarge
@@ -30,6 +30,10 @@ class TimeBudget:
         """Leave ``seconds`` just spent (compiling kernels) off the budget."""
         if self.began is not None:
             self.began += seconds
+
+    def deadline(self, ms: float) -> Deadline:
+        """The deadline ``ms`` milliseconds after the request's work started."""
+        return Deadline.after_ms(ms, self.began)
 
     def end(self, options: dict[str, Any], key: str = "timeout_ms",
             default_ms: float | None = None) -> float:

@@ -29,7 +29,8 @@ def run_bench(args) -> int:
         from .lifelong import run_instance
         return run_instance(args.instance, args.steps, args.step_ms, args.referee, out,
                             args.assigner, args.window, args.service, args.replicas,
-                            args.kill_every, args.replan, args.vda5050, args.rollouts)
+                            args.kill_every, args.replan, args.vda5050, args.rollouts,
+                            args.session)
     if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
         print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
               "directory (give --movingai DIR)", file=sys.stderr)

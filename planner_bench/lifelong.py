@@ -115,17 +115,20 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     return sim, stats
 
 
-def _run_service(inst: Instance, steps: int, step_ms: float, urls: list[str], out: Path,
-                 window: int, before_step=None, suffix: str = "", vda: bool = False,
-                 rollouts: int = 0) -> int:
+def _run_service(inst: Instance, steps: int, step_ms: float, urls: list[str] | None,
+                 out: Path, window: int, before_step=None, suffix: str = "",
+                 vda: bool = False, rollouts: int = 0) -> int:
+    """Through a fleet session: over HTTP on ``urls``, or in this process (None)."""
     from .lifelong_service import drive
-    print(f"{inst.name}: {len(inst.starts)} robots over HTTP ({', '.join(urls)}), {steps} "
+    where = "in process" if urls is None else f"over HTTP ({', '.join(urls)})"
+    print(f"{inst.name}: {len(inst.starts)} robots through a session {where}, {steps} "
           f"steps, {step_ms:g} ms per step, window {window}", file=sys.stderr)
     sim, stats = drive(inst, steps, step_ms, urls, window, progress=True,
                        before_step=before_step, vda=vda, rollouts=rollouts)
-    name = f"{inst.name}-service{suffix}" + ("-vda5050" if vda else "") + \
+    name = f"{inst.name}-{'session' if urls is None else 'service'}{suffix}" + \
+        ("-vda5050" if vda else "") + \
         (f"-rollouts{rollouts}" if rollouts else "")
-    summary = {"instance": inst.name, "assigner": "service", "robots": len(inst.starts),
+    summary = {"instance": inst.name, "assigner": "session", "robots": len(inst.starts),
                "all_valid": sim.all_valid, "invalid_steps": sim.invalid_steps, **stats,
                "machine": machine()}
     _record(out, name, summary)
@@ -177,7 +180,8 @@ def referee(binary: str, instance: Path, plan: Path, steps: int) -> dict:
 def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: str | None,
                  out: Path, assigner: str = "instance", window: int = 1,
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
-                 replan: bool = False, vda: bool = False, rollouts: int = 0) -> int:
+                 replan: bool = False, vda: bool = False, rollouts: int = 0,
+                 session: bool = False) -> int:
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -185,7 +189,7 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
         print(f"planner bench lifelong: {e}", file=sys.stderr)
         return 2
     steps = steps or simulation_time(path) or 5000
-    if (assigner == "nearest" or service or replicas) and referee_bin:
+    if (assigner == "nearest" or service or replicas or session) and referee_bin:
         print("planner bench lifelong: the referee replays the instance's own errand "
               "strategy, not --assigner nearest or a service's", file=sys.stderr)
         return 2
@@ -199,9 +203,9 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                                 f"-replicas{replicas}" + (f"-kill{kill_every}"
                                                           if kill_every else ""), vda,
                                 rollouts)
-    if service:
-        return _run_service(inst, steps, step_ms, service.split(","), out, window, vda=vda,
-                            rollouts=rollouts)
+    if service or session:
+        return _run_service(inst, steps, step_ms, service.split(",") if service else None,
+                            out, window, vda=vda, rollouts=rollouts)
     print(f"{inst.name}: {len(inst.starts)} robots, {inst.rows}x{inst.cols}, {steps} steps, "
           f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
           f"{step_ms:g} ms per step", file=sys.stderr)

@@ -1,6 +1,8 @@
-"""``planner bench lifelong INSTANCE.json --service URL[,URL...]``: the same League of
-Robot Runners instance driven over HTTP through a fleet session (``/v1/fleets``), one step
-call per time step, the calls going round the URLs given (replicas on one Redis).
+"""``planner bench lifelong INSTANCE.json --service URL[,URL...]`` (or ``--session``): the
+same League of Robot Runners instance driven through a fleet session, one step call per
+time step: over HTTP (``/v1/fleets``, the calls going round the URLs given: replicas on
+one Redis), or in this process through the library's
+:class:`planner_core.fleet.session.FleetSession`, the same protocol without a server.
 
 The instance's map is stored on the service under the instance's name; its errands come
 from the task file in order, the session's pool kept at ``teamSize`` waiting errands (as
@@ -21,6 +23,12 @@ from itertools import cycle
 
 import httpx
 import numpy as np
+import orjson
+
+from planner_core import Grid
+from planner_core.budget import Deadline
+from planner_core.fleet.session import FleetSession, Observation, OneMap
+from planner_core.fleet.session_planner import SessionPlanners
 
 from .lorr import Instance, Simulation, per_250
 
@@ -38,14 +46,39 @@ def _robots(inst: Instance, sim: Simulation) -> list[dict]:
 
 
 class Replicas:
-    """Calls that go round ``urls``; a call a replica cannot take (it is down, or it
-    answers 503 or 409 while a dead replica's lease runs out) goes to the next one."""
+    """A session over HTTP, its calls going round ``urls``; a call a replica cannot take
+    (it is down, or it answers 503 or 409 while a dead replica's lease runs out) goes to
+    the next one."""
 
     def __init__(self, urls: list[str], http: httpx.Client, patience_s: float = 60.0):
         self.urls, self.http, self.patience_s = urls, http, patience_s
         self.turn = cycle(range(len(urls)))
         self.failovers = 0
         self.conflicts = 0
+        self.fid = ""
+
+    def start(self, name: str, inst: Instance, body: dict) -> None:
+        r = self.call("PUT", f"/v1/maps/{name}", {"map": {
+            "format": "rows", "rows": _rows(inst), "resolution": 1.0}})
+        r.raise_for_status()
+        made = self.call("POST", "/v1/fleets", {"map_id": name, **body})
+        made.raise_for_status()
+        self.fid = made.json()["fleet_id"]
+
+    def add_errands(self, batch: list[dict]) -> list[dict]:
+        r = self.call("POST", f"/v1/fleets/{self.fid}/errands", {"errands": batch})
+        r.raise_for_status()
+        return r.json()["refused"]
+
+    def step(self, body: dict) -> tuple[dict, int]:
+        r = self.call("POST", f"/v1/fleets/{self.fid}/step", body)
+        r.raise_for_status()
+        return r.json(), len(r.content)
+
+    def end(self) -> dict:
+        final = self.call("GET", f"/v1/fleets/{self.fid}", None).json()
+        self.call("DELETE", f"/v1/fleets/{self.fid}", None)
+        return final
 
     def call(self, method: str, path: str, body: dict) -> httpx.Response:
         until = time.monotonic() + self.patience_s
@@ -62,6 +95,56 @@ class Replicas:
             if time.monotonic() > until:
                 raise RuntimeError(f"no replica took {method} {path} in {self.patience_s} s")
             time.sleep(0.01)
+
+
+class InProcess:
+    """A session in this process: the library's :class:`FleetSession`, its state written
+    and read back after every change as a store would (so its figures carry that cost
+    too)."""
+    failovers = conflicts = 0
+
+    def __init__(self):
+        self.planners = SessionPlanners(1)
+        self.state = b""
+
+    def start(self, name: str, inst: Instance, body: dict) -> None:
+        self.maps = OneMap(Grid(inst.blocked, resolution=1.0), name)
+        robots = [Observation(r["id"], r.get("cell"), r.get("pose"), r.get("heading"))
+                  for r in body["robots"]]
+        s = FleetSession.create(self.maps, name, robots, model=body["model"],
+                                window=body["window"], step_ms=body["step_ms"],
+                                rollouts=body["rollouts"], vda=body.get("vda5050"))
+        if s.vda is not None:
+            s.vda.setdefault("version", "2.0.0")
+        self.state = s.dumps()
+
+    def add_errands(self, batch: list[dict]) -> list[dict]:
+        s = FleetSession.loads(self.state)
+        _, refused = s.add_errands([_Errand(e) for e in batch], self.maps, self.planners)
+        self.state = s.dumps()
+        return refused
+
+    def step(self, body: dict) -> tuple[dict, int]:
+        s = FleetSession.loads(self.state)
+        robots = None if "robots" not in body else \
+            [Observation(r["id"], r.get("cell"), r.get("pose"), r.get("heading"))
+             for r in body["robots"]]
+        answer = s.step(body["step"], robots, Deadline.after_ms(s.step_ms), self.maps,
+                        self.planners, states=body.get("states"))
+        self.state = s.dumps()
+        return orjson.loads(answer), len(answer)
+
+    def end(self) -> dict:
+        s = FleetSession.loads(self.state)
+        return {"step": s.next_step, "counts": s.counts(), "state_bytes": len(self.state)}
+
+
+class _Errand:
+    """An errand of the protocol's JSON shape, as the session takes errands."""
+
+    def __init__(self, e: dict):
+        self.id, self.cells = e["id"], e["cells"]
+        self.priority, self.robot = e.get("priority", 0.0), e.get("robot")
 
 
 class VdaRobots:
@@ -103,33 +186,27 @@ class VdaRobots:
                 for k, (v, h) in enumerate(zip(sim.loc.tolist(), sim.head.tolist()))]
 
 
-def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: int = 3,
-          progress: bool = False, api_key: str | None = None,
+def drive(inst: Instance, steps: int, step_ms: float, urls: list[str] | None,
+          window: int = 3, progress: bool = False, api_key: str | None = None,
           before_step: Callable[[int], None] | None = None,
           vda: bool = False, rollouts: int = 0) -> tuple[Simulation, dict]:
-    """Run ``steps`` steps over HTTP; returns the simulation (positions, validity) and the
-    figures: errands finished by the service, step times (the whole HTTP call, ms), late
-    steps, a digest of every action answered (equal in runs that planned alike), and what
-    the replicas did (``before_step(t)`` may kill one). With ``vda`` the
-    session answers VDA 5050 order updates and the robots report VDA 5050 state messages
-    (:class:`VdaRobots`); ``rollouts``: the session's per step (0: as many as the budget
-    allows).
+    """Run ``steps`` steps through a session over HTTP (``urls``) or in this process
+    (``urls`` None); returns the simulation (positions, validity) and the figures: errands
+    finished by the session, step times (the whole call, ms), late steps, a digest of
+    every action answered (equal in runs that planned alike), and what the replicas did
+    (``before_step(t)`` may kill one). With ``vda`` the session answers VDA 5050 order
+    updates and the robots report VDA 5050 state messages (:class:`VdaRobots`);
+    ``rollouts``: the session's per step (0: as many as the budget allows).
     """
     headers = {"X-API-Key": api_key} if api_key else {}
     http = httpx.Client(headers=headers, timeout=max(30.0, 4 * step_ms / 1000.0))
-    rep = Replicas(urls, http)
+    fleet = InProcess() if urls is None else Replicas(urls, http)
     name = f"lorr-{inst.name}".lower()[:60]
-    r = rep.call("PUT", f"/v1/maps/{name}", {"map": {"format": "rows", "rows": _rows(inst),
-                                                     "resolution": 1.0}})
-    r.raise_for_status()
     sim = Simulation(inst, assigner=lambda *a: [])
-    made = rep.call("POST", "/v1/fleets", {"map_id": name, "model": "rotation",
-                                           "robots": _robots(inst, sim), "step_ms": step_ms,
-                                           "window": window, "rollouts": rollouts,
-                                           **({"vda5050": {"manufacturer": "planner-bench"}}
-                                              if vda else {})})
-    made.raise_for_status()
-    fid = made.json()["fleet_id"]
+    fleet.start(name, inst, {"model": "rotation", "robots": _robots(inst, sim),
+                             "step_ms": step_ms, "window": window, "rollouts": rollouts,
+                             **({"vda5050": {"manufacturer": "planner-bench"}}
+                                if vda else {})})
     pool_size, added, gone, finished = len(inst.starts), 0, 0, 0   # gone: taken or refused
     endless = inst.strategy == "roundrobin"
     times, late, answered, sizes, per_step = [], 0, set(), [], []
@@ -150,18 +227,15 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
                 v = int(inst.tasks[k % len(inst.tasks)])
                 batch.append({"id": f"t{k}", "cells": [{"x": v % inst.cols,
                                                         "y": v // inst.cols}]})
-            r = rep.call("POST", f"/v1/fleets/{fid}/errands", {"errands": batch})
-            r.raise_for_status()
+            refused = fleet.add_errands(batch)
             added += len(batch)
             # a retry after a replica died may find its errands in already: not gone
-            gone += sum(1 for e in r.json()["refused"]
+            gone += sum(1 for e in refused
                         if e["error"]["details"].get("reason") != "duplicate")
         t0 = time.perf_counter()
         seen = {"states": agvs.states(sim, t)} if vda else {"robots": _robots(inst, sim)}
-        r = rep.call("POST", f"/v1/fleets/{fid}/step", {"step": t, **seen})
+        body, size = fleet.step({"step": t, **seen})
         ms = (time.perf_counter() - t0) * 1000.0
-        r.raise_for_status()
-        body = r.json()
         answered.add(body["step"])
         times.append(ms)
         sim.planner_times.append(ms / 1000.0)
@@ -172,7 +246,7 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
         for row in body["robots"]:
             digest.update(" ".join(row["actions"]).encode() + b";")
         late += ms > step_ms
-        sizes.append(len(r.content))
+        sizes.append(size)
         if vda:
             agvs.take(body["orders"], moved=ms <= step_ms)
         sim.step(None if ms > step_ms else actions)
@@ -182,20 +256,18 @@ def drive(inst: Instance, steps: int, step_ms: float, urls: list[str], window: i
                             ms=f"{ms:.0f}")
     if bar is not None:
         bar.close()
-    final = rep.call("GET", f"/v1/fleets/{fid}", None).json()
-    rep.call("DELETE", f"/v1/fleets/{fid}", None)
+    final = fleet.end()
     a = np.array(times)
     return sim, {"steps": steps, "errands": finished,
                  "errands_per_250_steps": per_250(per_step), "step_ms_budget": step_ms,
                  "step_ms_median": float(np.median(a)),
                  "step_ms_p99": float(np.percentile(a, 99)), "step_ms_max": float(a.max()),
                  "answer_bytes_median": float(np.median(sizes)), "vda5050": vda,
-                 "late_steps": int(late), "replicas": len(urls), "window": window,
-                 "calls_refused_409": rep.conflicts, "failovers": rep.failovers,
+                 "late_steps": int(late), "replicas": len(urls or ()), "window": window,
+                 "calls_refused_409": fleet.conflicts, "failovers": fleet.failovers,
                  # every step answered once under its own number, and the session took
                  # exactly as many: none lost, none applied twice
                  "lost_steps": steps - len(answered), "session_steps": final["step"],
                  "session_errands_done": final["counts"]["done"],
                  "actions_sha256": digest.hexdigest()[:16], "rollouts": rollouts,
                  "state_bytes_per_robot": final["state_bytes"] / len(inst.starts)}
-

@@ -153,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong: drive the instance over HTTP through a fleet session on "
                         "this service (URL, or URL,URL,... for replicas on one Redis: the "
                         "steps go round them)")
+    b.add_argument("--session", action="store_true",
+                   help="lifelong: drive the instance through a library fleet session in "
+                        "this process (the service's protocol and rules, no server)")
     b.add_argument("--replicas", type=int, default=0,
                    help="lifelong: start Redis and this many replicas and drive the instance "
                         "through them, the steps going round (needs redis-server)")
@@ -170,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(a session's 'rollouts': runs then do not depend on the machine's "
                         "speed; default 0, as many as half the step allows)")
     b.add_argument("--vda5050", action="store_true",
-                   help="lifelong, over HTTP: the session answers VDA 5050 order updates and "
+                   help="lifelong, through a session: it answers VDA 5050 order updates and "
                         "the robots report VDA 5050 state messages")
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")

@@ -2,7 +2,9 @@
 error a spent budget raises. The one place these are turned into each other."""
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,6 +23,42 @@ def deadline(timeout_ms: float | None, start: float | None = None) -> float:
     if timeout_ms is None:
         return 0.0
     return (time.perf_counter() if start is None else start) + timeout_ms / 1000.0
+
+
+@dataclass(frozen=True)
+class Deadline:
+    """When work must end: ``at`` on the :func:`~planner_core.clock.clock` scale
+    (``time.perf_counter()`` seconds), +inf for none. One object carries a budget from
+    where it is set (a request, a session step) to every loop that checks it."""
+    at: float = math.inf
+
+    @classmethod
+    def after_ms(cls, ms: float | None, start: float | None = None) -> "Deadline":
+        """``ms`` milliseconds after ``start`` (default now); None: no deadline."""
+        if ms is None:
+            return cls()
+        return cls((time.perf_counter() if start is None else start) + ms / 1000.0)
+
+    def remaining_ms(self) -> float:
+        """Milliseconds left (<= 0 once spent; -inf once the work is stopped)."""
+        return remaining_ms(self.at)
+
+    def expired(self) -> bool:
+        return clock() >= self.at
+
+    def share(self, fraction: float) -> "Deadline":
+        """The deadline ``fraction`` of what is left from now (a part of the work)."""
+        t = time.perf_counter()
+        return Deadline(t + fraction * max(0.0, self.at - t))
+
+    def less(self, seconds: float) -> "Deadline":
+        """``seconds`` earlier (time kept for the work after)."""
+        return Deadline(self.at - seconds)
+
+    @property
+    def kernel(self) -> float:
+        """What the kernels take: the perf_counter value, 0.0 for none."""
+        return 0.0 if math.isinf(self.at) else self.at
 
 
 def expansion_limit(max_expansions: int | None) -> int:

@@ -79,9 +79,21 @@ class FleetUnsolved(PlanningError):
     code = "FLEET_UNSOLVED"
 
 
+class ObservationConflict(InvalidRequest):
+    """Observed robot states of a fleet session that cannot all be true (the session is
+    left unchanged)."""
+    code = "OBSERVATION_CONFLICT"
+
+
+class StepConflict(PlanningError):
+    """A fleet session step that is not the session's next (details: ``reason`` stale or
+    ahead), or a change of the session in flight."""
+    code = "STEP_CONFLICT"
+
+
 #: every code the library raises, with its class
 ERRORS: dict[str, type[PlanningError]] = {
     cls.code: cls for cls in (StartOutsideMap, GoalOutsideMap, StartOccupied, GoalOccupied,
                               NoValidPath, Timeout, InvalidPlanner, InvalidMap,
                               InvalidRequest, MapTooLarge, RobotsShareCell, TooManyRobots,
-                              FleetUnsolved)}
+                              FleetUnsolved, ObservationConflict, StepConflict)}

@@ -1,26 +1,20 @@
-"""Fleet sessions: a live fleet a dispatcher steps all day (``/v1/fleets``). The state
-(:mod:`.state`) lives in the session store (:mod:`.store`); what a step does is
-:mod:`.stepping`."""
+"""Fleet sessions in the service: where they are stored, with their leases
+(:mod:`.store`), and the planners this replica keeps for them. What a session is and does
+is the library's (:class:`planner_core.fleet.session.FleetSession`)."""
 from __future__ import annotations
 
-from planner_core.grid import Grid
+from planner_core.fleet.session_planner import SessionPlanners
 
-from .state import Session
-from .stepping import Runtime, Runtimes
-from .store import session_store
+from .store import LocalSessions, RedisSessions, session_store
 
 
 class Fleets:
     """One app's sessions and the planners this replica keeps for them."""
 
     def __init__(self, backend, max_sessions: int, idle_s: float, table_bytes: int):
-        self.sessions = session_store(backend, max_sessions, idle_s)
-        self.runtimes = Runtimes(max_sessions, table_bytes)
-
-    def runtime(self, s: Session, grid: Grid) -> Runtime:
-        """The planner of session ``s`` on its map version (made on first use here)."""
-        return self.runtimes.get(s.id, s.map_version, grid, s.model, s.window, len(s.ids),
-                                 tuple(map(tuple, s.kept)), s.rollouts)
+        self.sessions: LocalSessions | RedisSessions = session_store(backend, max_sessions,
+                                                                     idle_s)
+        self.planners = SessionPlanners(max_sessions, table_bytes)
 
 
 __all__ = ["Fleets"]

@@ -19,17 +19,14 @@ from typing import Iterator
 
 import redis
 
+from planner_core.errors import StepConflict
+from planner_core.fleet.session import FleetSession as Session
+
 from ..errors import ApiError, Overloaded, StoreUnavailable
-from .state import Session
 
 
 class UnknownFleet(ApiError):
     code = "UNKNOWN_FLEET"
-
-
-class StepConflict(ApiError):
-    """A step that is not the session's next, or a change of the session in flight."""
-    code = "STEP_CONFLICT"
 
 
 class LeaseLost(Exception):

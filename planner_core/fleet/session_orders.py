@@ -1,4 +1,4 @@
-"""VDA 5050 orders of a fleet session's steps, and ``state`` messages as its observations.
+"""VDA 5050 orders of a fleet session's steps (:mod:`.session`), and ``state`` messages as its observations.
 
 A session made with ``vda5050`` answers every step with one order message per robot:
 
@@ -25,14 +25,16 @@ from __future__ import annotations
 
 import math
 from datetime import datetime, timezone
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from planner_core.fleet.models import C, F, MODELS, R, ROTATION, apply
-from planner_core.grid import Grid
-from planner_core.vda5050 import order
+from ..grid import Grid
+from ..vda5050 import order
+from .models import C, F, MODELS, R, ROTATION, apply
 
-from .state import Session
+if TYPE_CHECKING:
+    from .session import FleetSession as Session
 
 #: the columns of :attr:`Session.base`
 X, Y, H, NODE, ORDER, SINCE = range(6)

@@ -1,0 +1,544 @@
+"""A fleet session: a live fleet that a dispatcher steps all day, as one library object.
+
+A :class:`FleetSession` owns its robots (ids, last observed cells and headings, the errand
+each does), its errands (:class:`Errand`), its step counter, the map version it plans on
+and, with ``vda``, its VDA 5050 orders (:mod:`.session_orders`). Its state is plain data
+that :meth:`FleetSession.dumps` writes as one compressed JSON document, so that a store can
+hold it and any process can take the next step; what it plans with (distance tables) is
+kept per process by :class:`~.session_planner.SessionPlanners`.
+
+The protocol of a step (:meth:`FleetSession.step`):
+
+- step ``t`` is the session's next step, or the retry of the last one, which answers
+  exactly what it answered (:meth:`FleetSession.retry`); any other is STEP_CONFLICT
+  (``reason`` stale or ahead);
+- the robots' observed states must all be possible (OBSERVATION_CONFLICT names the robots:
+  off the free cells, two on one cell, a jump since the last step) or nothing changes;
+- errands progress and end, free robots take errands (those naming them first, then the
+  pool's first :data:`MAX_CHOICE` by priority and age, matched at least total true
+  distance, :func:`.errands.assign_nearest`), and the lifelong planner gives each robot its
+  actions.
+
+Every answer is safe under delays: robots never follow one another (``follow=False``), so
+whichever robots fail to do their first action, the others never share a cell or swap with
+them. ``actions[0]`` is what a robot does now; the rest is the committed window. Every step
+plans afresh, its random draws from the step's number, so that any process plans a step as
+another would (exactly so with a fixed number of rollouts).
+"""
+from __future__ import annotations
+
+import math
+import time
+import uuid
+import zlib
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol, Sequence
+
+import numpy as np
+import orjson
+
+from ..budget import Deadline
+from ..errors import InvalidRequest, ObservationConflict, PlanningError, StepConflict
+from ..frames import MAX_CELL, check_theta, to_cell
+from ..grid import Grid
+from ..numbers import all_whole
+from . import session_orders as orders
+from .errands import assign_nearest, open_errands
+from .lifelong import TIMED_OUT
+from .models import ACTIONS, MODELS
+from .session_planner import SessionPlanner, SessionPlanners, check_tables
+
+#: ended (done or failed) errands a session keeps for its listing: as many as its robots,
+#: and at least this many
+KEEP_ENDED = 100
+#: robots and pool errands one step's assignment matches at most (the rest wait a step)
+MAX_MATCH, MAX_CHOICE = 256, 512
+#: the share of what is left of a step's budget its matching may spend (building the
+#: errands' distance tables); errands without one by then wait for the next step
+ASSIGN_SHARE = 0.3
+#: seconds a step keeps for its answer and state after planning, at least and per robot
+#: and errand (and per robot's VDA 5050 order); docs/BENCHMARKS.md measures them
+ANSWER_S = 0.005
+ANSWER_S_PER_ROBOT = 35e-6
+ANSWER_S_PER_ERRAND = 5e-6
+ANSWER_S_PER_ORDER = 10e-6
+
+ErrandStatus = Literal["waiting", "assigned", "done", "failed"]
+
+
+@dataclass
+class Errand:
+    """Work for one robot: ``cells`` to visit in order (pick, then drop); ``next`` the
+    index of the next one. ``robot``: the robot that must do it, then the one doing it.
+    ``added``, ``assigned_step`` and ``step`` (when it ended) are step numbers."""
+    cells: list[list[int]]
+    priority: float = 0.0
+    robot: str | None = None
+    added: int = 0
+    next: int = 0
+    status: ErrandStatus = "waiting"
+    assigned_step: int | None = None
+    step: int | None = None
+    reason: str | None = None
+
+    @property
+    def goal(self) -> list[int]:
+        return self.cells[self.next]
+
+
+@dataclass
+class Observation:
+    """A robot's observed state: a ``cell`` (``{"x", "y"}``) or a ``pose`` (metres and
+    radians in the map frame, ``{"x", "y", "theta"}``), and a heading (None: from the
+    pose's theta, else kept)."""
+    id: str
+    cell: dict | None = None
+    pose: dict | None = None
+    heading: int | None = None
+
+
+class MapSource(Protocol):
+    """Where a session's map comes from: ``resolve(ref)`` gives the grid and its version
+    label (a map store, or one grid)."""
+    def resolve(self, ref: str) -> tuple[Grid, str]: ...
+
+
+class OneMap:
+    """A :class:`MapSource` of one grid (a library session on a map that never changes)."""
+
+    def __init__(self, grid: Grid, label: str = "map"):
+        self.grid, self.label = grid, label
+
+    def resolve(self, ref: str) -> tuple[Grid, str]:
+        return self.grid, self.label
+
+
+@dataclass
+class FleetSession:
+    """One fleet session's state. ``map_ref`` is the map as the session was created on (a
+    name follows its edits); ``map_version`` the version it plans on now. ``next_step``
+    is the next step to plan; ``last`` the answer of the step before it (JSON bytes), for
+    a retry."""
+    id: str
+    map_ref: str
+    map_version: str
+    model: str
+    window: int
+    step_ms: float
+    assigner: str
+    ids: list[str]
+    cells: list[list[int]]
+    heads: list[int]
+    #: per robot, the id of its errand (None: free)
+    errand: list[str | None]
+    errands: dict[str, Errand] = field(default_factory=dict)
+    next_step: int = 0
+    finished: int = 0
+    failed: int = 0
+    created_at: float = field(default_factory=time.time)
+    touched_at: float = field(default_factory=time.time)
+    owner: str | None = None
+    last: bytes | None = None
+    #: ids of ended errands, oldest first (bounded: see KEEP_ENDED)
+    ended: list[str] = field(default_factory=list)
+    #: cells a map edit blocked while a robot stood there, kept free until it leaves
+    kept: list[list[int]] = field(default_factory=list)
+    #: VDA 5050 order header fields (None: no orders)
+    vda: dict[str, Any] | None = None
+    #: per robot, its order's last base node (:mod:`.session_orders`)
+    base: list[list[int]] | None = None
+    #: PIBT rollouts per step (0: as many as half the budget allows; n: exactly n)
+    rollouts: int = 0
+    #: bytes of the stored document this state was read from (0: not read)
+    stored_bytes: int = field(default=0, compare=False)
+
+    @classmethod
+    def create(cls, maps: MapSource, map_ref: str, robots: Sequence[Observation], *,
+               model: str = "rotation", window: int = 3, step_ms: float = 1000.0,
+               assigner: str = "nearest", rollouts: int = 0,
+               vda: dict[str, Any] | None = None, table_bytes: int | None = None,
+               owner: str | None = None) -> "FleetSession":
+        """A session on map ``map_ref`` with ``robots`` (free cells, one per cell; a
+        heading left out is east); ``table_bytes`` bounds its distance tables."""
+        grid, label = maps.resolve(map_ref)
+        cells, heads = observed_states(grid, robots)
+        heads[heads < 0] = 0
+        ids = [r.id for r in robots]
+        if len(set(ids)) != len(ids):
+            raise InvalidRequest("robot ids must be unique", {"robots": len(ids)})
+        blocked = grid.impassable(False)
+        if table_bytes is not None:
+            check_tables(int(blocked.size - blocked.sum()), len(ids), table_bytes)
+        check_observations(blocked, ids, cells.tolist(), heads.tolist(), cells, heads, False)
+        s = cls(id=uuid.uuid4().hex[:16], map_ref=map_ref, map_version=label, model=model,
+                window=window, step_ms=step_ms, assigner=assigner, rollouts=rollouts,
+                ids=ids, cells=cells.tolist(), heads=[int(h) for h in heads],
+                errand=[None] * len(ids), owner=owner, vda=vda)
+        if vda is not None:
+            orders.start(s)
+        return s
+
+    # -- storage ------------------------------------------------------------------------
+    def dumps(self) -> bytes:
+        d = {k: v for k, v in self.__dict__.items()
+             if k not in ("last", "stored_bytes", "errands")}
+        d["errands"] = {k: e.__dict__ for k, e in self.errands.items()}
+        d["last"] = None if self.last is None else self.last.decode()
+        return zlib.compress(orjson.dumps(d), 1)
+
+    @classmethod
+    def loads(cls, raw: bytes) -> "FleetSession":
+        d = orjson.loads(zlib.decompress(raw))
+        last = d.pop("last")
+        errands = {k: Errand(**e) for k, e in d.pop("errands").items()}
+        return cls(**d, errands=errands, last=None if last is None else last.encode(),
+                   stored_bytes=len(raw))
+
+    # -- reading ------------------------------------------------------------------------
+    def counts(self) -> dict[str, int]:
+        waiting = sum(1 for e in self.errands.values() if e.status == "waiting")
+        assigned = sum(1 for e in self.errands.values() if e.status == "assigned")
+        return {"robots": len(self.ids), "waiting": waiting, "assigned": assigned,
+                "done": self.finished, "failed": self.failed}
+
+    def robot_states(self) -> list[dict]:
+        """Each robot's last observed cell, heading and errand."""
+        return [{"id": rid, "cell": {"x": c[0], "y": c[1]}, "heading": h, "errand": e}
+                for rid, c, h, e in zip(self.ids, self.cells, self.heads, self.errand)]
+
+    def errand_rows(self) -> list[dict]:
+        """Every errand kept, as the protocol lists them."""
+        out = []
+        for eid, e in self.errands.items():
+            row = {"id": eid, "status": e.status, "next": e.next,
+                   "cells": [{"x": x, "y": y} for x, y in e.cells],
+                   "priority": e.priority, "robot": e.robot}
+            if e.step is not None:
+                row["step"] = e.step
+            if e.reason is not None:
+                row["reason"] = e.reason
+            out.append(row)
+        return out
+
+    def planner(self, grid: Grid, planners: SessionPlanners) -> SessionPlanner:
+        """This session's planner on its map version ``grid`` (made on first use)."""
+        return planners.get(self.id, self.map_version, grid, self.model, self.window,
+                            len(self.ids), tuple(map(tuple, self.kept)), self.rollouts)
+
+    # -- changes ------------------------------------------------------------------------
+    def add_errands(self, errands: Sequence[Any], maps: MapSource,
+                    planners: SessionPlanners) -> tuple[list[str], list[dict]]:
+        """Accept the errands (objects with ``id``, ``cells`` as ``{"x", "y"}``,
+        ``priority``, ``robot``) whose cells a robot can reach; refuse the others, saying
+        why. Returns the accepted ids and the refused ``{"id", "error"}``."""
+        grid, _ = maps.resolve(self.map_version)
+        sp = self.planner(grid, planners)
+        robots = np.asarray(self.cells, np.int64).reshape(-1, 2)
+        accepted, refused = [], []
+        for e in errands:
+            try:
+                cells = [to_cell(grid, p["x"], p["y"], "cell", f"errands[{e.id}]")[0]
+                         for p in e.cells]
+                if e.id in self.errands:
+                    raise InvalidRequest(f"errand {e.id!r} exists in this session",
+                                         {"errand": e.id, "reason": "duplicate"})
+                if e.robot is not None and e.robot not in self.ids:
+                    raise InvalidRequest(f"errand {e.id!r} names robot {e.robot!r}, not "
+                                         "in this session", {"errand": e.id,
+                                                             "robot": e.robot})
+                why = sp.unreachable(cells, robots)
+                if why is not None:
+                    raise InvalidRequest(f"errand {e.id!r} cannot be reached: {why}",
+                                         {"errand": e.id, "reason": "unreachable"})
+            except InvalidRequest as err:
+                refused.append({"id": e.id, "error": {"code": err.code,
+                                                      "message": err.message,
+                                                      "details": err.details}})
+                continue
+            self.errands[e.id] = Errand([list(c) for c in cells], e.priority, e.robot,
+                                        self.next_step)
+            accepted.append(e.id)
+        if accepted:
+            self.touched_at = time.time()
+        return accepted, refused
+
+    def end(self, eid: str, status: ErrandStatus, reason: str | None = None) -> None:
+        """Errand ``eid`` ends (done or failed) at this step; its robot is freed."""
+        e = self.errands[eid]
+        if e.status == "assigned" and eid in self.errand:
+            self.errand[self.errand.index(eid)] = None
+        e.status, e.step, e.reason = status, self.next_step, reason or e.reason
+        if status == "done":
+            self.finished += 1
+        else:
+            self.failed += 1
+        self.ended.append(eid)
+        keep = max(KEEP_ENDED, len(self.ids))
+        if len(self.ended) > keep:
+            for old in self.ended[:len(self.ended) - keep]:
+                self.errands.pop(old, None)
+            del self.ended[:len(self.ended) - keep]
+
+    def retry(self, t: int) -> bytes | None:
+        """The answer of step ``t`` when it is the retry of the last step, else None."""
+        return self.last if t == self.next_step - 1 and self.last is not None else None
+
+    def step(self, t: int, robots: Sequence[Observation] | None, deadline: Deadline,
+             maps: MapSource, planners: SessionPlanners,
+             states: Sequence[dict] | None = None) -> bytes:
+        """Step ``t`` from every robot's observed state (``robots``, or VDA 5050 ``states``
+        messages), planned before ``deadline``; returns the answer as JSON bytes (a retry
+        answers what step ``t`` answered; no deadline: the session's ``step_ms``). Raises STEP_CONFLICT or OBSERVATION_CONFLICT
+        with the session unchanged."""
+        if math.isinf(deadline.at):
+            deadline = Deadline.after_ms(self.step_ms)
+        again = self.retry(t)
+        if again is not None:
+            return again
+        if t != self.next_step:
+            raise StepConflict(f"step {t} is not this session's next step ({self.next_step})",
+                               {"step": t, "expected": self.next_step,
+                                "reason": "stale" if t < self.next_step else "ahead"})
+        grid, label = maps.resolve(self.map_ref)
+        index = {rid: i for i, rid in enumerate(self.ids)}
+        if states is not None:
+            robots = self._from_states(index, states)
+        at, hd = self._observed(grid, index, robots)
+        kept = self._kept(maps, grid, label, at)
+        changed = label != self.map_version or kept != self.kept
+        self.map_version, self.kept = label, kept
+        sp = self.planner(grid, planners)
+        check_observations(sp.planner.fg.blocked, self.ids, self.cells, self.heads, at, hd,
+                           self.model == "rotation")
+        failed = self._fail_unreachable(sp, at) if changed else []
+        per_robot = ANSWER_S_PER_ROBOT + (ANSWER_S_PER_ORDER if self.vda else 0.0)
+        answer = self._advance(sp, at, hd, deadline.less(
+            ANSWER_S + per_robot * len(self.ids) + ANSWER_S_PER_ERRAND * len(self.errands)),
+            grid)
+        answer["failed"] = failed
+        answer["map_version"] = label
+        self.touched_at = time.time()
+        self.last = orjson.dumps(answer)
+        return self.last
+
+    # -- a step's parts -----------------------------------------------------------------
+    def _observed(self, grid: Grid, index: dict[str, int],
+                  robots: Sequence[Observation]) -> tuple[np.ndarray, np.ndarray]:
+        """The observed cells ``(n, 2)`` and headings in the session's robot order."""
+        given = [r.id for r in robots]
+        unknown = [rid for rid in given if rid not in index][:20]
+        missing = sorted(set(self.ids) - set(given))[:20]
+        if unknown or missing or len(given) != len(self.ids):
+            raise ObservationConflict("a step reports every robot of the session once",
+                                      {"unknown": unknown, "missing": missing,
+                                       "reason": "robots"})
+        order = np.array([index[rid] for rid in given], np.int64)
+        cells, heads = observed_states(grid, robots)
+        at = np.empty_like(cells)
+        at[order] = cells
+        hd = np.empty_like(heads)
+        hd[order] = heads
+        keep = hd < 0                        # left out: the robot kept its heading
+        hd[keep] = np.asarray(self.heads, np.int64)[keep]
+        return at, hd
+
+    def _from_states(self, index: dict[str, int], states) -> list[Observation]:
+        """Observations from VDA 5050 state messages (:func:`.session_orders.observed`);
+        OBSERVATION_CONFLICT names the robots that give no position."""
+        seen = [orders.observed(self, index.get(st["serialNumber"]), st) for st in states]
+        lost = [o["id"] for o in seen if "cell" not in o and "pose" not in o][:20]
+        if lost:
+            raise ObservationConflict(
+                f"robot(s) {', '.join(lost)} report neither a node of their order nor an "
+                "initialised agvPosition", {"robots": lost, "reason": "no_position"})
+        return [Observation(**o) for o in seen]
+
+    def _kept(self, maps: MapSource, grid: Grid, label: str,
+              at: np.ndarray) -> list[list[int]]:
+        """The cells robots stand on that the map (version ``label``) blocks but that
+        were free when they got there (free on the last version, or kept already): kept
+        free until their robot leaves. A robot on a cell blocked before is left to
+        :func:`check_observations`."""
+        blocked = grid.impassable(False)
+        h, w = blocked.shape
+        x, y = at[:, 0], at[:, 1]
+        inside = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+        on = np.zeros(len(at), bool)
+        on[inside] = blocked[y[inside], x[inside]]
+        if not on.any():
+            return []
+        try:
+            before = blocked if label == self.map_version else \
+                maps.resolve(self.map_version)[0].impassable(False)
+        except PlanningError:                # the last version is gone: keep none anew
+            before = blocked
+        was = {tuple(c) for c in self.kept}
+        return sorted([int(x[i]), int(y[i])] for i in np.flatnonzero(on)
+                      if (int(x[i]), int(y[i])) in was or (before.shape == blocked.shape
+                                                           and not before[y[i], x[i]]))
+
+    def _fail_unreachable(self, sp: SessionPlanner, at: np.ndarray) -> list[dict]:
+        """After a map edit: the errands whose remaining cells no robot can reach fail."""
+        out = []
+        for eid, e in list(self.errands.items()):
+            if e.status not in ("waiting", "assigned"):
+                continue
+            why = sp.unreachable([tuple(c) for c in e.cells[e.next:]], at)
+            if why is not None:
+                robot = e.robot if e.status == "assigned" else None
+                self.end(eid, "failed", f"after a map edit: {why}")
+                out.append({"errand": eid, "robot": robot, "step": self.next_step,
+                            "reason": why})
+        return out
+
+    def _advance(self, sp: SessionPlanner, cells: np.ndarray, heads: np.ndarray,
+                 deadline: Deadline, grid: Grid) -> dict:
+        """Errands progress and end, free robots take errands, and the planner gives each
+        robot its actions before ``deadline``; the answer in the protocol's shape."""
+        t = self.next_step
+        planner = sp.planner
+        vertex = planner.vertices(cells)
+        fixed, renew = orders.held(self, planner, vertex, cells, heads) \
+            if self.vda is not None else (None, [])
+        finished = []
+        for i, eid in enumerate(self.errand):
+            if eid is None:
+                continue
+            e = self.errands[eid]
+            if cells[i, 0] == e.goal[0] and cells[i, 1] == e.goal[1]:
+                e.next += 1
+                if e.next == len(e.cells):
+                    self.end(eid, "done")
+                    finished.append({"errand": eid, "robot": self.ids[i], "step": t})
+        assigned = self._assign(planner, vertex, t, deadline.share(ASSIGN_SHARE))
+        goals = np.full((len(self.ids), 2), -1, np.int64)
+        ages = np.zeros(len(self.ids), np.float64)    # steps since each errand was given
+        for i, eid in enumerate(self.errand):
+            if eid is not None:
+                e = self.errands[eid]
+                goals[i] = e.goal
+                ages[i] = t - e.assigned_step
+        with sp.lock:
+            first, report = planner.step(cells, heads, goals,
+                                         max(0.0, deadline.remaining_ms()), fixed, ages,
+                                         seed=t)
+            window = first[None] if report.status == TIMED_OUT else np.concatenate(
+                [first[None], planner.committed], axis=0)
+        names = ACTIONS[MODELS[self.model]]
+        answer = {"step": t, "robots": [{"id": rid, "actions": [names[a] for a in acts]}
+                                        for rid, acts in zip(self.ids, window.T.tolist())],
+                  "finished": finished, "assigned": assigned,
+                  "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3)}
+        if self.vda is not None:
+            answer["orders"] = orders.step_orders(self, grid, planner, window, cells, heads,
+                                                  renew, t)
+        self.cells = cells.tolist()
+        self.heads = [int(h) for h in heads]
+        self.next_step = t + 1
+        return answer
+
+    def _assign(self, planner, vertex: np.ndarray, t: int, deadline: Deadline) -> list[dict]:
+        """Free robots take errands: those naming them first, then, of the pool's errands
+        that may be matched now (:func:`.errands.open_errands`), the first
+        :data:`MAX_CHOICE` by priority and age, at least total true distance."""
+        free = {i for i, e in enumerate(self.errand) if e is None}
+        out: list[dict] = []
+        index = {rid: i for i, rid in enumerate(self.ids)}
+        pool = []
+        for eid, e in self.errands.items():
+            if e.status != "waiting":
+                continue
+            i = index.get(e.robot) if e.robot is not None else None
+            if i is not None:
+                if i in free:
+                    free.discard(i)
+                    self._give(i, eid, t, out)
+                continue
+            pool.append((-e.priority, e.added, eid))
+        if not free or not pool:
+            return out
+        robots = sorted(free)[:MAX_MATCH]
+        order = [eid for _, _, eid in sorted(pool)]
+        starts = planner.vertices(np.array([self.errands[eid].cells[0] for eid in order],
+                                           np.int64))
+        busy = [self.errands[e].goal for e in self.errand if e is not None]
+        ok = open_errands(starts, planner.vertices(np.array(busy, np.int64).reshape(-1, 2)))
+        pick = np.flatnonzero(ok)[:MAX_CHOICE]   # errands behind busy cells do not crowd out
+        chosen = [order[k] for k in pick]
+        waited = np.array([t - self.errands[eid].added for eid in chosen], np.float64)
+        pairs = assign_nearest(planner.tables, vertex[robots], starts[pick], waited=waited,
+                               deadline=deadline.kernel)
+        for r, k in pairs:
+            self._give(robots[r], chosen[k], t, out)
+        return out
+
+    def _give(self, i: int, eid: str, t: int, out: list[dict]) -> None:
+        e = self.errands[eid]
+        e.status, e.robot, e.assigned_step = "assigned", self.ids[i], t
+        self.errand[i] = eid
+        out.append({"errand": eid, "robot": self.ids[i]})
+
+
+def heading_of(theta: float) -> int:
+    """The heading (0 east, 1 south, 2 west, 3 north) nearest an angle (radians,
+    counter-clockwise from the map's +x column axis: a map-frame angle less the map's
+    yaw)."""
+    return int(-round(theta / (np.pi / 2))) % 4
+
+
+def observed_states(grid: Grid, robots: Sequence[Observation]) -> tuple[np.ndarray,
+                                                                        np.ndarray]:
+    """Robots' cells ``(n, 2)`` and headings from their cells or poses (-1: a robot that
+    gave neither a heading nor a pose's theta). Cells are read at once when every robot
+    gives whole cell numbers; poses (and anything else) go through :func:`to_cell`."""
+    n = len(robots)
+    heads = np.array([-1 if r.heading is None else r.heading for r in robots], np.int64)
+    if all(r.cell is not None for r in robots):
+        xy = np.array([(r.cell["x"], r.cell["y"]) for r in robots], np.float64).reshape(n, 2)
+        if all_whole(xy, MAX_CELL):
+            return xy.astype(np.int64), heads
+    cells = np.empty((n, 2), np.int64)
+    for k, r in enumerate(robots):
+        point, frame = (r.cell, "cell") if r.cell is not None else (r.pose, "map")
+        (x, y), _ = to_cell(grid, point["x"], point["y"], frame, f"robots[{r.id}]")
+        cells[k] = (x, y)
+        theta = None if r.pose is None else check_theta(r.pose.get("theta"),
+                                                        f"robots[{r.id}].pose")
+        if r.heading is None and theta is not None:
+            heads[k] = heading_of(theta - grid.yaw)
+    return cells, heads
+
+
+def check_observations(blocked: np.ndarray, ids: list[str], prev: list[list[int]],
+                       prev_heads: list[int], cells: np.ndarray, heads: np.ndarray,
+                       rotation: bool) -> None:
+    """OBSERVATION_CONFLICT naming the robots when states cannot all be true: a robot off
+    the free cells, two on one cell, or a jump (more than one cell, or a half turn, since
+    the last step)."""
+    h, w = blocked.shape
+    x, y = cells[:, 0], cells[:, 1]
+    inside = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+    off = ~inside
+    off[inside] = blocked[y[inside], x[inside]]
+    if off.any():
+        bad = [ids[i] for i in np.flatnonzero(off)[:20]]
+        raise ObservationConflict(f"robot(s) {', '.join(bad)} observed off the free cells",
+                                  {"robots": bad, "reason": "blocked"})
+    flat = y * w + x
+    order = np.argsort(flat, kind="stable")
+    same = np.flatnonzero(flat[order][1:] == flat[order][:-1])
+    if len(same):
+        a, b = ids[order[same[0]]], ids[order[same[0] + 1]]
+        raise ObservationConflict(f"robots {a} and {b} observed on one cell",
+                                  {"robots": [a, b], "reason": "shared_cell",
+                                   "cell": {"x": int(x[order[same[0]]]),
+                                            "y": int(y[order[same[0]]])}})
+    before = np.asarray(prev, np.int64).reshape(-1, 2)
+    jump = np.abs(cells - before).sum(axis=1) > 1
+    if rotation:
+        jump |= (np.asarray(heads) - np.asarray(prev_heads)) % 4 == 2
+    if jump.any():
+        bad = [ids[i] for i in np.flatnonzero(jump)[:20]]
+        raise ObservationConflict(f"robot(s) {', '.join(bad)} moved further than one step "
+                                  "allows since the last step", {"robots": bad,
+                                                                 "reason": "jump"})
