@@ -11,13 +11,8 @@ from fastapi.security import APIKeyHeader
 
 from .metrics import ServiceMetrics
 from .scheduler import Scheduler
-from .settings import Settings
 from .store import MapStore
 from .warmup import Warmup
-
-
-async def _settings(request: Request) -> Settings:
-    return request.app.state.settings
 
 
 async def _runner(request: Request) -> Callable[..., Awaitable[Response]]:
@@ -26,7 +21,7 @@ async def _runner(request: Request) -> Callable[..., Awaitable[Response]]:
 
 
 async def _store(request: Request) -> MapStore:
-    return request.app.state.svc.store
+    return request.app.state.svc.resources.store
 
 
 async def _scheduler(request: Request) -> Scheduler:
@@ -34,14 +29,13 @@ async def _scheduler(request: Request) -> Scheduler:
 
 
 async def _warmup(request: Request) -> Warmup:
-    return request.app.state.svc.warmup
+    return request.app.state.svc.resources.warmup
 
 
 async def _metrics(request: Request) -> ServiceMetrics:
     return request.app.state.metrics
 
 
-SettingsDep = Annotated[Settings, Depends(_settings)]
 #: serves the operation table (every route that does work): ``await run(name, request)``
 RunnerDep = Annotated[Callable[..., Awaitable[Response]], Depends(_runner)]
 StoreDep = Annotated[MapStore, Depends(_store)]

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import orjson
+from fastapi.responses import Response
 from pydantic import BaseModel, ValidationError
 
 from planner_core.clock import stopped_by
@@ -26,6 +27,9 @@ from planner_core.errors import InvalidRequest, PlanningError
 
 from .errors import ApiError, NotFound, Overloaded, error_of, validation_details
 from .operations.base import Context, Operation
+
+#: runs an operation for a job, as a route's would run (:class:`app.operations.runner.Executor`)
+Execute = Callable[[Operation, BaseModel, Context], Response]
 
 
 class Cancelled(Exception):
@@ -89,15 +93,16 @@ class Job:
 
 
 class JobStore:
-    """The jobs of one app. ``kinds``: the operations a job may run; ``context()``: the
-    context their handlers run with (its ``map_rows`` the bulk threads'); ``pinned(ref,
-    ttl_s)``: the map store's pin of a named map's version while a job runs;
-    ``thread_init``: run first on each job thread."""
+    """The jobs of one app. ``kinds``: the operations a job may run, run by ``execute``;
+    ``context()``: the context they run with (its ``map_rows`` the bulk threads'; its
+    map store pins a named map's version while a job runs); ``thread_init``: run first
+    on each job thread."""
 
-    def __init__(self, kinds: dict[str, Operation], context: Callable[[], Context],
-                 max_jobs: int, ttl_s: float, workers: int,
+    def __init__(self, kinds: dict[str, Operation], execute: Execute,
+                 context: Callable[[], Context], max_jobs: int, ttl_s: float, workers: int,
                  thread_init: Callable[[], None] | None = None):
-        self.kinds, self.context, self.thread_init = kinds, context, thread_init
+        self.kinds, self.execute, self.context = kinds, execute, context
+        self.thread_init = thread_init
         self.max_jobs, self.ttl_s = max_jobs, ttl_s
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
@@ -120,8 +125,8 @@ class JobStore:
     def submit(self, kind: str, request: dict, owner: str | None = None) -> Job:
         ctx = self.context()
         try:
-            req = self.kinds[kind].request.model_validate(request,
-                                                          context={"settings": ctx.settings})
+            req = self.kinds[kind].request.model_validate(
+                request, context={"settings": ctx.app.settings})
         except ValidationError as e:
             raise InvalidRequest("the job's request does not match its kind's schema",
                                  validation_details(e.errors())) from None
@@ -178,9 +183,9 @@ class JobStore:
             job.status, job.started_at = "running", time.time()
         try:
             ctx = self.context()
-            ctx.time.start()
             ref = getattr(job.request, "map_id", None)
-            with ctx.store.pinned(ref, ctx.settings.max_timeout_ms / 1000 + 60) as used:
+            with ctx.app.store.pinned(ref, ctx.app.settings.max_timeout_ms / 1000 + 60) \
+                    as used:
                 if used is not None and used != ref:
                     job.request = job.request.model_copy(update={"map_id": used})
                 body = self._execute(job, ctx)
@@ -207,7 +212,7 @@ class JobStore:
         if not op.rows:
             job.total = 1
         with stopped_by(job.cancel):
-            body = op.handler(job.request, ctx)
+            body = self.execute(op, job.request, ctx).body
         if not op.rows:
             job.done = 1
-        return body.__pydantic_serializer__.to_json(body)
+        return bytes(body)

@@ -14,7 +14,8 @@ from .fleet_sessions import Fleets
 from .jobs import JobStore
 from .metrics import ServiceMetrics
 from .operations import JOBS, Context
-from .operations.runner import Runner
+from .operations.base import Resources
+from .operations.runner import Executor, Runner
 from .scheduler import Scheduler
 from .settings import Settings
 from .sources import MapResolver
@@ -24,18 +25,13 @@ from .warmup import Warmup
 log = logging.getLogger("planner")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Services:
-    settings: Settings
-    metrics: ServiceMetrics
-    store: MapStore
+    resources: Resources
     scheduler: Scheduler
-    warmup: Warmup
-    maps: MapResolver
     workspaces: WorkspacePool
     jobs: JobStore
     runner: Runner
-    fleets: Fleets
 
     @classmethod
     def open(cls, settings: Settings, metrics: ServiceMetrics) -> "Services":
@@ -55,27 +51,28 @@ class Services:
                          edit_timeout_s=settings.max_timeout_ms / 1000.0)
         scheduler = Scheduler(settings.planner_concurrency, settings.queue_limit, on_thread)
         metrics.watch(store, scheduler)
-        svc = cls(settings, metrics, store, scheduler, Warmup(settings.warm_up),
-                  MapResolver(store, settings), workspaces, None, None,  # type: ignore[arg-type]
-                  Fleets(store.backend, settings.max_fleets, settings.fleet_idle_s,
-                         settings.fleet_table_bytes))
-        svc.jobs = JobStore(JOBS, svc.context, settings.max_jobs, settings.job_ttl_s,
-                            settings.job_workers, on_thread)
-        svc.runner = Runner(scheduler, svc.context, workspaces)
-        svc.warmup.start()
-        return svc
+        execute = Executor(workspaces)
 
-    def context(self, wants_png: bool = False, caller: str | None = None) -> Context:
-        """A handler's context: rows go to the bulk threads."""
-        return Context(self.settings, self.store, self.maps, self.metrics, self.warmup,
-                       TimeBudget(self.settings.default_timeout_ms), self.scheduler.bulk.map,
-                       self.jobs, wants_png, caller, self.fleets)
+        def context(wants_png: bool = False, caller: str | None = None) -> Context:
+            """A handler's context: rows go to the bulk threads."""
+            return Context(resources, TimeBudget(settings.default_timeout_ms),
+                           scheduler.bulk.map, caller, wants_png)
+
+        jobs = JobStore(JOBS, execute, context, settings.max_jobs, settings.job_ttl_s,
+                        settings.job_workers, on_thread)
+        resources = Resources(settings, store, MapResolver(store, settings), metrics,
+                              Warmup(settings.warm_up),
+                              Fleets(store.backend, settings.max_fleets,
+                                     settings.fleet_idle_s, settings.fleet_table_bytes),
+                              jobs)
+        resources.warmup.start()
+        return cls(resources, scheduler, workspaces, jobs, Runner(scheduler, context, execute))
 
     def close(self) -> None:
         """Cancel the jobs, let the threads finish what is queued, close the store and its
         backend."""
         self.jobs.close()
         self.scheduler.close()
-        self.store.close()
-        self.metrics.unwatch()
+        self.resources.store.close()
+        self.resources.metrics.unwatch()
         self.workspaces.clear()

@@ -12,11 +12,12 @@ An answer is a pydantic model (sent as JSON, serialised on the thread that made 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Awaitable, Callable, Literal
+from typing import Any, Awaitable, Callable, Literal, Protocol
 
 from pydantic import BaseModel
 
 from ..budgets import AnswerBudget, TimeBudget
+from ..fleet_sessions import Fleets
 from ..metrics import ServiceMetrics
 from ..settings import Settings
 from ..sources import MapResolver
@@ -40,36 +41,62 @@ class Created:
     status: int = 201
 
 
-@dataclass
-class Context:
-    """What a handler works with: the app's resources and, per call, how its rows run."""
+class JobView(Protocol):
+    """A job as the job operations read it (:class:`app.jobs.Job`)."""
+    id: str
+
+    def info(self) -> dict[str, object]: ...
+
+    def info_json(self) -> bytes: ...
+
+
+class JobQueue(Protocol):
+    """The job store as the job operations use it (:class:`app.jobs.JobStore`, which runs
+    jobs through the runner's :class:`~app.operations.runner.Executor` and so imports this
+    module: a protocol keeps the arrow one way)."""
+    def submit(self, kind: str, request: dict, owner: str | None = None) -> JobView: ...
+
+    def get(self, job_id: str, caller: str | None = None) -> JobView: ...
+
+    def cancel(self, job_id: str, caller: str | None = None) -> JobView: ...
+
+
+@dataclass(frozen=True)
+class Resources:
+    """What an app's handlers share, made once when its lifespan starts
+    (:class:`app.services.Services`)."""
     settings: Settings
     store: MapStore
     maps: MapResolver
     metrics: ServiceMetrics
     warmup: Warmup
+    fleets: Fleets
+    jobs: JobQueue
+
+
+@dataclass
+class Context:
+    """What a handler works with: the app's resources, and per call its time budget, how
+    its rows run, who asked and whether it wants the overlay picture itself."""
+    app: Resources
     time: TimeBudget
     #: fans a request's rows (batch queries, matrix rows) out to the bulk threads; a job's
     #: mapper also counts them and stops once the job is cancelled
     map_rows: RowMapper
-    #: the job store (job operations only)
-    jobs: Any = None
-    #: the client asked for the overlay picture itself (``Accept: image/png``)
-    wants_png: bool = False
     #: who asked (a digest of the API key it came with; None without keys)
     caller: str | None = None
-    #: the fleet sessions (:class:`app.fleet_sessions.Fleets`)
-    fleets: Any = None
+    #: the client asked for the overlay picture itself (``Accept: image/png``)
+    wants_png: bool = False
 
     def require(self, *groups: str) -> None:
         """The kernel groups compiled (:meth:`Warmup.require`), off the request's budget."""
-        self.time.exclude(self.warmup.require(*groups))
+        self.time.exclude(self.app.warmup.require(*groups))
 
     def require_algorithm(self, algorithm: str) -> None:
-        self.time.exclude(self.warmup.require_algorithm(algorithm))
+        self.time.exclude(self.app.warmup.require_algorithm(algorithm))
 
     def answer_budget(self) -> AnswerBudget:
-        return AnswerBudget(self.settings.max_answer_points)
+        return AnswerBudget(self.app.settings.max_answer_points)
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,7 @@ class _Cells:
 def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
           options: dict[str, Any], include_paths: bool) -> FleetPlan:
     ctx.require("grid", "fleet")
-    limit = ctx.settings.max_answer_points
+    limit = ctx.app.settings.max_answer_points
     per_point = 2 if grid.resolution is not None else 1     # cells, and metres
 
     def admit(lengths: np.ndarray) -> None:
@@ -65,7 +65,7 @@ def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
                    else "; plan fewer robots at once"),
                 {"max_answer_points": limit, "least_points": least})
     options = ctx.time.apply(options, "time_limit_ms", DEFAULT_TIME_LIMIT_MS)
-    return plan_fleet(grid, robots, algorithm, max_robots=ctx.settings.max_fleet_robots,
+    return plan_fleet(grid, robots, algorithm, max_robots=ctx.app.settings.max_fleet_robots,
                       reserve_s_per_step=ANSWER_S_PER_STEP, admit=admit, **options)
 
 
@@ -142,7 +142,7 @@ def _orders(ctx: Context, fp: FleetPlan, grid: Grid, robots: list[dict], params:
             "robot": row["id"],
             "order": vda_order(grid, [{k: p[k] for k in ("x", "y", "theta")}
                                       for p in row["poses"]], order_params, map_id,
-                               header_id(ctx.store, params, row["id"]), start, goal,
+                               header_id(ctx.app.store, params, row["id"]), start, goal,
                                serial=row["id"], released=first - 1, cell_m=cell_m),
             "hold": [{"nodeSequenceId": 2 * k,
                       "until": [{"serialNumber": d["robot"],
@@ -170,7 +170,7 @@ def order_update(req: OrderUpdateRequest, ctx: Context) -> OrderUpdateResponse:
     update = None
     if through > base_end:
         update = order_update_of(prev, through, header_id=header_id(
-            ctx.store, {"manufacturer": manufacturer}, serial))
+            ctx.app.store, {"manufacturer": manufacturer}, serial))
     waits = {h["nodeSequenceId"]: h["until"] for h in hold}
     waiting = [u for u in waits.get(through + 2, ())
                if req.progress.get(u["serialNumber"], -1) < u["nodeSequenceId"]]
@@ -180,7 +180,7 @@ def order_update(req: OrderUpdateRequest, ctx: Context) -> OrderUpdateResponse:
 def fleet_plan(req: FleetPlanRequest, ctx: Context) -> FleetPlanResponse:
     vda5050 = vda_params(req)
     src = MapSource.of(req)
-    grid = ctx.maps.resolve(src)
+    grid = ctx.app.maps.resolve(src)
     if vda5050 is not None:
         metric_map(grid)
     cells = _Cells(grid, req.frame)
@@ -200,7 +200,7 @@ def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
     ctx.require("grid", *(("fleet",) if req.plan else ()))
     options = req.options
     src = MapSource.of(req)
-    grid = ctx.maps.resolve(src)
+    grid = ctx.app.maps.resolve(src)
     cost_opts = {k: options[k] for k in ("robot_radius_m", "allow_unknown")
                  if options.get(k) is not None}
     cost_opts = ctx.time.apply({**cost_opts, "timeout_ms": options.get("time_limit_ms")})

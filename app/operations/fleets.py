@@ -61,7 +61,7 @@ def _info(s: FleetSession, ctx: Context, robots: bool = True) -> FleetInfo:
     body = {"fleet_id": s.id, "step": s.next_step, "map_id": s.map_ref, "map_version":
             s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
             "assigner": s.assigner, "rollouts": s.rollouts, "counts": s.counts(),
-            "created_at": s.created_at, "idle_expiry_s": ctx.settings.fleet_idle_s,
+            "created_at": s.created_at, "idle_expiry_s": ctx.app.settings.fleet_idle_s,
             "state_bytes": s.stored_bytes or len(s.dumps()), "vda5050": s.vda}
     if robots:
         body["robots"] = s.robot_states()
@@ -78,42 +78,42 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
     """A session on a stored map, its robots checked (free cells, one per cell)."""
     vda = None
     if req.vda5050 is not None:
-        metric_map(ctx.store.resolve(req.map_id)[0])
+        metric_map(ctx.app.store.resolve(req.map_id)[0])
         vda = req.vda5050.model_dump(exclude_none=True)
-    s = FleetSession.create(ctx.store, req.map_id, req.robots, model=req.model,
+    s = FleetSession.create(ctx.app.store, req.map_id, req.robots, model=req.model,
                             window=req.window, step_ms=req.step_ms, assigner=req.assigner,
                             rollouts=req.rollouts, vda=vda,
-                            table_bytes=ctx.settings.fleet_table_bytes, owner=ctx.caller)
-    ctx.fleets.sessions.create(s)
+                            table_bytes=ctx.app.settings.fleet_table_bytes, owner=ctx.caller)
+    ctx.app.fleets.sessions.create(s)
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
 
 
 def get_fleet(req: FleetRef, ctx: Context) -> FleetInfo:
-    _, s = ctx.fleets.sessions.get(req.fleet_id)
+    _, s = ctx.app.fleets.sessions.get(req.fleet_id)
     return _info(_owned(s, ctx), ctx)
 
 
 def delete_fleet(req: FleetRef, ctx: Context) -> None:
-    _, s = ctx.fleets.sessions.get(req.fleet_id)
+    _, s = ctx.app.fleets.sessions.get(req.fleet_id)
     _owned(s, ctx)
-    ctx.fleets.sessions.delete(req.fleet_id)
-    ctx.fleets.planners.drop(req.fleet_id)
+    ctx.app.fleets.sessions.delete(req.fleet_id)
+    ctx.app.fleets.planners.drop(req.fleet_id)
 
 
 def add_errands(req: ErrandsRef, ctx: Context) -> ErrandsAnswer:
     """Accept the errands whose cells a robot can reach; refuse the others, saying why."""
-    store = ctx.fleets.sessions
+    store = ctx.app.fleets.sessions
     with store.lease(req.fleet_id, LEASE_WAIT_S + LEASE_SLACK_S, LEASE_WAIT_S):
         rev, s = store.get(req.fleet_id)
         _owned(s, ctx)
-        accepted, refused = s.add_errands(req.body.errands, ctx.store, ctx.fleets.planners)
+        accepted, refused = s.add_errands(req.body.errands, ctx.app.store, ctx.app.fleets.planners)
         if accepted:
             store.write(s, rev)
     return ErrandsAnswer(accepted=accepted, refused=refused)
 
 
 def list_errands(req: FleetRef, ctx: Context) -> ErrandList:
-    _, s = ctx.fleets.sessions.get(req.fleet_id)
+    _, s = ctx.app.fleets.sessions.get(req.fleet_id)
     return ErrandList(errands=_owned(s, ctx).errand_rows())
 
 
@@ -121,7 +121,7 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
     """Step ``t`` of a session under its lease (:meth:`FleetSession.step` is the
     protocol), its new state written by compare-and-set; a retry of the last step answers
     from the state read, without the lease."""
-    body, store = req.body, ctx.fleets.sessions
+    body, store = req.body, ctx.app.fleets.sessions
     rev, s = store.get(req.fleet_id)
     again = _owned(s, ctx).retry(body.step)
     if again is not None:
@@ -130,8 +130,8 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
     with store.lease(req.fleet_id, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
         if store.rev(req.fleet_id) != rev:   # changed since it was read: read it again
             rev, s = store.get(req.fleet_id)
-        answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms), ctx.store,
-                        ctx.fleets.planners, states=body.states)
+        answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms), ctx.app.store,
+                        ctx.app.fleets.planners, states=body.states)
         try:
             store.write(s, rev)
         except LeaseLost:
@@ -146,7 +146,7 @@ def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:
     answer without the actions, the counts, and every robot's observed state), then an
     ``end`` event when the session ends. Steps taken faster than the stream polls
     (every 50 ms) are sent as the latest one."""
-    store = ctx.fleets.sessions
+    store = ctx.app.fleets.sessions
     _, s = store.get(req.fleet_id)
     _owned(s, ctx)
     fid = req.fleet_id

@@ -18,15 +18,15 @@ class JobRef:
 
 def create_job(req: JobRequest, ctx: Context) -> Created:
     """The job, checked now (its request against its kind's model) and queued."""
-    job = ctx.jobs.submit(req.kind, req.request, ctx.caller)
+    job = ctx.app.jobs.submit(req.kind, req.request, ctx.caller)
     return Created(JobInfo(**job.info()), f"/v1/jobs/{job.id}", status=202)
 
 
 def get_job(req: JobRef, ctx: Context) -> Response:
     """The job's status, its result spliced in as stored (never parsed again)."""
-    return Response(ctx.jobs.get(req.job_id, ctx.caller).info_json(),
+    return Response(ctx.app.jobs.get(req.job_id, ctx.caller).info_json(),
                     media_type="application/json")
 
 
 def cancel_job(req: JobRef, ctx: Context) -> None:
-    ctx.jobs.cancel(req.job_id, ctx.caller)
+    ctx.app.jobs.cancel(req.job_id, ctx.caller)

@@ -53,7 +53,7 @@ def _created(meta: dict) -> Created:
 
 def store_map(req: MapUpload, ctx: Context) -> Created:
     src = MapSource(inline=req.map.model_dump(exclude_none=True))
-    meta, created = ctx.store.put(ctx.maps.resolve(src), req.name)
+    meta, created = ctx.app.store.put(ctx.app.maps.resolve(src), req.name)
     return _created({**meta, "created": created})
 
 
@@ -62,30 +62,30 @@ async def read_map_upload(form: MapForm) -> Uploaded:
 
 
 def store_map_upload(req: Uploaded, ctx: Context) -> Created:
-    meta, created = ctx.store.put(ctx.maps.resolve(req.source), req.name)
+    meta, created = ctx.app.store.put(ctx.app.maps.resolve(req.source), req.name)
     return _created({**meta, "created": created})
 
 
 def list_maps(req: Page, ctx: Context) -> MapList:
-    maps, nxt = ctx.store.list(req.cursor, req.limit)
+    maps, nxt = ctx.app.store.list(req.cursor, req.limit)
     return MapList(maps=maps, next_cursor=nxt)
 
 
 def get_map(req: MapRef, ctx: Context) -> MapInfo:
-    return MapInfo(**ctx.store.meta(req.map_id))
+    return MapInfo(**ctx.app.store.meta(req.map_id))
 
 
 def get_map_image(req: MapRef, ctx: Context) -> Png:
-    return Png(ctx.store.image(req.map_id))
+    return Png(ctx.app.store.image(req.map_id))
 
 
 def delete_map(req: MapRef, ctx: Context) -> None:
-    ctx.store.delete(req.map_id)
+    ctx.app.store.delete(req.map_id)
 
 
 def put_map(req: Named, ctx: Context) -> MapInfo:
     src = MapSource(inline=req.body.map.model_dump(exclude_none=True))
-    return MapInfo(**ctx.store.put_version(req.name, ctx.maps.resolve(src),
+    return MapInfo(**ctx.app.store.put_version(req.name, ctx.app.maps.resolve(src),
                                            req.body.if_version))
 
 
@@ -95,24 +95,24 @@ async def read_put_upload(req: Named) -> Uploaded:
 
 
 def put_map_upload(req: Uploaded, ctx: Context) -> MapInfo:
-    return MapInfo(**ctx.store.put_version(req.name, ctx.maps.resolve(req.source)))
+    return MapInfo(**ctx.app.store.put_version(req.name, ctx.app.maps.resolve(req.source)))
 
 
 def patch_map(req: Named, ctx: Context) -> MapInfo:
     ops = [o.model_dump(exclude_none=True) for o in req.body.operations]
-    return MapInfo(**ctx.store.patch(req.name, ops, req.body.frame, req.body.if_version))
+    return MapInfo(**ctx.app.store.patch(req.name, ops, req.body.frame, req.body.if_version))
 
 
 def list_map_versions(req: Named, ctx: Context) -> VersionList:
-    return VersionList(name=req.name, versions=ctx.store.versions(req.name))
+    return VersionList(name=req.name, versions=ctx.app.store.versions(req.name))
 
 
 def list_zones(req: Named, ctx: Context) -> ZoneList:
-    return ZoneList(name=req.name, zones=ctx.store.zones(req.name))
+    return ZoneList(name=req.name, zones=ctx.app.store.zones(req.name))
 
 
 def get_zone(req: ZoneRef, ctx: Context) -> Zone:
-    zones = ctx.store.zones(req.name)
+    zones = ctx.app.store.zones(req.name)
     if req.zone not in zones:
         raise UnknownMap("no such zone", {"name": req.name, "zone": req.zone[:100]})
     return Zone(**zones[req.zone])
@@ -121,8 +121,8 @@ def get_zone(req: ZoneRef, ctx: Context) -> Zone:
 def put_zone(req: ZoneRef, ctx: Context) -> MapInfo:
     spec = req.body.model_dump(exclude_none=True)
     frame = spec.pop("frame", "cell")
-    return MapInfo(**ctx.store.put_zone(req.name, req.zone[:100], spec, frame))
+    return MapInfo(**ctx.app.store.put_zone(req.name, req.zone[:100], spec, frame))
 
 
 def delete_zone(req: ZoneRef, ctx: Context) -> MapInfo:
-    return MapInfo(**ctx.store.delete_zone(req.name, req.zone))
+    return MapInfo(**ctx.app.store.delete_zone(req.name, req.zone))

@@ -32,9 +32,9 @@ def run_plan(ctx: Context, grid: Grid, start, goal, algorithm: str, options: dic
         res = plan_path(grid, start, goal, algorithm, expanded_mask=expanded_mask,
                         **ctx.time.apply(options))
     except PlanningError as e:
-        ctx.metrics.plan_failed(algorithm, e.code)
+        ctx.app.metrics.plan_failed(algorithm, e.code)
         raise
-    ctx.metrics.plan_done(res)
+    ctx.app.metrics.plan_done(res)
     return res
 
 
@@ -42,7 +42,7 @@ def _plan(ctx: Context, src: MapSource, req, vda5050: dict | None) -> PlanRespon
     """One plan as its answer: the JSON, or the overlay itself when the client wants
     the picture."""
     render = req.render or ctx.wants_png
-    grid = ctx.maps.resolve(src)
+    grid = ctx.app.maps.resolve(src)
     if vda5050 is not None:
         metric_map(grid)
     q = Points.of(grid, req.start, req.goal, req.frame)
@@ -64,7 +64,7 @@ def _plan(ctx: Context, src: MapSource, req, vda5050: dict | None) -> PlanRespon
     if vda5050 is not None:
         body["vda5050"] = {"order": vda_order(
             grid, poses(grid, turning_points(res.path_xy), q.goal_theta), vda5050,
-            src.map_id, header_id(ctx.store, vda5050, vda5050.get("serialNumber")),
+            src.map_id, header_id(ctx.app.store, vda5050, vda5050.get("serialNumber")),
             world_point(grid, req.start, req.frame), world_point(grid, req.goal, req.frame))}
     return PlanResponse(**body)
 
@@ -75,7 +75,7 @@ def plan(req: PlanRequest, ctx: Context) -> PlanResponse | Png:
 
 def plan_inline(req: PlanRequest, ctx: Context) -> bool:
     """A small plan without an overlay runs on the event loop."""
-    return not (req.render or ctx.wants_png) and ctx.maps.is_small(req)
+    return not (req.render or ctx.wants_png) and ctx.app.maps.is_small(req)
 
 
 @dataclass
@@ -101,7 +101,7 @@ def compare(req: CompareRequest, ctx: Context) -> ResultsResponse:
         ctx.require_algorithm(algo)
     end = ctx.time.end(req.options)
     src = MapSource.of(req)
-    grid = ctx.maps.resolve(src)
+    grid = ctx.app.maps.resolve(src)
     q = Points.of(grid, req.start, req.goal, req.frame)
     limit = ctx.answer_budget()
     render, expanded = req.render, req.include_expanded
@@ -128,7 +128,7 @@ def batch(req: BatchRequest, ctx: Context) -> ResultsResponse:
     """Every query of a batch, in parallel on the bulk threads (``ctx.map_rows``)."""
     ctx.require_algorithm(req.algorithm)
     src = MapSource.of(req)
-    grid = ctx.maps.resolve(src)
+    grid = ctx.app.maps.resolve(src)
     limit = ctx.answer_budget()
 
     def one(item) -> PlanAnswer | Any:
@@ -150,7 +150,7 @@ def costs(req: CostRequest, ctx: Context) -> CostResponse:
     ctx.require("grid")
     t0 = time.perf_counter()
     src = MapSource.of(req)
-    grid = ctx.maps.resolve(src)
+    grid = ctx.app.maps.resolve(src)
     snapped: list[Snapped] = []
 
     def cells(points, name):

@@ -3,7 +3,8 @@
 Every route that does work is one call, ``await runner(name, request)``, so each inherits
 the same mechanisms: the admission limit of its kind (503 OVERLOADED), its work off the
 event loop (inline only for work known to be tiny, and only when nothing else is in
-flight), and its answer serialised on the thread that made it.
+flight), and its answer serialised on the thread that made it (:class:`Executor`, which
+jobs run their operations with too).
 """
 from __future__ import annotations
 
@@ -39,12 +40,26 @@ def _json(model: BaseModel) -> bytes:
     return model.__pydantic_serializer__.to_json(model)
 
 
+class Executor:
+    """Runs an operation's handler on the calling thread, for a route or a job: the
+    request's budget starts, the search workspaces come from the app's pool, and the
+    answer is made (serialised) here."""
+
+    def __init__(self, workspaces: WorkspacePool):
+        self.workspaces = workspaces
+
+    def __call__(self, op: Operation, request: Any, ctx: Context) -> Response:
+        ctx.time.start()
+        with using(self.workspaces):
+            return respond(op.handler(request, ctx))
+
+
 class Runner:
     """Serves the operation table for one app."""
 
     def __init__(self, scheduler: Scheduler, context: Callable[..., Context],
-                 workspaces: WorkspacePool):
-        self.scheduler, self.context, self.workspaces = scheduler, context, workspaces
+                 execute: Executor):
+        self.scheduler, self.context, self.execute = scheduler, context, execute
 
     async def __call__(self, name: str, request: Any, *, wants_png: bool = False,
                        caller: str | None = None) -> Response:
@@ -58,9 +73,7 @@ class Runner:
 
     async def _run(self, op: Operation, request: Any, ctx: Context) -> Response:
         def work() -> Response:
-            ctx.time.start()
-            with using(self.workspaces):
-                return respond(op.handler(request, ctx))
+            return self.execute(op, request, ctx)
 
         s = self.scheduler
         if op.runs == "orchestrate":

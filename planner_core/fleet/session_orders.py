@@ -25,27 +25,23 @@ from __future__ import annotations
 
 import math
 from datetime import datetime, timezone
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from ..grid import Grid
 from ..vda5050 import order
 from .models import C, F, MODELS, R, ROTATION, apply
 
-if TYPE_CHECKING:
-    from .session import FleetSession as Session
-
-#: the columns of :attr:`Session.base`
+#: the columns of a session's ``base`` (:attr:`.session.FleetSession.base`); every
+#: function here takes the session as its first argument
 X, Y, H, NODE, ORDER, SINCE = range(6)
 
 
-def start(session: Session) -> None:
+def start(session) -> None:
     """Every robot's first order begins where it stands, at step 0."""
     session.base = [[c[0], c[1], h, 0, 0, 0] for c, h in zip(session.cells, session.heads)]
 
 
-def order_id(session: Session, i: int) -> str:
+def order_id(session, i: int) -> str:
     return f"{session.id}-{session.ids[i]}-{session.base[i][ORDER]}"
 
 
@@ -55,7 +51,7 @@ def theta_of(grid: Grid, heading: int) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
 
-def observed(session: Session, i: int | None, state: dict) -> dict:
+def observed(session, i: int | None, state: dict) -> dict:
     """Robot ``i``'s observed state (``{"id", "cell" | "pose", "heading"?}``; ``i`` None:
     not a robot of the session) from its VDA 5050 ``state`` message: its last node when
     that is its order's base end or the node before (the order's own record of where that
@@ -74,14 +70,14 @@ def observed(session: Session, i: int | None, state: dict) -> dict:
     return {"id": rid}
 
 
-def _moved(session: Session, i: int) -> bool:
+def _moved(session, i: int) -> bool:
     """Robot i's base end is not where it was last observed (its last step released a
     move)."""
     b, (x, y), h = session.base[i], session.cells[i], session.heads[i]
     return (b[X], b[Y]) != (x, y) or (session.model == "rotation" and b[H] != h)
 
 
-def held(session: Session, planner, vertex: np.ndarray, at: np.ndarray,
+def held(session, planner, vertex: np.ndarray, at: np.ndarray,
          hd: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """Per robot the action it is held to (-1: none), and the robots that get a new order.
     ``planner``: the session's :class:`~planner_core.fleet.lifelong.LifelongPlanner`;
@@ -115,7 +111,7 @@ def held(session: Session, planner, vertex: np.ndarray, at: np.ndarray,
     return fixed, renew
 
 
-def step_orders(session: Session, grid: Grid, planner, window: np.ndarray,
+def step_orders(session, grid: Grid, planner, window: np.ndarray,
                 at: np.ndarray, hd: np.ndarray, renew: list[int], t: int) -> list[dict]:
     """Step ``t``'s order message per robot from its committed ``window`` (``(k, n)``
     action ids, the first what it does now, from the observed cells ``at`` and headings

@@ -11,8 +11,10 @@ from app.budgets import TimeBudget
 from app.errors import Overloaded
 from app.jobs import JobStore
 from app.operations import Operation
+from app.operations.runner import Executor
 from app.settings import Settings
 from planner_core.errors import InvalidRequest
+from planner_core.search.workspace import WorkspacePool
 
 
 class Rows(BaseModel):
@@ -56,9 +58,10 @@ def job_store(max_jobs=8, ttl_s=60.0):
         return [fn(i) for i in items]
 
     def context():
-        return SimpleNamespace(settings=Settings(), store=store, map_rows=serial,
-                               time=TimeBudget(1000.0))
-    return JobStore(KINDS, context, max_jobs, ttl_s, workers=2), store
+        return SimpleNamespace(app=SimpleNamespace(settings=Settings(), store=store),
+                               map_rows=serial, time=TimeBudget(1000.0))
+    return JobStore(KINDS, Executor(WorkspacePool(1 << 20)), context, max_jobs, ttl_s,
+                    workers=2), store
 
 
 def wait(jobs, job_id, status):

@@ -90,7 +90,7 @@ def test_the_map_cache_holds_its_byte_budget(tmp_path):
     import numpy as np
     budget = 40 * 1024 * 1024
     with client(tmp_path, map_cache_bytes=budget) as c:
-        store = c.app.state.svc.store
+        store = c.app.state.svc.resources.store
         ids = []
         for seed in range(3):
             b = np.random.default_rng(seed).random((800, 800)) < 0.1

@@ -30,7 +30,7 @@ def test_readyz_waits_for_warm_up(tmp_path):
     app = create_app(Settings(data_dir=tmp_path / "d", warm_up=True))
     with TestClient(app) as c:
         svc = app.state.svc
-        assert svc.warmup.ready.wait(120)
+        assert svc.resources.warmup.ready.wait(120)
         r = c.get("/readyz")
         assert r.status_code == 200 and r.json()["kernels"]["grid"]["ready"] is True
 
@@ -65,7 +65,7 @@ def test_a_group_still_compiling_answers_not_ready(tmp_path, monkeypatch):
         r = c.get("/readyz")
         assert r.status_code == 503 and r.json()["status"] == "warming"
         assert r.json()["kernels"]["grid"]["ready"] and not r.json()["kernels"]["jump"]["ready"]
-        app.state.svc.warmup.ready.set()                          # the grid group is warm
+        app.state.svc.resources.warmup.ready.set()                          # the grid group is warm
         assert c.get("/readyz").status_code == 200
         body = {"map_id": "paper-maze-60", "start": {"x": 1, "y": 1}, "goal": {"x": 57, "y": 57}}
         assert c.post("/v1/plan", json={**body, "algorithm": "astar"}).status_code == 200
