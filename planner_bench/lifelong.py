@@ -28,8 +28,8 @@ from .report import machine
 
 #: the planner's share of the step (the rest: the simulator and Python around the call)
 PLANNER_SHARE = 0.8
-#: steps a rollout looks ahead (:class:`LifelongPlanner`; 5, 10 and 20 gave the same
-#: errands within their spread on MR23-I-04 and I-05)
+#: steps a rollout looks ahead (:class:`LifelongPlanner`; longer ones did no better:
+#: docs/BENCHMARKS.md)
 HORIZON = 5
 
 

@@ -50,10 +50,6 @@ class CostMatrix:
     expanded_nodes: int
     planning_time_ms: float
 
-    @property
-    def reachable_pairs(self) -> int:
-        return sum(c is not None for row in self.costs for c in row)
-
 
 def _check(grid: Grid, sg: SearchGrid, opts: PlanOptions, items: Sequence, which: str,
            name: str) -> tuple[list[Point | None], list[PlanningError | None]]:

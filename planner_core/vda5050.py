@@ -14,8 +14,6 @@ import math
 from datetime import datetime, timezone
 from typing import Any
 
-VERSIONS = ("2.0.0", "2.1.0")
-
 
 def order(poses: list[dict], *, manufacturer: str, serial_number: str, order_id: str,
           map_id: str, order_update_id: int = 0, header_id: int = 0,

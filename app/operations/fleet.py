@@ -23,8 +23,8 @@ from .base import Context
 
 
 #: seconds per path step this service spends after the solver: the execution graph, the
-#: answer's points, their validation, JSON and transfer (``planner bench budgets`` measured
-#: 7.1 µs median, 8.2 µs at most, for 300 robots on this 2-core machine)
+#: answer's points, their validation, JSON and transfer (above what ``planner bench
+#: budgets`` measures: docs/BENCHMARKS.md)
 ANSWER_S_PER_STEP = 10e-6
 
 

@@ -12,7 +12,6 @@ from .common import PointIn, Strict, optional
 from .fleet import RobotId
 from .vda_state import VdaState
 
-ErrandId = str
 Heading = int
 
 

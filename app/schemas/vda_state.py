@@ -34,8 +34,8 @@ Integer = Annotated[int, BeforeValidator(_integer)]
 
 
 #: fields the schemas do not name are kept (no ``additionalProperties: false``); messages
-#: are typed dicts, validated in pydantic's core without an object per part (10,000
-#: states parsed in 240 ms, against 390-570 ms as models)
+#: are typed dicts, validated in pydantic's core without an object per part (faster than
+#: models: docs/BENCHMARKS.md)
 Open = with_config(ConfigDict(extra="allow", strict=True))
 
 

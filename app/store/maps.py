@@ -173,9 +173,6 @@ class MapStore(NamedMaps):
     def stored_bytes(self) -> int:
         return self.backend.usage()[1]
 
-    def stored_maps(self) -> int:
-        return self.backend.usage()[0]
-
     # ---- notices -----------------------------------------------------------------------
     def _on_notice(self, n: dict) -> None:
         """Another replica's new version: remember it, and build it from the previous one

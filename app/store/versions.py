@@ -21,8 +21,8 @@ from .records import describe, epoch, now_stamp, with_zones
 #: edit landed each time), with a random pause of up to 2^k ms between them
 CAS_ATTEMPTS = 12
 #: the least seconds per cell an edit keeps of its budget for writing the new version
-#: (encoding and storing one took 26 ns per cell for a 4096² map of noise, the slowest
-#: kind, alone; :meth:`NamedMaps.write_reserve_s` follows this replica's own writes)
+#: (above the slowest kind's, a map of noise; :meth:`NamedMaps.write_reserve_s` follows
+#: this replica's own writes)
 WRITE_S_PER_CELL = 30e-9
 #: a content no version uses is dropped only once it is this old (a version being
 #: committed right now may be about to use it); when the store is full, this much

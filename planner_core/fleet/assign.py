@@ -38,7 +38,7 @@ def assign_tasks(grid: Grid, robots: Sequence, tasks: Sequence, *,
                  map_rows: RowMapper | None = None, **options: Any) -> Assignment:
     """Assign ``tasks`` (cells ``(x, y)``) to ``robots`` (their cells) at least total
     cost."""
-    from scipy.optimize import linear_sum_assignment  # the service's only scipy use
+    from scipy.optimize import linear_sum_assignment
 
     unsupported = sorted(set(options) - set(ASSIGN_OPTIONS))
     if unsupported:

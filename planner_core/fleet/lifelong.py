@@ -311,10 +311,8 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
     return score
 
 
-#: the priority noise of a rollout after the first (priorities are steps since an errand;
-#: without following, 1000 had found ways out of the cycles robots planned before they
-#: could not: with no cycle planned and robots leaving dead ends first, 8 finished 118297
-#: errands on MR23-I-03 in 3000 steps, 1000 64505, docs/BENCHMARKS.md)
+#: the priority noise of a rollout after the first, in steps of an errand's age (the
+#: noise table and the long runs: docs/BENCHMARKS.md)
 NOISE = 8.0
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
@@ -354,8 +352,8 @@ class LifelongPlanner:
     joint actions without planning; when one is not (it ran late) or a goal changes, the
     step plans again from the robots' observed states and commits a new window. With
     ``replan``, every step plans afresh and the window is only answered (a fleet session's
-    rule: whichever replica serves a step plans it alike; and on MR23-I-03 and I-05 it
-    finished more errands than following the window, docs/BENCHMARKS.md).
+    rule: whichever replica serves a step plans it alike; docs/BENCHMARKS.md compares it
+    with following the window).
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,

@@ -27,12 +27,6 @@ SHRINK = 0.9
 
 
 @njit(cache=True, nogil=True)
-def empty_map():
-    """A scatter map with no entries: ``(keys, next vertices)``."""
-    return np.full(2, EMPTY, np.int64), np.full(2, -1, np.int32)
-
-
-@njit(cache=True, nogil=True)
 def next_vertex(smap, key):
     """The vertex after ``key = robot * V + v`` on the robot's scatter path, or -1."""
     return ht.get(smap[0], smap[1], key)

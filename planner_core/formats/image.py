@@ -40,8 +40,8 @@ FREE_THRESH = 0.196
 DEFAULT_COST_SCALE = 2.0
 #: class codes of the lookup table
 _FREE, _BLOCKED, _UNKNOWN, _COST = 0, 1, 2, 3
-#: the longest PNM (PGM) header read, comments included: Pillow reads one a byte at a time
-#: (a 40 MiB comment took 19 s)
+#: the longest PNM (PGM) header read, comments included: Pillow reads one a byte at a
+#: time, so a long one costs seconds
 MAX_PNM_HEADER = 4096
 
 
@@ -196,8 +196,8 @@ def decode_image(data: bytes, *, negate: bool = False, occupied_thresh: float = 
 
 def encode_png(grid: Grid) -> bytes:
     """The map as a grayscale PNG, map_saver style: 0 occupied, 254 free, 205 unknown.
-    zlib level 1: a 4096² map of noise encodes in 0.47 s instead of 1.5 s at the default
-    level, for 30% more bytes (measured)."""
+    zlib level 1: about three times faster than the default level for a third more
+    bytes."""
     img = np.full(grid.shape, 254, np.uint8)
     if grid.unknown is not None:
         img[grid.unknown] = 205

@@ -1,5 +1,6 @@
-"""The layers hold: the library plans with only its own dependencies (numpy, numba,
-Pillow, PyYAML) in a fresh virtual environment without the web stack; `planner plan` works
+"""The layers hold: the library's single-robot planner plans with only numpy, numba,
+Pillow and PyYAML (scipy is the fleet layer's: pyproject.toml) in a fresh virtual
+environment without the web stack; `planner plan` works
 there, and `planner serve` says what to install. And nothing in planner_core imports the
 service, the benchmarks or the CLI."""
 import ast
