@@ -24,7 +24,8 @@ from ..errors import (
     TooManyRobots,
 )
 from ..grid import Grid
-from ..options import boolean, choice, jsonable, number, optional
+from ..numbers import number
+from ..option_spec import Boolean, Nullable, Number, OneOf, OptionSpec, bad_option, option
 from .adg import Execution, execution_plan
 from .graph import FleetGrid, distance_tables, fleet_grid
 from .models import MODELS
@@ -51,68 +52,42 @@ class FleetRobot:
     heading: int = 0
 
 
-#: option name -> parser(name, value); units: ms, metres
-FLEET_OPTIONS = {
-    "time_limit_ms": lambda n, v: number(n, v, minimum=0, maximum=MAX_TIME_LIMIT_MS,
-                                         strict=True),
-    "cell_size_m": optional(lambda n, v: number(n, v, minimum=0, strict=True)),
-    "robot_radius_m": optional(lambda n, v: number(n, v, minimum=0)),
-    "allow_unknown": boolean,
-    "refine": boolean,
-    "seed": lambda n, v: number(n, v, minimum=0, maximum=2 ** 31 - 1, integer=True),
-    "model": lambda n, v: choice(n, v, tuple(MODELS)),
-}
-
-#: JSON schema of fleet options (the service's OpenAPI document shows it)
-FLEET_OPTIONS_SCHEMA: dict[str, Any] = {
-    "type": "object", "additionalProperties": False,
-    "properties": {
-        "time_limit_ms": {"type": "number", "exclusiveMinimum": 0,
-                          "maximum": MAX_TIME_LIMIT_MS,
-                          "description": "planning budget, ms (default 1000): lacam refines "
-                                         "until it is spent, cbs answers TIMEOUT past it"},
-        "cell_size_m": {"anyOf": [{"type": "number", "exclusiveMinimum": 0},
-                                  {"type": "null"}],
-                        "description": "plan on robot-sized cells of this side, metres"},
-        "robot_radius_m": {"anyOf": [{"type": "number", "minimum": 0}, {"type": "null"}],
-                           "description": "cells closer than this to an obstacle are "
-                                          "blocked, metres"},
-        "allow_unknown": {"type": "boolean", "description": "robots may cross unknown cells"},
-        "refine": {"type": "boolean", "description": "lacam: improve the first solution "
-                                                     "until time_limit_ms (default true)"},
-        "seed": {"type": "integer", "minimum": 0, "maximum": 2 ** 31 - 1,
-                 "description": "random seed of the solvers (default 0)"},
-        "model": {"enum": list(MODELS),
-                  "description": "omni (default): a move to a side cell or a wait per step; "
-                                 "rotation: robots with a heading that move forward or turn "
-                                 "a quarter per step (paths carry heading)"},
-    },
-}
-assert set(FLEET_OPTIONS_SCHEMA["properties"]) == set(FLEET_OPTIONS)
-
-
 @dataclass(frozen=True)
 class FleetOptions:
-    time_limit_ms: float = DEFAULT_TIME_LIMIT_MS
-    cell_size_m: float | None = None
-    robot_radius_m: float | None = None
-    allow_unknown: bool = False
-    refine: bool = True
-    seed: int = 0
-    model: str = "omni"
+    """Options of a fleet plan, each declared once (its default, values and help)."""
+    time_limit_ms: float = option(DEFAULT_TIME_LIMIT_MS,
+                                  Number(minimum=0, maximum=MAX_TIME_LIMIT_MS, above=True),
+                                  "planning budget, ms: lacam refines until it is spent, "
+                                  "cbs answers TIMEOUT past it")
+    cell_size_m: float | None = option(None, Nullable(Number(minimum=0, above=True)),
+                                       "plan on robot-sized cells of this side, metres")
+    robot_radius_m: float | None = option(None, Nullable(Number(minimum=0)),
+                                          "cells closer than this to an obstacle are "
+                                          "blocked, metres")
+    allow_unknown: bool = option(False, Boolean(), "robots may cross unknown cells")
+    refine: bool = option(True, Boolean(), "lacam: improve the first solution until "
+                          "time_limit_ms")
+    seed: int = option(0, Number(minimum=0, maximum=2 ** 31 - 1, integer=True),
+                       "random seed of the solvers")
+    model: str = option("omni", OneOf(tuple(MODELS)),
+                        "omni: a move to a side cell or a wait per step; rotation: robots "
+                        "with a heading that move forward or turn a quarter per step "
+                        "(paths carry heading)")
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
 
 
+#: the fleet options' parser and JSON schema
+FLEET_SPEC = OptionSpec(FleetOptions, "fleet planning options", "fleet option")
+#: the fleet options by name
+FLEET_OPTIONS = FLEET_SPEC.names
+#: JSON schema of fleet options (the service's OpenAPI document shows it)
+FLEET_OPTIONS_SCHEMA: dict[str, Any] = FLEET_SPEC.schema()
+
+
 def parse_fleet_options(raw: dict[str, Any]) -> FleetOptions:
-    if not isinstance(raw, dict):
-        raise InvalidRequest("options must be an object", {"value": jsonable(raw)})
-    unknown = sorted(str(k)[:100] for k in set(raw) - set(FLEET_OPTIONS))
-    if unknown:
-        raise InvalidRequest(f"unknown fleet option(s): {', '.join(unknown)}",
-                             {"unknown": unknown, "known": list(FLEET_OPTIONS)})
-    return FleetOptions(**{k: FLEET_OPTIONS[k](k, v) for k, v in raw.items()})
+    return FLEET_SPEC.parse(raw)
 
 
 @dataclass
@@ -169,7 +144,8 @@ def _robots(robots: Sequence[Any]) -> list[FleetRobot]:
                 rid, start, goal, heading = r["id"], r["start"], r["goal"], r.get("heading", 0)
             else:
                 rid, start, goal, heading = (*r, 0) if len(r) == 3 else r
-            heading = number("heading", heading, minimum=0, maximum=3, integer=True)
+            heading = number(heading, "heading", minimum=0, maximum=3, integer=True,
+                             refuse=bad_option)
             out.append(FleetRobot(str(rid), (int(start[0]), int(start[1])),
                                   (int(goal[0]), int(goal[1])), int(heading)))
         except (KeyError, TypeError, ValueError, IndexError):
