@@ -7,20 +7,23 @@ import threading
 import time
 from typing import Any
 
-from planner_core.budget import Deadline, deadline, remaining_ms
-from planner_core.errors import Timeout
+from planner_core.budget import Deadline
+from planner_core.errors import PlanningError, Timeout
 
 from .errors import AnswerTooLarge
 
 
 class TimeBudget:
-    """A request's planning time: ``timeout_ms`` (or a fleet's ``time_limit_ms``) with the
-    service's default, counted from :meth:`start`, when the request's work starts on its
-    thread: loading its map is spent from it; waiting for a thread, or for kernels to
-    compile (:meth:`exclude`), is not."""
+    """A request's planning time: its ``field`` (``timeout_ms``, a fleet's
+    ``time_limit_ms``, a step's ``budget_ms``) with the service's default, counted from
+    :meth:`start`, when the request's work starts on its thread: loading its map is spent
+    from it; waiting for a thread, or for kernels to compile (:meth:`exclude`), is not.
+    It becomes one :class:`~planner_core.budget.Deadline`, which the library takes down to
+    the kernels; the library's TIMEOUT names the deadline, and :meth:`terms` names it by
+    the field again."""
 
-    def __init__(self, default_ms: float):
-        self.default_ms = default_ms
+    def __init__(self, default_ms: float, field: str = "timeout_ms"):
+        self.default_ms, self.field = default_ms, field
         self.began: float | None = None
 
     def start(self) -> None:
@@ -35,34 +38,33 @@ class TimeBudget:
         """The deadline ``ms`` milliseconds after the request's work started."""
         return Deadline.after_ms(ms, self.began)
 
-    def end(self, options: dict[str, Any], key: str = "timeout_ms",
-            default_ms: float | None = None) -> float:
-        """The perf_counter deadline of the request's ``key`` in ``options`` (the service's
-        default, or ``default_ms``, when they name none); 0.0 when it is malformed (the
-        planner then says what is wrong)."""
-        t = options.get(key)
+    def of(self, options: dict[str, Any], default_ms: float | None = None) -> Deadline:
+        """The deadline of the request's budget in ``options`` (the service's default, or
+        ``default_ms``, when they name none); none when it is malformed (the library's
+        option parser then says what is wrong)."""
+        t = options.get(self.field)
         if t is None:
             t = self.default_ms if default_ms is None else default_ms
         if not isinstance(t, (int, float)) or isinstance(t, bool) or not t > 0:
-            return 0.0
-        return deadline(t, self.began)
+            return Deadline()
+        return self.deadline(t)
 
-    def apply(self, options: dict[str, Any], key: str = "timeout_ms",
-              default_ms: float | None = None) -> dict[str, Any]:
-        """The request's ``options`` with ``key`` set to what is left of its budget (see
-        :meth:`end`); TIMEOUT once it is spent; a malformed budget passed on as it is."""
-        end = self.end(options, key, default_ms)
-        if not end:
-            return options
-        ms = remaining_ms(end)
-        if ms <= 0:
-            raise self.spent()
-        return {**options, key: ms}
+    def left(self, deadline: Deadline) -> Deadline:
+        """``deadline``, or TIMEOUT when it is spent before a plan starts (a batch's later
+        rows)."""
+        if deadline.expired():
+            raise Timeout("the request's planning budget was spent before this plan "
+                          "started", {"reason": f"request {self.field}"})
+        return deadline
 
-    @staticmethod
-    def spent() -> Timeout:
-        return Timeout("the request's planning budget was spent before this plan started",
-                       {"reason": "request timeout_ms"})
+    def terms(self, e: PlanningError) -> PlanningError:
+        """A library error in the request's terms: a TIMEOUT whose deadline ran out names
+        the request's budget field."""
+        if isinstance(e, Timeout) and e.details.get("reason") == "deadline":
+            e.details["reason"] = self.field
+            e.message = e.message.replace("deadline", self.field)
+            e.args = (e.message,)
+        return e
 
 
 class AnswerBudget:

@@ -11,7 +11,7 @@ import threading
 import time
 
 from planner_core import compiled
-from planner_core.algorithms import ALGORITHMS
+from planner_core.algorithms import Algorithm
 
 from .errors import NotReady
 
@@ -66,11 +66,9 @@ class Warmup:
                            retry_after=2 if self.ready.is_set() else 5)
         return 0.0
 
-    def require_algorithm(self, algorithm: str) -> float:
-        """:meth:`require` for a planning algorithm's groups (an unknown id is left to the
-        planner, which says so)."""
-        spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
-        return self.require(CORE, *(() if spec is None else (spec.successors,)))
+    def require_algorithm(self, algorithm: Algorithm) -> float:
+        """:meth:`require` for a planning algorithm's groups."""
+        return self.require(CORE, algorithm.successors)
 
     @staticmethod
     def warm_groups() -> list[str]:

@@ -1,5 +1,6 @@
-"""Planning budgets: ``timeout_ms`` and ``max_expansions`` as the kernels take them, and the
-error a spent budget raises. The one place these are turned into each other."""
+"""Planning budgets: the :class:`Deadline` that carries a time budget from where it is set
+to the kernels, ``max_expansions`` as the kernels take it, and the error a spent budget
+raises. The one place these are turned into each other."""
 from __future__ import annotations
 
 import math
@@ -17,14 +18,6 @@ from .search.moves import EXPANSION_LIMIT
 NO_LIMIT = int(np.iinfo(np.int64).max)
 
 
-def deadline(timeout_ms: float | None, start: float | None = None) -> float:
-    """The ``time.perf_counter()`` value at which ``timeout_ms`` (from ``start``, default
-    now) is spent, or 0.0 for no deadline (what the kernels take)."""
-    if timeout_ms is None:
-        return 0.0
-    return (time.perf_counter() if start is None else start) + timeout_ms / 1000.0
-
-
 @dataclass(frozen=True)
 class Deadline:
     """When work must end: ``at`` on the :func:`~planner_core.clock.clock` scale
@@ -39,9 +32,16 @@ class Deadline:
             return cls()
         return cls((time.perf_counter() if start is None else start) + ms / 1000.0)
 
+    def within(self, ms: float | None, start: float | None = None) -> "Deadline":
+        """The earlier of this deadline and ``ms`` milliseconds after ``start`` (an
+        option's own budget; None: this one)."""
+        return self if ms is None else min(self, Deadline.after_ms(ms, start),
+                                           key=lambda d: d.at)
+
     def remaining_ms(self) -> float:
-        """Milliseconds left (<= 0 once spent; -inf once the work is stopped)."""
-        return remaining_ms(self.at)
+        """Milliseconds left (<= 0 once spent; -inf once the work is stopped,
+        :mod:`planner_core.clock`)."""
+        return (self.at - clock()) * 1000.0
 
     def expired(self) -> bool:
         return clock() >= self.at
@@ -65,14 +65,9 @@ def expansion_limit(max_expansions: int | None) -> int:
     return NO_LIMIT if max_expansions is None else int(max_expansions)
 
 
-def remaining_ms(end: float) -> float:
-    """Milliseconds left before the deadline ``end`` (a perf_counter value; > 0); -inf once
-    the work is stopped (:mod:`planner_core.clock`)."""
-    return (end - clock()) * 1000.0
-
-
 def spent(status: int, details: dict[str, Any]) -> Timeout:
     """The TIMEOUT error for a kernel that stopped with ``status`` (EXPANSION_LIMIT or
-    TIMED_OUT); ``details`` gain the reason."""
-    reason = "max_expansions" if status == EXPANSION_LIMIT else "timeout_ms"
+    TIMED_OUT); ``details`` gain the reason, ``max_expansions`` or ``deadline`` (a
+    caller names the deadline by what set it: the service, by its request's field)."""
+    reason = "max_expansions" if status == EXPANSION_LIMIT else "deadline"
     return Timeout(f"planning budget spent ({reason})", {**details, "reason": reason})

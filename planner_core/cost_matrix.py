@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from . import budget, compiled
+from .budget import Deadline
 from .errors import InvalidRequest, PlanningError
 from .grid import Grid
 from .search_grid import SearchGrid
@@ -84,11 +85,13 @@ def _threads(row: Callable[[int], Any], items: Sequence[int]) -> list:
 
 
 def cost_matrix(grid: Grid, sources: Sequence, targets: Sequence, *,
-                map_rows: RowMapper | None = None, **options: Any) -> CostMatrix:
+                map_rows: RowMapper | None = None, deadline: Deadline | None = None,
+                **options: Any) -> CostMatrix:
     """The matrix from every source to every target (cells ``(x, y)``).
 
     ``options`` are a subset of the planning options (:data:`MATRIX_OPTIONS`);
-    ``timeout_ms`` bounds the whole matrix. Rows run on a thread per core, or through
+    ``timeout_ms`` (or ``deadline``, whichever comes first) bounds the whole matrix. Rows
+    run on a thread per core, or through
     ``map_rows`` (a service passes its own scheduler). Raises TIMEOUT when the budget is
     spent and INVALID_REQUEST for a malformed request. Compiling the kernels (once per
     process) comes before the budget starts.
@@ -100,7 +103,7 @@ def cost_matrix(grid: Grid, sources: Sequence, targets: Sequence, *,
         raise InvalidRequest(f"a cost matrix cannot use {', '.join(unsupported)}",
                              {"unsupported": unsupported, "supported": list(MATRIX_OPTIONS)})
     opts = parse_options(options, PlanOptions())
-    end = budget.deadline(opts.timeout_ms, t0)
+    end = (deadline or Deadline()).within(opts.timeout_ms, t0).kernel
     sg = search_grid(grid, opts, end)
     srcs, src_err = _check(grid, sg, opts, sources, "start", "sources")
     tgts, tgt_err = _check(grid, sg, opts, targets, "goal", "targets")

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from . import budget, compiled, numbers
+from .budget import Deadline
 from .algorithms import ALGORITHMS, Algorithm
 from .clearance import MAX_RADIUS, clearance
 from .errors import (GoalOccupied, GoalOutsideMap, InvalidPlanner, InvalidRequest,
@@ -69,7 +70,11 @@ def _points(xy: np.ndarray) -> list[Point]:
     return list(zip(xy[:, 0].tolist(), xy[:, 1].tolist()))
 
 
-def get_algorithm(algorithm: str) -> Algorithm:
+def get_algorithm(algorithm: str | Algorithm) -> Algorithm:
+    """The catalogue entry of an algorithm id (an entry is its own); INVALID_PLANNER for
+    an unknown one."""
+    if isinstance(algorithm, Algorithm):
+        return algorithm
     spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
     if spec is None:
         raise InvalidPlanner(f"unknown algorithm {str(algorithm)[:100]!r}",
@@ -86,14 +91,14 @@ def resolve_options(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
     try:
         # the key holds each value's type too: True == 1, but only one is a valid weight
         key = tuple(sorted((k, type(v), v) for k, v in options.items()))
-        return _resolved(spec.id, key)
+        return _resolved(spec, key)
     except TypeError:            # an unhashable value (a list, ...): parse says what is wrong
         return _resolve(spec, options)
 
 
 @lru_cache(maxsize=1024)
-def _resolved(algorithm: str, key: tuple) -> PlanOptions:
-    return _resolve(ALGORITHMS[algorithm], {k: v for k, _, v in key})
+def _resolved(spec: Algorithm, key: tuple) -> PlanOptions:
+    return _resolve(spec, {k: v for k, _, v in key})
 
 
 def _resolve(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
@@ -209,17 +214,19 @@ def search_grid(grid: Grid, o: PlanOptions, end: float) -> SearchGrid:
     return grid.search_grid(o.allow_unknown, o.unknown_cost, clearance_cells(grid, o), end)
 
 
-def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar", *,
+def plan(grid: Grid, start: Point, goal: Point,
+         algorithm: str | Algorithm = "adaptive_astar", *, deadline: Deadline | None = None,
          expanded_mask: bool = False, **options: Any) -> PlanResult:
-    """Plan a path on ``grid`` from ``start`` to ``goal`` (cells ``(x, y)``).
+    """Plan a path on ``grid`` from ``start`` to ``goal`` (cells ``(x, y)``) with an
+    algorithm id or catalogue entry.
 
     ``options`` are those of :class:`planner_core.options.PlanOptions`; with
     ``expanded_mask`` the result carries the mask of expanded cells (for overlays).
-    ``timeout_ms`` bounds all of it: building the search arrays for a new option set
-    (robot clearance, connected regions for goal tolerance), the search and the smoothing;
-    compiling the kernels (the first plan of a process, :mod:`.compiled`) comes before it.
-    Raises a :class:`PlanningError` subclass (``.code``, ``.details``) when no path can
-    be given.
+    ``timeout_ms`` (from this call) or ``deadline``, whichever comes first, bounds all of
+    it: building the search arrays for a new option set (robot clearance, connected regions
+    for goal tolerance), the search and the smoothing; compiling the kernels (the first
+    plan of a process, :mod:`.compiled`) comes before it. Raises a :class:`PlanningError`
+    subclass (``.code``, ``.details``) when no path can be given.
     """
     spec = get_algorithm(algorithm)
     compiled.ensure("grid")                  # inflation, labels, smoothing: every plan's
@@ -228,7 +235,7 @@ def plan(grid: Grid, start: Point, goal: Point, algorithm: str = "adaptive_astar
     opts = resolve_options(spec, options)
     asked_start = start = check_point(grid, start, "start")
     requested = goal = check_point(grid, goal, "goal")
-    end = budget.deadline(opts.timeout_ms, t0)
+    end = (deadline or Deadline()).within(opts.timeout_ms, t0).kernel
     sg = search_grid(grid, opts, end)
     spec.check(opts, sg.cost.size == 0)
     if sg.blocked[sg.index(*start)] and opts.start_tolerance > 0:

@@ -18,9 +18,9 @@ _OPERATIONS = [
               request=CostRequest),
     # fleets
     Operation("fleet_plan", fleet.fleet_plan, admit="bulk", runs="bulk",
-              request=FleetPlanRequest),
+              request=FleetPlanRequest, budget="time_limit_ms"),
     Operation("fleet_assign", fleet.fleet_assign, admit="bulk", runs="orchestrate",
-              request=FleetAssignRequest),
+              request=FleetAssignRequest, budget="time_limit_ms"),
     Operation("fleet_order_update", fleet.order_update, admit="bulk", runs="bulk"),
     # fleet sessions: a step plans on the bulk threads; the rest is bookkeeping
     Operation("create_fleet", fleets.create_fleet),
@@ -28,7 +28,8 @@ _OPERATIONS = [
     Operation("delete_fleet", fleets.delete_fleet, admit=None),
     Operation("add_errands", fleets.add_errands),
     Operation("list_errands", fleets.list_errands, admit=None),
-    Operation("step_fleet", fleets.step_fleet, admit="bulk", runs="bulk"),
+    Operation("step_fleet", fleets.step_fleet, admit="bulk", runs="bulk",
+              budget="budget_ms"),
     Operation("fleet_events", fleets.fleet_events, admit=None),
     # maps: writes take a planner slot (they decode and edit), reads do not
     Operation("store_map", maps.store_map),

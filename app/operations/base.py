@@ -16,6 +16,8 @@ from typing import Any, Awaitable, Callable, Literal, Protocol
 
 from pydantic import BaseModel
 
+from planner_core.algorithms import Algorithm
+
 from ..budgets import AnswerBudget, TimeBudget
 from ..fleet_sessions import Fleets
 from ..metrics import ServiceMetrics
@@ -92,7 +94,7 @@ class Context:
         """The kernel groups compiled (:meth:`Warmup.require`), off the request's budget."""
         self.time.exclude(self.app.warmup.require(*groups))
 
-    def require_algorithm(self, algorithm: str) -> None:
+    def require_algorithm(self, algorithm: Algorithm) -> None:
         self.time.exclude(self.app.warmup.require_algorithm(algorithm))
 
     def answer_budget(self) -> AnswerBudget:
@@ -109,7 +111,8 @@ class Operation:
     ``ctx.map_rows`` and wait for them); ``inline``: when it may run on the event loop
     instead (work known to take well under a millisecond or two); ``prepare``: async work
     before the handler (reading an upload); ``request``: the model of its request, for
-    the operations a job may run (a job's request is validated with it).
+    the operations a job may run (a job's request is validated with it); ``budget``: the
+    request field its time budget is named by.
     """
     name: str
     handler: Callable[[Any, Context], Any]
@@ -118,6 +121,8 @@ class Operation:
     inline: Callable[[Any, Context], bool] | None = None
     prepare: Callable[[Any], Awaitable[Any]] | None = None
     request: type[BaseModel] | None = None
+    #: the request field that sets its time budget (:class:`~app.budgets.TimeBudget`)
+    budget: str = "timeout_ms"
 
     @property
     def rows(self) -> bool:

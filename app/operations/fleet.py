@@ -64,9 +64,10 @@ def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
                 + ("; ask with include_paths: false (waypoints only)" if include_paths
                    else "; plan fewer robots at once"),
                 {"max_answer_points": limit, "least_points": least})
-    options = ctx.time.apply(options, "time_limit_ms", DEFAULT_TIME_LIMIT_MS)
     return plan_fleet(grid, robots, algorithm, max_robots=ctx.app.settings.max_fleet_robots,
-                      reserve_s_per_step=ANSWER_S_PER_STEP, admit=admit, **options)
+                      reserve_s_per_step=ANSWER_S_PER_STEP, admit=admit,
+                      deadline=ctx.time.left(ctx.time.of(options, DEFAULT_TIME_LIMIT_MS)),
+                      **options)
 
 
 def _answer(ctx: Context, fp: FleetPlan, grid: Grid, include_paths: bool, src: MapSource,
@@ -203,11 +204,12 @@ def fleet_assign(req: FleetAssignRequest, ctx: Context) -> FleetAssignResponse:
     grid = ctx.app.maps.resolve(src)
     cost_opts = {k: options[k] for k in ("robot_radius_m", "allow_unknown")
                  if options.get(k) is not None}
-    cost_opts = ctx.time.apply({**cost_opts, "timeout_ms": options.get("time_limit_ms")})
     cells = _Cells(grid, req.frame)
     starts = [cells(r.start, f"robots[{r.id}].start") for r in req.robots]
     goals = [cells(t.goal, f"tasks[{t.id}].goal") for t in req.tasks]
-    a = assign_tasks(grid, starts, goals, map_rows=ctx.map_rows, **cost_opts)
+    a = assign_tasks(grid, starts, goals, map_rows=ctx.map_rows,
+                     deadline=ctx.time.left(ctx.time.of(options, DEFAULT_TIME_LIMIT_MS)),
+                     **cost_opts)
     res = grid.resolution
     body: dict[str, Any] = {
         "assignments": [{"robot": req.robots[r].id, "task": req.tasks[t].id, "cost": c,

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from planner_core import Grid, PlanningError, plan as plan_path
-from planner_core.algorithms import PAPER_ALGORITHMS
+from planner_core.algorithms import ALGORITHMS, PAPER_ALGORITHMS
 from planner_core.cost_matrix import cost_matrix
 from planner_core.frames import Snapped, poses, to_cell
 from planner_core.metrics import turning_points
-from planner_core.planning import PlanResult
+from planner_core.planning import PlanResult, get_algorithm
 from planner_core.render import render_overlay
 
 from ..answers import Points, answer, b64, error_row, in_metres
@@ -26,14 +26,17 @@ from .base import Context, Png
 
 def run_plan(ctx: Context, grid: Grid, start, goal, algorithm: str, options: dict,
              expanded_mask: bool = False) -> PlanResult:
-    """One library plan with the service's default budget, counted in the metrics."""
+    """One library plan within the request's budget (its ``timeout_ms`` or the service's
+    default, from when its work started), counted in the metrics; its errors in the
+    request's terms."""
     try:
-        ctx.require_algorithm(algorithm)
-        res = plan_path(grid, start, goal, algorithm, expanded_mask=expanded_mask,
-                        **ctx.time.apply(options))
+        spec = get_algorithm(algorithm)
+        ctx.require_algorithm(spec)
+        res = plan_path(grid, start, goal, spec, expanded_mask=expanded_mask,
+                        deadline=ctx.time.left(ctx.time.of(options)), **options)
     except PlanningError as e:
         ctx.app.metrics.plan_failed(algorithm, e.code)
-        raise
+        raise ctx.time.terms(e) from None
     ctx.app.metrics.plan_done(res)
     return res
 
@@ -98,8 +101,9 @@ def compare(req: CompareRequest, ctx: Context) -> ResultsResponse:
     request's budget covers every row and the overlay."""
     algorithms = req.algorithms or list(PAPER_ALGORITHMS)
     for algo in algorithms:
-        ctx.require_algorithm(algo)
-    end = ctx.time.end(req.options)
+        if algo in ALGORITHMS:
+            ctx.require_algorithm(ALGORITHMS[algo])
+    end = ctx.time.of(req.options)
     src = MapSource.of(req)
     grid = ctx.app.maps.resolve(src)
     q = Points.of(grid, req.start, req.goal, req.frame)
@@ -119,14 +123,14 @@ def compare(req: CompareRequest, ctx: Context) -> ResultsResponse:
         shown.append(res)
         titles.append(f"{algo}: {res.metrics.length:.2f} cells, "
                       f"{res.metrics.expanded_nodes} expanded")
-    png = render_overlay(grid, shown, titles, deadline=end) if render else None
+    png = render_overlay(grid, shown, titles, deadline=end.kernel) if render else None
     return ResultsResponse(results=rows, overlay_png=None if png is None else b64(png),
                            map_version=src.version)
 
 
 def batch(req: BatchRequest, ctx: Context) -> ResultsResponse:
     """Every query of a batch, in parallel on the bulk threads (``ctx.map_rows``)."""
-    ctx.require_algorithm(req.algorithm)
+    ctx.require_algorithm(get_algorithm(req.algorithm))
     src = MapSource.of(req)
     grid = ctx.app.maps.resolve(src)
     limit = ctx.answer_budget()
@@ -163,7 +167,8 @@ def costs(req: CostRequest, ctx: Context) -> CostResponse:
         return out
 
     m = cost_matrix(grid, cells(req.sources, "sources"), cells(req.targets, "targets"),
-                    map_rows=ctx.map_rows, **ctx.time.apply(req.options))
+                    map_rows=ctx.map_rows, deadline=ctx.time.left(ctx.time.of(req.options)),
+                    **req.options)
     body: dict[str, Any] = {
         "costs": m.costs, "reasons": m.reasons,
         "sources": list(req.sources), "targets": list(req.targets),

@@ -15,6 +15,7 @@ from typing import Any, Callable
 from fastapi.responses import Response
 from pydantic import BaseModel
 
+from planner_core.errors import PlanningError
 from planner_core.search.workspace import WorkspacePool, using
 
 from ..scheduler import Scheduler
@@ -49,9 +50,13 @@ class Executor:
         self.workspaces = workspaces
 
     def __call__(self, op: Operation, request: Any, ctx: Context) -> Response:
+        ctx.time.field = op.budget
         ctx.time.start()
         with using(self.workspaces):
-            return respond(op.handler(request, ctx))
+            try:
+                return respond(op.handler(request, ctx))
+            except PlanningError as e:
+                raise ctx.time.terms(e) from None
 
 
 class Runner:

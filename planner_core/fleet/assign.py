@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..budget import Deadline
 from ..cost_matrix import CostMatrix, RowMapper, cost_matrix
 from ..errors import InvalidRequest
 from ..grid import Grid
@@ -35,16 +36,18 @@ class Assignment:
 
 
 def assign_tasks(grid: Grid, robots: Sequence, tasks: Sequence, *,
-                 map_rows: RowMapper | None = None, **options: Any) -> Assignment:
+                 map_rows: RowMapper | None = None, deadline: Deadline | None = None,
+                 **options: Any) -> Assignment:
     """Assign ``tasks`` (cells ``(x, y)``) to ``robots`` (their cells) at least total
-    cost."""
+    cost, the cost matrix within ``timeout_ms`` or ``deadline``."""
     from scipy.optimize import linear_sum_assignment
 
     unsupported = sorted(set(options) - set(ASSIGN_OPTIONS))
     if unsupported:
         raise InvalidRequest(f"an assignment cannot use {', '.join(unsupported)}",
                              {"unsupported": unsupported, "supported": list(ASSIGN_OPTIONS)})
-    m = cost_matrix(grid, robots, tasks, map_rows=map_rows, connectivity=4, **options)
+    m = cost_matrix(grid, robots, tasks, map_rows=map_rows, deadline=deadline,
+                    connectivity=4, **options)
     costs = np.array([[np.inf if c is None else c for c in row] for row in m.costs],
                      np.float64).reshape(len(robots), len(tasks))
     finite = np.isfinite(costs)

@@ -110,8 +110,8 @@ def fleet_grid(grid: Grid, *, cell_size_m: float | None = None,
                                   "max": side})
         obstacles = inflate(obstacles, robot_radius_m / grid.resolution, deadline)
         if obstacles is None:
-            raise Timeout("time_limit_ms was spent on the robots' clearance",
-                          {"reason": "time_limit_ms"})
+            raise Timeout("the deadline was spent on the robots' clearance",
+                          {"reason": "deadline"})
     k = coarse_factor(grid, cell_size_m)
     if k > 1:
         h, w = -(-grid.height // k), -(-grid.width // k)
@@ -153,8 +153,8 @@ def distance_tables(fg: FleetGrid, goals: np.ndarray, deadline: float = 0.0,
                               "max_table_bytes": max_bytes}) from None
     slots = tables.slots(np.asarray(goals, np.int64), deadline)
     if (slots < 0).any():
-        raise Timeout("time_limit_ms was spent on the robots' distance tables",
-                      {"reason": "time_limit_ms", "tables_done": int((slots >= 0).sum())})
+        raise Timeout("the deadline was spent on the robots' distance tables",
+                      {"reason": "deadline", "tables_done": int((slots >= 0).sum())})
     if np.array_equal(slots, np.arange(len(goals))):
         return tables.slab[:len(goals)], tables.unreachable
     return tables.slab[slots], tables.unreachable

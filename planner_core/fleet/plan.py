@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .. import compiled
+from ..budget import Deadline
 from ..clock import stopped
 from ..errors import (
     GoalOccupied,
@@ -205,7 +206,7 @@ def _metrics(paths: list[np.ndarray], goals: np.ndarray, lower_bound: int, began
 
 def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
                time_limit_ms: float | None = None, max_robots: int = MAX_ROBOTS,
-               reserve_s_per_step: float = 0.0,
+               reserve_s_per_step: float = 0.0, deadline: Deadline | None = None,
                admit: Callable[[np.ndarray], None] | None = None, **options: Any) -> FleetPlan:
     """Conflict-free timed paths for ``robots`` (:class:`FleetRobot` or ``(id, (x, y),
     (x, y))`` in map cells) on ``grid``.
@@ -217,9 +218,9 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     solvers plan cells and time them with turns, :mod:`.turning`).
 
     Raises the library's errors naming the robot (START_OCCUPIED, NO_VALID_PATH, ...),
-    ROBOTS_SHARE_CELL, TOO_MANY_ROBOTS, TIMEOUT, or FLEET_UNSOLVED from an incomplete
-    solver. Compiling the fleet kernels (once per process) comes before ``time_limit_ms``
-    starts. ``reserve_s_per_step``: seconds per path step the caller will spend after
+    ROBOTS_SHARE_CELL, TOO_MANY_ROBOTS, TIMEOUT (``reason: deadline``), or FLEET_UNSOLVED
+    from an incomplete solver. ``time_limit_ms`` (from this call) or ``deadline``, whichever
+    comes first, bounds it; compiling the fleet kernels (once per process) comes before. ``reserve_s_per_step``: seconds per path step the caller will spend after
     planning (the execution graph, an answer); LaCAM's refinement stops that much before
     ``time_limit_ms`` so that the whole answer comes within it. ``admit(lengths)``, when
     given, sees each robot's shortest path length (steps) before any solving, and may
@@ -242,7 +243,7 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     if len(robots) > max_robots:
         raise TooManyRobots(f"{len(robots)} robots, more than the {max_robots} allowed",
                             {"robots": len(robots), "max_robots": max_robots})
-    end = began + opts.time_limit_ms / 1000.0
+    end = (deadline or Deadline()).within(opts.time_limit_ms, began).at
     fg = fleet_grid(grid, cell_size_m=opts.cell_size_m, robot_radius_m=opts.robot_radius_m,
                     allow_unknown=opts.allow_unknown, deadline=end)
     starts, goals = _vertices(fg, grid, robots)

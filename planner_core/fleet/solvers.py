@@ -124,8 +124,8 @@ def _run_lacam(ins: Instance) -> Outcome:
         ins.deadline, max_nodes)
     stats = {"high_level_nodes": int(nodes), "low_level_nodes": int(lnodes)}
     if status == lacam.TIMED_OUT:
-        raise Timeout("no conflict-free plan found within time_limit_ms",
-                      {"reason": "time_limit_ms", **stats})
+        raise Timeout("no conflict-free plan found before the deadline",
+                      {"reason": "deadline", **stats})
     if status == lacam.OUT_OF_NODES:
         raise Timeout(f"no conflict-free plan found within {LACAM_BYTES // 2 ** 20} MB of "
                       "search nodes", {"reason": "max_nodes", **stats})
@@ -142,8 +142,8 @@ def _run_pibt(ins: Instance) -> Outcome:
                                  max_steps, ins.deadline)
     if not solved:
         if clock() >= ins.deadline:
-            raise Timeout("PIBT did not bring every robot home within time_limit_ms",
-                          {"reason": "time_limit_ms", "steps": len(configs) - 1})
+            raise Timeout("PIBT did not bring every robot home before the deadline",
+                          {"reason": "deadline", "steps": len(configs) - 1})
         raise FleetUnsolved("PIBT did not bring every robot home (it is incomplete; "
                             "lacam is complete)", {"steps": len(configs) - 1})
     return Outcome(paths_of(configs, ins.goals), ins.elapsed_ms(),
@@ -169,7 +169,7 @@ def _run_prioritized(ins: Instance) -> Outcome:
                            headings=turned)
         if clock() >= ins.deadline:
             raise FleetUnsolved("prioritized planning found no order in which every robot "
-                                "has a path within time_limit_ms (it is incomplete; lacam "
+                                "has a path before the deadline (it is incomplete; lacam "
                                 "is complete)", {"orders_tried": attempts})
         order = rng.permutation(n)
 
@@ -179,8 +179,8 @@ def _run_cbs(ins: Instance) -> Outcome:
         paths, expanded = cbs.solve(ins.nbrs, ins.D, ins.starts, ins.goals, ins.deadline,
                                     MAX_STATES)
     except cbs.Spent:
-        raise Timeout("CBS did not prove an optimal plan within time_limit_ms (it is meant "
-                      "for small fleets; lacam scales)", {"reason": "time_limit_ms"}) from None
+        raise Timeout("CBS did not prove an optimal plan before the deadline (it is meant "
+                      "for small fleets; lacam scales)", {"reason": "deadline"}) from None
     except ValueError as e:
         raise NoValidPath(str(e), {}) from None
     return Outcome(paths, ins.elapsed_ms(), optimal=True, stats={"cbs_nodes": expanded})

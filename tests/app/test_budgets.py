@@ -14,24 +14,31 @@ from planner_core.errors import Timeout
 
 def test_the_budget_counts_from_the_start_of_the_work():
     b = TimeBudget(default_ms=500.0)
-    assert b.apply({})["timeout_ms"] == pytest.approx(500.0, abs=1.0)   # not started: all
     b.start()
     time.sleep(0.05)                                              # a map loading
-    left = b.apply({"timeout_ms": 200})["timeout_ms"]
-    assert 0 < left <= 150.0
-    assert b.apply({}, "time_limit_ms", 1000.0)["time_limit_ms"] <= 950.0
+    assert 0 < b.of({"timeout_ms": 200}).remaining_ms() <= 150.0
+    assert b.of({}).remaining_ms() <= 450.0                       # the default
+    b.field = "time_limit_ms"
+    assert b.of({}, 1000.0).remaining_ms() <= 950.0
+    assert b.of({"time_limit_ms": 200}).remaining_ms() <= 150.0
     b.exclude(10.0)                                               # compiling, 10 s
-    assert b.apply({"timeout_ms": 200})["timeout_ms"] > 200.0
-    assert b.apply({"timeout_ms": "x"}) == {"timeout_ms": "x"}    # the planner says why
+    assert b.of({"time_limit_ms": 200}).remaining_ms() > 200.0
+    assert math.isinf(b.of({"time_limit_ms": "x"}).at)            # the planner says why
 
 
-def test_a_spent_budget_is_a_timeout():
+def test_a_spent_budget_is_a_timeout_in_the_request_terms():
     b = TimeBudget(default_ms=500.0)
     b.start()
     time.sleep(0.02)
-    with pytest.raises(Timeout):
-        b.apply({"timeout_ms": 5})
-    assert 0 < b.end({"timeout_ms": 5}) < time.perf_counter()
+    with pytest.raises(Timeout) as e:
+        b.left(b.of({"timeout_ms": 5}))
+    assert e.value.details["reason"] == "request timeout_ms"
+    core = Timeout("planning budget spent (deadline)", {"reason": "deadline"})
+    b.field = "time_limit_ms"
+    named = b.terms(core)
+    assert named.details["reason"] == "time_limit_ms" and "time_limit_ms" in named.message
+    assert b.terms(Timeout("x", {"reason": "max_expansions"})).details["reason"] == \
+        "max_expansions"
 
 
 def test_a_stop_event_spends_the_clock_in_its_context_only():

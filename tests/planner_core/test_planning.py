@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from planner_core import ALGORITHMS, Grid, PlanningError, plan
+from planner_core.budget import Deadline
 from tests.helpers.oracle import distances
 
 OPEN = Grid(np.zeros((5, 6), bool))
@@ -51,8 +52,15 @@ def test_timeout_and_expansion_budget():
     assert e.code == "TIMEOUT" and e.details["expanded_nodes"] == 1000
     assert e.details["reason"] == "max_expansions"
     e = code(plan, g, (0, 0), (1999, 1999), "dijkstra", timeout_ms=5)
-    assert e.code == "TIMEOUT" and e.details["reason"] == "timeout_ms"
+    assert e.code == "TIMEOUT" and e.details["reason"] == "deadline"
     assert 0 < e.details["expanded_nodes"] < 4_000_000
+    # a caller's deadline bounds the plan as its own timeout_ms does, the earlier winning
+    soon = Deadline.after_ms(5)
+    e = code(plan, g, (0, 0), (1999, 1999), ALGORITHMS["dijkstra"], deadline=soon,
+             timeout_ms=600_000)
+    assert e.code == "TIMEOUT" and 0 < e.details["expanded_nodes"] < 4_000_000
+    r = plan(g, (0, 0), (5, 5), "astar", deadline=Deadline.after_ms(60_000), timeout_ms=None)
+    assert r.metrics.length > 0
 
 
 def test_invalid_planner_and_options():
