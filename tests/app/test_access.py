@@ -46,7 +46,7 @@ def test_every_operation_needs_a_key_and_says_so(tmp_path):
 
 def test_open_paths_stay_open_and_either_key_works(tmp_path):
     with client(tmp_path, api_key=KEYS) as c:
-        for path in ("/healthz", "/readyz", "/", "/docs", "/openapi.json", "/static/app.js"):
+        for path in ("/healthz", "/readyz", "/", "/docs", "/openapi.json", "/static/js/main.js"):
             assert c.get(path).status_code == 200, path
         for key in ("k-one", "k-two"):
             assert c.get("/v1/algorithms", headers={"X-API-Key": key}).status_code == 200

@@ -1,9 +1,5 @@
-"""The page, end to end in headless Chromium (Debian's, driven by Playwright): pick a map,
-set start and goal with the mouse, plan, compare, upload, see errors. Screenshots go to
-test-artifacts/ (not committed)."""
-import os
-import time
-from pathlib import Path
+"""The page, end to end in headless Chromium: pick a map, set start and goal with the
+mouse, plan, compare, upload, edit and save versions, see errors, work offline."""
 
 import httpx
 import numpy as np
@@ -11,64 +7,12 @@ import pytest
 
 from planner_core.formats.movingai import rows_to_blocked
 from tests.helpers.api import rows_png
+from tests.helpers.browser import ARTIFACTS, choose_map, click_cell
+# the shared fixtures, found by pytest under these names
+from tests.helpers.browser import browser, page, server  # noqa: F401
 from tests.helpers.oracle import distances
-from tests.helpers.server import running_server
 
 pytestmark = pytest.mark.browser
-
-CHROMIUM = "/usr/bin/chromium"
-ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
-
-if not Path(CHROMIUM).exists():
-    if os.environ.get("CI"):
-        raise RuntimeError("CI needs Debian's chromium for the browser tests (.ci/run installs it)")
-    pytest.skip("Debian's chromium is not installed", allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api")
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with running_server(tmp_path_factory.mktemp("page")) as (base, proc):
-        yield base
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run"])
-        yield b
-        b.close()
-
-
-@pytest.fixture
-def page(browser, server):
-    ARTIFACTS.mkdir(exist_ok=True)
-    # Playwright's wait_for_function evaluates strings, which the page's policy forbids;
-    # test_pages_work_without_internet loads the page under the policy
-    pg = browser.new_page(viewport={"width": 1400, "height": 1000}, bypass_csp=True)
-    errors = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(server + "/")
-    pg.wait_for_function("document.getElementById('map-select').options.length > 1")
-    yield pg
-    assert not errors, errors
-    pg.close()
-
-
-def choose_map(pg, map_id):
-    pg.select_option("#map-select", map_id)
-    pg.wait_for_function("document.getElementById('message').textContent.includes('Set start')")
-
-
-def click_cell(pg, x, y, w, h, tool=None):
-    if tool:
-        pg.check(f"input[name=tool][value={tool}]")
-    pg.locator("#canvas").scroll_into_view_if_needed()
-    box = pg.locator("#canvas").bounding_box()
-    pg.mouse.click(box["x"] + (x + 0.5) * box["width"] / w,
-                   box["y"] + (y + 0.5) * box["height"] / h)
 
 
 def metric(pg, algorithm, key):
@@ -185,94 +129,6 @@ def test_options_an_algorithm_fixes_are_locked(page):
     assert not page.is_disabled("#opt-heuristic") and not page.is_disabled("#opt-connectivity")
 
 
-def _fleet_answer(page):
-    with page.expect_response(lambda r: r.url.endswith("/v1/fleet/plan")) as resp:
-        page.click("#fleet-plan")
-    assert resp.value.status == 200, resp.value.text()
-    page.wait_for_selector("#metrics td[data-metric='sum_of_costs']")
-    return resp.value.json()
-
-
-def test_fleet_mode_plans_and_animates(page, server):
-    """Random robots on a bundled map: the plan the page gets passes the fleet checker,
-    the table shows its metrics, and play and the slider move the robots."""
-    choose_map(page, "paper-outdoor-30")
-    page.fill("#fleet-n", "10")
-    page.click("#fleet-random")
-    assert page.get_attribute("#canvas", "data-robots") == "10"
-    page.select_option("#fleet-algorithm", "lacam")
-    page.fill("#fleet-time", "300")
-    body = _fleet_answer(page)
-    assert "no conflicts" in page.inner_text("#message")
-    m = body["metrics"]
-    assert float(page.inner_text("#metrics td[data-metric='sum_of_costs']")) == m["sum_of_costs"]
-    assert float(page.inner_text("#metrics td[data-metric='robots']")) == 10
-    # the page asked without paths: rebuild them from waypoints as the page animates them,
-    # and check them with the independent checker
-    from planner_core.fleet import validate_fleet
-    from planner_core.formats import decode_map_bytes
-    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
-                               ).blocked
-    paths = []
-    for rp in body["robots"]:
-        w = rp["waypoints"]
-        cells = [(w[0]["x"], w[0]["y"])]
-        for a, b in zip(w, w[1:]):
-            run = abs(b["x"] - a["x"]) + abs(b["y"] - a["y"])
-            while len(cells) - 1 < b["t"] - run:
-                cells.append(cells[-1])
-            for k in range(1, run + 1):
-                f = k / run
-                cells.append((round(a["x"] + f * (b["x"] - a["x"])),
-                              round(a["y"] + f * (b["y"] - a["y"]))))
-        paths.append(cells)
-    req = [(p[0], p[-1]) for p in paths]
-    rep = validate_fleet(blocked, [s for s, _ in req], [g for _, g in req], paths)
-    assert rep.valid, rep.errors
-    assert rep.sum_of_costs == m["sum_of_costs"]
-    page.screenshot(path=str(ARTIFACTS / "fleet-start.png"))
-    # the slider shows a later moment; play runs to the end
-    page.fill("#time", str(m["makespan"] // 2))
-    page.dispatch_event("#time", "input")
-    assert page.inner_text("#time-label").startswith(f"t = {m['makespan'] // 2}")
-    page.screenshot(path=str(ARTIFACTS / "fleet-middle.png"))
-    page.click("#play")
-    assert page.inner_text("#play") == "Pause"
-    page.wait_for_function("document.getElementById('play').textContent === 'Play'",
-                           timeout=30000)
-    assert page.inner_text("#time-label") == f"t = {m['makespan']:.1f} / {m['makespan']}"
-
-
-def test_fleet_robots_placed_by_hand_and_errors(page):
-    page.fill("#new-w", "9")
-    page.fill("#new-h", "3")
-    page.click("#new-grid")
-    for x in range(9):                         # an aisle: row 1 open, a pocket at (4, 2)
-        if x != 4:
-            click_cell(page, x, 2, 9, 3, tool="draw")
-        click_cell(page, x, 0, 9, 3, tool="draw")
-    click_cell(page, 0, 1, 9, 3, tool="robot")
-    click_cell(page, 8, 1, 9, 3)
-    click_cell(page, 8, 1, 9, 3)
-    click_cell(page, 0, 1, 9, 3)
-    assert page.get_attribute("#canvas", "data-robots") == "2"
-    page.select_option("#fleet-algorithm", "cbs")
-    body = _fleet_answer(page)
-    assert body["metrics"]["optimal"] and page.inner_text(
-        "#metrics tr[data-algorithm='cbs'] td:last-child") == "yes"
-    # two robots on one start: the error names both
-    page.click("#fleet-clear")
-    click_cell(page, 1, 1, 9, 3, tool="robot")
-    click_cell(page, 3, 1, 9, 3)
-    click_cell(page, 1, 1, 9, 3)
-    click_cell(page, 5, 1, 9, 3)
-    page.click("#fleet-plan")
-    page.wait_for_function("document.getElementById('message').className === 'error'")
-    text = page.inner_text("#message")
-    assert "Two robots share a start or a goal" in text and "r1" in text and "r2" in text
-    page.screenshot(path=str(ARTIFACTS / "fleet-error.png"))
-
-
 def test_save_a_drawn_map_as_versions(page, server):
     """Draw on a bundled map, save it under a name (version 1, the map as drawn), draw
     again and save (version 2: the edit, sent as operations on version 1), and see the
@@ -339,49 +195,6 @@ def test_pages_work_without_internet(browser, server, path, ready):
     assert len(asked) - len(outside) >= 2
 
 
-def _robot_rgb(i: int) -> tuple[int, int, int]:
-    """The page's robot colour i, hsl((i · 137.508) mod 360, 72%, 42%), as RGB."""
-    import colorsys
-    r, g, b = colorsys.hls_to_rgb(((i * 137.508) % 360) / 360, 0.42, 0.72)
-    return round(r * 255), round(g * 255), round(b * 255)
-
-
-def test_fleet_robots_are_drawn_with_a_legend_ids_and_png(page, server, tmp_path):
-    """Robots are discs of at least 6 px radius, counted in a screenshot of the canvas by
-    their colour; the legend explains them; hovering one names it; Download PNG saves
-    the picture shown."""
-    from PIL import Image
-    choose_map(page, "paper-outdoor-30")
-    page.fill("#fleet-n", "8")
-    page.click("#fleet-random")
-    page.fill("#fleet-time", "300")
-    body = _fleet_answer(page)
-    shot = tmp_path / "canvas.png"
-    page.locator("#canvas").screenshot(path=str(shot))
-    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
-    scale = img.shape[1] / page.evaluate("document.getElementById('canvas').width")
-    for i in range(3):
-        near = (np.abs(img - np.array(_robot_rgb(i))).max(axis=2) <= 10).sum()
-        radius = 6 * scale                       # the page's smallest robot radius, px
-        assert near >= 0.5 * np.pi * radius ** 2, (i, near)
-    legend = page.inner_text("#legend")
-    assert "robot (8; hover for its id)" in legend and "its goal" in legend
-    first = body["robots"][0]["waypoints"][0]
-    box = page.locator("#canvas").bounding_box()
-    page.mouse.move(box["x"] + (first["x"] + 0.5) * box["width"] / 30,
-                    box["y"] + (first["y"] + 0.5) * box["height"] / 30)
-    page.wait_for_function("document.getElementById('canvas').title !== ''")
-    assert page.get_attribute("#canvas", "title") == body["robots"][0]["id"]
-    with page.expect_download() as dl:
-        page.click("#dl-png")
-    data = Path(dl.value.path()).read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    assert Image.open(dl.value.path()).size == (
-        page.evaluate("document.getElementById('canvas').width"),
-        page.evaluate("document.getElementById('canvas').height"))
-    page.screenshot(path=str(ARTIFACTS / "fleet-robots.png"))
-
-
 def test_upload_selects_the_map_with_its_ros_yaml(page, server, tmp_path):
     from planner_core import Grid
     from planner_core.formats.ros_yaml import save_ros_map
@@ -426,59 +239,3 @@ def test_layout_at_1024x700_keeps_the_canvas_and_errors_in_view(browser, server)
         pg.screenshot(path=str(ARTIFACTS / "layout-1024x700.png"))
     finally:
         pg.close()
-
-
-def test_random_robots_stay_in_the_largest_connected_region(page, server):
-    """paper-outdoor-30 has free pockets walled in: Random places robots only where they
-    can all reach each other (4 neighbours), so every random fleet is solvable."""
-    from scipy import ndimage
-    from planner_core.formats import decode_map_bytes
-    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
-                               ).blocked
-    labels, n = ndimage.label(~blocked)          # 4-connected by default
-    sizes = np.bincount(labels.ravel())[1:]
-    assert n > 1, "the map was expected to have a walled-in pocket"
-    biggest = 1 + int(np.argmax(sizes))
-    choose_map(page, "paper-outdoor-30")
-    page.fill("#fleet-n", "200")
-    for _ in range(3):
-        page.click("#fleet-random")
-        cells = page.evaluate("state.fleet.robots.flatMap(r => [r.start, r.goal])")
-        assert len(cells) == 400
-        assert all(labels[c["y"], c["x"]] == biggest for c in cells)
-
-
-def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
-    """Live mode: a session on the shown map runs step after step, its event stream fills
-    the chart (errands finished per step), a cell blocked with the mouse is a map edit the
-    next step plans on, and Stop ends the session."""
-    choose_map(page, "paper-outdoor-30")
-    page.fill("#live-n", "8")
-    page.fill("#live-ms", "120")
-    page.click("#live-start")
-    page.wait_for_function("document.getElementById('canvas').dataset.live")
-    fid = page.get_attribute("#canvas", "data-live")
-    page.wait_for_function("Number(document.getElementById('live-chart').dataset.steps) >= 10",
-                           timeout=60000)
-    assert page.get_attribute("#canvas", "data-robots") == "8"
-    info = httpx.get(f"{server}/v1/fleets/{fid}").json()
-    assert info["counts"]["robots"] == 8 and info["step"] >= 10
-    taken = {(r["cell"]["x"], r["cell"]["y"]) for r in info["robots"]}
-    from planner_core.formats import decode_map_bytes
-    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
-                               ).blocked
-    y, x = next((y, x) for y, x in zip(*np.nonzero(~blocked)) if (x, y) not in taken
-                and 5 < x < 25 and 5 < y < 25)
-    click_cell(page, int(x), int(y), 30, 30, tool="draw")
-    page.wait_for_function("document.getElementById('live-status').textContent.includes('@2')",
-                           timeout=30000)
-    page.wait_for_function("Number(document.getElementById('live-chart').dataset.finished) > 0",
-                           timeout=90000)
-    page.screenshot(path=str(ARTIFACTS / "live-fleet.png"))
-    page.click("#live-stop")
-    page.wait_for_function("!document.getElementById('canvas').dataset.live")
-    for _ in range(50):
-        if httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404:
-            break
-        time.sleep(0.1)
-    assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404

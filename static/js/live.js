@@ -2,8 +2,9 @@
 // every step's first action here, errands that keep coming, the errands finished per
 // step from the session's event stream (/v1/fleets/{id}/events), and cells blocked with
 // the mouse while it runs (an edit of the named map, taken in at the next step).
-// It uses app.js's state, api(), say(), acting(), draw() and largestFreeRegion().
-"use strict";
+import { $, acting, api, canvas, errorText, say, state } from "./core.js";
+import { cellAt, draw, mapContent, tool } from "./map.js";
+import { largestFreeRegion } from "./fleet.js";
 
 const AHEAD = [[1, 0], [0, 1], [-1, 0], [0, -1]];
 const live = { fleet: null, robots: [], step: 0, timer: null, region: [], next: 0,

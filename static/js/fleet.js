@@ -1,0 +1,290 @@
+// The fleet mode: robots placed by hand or at random, a one-shot fleet plan, and its
+// playback with a time slider.
+import { $, acting, canvas, ctx, errorText, FREE, MESSAGES, post, say, state } from "./core.js";
+import { draw, mapPayload } from "./map.js";
+import { enableDownloads, showMetrics } from "./plan.js";
+
+// ---------------------------------------------------------------- the fleet
+const robotColour = (i) => `hsl(${(i * 137.508) % 360}, 72%, 42%)`;
+
+/** Where a planned robot is at (fractional) step t: its waypoints are the ends of
+ * straight runs at one cell per step, and it waits only at waypoints. */
+function positionAt(rp, t) {
+  const w = rp.waypoints;
+  if (t >= w[w.length - 1].t) return w[w.length - 1];
+  let k = 1;
+  while (w[k].t < t) k++;
+  const a = w[k - 1], b = w[k];
+  const run = Math.abs(b.x - a.x) + Math.abs(b.y - a.y);
+  const from = b.t - run;
+  if (t <= from || run === 0) return a;
+  const f = (t - from) / run;
+  return { x: a.x + f * (b.x - a.x), y: a.y + f * (b.y - a.y) };
+}
+
+/** Each robot's radius in canvas pixels: at least 6, so small cells still show robots. */
+const robotRadius = (s) => Math.max(6, s * 0.45);
+
+export function drawFleet(s) {
+  const { robots, plan, hover } = state.fleet;
+  const r = robotRadius(s);
+  robots.forEach((rb, i) => {
+    if (!rb.goal) return;
+    ctx.fillStyle = robotColour(i);
+    ctx.globalAlpha = 0.35;
+    ctx.fillRect(rb.goal.x * s + s * 0.15, rb.goal.y * s + s * 0.15, s * 0.7, s * 0.7);
+    ctx.globalAlpha = 1;
+  });
+  if (plan) {
+    plan.robots.forEach((rp, i) => {
+      ctx.strokeStyle = robotColour(i);
+      ctx.globalAlpha = 0.6;
+      ctx.lineWidth = Math.max(2, s / 5);
+      ctx.beginPath();
+      rp.waypoints.forEach((p, k) => {
+        const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
+        if (k === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
+      });
+      ctx.stroke();
+      ctx.globalAlpha = 1;
+    });
+  }
+  const labels = s >= 16 && robots.length <= 60;
+  robots.forEach((rb, i) => {
+    const p = robotAt(i);
+    const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
+    ctx.fillStyle = robotColour(i);
+    ctx.strokeStyle = i === hover ? "#000" : "#fff";
+    ctx.lineWidth = i === hover ? 3 : 2;
+    ctx.beginPath();
+    ctx.arc(X, Y, r, 0, 2 * Math.PI);
+    ctx.fill();
+    ctx.stroke();
+    if (labels || i === hover) label(rb.id, X, Y - r - 3);
+  });
+  canvas.dataset.robots = String(robots.length);
+}
+
+function label(text, X, Y) {
+  ctx.font = "bold 12px system-ui, sans-serif";
+  ctx.textAlign = "center";
+  ctx.textBaseline = "bottom";
+  ctx.lineWidth = 3;
+  ctx.strokeStyle = "#fff";
+  ctx.strokeText(text, X, Y);
+  ctx.fillStyle = "#000";
+  ctx.fillText(text, X, Y);
+}
+
+/** Robot i's cell now: on its plan at the animation's time, else its start. */
+function robotAt(i) {
+  const f = state.fleet;
+  return f.plan ? positionAt(f.plan.robots[i], f.t) : f.robots[i].start;
+}
+
+/** The robot under the mouse (within its radius), or null. */
+export function robotUnder(ev) {
+  const rect = canvas.getBoundingClientRect();
+  const s = canvas.width / state.w;
+  const px = (ev.clientX - rect.left) * (canvas.width / rect.width);
+  const py = (ev.clientY - rect.top) * (canvas.height / rect.height);
+  const r = robotRadius(s);
+  let best = null, bestD = r * r;
+  state.fleet.robots.forEach((rb, i) => {
+    const p = robotAt(i);
+    const d = ((p.x + 0.5) * s - px) ** 2 + ((p.y + 0.5) * s - py) ** 2;
+    if (d <= bestD) { best = i; bestD = d; }
+  });
+  return best;
+}
+
+export function fleetLegend() {
+  const n = state.fleet.robots.length;
+  $("legend").innerHTML =
+    `<span><i class="dot" style="background:${robotColour(0)}"></i>robot (${n}; hover for its id)</span>` +
+    `<span><i class="goal" style="background:${robotColour(0)}"></i>its goal</span>` +
+    (state.fleet.plan ? `<span><i style="background:${robotColour(0)};opacity:.6"></i>` +
+                        "planned route</span>" : "");
+}
+
+export function clearFleet() {
+  stopPlaying();
+  Object.assign(state.fleet, { robots: [], pending: null, plan: null, t: 0 });
+  $("player").hidden = true;
+}
+
+export function fleetChanged() {
+  stopPlaying();
+  state.fleet.plan = null;
+  state.fleet.t = 0;
+  $("player").hidden = true;
+  showMetrics([]);
+}
+
+export function placeRobot(c) {
+  acting("fleet-status");
+  const f = state.fleet;
+  if (state.cells[c.y * state.w + c.x] !== FREE) {
+    say("Robots start and end on free cells.", "error");
+    return;
+  }
+  if (f.pending === null) {
+    f.robots.push({ id: `r${f.robots.length + 1}`, start: c, goal: null });
+    f.pending = f.robots.length - 1;
+    say(`Robot ${f.robots.length}: now click its goal.`);
+  } else {
+    f.robots[f.pending].goal = c;
+    f.pending = null;
+    say(`${f.robots.length} robot(s). Place more, or Plan fleet.`);
+  }
+  fleetChanged();
+  draw();
+}
+
+/** The free cells of the largest region robots can cross (4 neighbours, as fleets move):
+ * random robots elsewhere, in a pocket cut off from it, could never reach their goals. */
+export function largestFreeRegion() {
+  const { w, cells } = state;
+  const seen = new Uint8Array(cells.length);
+  let best = [];
+  for (let s = 0; s < cells.length; s++) {
+    if (seen[s] || cells[s] !== FREE) continue;
+    const region = [s];
+    seen[s] = 1;
+    for (let k = 0; k < region.length; k++) {
+      const i = region[k], x = i % w;
+      for (const j of [x > 0 ? i - 1 : -1, x < w - 1 ? i + 1 : -1, i - w, i + w]) {
+        if (j >= 0 && j < cells.length && !seen[j] && cells[j] === FREE) {
+          seen[j] = 1;
+          region.push(j);
+        }
+      }
+    }
+    if (region.length > best.length) best = region;
+  }
+  return best;
+}
+
+export function randomFleet() {
+  if (!state.cells) return;
+  acting("fleet-status");
+  const n = Math.max(1, Math.min(1000, Number($("fleet-n").value) || 1));
+  const free = largestFreeRegion();
+  if (free.length < n) {
+    say(`Only ${free.length} connected free cells for ${n} robots.`, "error");
+    return;
+  }
+  const pick = () => {
+    const a = free.slice();
+    for (let i = a.length - 1; i > 0; i--) {
+      const j = Math.floor(Math.random() * (i + 1));
+      [a[i], a[j]] = [a[j], a[i]];
+    }
+    return a.slice(0, n).map((k) => ({ x: k % state.w, y: Math.floor(k / state.w) }));
+  };
+  const starts = pick(), goals = pick();
+  clearFleet();
+  state.fleet.robots = starts.map((st, i) => ({ id: `r${i + 1}`, start: st, goal: goals[i] }));
+  say(`${n} robots placed at random. Plan fleet to move them.`);
+  draw();
+}
+
+function fleetError(e) {
+  const known = e && MESSAGES[e.code];
+  return known && e.message ? `${known} ${e.message} (${e.code})` : errorText(e);
+}
+
+export async function planFleet() {
+  acting("fleet-status");
+  const f = state.fleet;
+  const robots = f.robots.filter((r) => r.goal);
+  if (!robots.length) {
+    say("Place robots first (the fleet robot tool, or Random).", "error");
+    return;
+  }
+  f.robots = robots;
+  f.pending = null;
+  const algorithm = $("fleet-algorithm").value;
+  say(`Planning ${robots.length} robots with ${algorithm}…`);
+  try {
+    const res = await post("/v1/fleet/plan", JSON.stringify({
+      ...mapPayload(), algorithm, robots, include_paths: false,
+      options: { time_limit_ms: Number($("fleet-time").value) || 1000 } }));
+    f.plan = res;
+    f.t = 0;
+    state.lastResponse = res;
+    state.lastKind = "fleet";
+    showFleetMetrics(res);
+    const m = res.metrics;
+    $("player").hidden = false;
+    $("time").max = String(m.makespan);
+    $("time").value = "0";
+    showTime();
+    say(`Planned ${robots.length} robots: no conflicts, makespan ${m.makespan} steps, ` +
+        `sum of costs ${m.sum_of_costs} (lower bound ${m.lower_bound}).`, "ok");
+  } catch (e) {
+    f.plan = null;
+    showMetrics([]);
+    say(fleetError(e), "error");
+  }
+  enableDownloads();
+  draw();
+}
+
+const FLEET_COLUMNS = [
+  ["sum_of_costs", "sum of costs", 0], ["sum_of_loss", "sum of loss", 0],
+  ["lower_bound", "lower bound", 0], ["makespan", "makespan", 0],
+  ["planning_time_ms", "time (ms)", 1], ["first_solution_ms", "first solution (ms)", 1],
+];
+
+function showFleetMetrics(res) {
+  const m = res.metrics;
+  const ratio = m.lower_bound ? m.sum_of_loss / m.lower_bound : 1;
+  $("metrics").innerHTML =
+    "<tr><th>solver</th><th>robots</th>" + FLEET_COLUMNS.map((c) => `<th>${c[1]}</th>`).join("") +
+    "<th>loss ÷ bound</th><th>optimal</th></tr>" +
+    `<tr data-algorithm="${res.algorithm}"><td>${res.algorithm}</td>` +
+    `<td data-metric="robots">${res.robots.length}</td>` +
+    FLEET_COLUMNS.map(([k, , d]) => `<td data-metric="${k}">${m[k].toFixed(d)}</td>`).join("") +
+    `<td data-metric="ratio">${ratio.toFixed(3)}</td><td>${m.optimal ? "yes" : "no"}</td></tr>`;
+}
+
+export function showTime() {
+  const f = state.fleet;
+  const T = f.plan ? f.plan.metrics.makespan : 0;
+  $("time-label").textContent = `t = ${f.t.toFixed(1)} / ${T}`;
+  $("time").value = String(f.t);
+}
+
+let lastFrame = null;
+function frame(now) {
+  const f = state.fleet;
+  if (!f.playing || !f.plan) return;
+  const T = f.plan.metrics.makespan;
+  const speed = Math.max(3, T / 12);          // steps per second: a run lasts ~12 s at most
+  if (lastFrame !== null) f.t = Math.min(T, f.t + ((now - lastFrame) / 1000) * speed);
+  lastFrame = now;
+  showTime();
+  draw();
+  if (f.t >= T) stopPlaying(); else requestAnimationFrame(frame);
+}
+
+export function startPlaying() {
+  const f = state.fleet;
+  if (!f.plan) return;
+  if (f.t >= f.plan.metrics.makespan) f.t = 0;
+  f.playing = true;
+  lastFrame = null;
+  $("play").textContent = "Pause";
+  requestAnimationFrame(frame);
+}
+
+export function stopPlaying() {
+  state.fleet.playing = false;
+  $("play").textContent = "Play";
+}
+
+export function describeFleetSolver() {
+  const a = state.fleet.solvers.find((x) => x.name === $("fleet-algorithm").value);
+  $("fleet-desc").textContent = a ? `${a.summary}.${a.complete ? " Complete." : ""}` : "";
+}

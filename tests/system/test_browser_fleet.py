@@ -1,0 +1,204 @@
+"""The page's fleet and live modes, end to end in headless Chromium: robots placed by hand
+or at random, a fleet plan played back and drawn with its legend, and a live session."""
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+
+from tests.helpers.browser import ARTIFACTS, choose_map, click_cell
+# the shared fixtures, found by pytest under these names
+from tests.helpers.browser import browser, page, server  # noqa: F401
+
+pytestmark = pytest.mark.browser
+
+
+def _fleet_answer(page):
+    with page.expect_response(lambda r: r.url.endswith("/v1/fleet/plan")) as resp:
+        page.click("#fleet-plan")
+    assert resp.value.status == 200, resp.value.text()
+    page.wait_for_selector("#metrics td[data-metric='sum_of_costs']")
+    return resp.value.json()
+
+
+def test_fleet_mode_plans_and_animates(page, server):
+    """Random robots on a bundled map: the plan the page gets passes the fleet checker,
+    the table shows its metrics, and play and the slider move the robots."""
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#fleet-n", "10")
+    page.click("#fleet-random")
+    assert page.get_attribute("#canvas", "data-robots") == "10"
+    page.select_option("#fleet-algorithm", "lacam")
+    page.fill("#fleet-time", "300")
+    body = _fleet_answer(page)
+    assert "no conflicts" in page.inner_text("#message")
+    m = body["metrics"]
+    assert float(page.inner_text("#metrics td[data-metric='sum_of_costs']")) == m["sum_of_costs"]
+    assert float(page.inner_text("#metrics td[data-metric='robots']")) == 10
+    # the page asked without paths: rebuild them from waypoints as the page animates them,
+    # and check them with the independent checker
+    from planner_core.fleet import validate_fleet
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
+                               ).blocked
+    paths = []
+    for rp in body["robots"]:
+        w = rp["waypoints"]
+        cells = [(w[0]["x"], w[0]["y"])]
+        for a, b in zip(w, w[1:]):
+            run = abs(b["x"] - a["x"]) + abs(b["y"] - a["y"])
+            while len(cells) - 1 < b["t"] - run:
+                cells.append(cells[-1])
+            for k in range(1, run + 1):
+                f = k / run
+                cells.append((round(a["x"] + f * (b["x"] - a["x"])),
+                              round(a["y"] + f * (b["y"] - a["y"]))))
+        paths.append(cells)
+    req = [(p[0], p[-1]) for p in paths]
+    rep = validate_fleet(blocked, [s for s, _ in req], [g for _, g in req], paths)
+    assert rep.valid, rep.errors
+    assert rep.sum_of_costs == m["sum_of_costs"]
+    page.screenshot(path=str(ARTIFACTS / "fleet-start.png"))
+    # the slider shows a later moment; play runs to the end
+    page.fill("#time", str(m["makespan"] // 2))
+    page.dispatch_event("#time", "input")
+    assert page.inner_text("#time-label").startswith(f"t = {m['makespan'] // 2}")
+    page.screenshot(path=str(ARTIFACTS / "fleet-middle.png"))
+    page.click("#play")
+    assert page.inner_text("#play") == "Pause"
+    page.wait_for_function("document.getElementById('play').textContent === 'Play'",
+                           timeout=30000)
+    assert page.inner_text("#time-label") == f"t = {m['makespan']:.1f} / {m['makespan']}"
+
+
+def test_fleet_robots_placed_by_hand_and_errors(page):
+    page.fill("#new-w", "9")
+    page.fill("#new-h", "3")
+    page.click("#new-grid")
+    for x in range(9):                         # an aisle: row 1 open, a pocket at (4, 2)
+        if x != 4:
+            click_cell(page, x, 2, 9, 3, tool="draw")
+        click_cell(page, x, 0, 9, 3, tool="draw")
+    click_cell(page, 0, 1, 9, 3, tool="robot")
+    click_cell(page, 8, 1, 9, 3)
+    click_cell(page, 8, 1, 9, 3)
+    click_cell(page, 0, 1, 9, 3)
+    assert page.get_attribute("#canvas", "data-robots") == "2"
+    page.select_option("#fleet-algorithm", "cbs")
+    body = _fleet_answer(page)
+    assert body["metrics"]["optimal"] and page.inner_text(
+        "#metrics tr[data-algorithm='cbs'] td:last-child") == "yes"
+    # two robots on one start: the error names both
+    page.click("#fleet-clear")
+    click_cell(page, 1, 1, 9, 3, tool="robot")
+    click_cell(page, 3, 1, 9, 3)
+    click_cell(page, 1, 1, 9, 3)
+    click_cell(page, 5, 1, 9, 3)
+    page.click("#fleet-plan")
+    page.wait_for_function("document.getElementById('message').className === 'error'")
+    text = page.inner_text("#message")
+    assert "Two robots share a start or a goal" in text and "r1" in text and "r2" in text
+    page.screenshot(path=str(ARTIFACTS / "fleet-error.png"))
+
+
+def _robot_rgb(i: int) -> tuple[int, int, int]:
+    """The page's robot colour i, hsl((i · 137.508) mod 360, 72%, 42%), as RGB."""
+    import colorsys
+    r, g, b = colorsys.hls_to_rgb(((i * 137.508) % 360) / 360, 0.42, 0.72)
+    return round(r * 255), round(g * 255), round(b * 255)
+
+
+def test_fleet_robots_are_drawn_with_a_legend_ids_and_png(page, server, tmp_path):
+    """Robots are discs of at least 6 px radius, counted in a screenshot of the canvas by
+    their colour; the legend explains them; hovering one names it; Download PNG saves
+    the picture shown."""
+    from PIL import Image
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#fleet-n", "8")
+    page.click("#fleet-random")
+    page.fill("#fleet-time", "300")
+    body = _fleet_answer(page)
+    shot = tmp_path / "canvas.png"
+    page.locator("#canvas").screenshot(path=str(shot))
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    scale = img.shape[1] / page.evaluate("document.getElementById('canvas').width")
+    for i in range(3):
+        near = (np.abs(img - np.array(_robot_rgb(i))).max(axis=2) <= 10).sum()
+        radius = 6 * scale                       # the page's smallest robot radius, px
+        assert near >= 0.5 * np.pi * radius ** 2, (i, near)
+    legend = page.inner_text("#legend")
+    assert "robot (8; hover for its id)" in legend and "its goal" in legend
+    first = body["robots"][0]["waypoints"][0]
+    box = page.locator("#canvas").bounding_box()
+    page.mouse.move(box["x"] + (first["x"] + 0.5) * box["width"] / 30,
+                    box["y"] + (first["y"] + 0.5) * box["height"] / 30)
+    page.wait_for_function("document.getElementById('canvas').title !== ''")
+    assert page.get_attribute("#canvas", "title") == body["robots"][0]["id"]
+    with page.expect_download() as dl:
+        page.click("#dl-png")
+    data = Path(dl.value.path()).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert Image.open(dl.value.path()).size == (
+        page.evaluate("document.getElementById('canvas').width"),
+        page.evaluate("document.getElementById('canvas').height"))
+    page.screenshot(path=str(ARTIFACTS / "fleet-robots.png"))
+
+
+def test_random_robots_stay_in_the_largest_connected_region(page, server):
+    """paper-outdoor-30 has free pockets walled in: Random places robots only where they
+    can all reach each other (4 neighbours), so every random fleet is solvable."""
+    from scipy import ndimage
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
+                               ).blocked
+    labels, n = ndimage.label(~blocked)          # 4-connected by default
+    sizes = np.bincount(labels.ravel())[1:]
+    assert n > 1, "the map was expected to have a walled-in pocket"
+    biggest = 1 + int(np.argmax(sizes))
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#fleet-n", "200")
+    for _ in range(3):
+        page.click("#fleet-random")
+        with page.expect_request(lambda r: r.url.endswith("/v1/fleet/plan")) as sent:
+            page.click("#fleet-plan")
+        robots = sent.value.post_data_json["robots"]
+        cells = [c for r in robots for c in (r["start"], r["goal"])]
+        assert len(cells) == 400
+        assert all(labels[c["y"], c["x"]] == biggest for c in cells)
+
+
+def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
+    """Live mode: a session on the shown map runs step after step, its event stream fills
+    the chart (errands finished per step), a cell blocked with the mouse is a map edit the
+    next step plans on, and Stop ends the session."""
+    choose_map(page, "paper-outdoor-30")
+    page.fill("#live-n", "8")
+    page.fill("#live-ms", "120")
+    page.click("#live-start")
+    page.wait_for_function("document.getElementById('canvas').dataset.live")
+    fid = page.get_attribute("#canvas", "data-live")
+    page.wait_for_function("Number(document.getElementById('live-chart').dataset.steps) >= 10",
+                           timeout=60000)
+    assert page.get_attribute("#canvas", "data-robots") == "8"
+    info = httpx.get(f"{server}/v1/fleets/{fid}").json()
+    assert info["counts"]["robots"] == 8 and info["step"] >= 10
+    taken = {(r["cell"]["x"], r["cell"]["y"]) for r in info["robots"]}
+    from planner_core.formats import decode_map_bytes
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
+                               ).blocked
+    y, x = next((y, x) for y, x in zip(*np.nonzero(~blocked)) if (x, y) not in taken
+                and 5 < x < 25 and 5 < y < 25)
+    click_cell(page, int(x), int(y), 30, 30, tool="draw")
+    page.wait_for_function("document.getElementById('live-status').textContent.includes('@2')",
+                           timeout=30000)
+    page.wait_for_function("Number(document.getElementById('live-chart').dataset.finished) > 0",
+                           timeout=90000)
+    page.screenshot(path=str(ARTIFACTS / "live-fleet.png"))
+    page.click("#live-stop")
+    page.wait_for_function("!document.getElementById('canvas').dataset.live")
+    for _ in range(50):
+        if httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404:
+            break
+        time.sleep(0.1)
+    assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404
