@@ -162,7 +162,7 @@ def render(doc: dict) -> str:
         blocks.append("\n".join(lines) + "\n")
     aliases = [f"{alias} = {target}" for alias, target in ALIASES.items() if target in names]
     blocks.append("# the client's names for the answers\n" + "\n".join(aliases) + "\n")
-    return "\n\n".join(blocks)
+    return "\n".join(blocks)
 
 
 def service_document() -> dict:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from typing import Any, Literal, NotRequired, TypedDict
 
-
 class AlgorithmInfo(TypedDict):
     id: str
     name: str
@@ -18,25 +17,21 @@ class AlgorithmInfo(TypedDict):
     fixed: dict[str, Any]
     requires: dict[str, Any]
 
-
 class AlgorithmsResponse(TypedDict):
     algorithms: list[AlgorithmInfo]
     paper_algorithms: list[str]
     options: OptionVocabulary
     fleet_algorithms: list[FleetAlgorithmInfo]
 
-
 class Assigned(TypedDict):
     errand: str
     robot: str
-
 
 class AssignmentOut(TypedDict):
     robot: str
     task: str
     cost: float
     cost_m: NotRequired[float | None]
-
 
 class CostResponse(TypedDict):
     costs: list[list[float | None]]
@@ -52,15 +47,12 @@ class CostResponse(TypedDict):
     expanded_nodes: int
     planning_time_ms: float
 
-
 class Dependency(TypedDict):
     robot: str
     waypoint: int
 
-
 class ErrandList(TypedDict):
     errands: list[ErrandOut]
-
 
 class ErrandOut(TypedDict):
     id: str
@@ -72,11 +64,9 @@ class ErrandOut(TypedDict):
     step: NotRequired[int]
     reason: NotRequired[str]
 
-
 class ErrandsAnswer(TypedDict):
     accepted: list[str]
     refused: list[Refused]
-
 
 ErrorCode = Literal['START_OUTSIDE_MAP', 'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', 'GOAL_OCCUPIED',
         'NO_VALID_PATH', 'TIMEOUT', 'INVALID_PLANNER', 'INVALID_MAP', 'INVALID_REQUEST',
@@ -87,19 +77,16 @@ ErrorCode = Literal['START_OUTSIDE_MAP', 'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', '
         'METHOD_NOT_ALLOWED', 'UNSUPPORTED_MEDIA_TYPE', 'REQUEST_TIMEOUT', 'STORAGE_FULL',
         'QUOTA_EXCEEDED', 'INTERNAL']
 
-
 class ErrorInfo(TypedDict):
     code: ErrorCode
     message: str
     details: NotRequired[dict[str, Any]]
     request_id: NotRequired[str | None]
 
-
 class ErrorRow(TypedDict):
     status: NotRequired[Literal['error']]
     algorithm: NotRequired[str | None]
     error: ErrorInfo
-
 
 class ExpandedMask(TypedDict):
     encoding: NotRequired[Literal['bitmask-base64']]
@@ -108,19 +95,16 @@ class ExpandedMask(TypedDict):
     count: int
     data: str
 
-
 class Failed(TypedDict):
     errand: str
     robot: str | None
     step: int
     reason: str
 
-
 class Finished(TypedDict):
     errand: str
     robot: str
     step: int
-
 
 class FleetAlgorithmInfo(TypedDict):
     name: str
@@ -128,7 +112,6 @@ class FleetAlgorithmInfo(TypedDict):
     complete: bool
     optimal_in: str | None
     anytime: bool
-
 
 class FleetAssignResponse(TypedDict):
     assignments: list[AssignmentOut]
@@ -142,7 +125,6 @@ class FleetAssignResponse(TypedDict):
     task_errors: list[ErrorInfo | None]
     plan: NotRequired[FleetPlanResponse | None]
 
-
 class FleetCounts(TypedDict):
     robots: int
     waiting: int
@@ -150,13 +132,11 @@ class FleetCounts(TypedDict):
     done: int
     failed: int
 
-
 class FleetGridInfo(TypedDict):
     width: int
     height: int
     cells_per_side: int
     cell_size_m: NotRequired[float | None]
-
 
 class FleetInfo(TypedDict):
     fleet_id: str
@@ -175,7 +155,6 @@ class FleetInfo(TypedDict):
     state_bytes: int
     vda5050: NotRequired[FleetVda | None]
 
-
 class FleetMetricsOut(TypedDict):
     sum_of_costs: int
     sum_of_loss: int
@@ -185,7 +164,6 @@ class FleetMetricsOut(TypedDict):
     first_solution_ms: float
     optimal: bool
     suboptimality_bound: float
-
 
 class FleetPlanResponse(TypedDict):
     status: NotRequired[Literal['ok']]
@@ -200,7 +178,6 @@ class FleetPlanResponse(TypedDict):
     snapped: NotRequired[list[SnappedPoint] | None]
     vda5050: NotRequired[dict[str, Any] | None]
 
-
 class FleetRobotPlan(TypedDict):
     id: str
     arrival: int
@@ -211,18 +188,15 @@ class FleetRobotPlan(TypedDict):
     poses: NotRequired[list[TimedPose] | None]
     depends_on: list[list[Dependency]]
 
-
 class FleetVda(TypedDict):
     manufacturer: str
     version: NotRequired[Literal['2.0.0', '2.1.0']]
     mapId: NotRequired[str | None]
     allowedDeviationXY: NotRequired[float | None]
 
-
 class HoldRelease(TypedDict):
     serialNumber: str
     nodeSequenceId: int
-
 
 class JobInfo(TypedDict):
     job_id: str
@@ -235,16 +209,13 @@ class JobInfo(TypedDict):
     result: NotRequired[dict[str, Any] | None]
     error: NotRequired[ErrorInfo | None]
 
-
 class JobProgress(TypedDict):
     done: int
     total: int
 
-
 class KernelGroup(TypedDict):
     ready: bool
     seconds: NotRequired[float | None]
-
 
 class MapInfo(TypedDict):
     map_id: str
@@ -266,11 +237,9 @@ class MapInfo(TypedDict):
     kind: NotRequired[str | None]
     created_at: NotRequired[str | None]
 
-
 class MapList(TypedDict):
     maps: list[MapInfo]
     next_cursor: NotRequired[str | None]
-
 
 class Metrics(TypedDict):
     planning_time_ms: float
@@ -281,25 +250,21 @@ class Metrics(TypedDict):
     waypoints: int
     turns_ge_45: int
 
-
 class OptionVocabulary(TypedDict):
     names: list[str]
     heuristics: list[str]
     smoothing: list[str]
     connectivity: list[int]
 
-
 class OrderUpdateResponse(TypedDict):
     order: dict[str, Any] | None
     released_through: int
     waiting_for: list[HoldRelease]
 
-
 class Origin(TypedDict):
     x: float
     y: float
     yaw: NotRequired[float]
-
 
 class PlanAnswer(TypedDict):
     status: NotRequired[Literal['ok']]
@@ -319,44 +284,36 @@ class PlanAnswer(TypedDict):
     requested_start: NotRequired[Point | None]
     expanded: NotRequired[ExpandedMask | None]
 
-
 class Point(TypedDict):
     x: int
     y: int
-
 
 class PointIn(TypedDict):
     x: float
     y: float
     theta: NotRequired[float]
 
-
 class Pose(TypedDict):
     x: float
     y: float
     theta: float
 
-
 class Refused(TypedDict):
     id: str
     error: dict[str, Any]
-
 
 class ResultsResponse(TypedDict):
     results: list[PlanAnswer | ErrorRow]
     overlay_png: NotRequired[str | None]
     map_version: NotRequired[str | None]
 
-
 class RobotActions(TypedDict):
     id: str
     actions: list[str]
 
-
 class RobotOrder(TypedDict):
     robot: str
     order: dict[str, Any]
-
 
 class SessionRobot(TypedDict):
     id: str
@@ -364,18 +321,15 @@ class SessionRobot(TypedDict):
     heading: int
     errand: str | None
 
-
 class SnappedPoint(TypedDict):
     point: str
     requested: WorldPoint
     cell: Point
     distance_m: float
 
-
 class Status(TypedDict):
     status: Literal['ok', 'ready', 'warming', 'store_unavailable']
     kernels: NotRequired[dict[str, KernelGroup] | None]
-
 
 class StepAnswer(TypedDict):
     step: int
@@ -388,13 +342,11 @@ class StepAnswer(TypedDict):
     planning_ms: float
     orders: NotRequired[list[RobotOrder] | None]
 
-
 class TimedPoint(TypedDict):
     x: int
     y: int
     t: int
     heading: NotRequired[int]
-
 
 class TimedPose(TypedDict):
     x: float
@@ -402,12 +354,10 @@ class TimedPose(TypedDict):
     theta: float
     t: int
 
-
 class TimedWorldPoint(TypedDict):
     x: float
     y: float
     t: int
-
 
 class VersionInfo(TypedDict):
     version: int
@@ -417,16 +367,13 @@ class VersionInfo(TypedDict):
     zones: list[str]
     created_at: str
 
-
 class VersionList(TypedDict):
     name: str
     versions: list[VersionInfo]
 
-
 class WorldPoint(TypedDict):
     x: float
     y: float
-
 
 class Zone(TypedDict):
     op: NotRequired[Literal['block', 'unknown', 'cost']]
@@ -436,18 +383,15 @@ class Zone(TypedDict):
     value: NotRequired[float | None]
     frame: NotRequired[Literal['cell', 'map']]
 
-
 class ZoneList(TypedDict):
     name: str
     zones: dict[str, dict[str, Any]]
-
 
 class PlanResponse(PlanAnswer):
     map_id: NotRequired[str | None]
     map_version: NotRequired[str | None]
     overlay_png: NotRequired[str | None]
     vda5050: NotRequired[dict[str, Any] | None]
-
 
 # the client's names for the answers
 Results = ResultsResponse

@@ -1,14 +1,18 @@
-"""Errand assignment of our own: the robots that need an errand take errands from a pool,
-all at once, at least total true distance (steps on the fleet's graph, from the errands'
-shared distance tables, :mod:`.goal_tables`), by the Hungarian method (scipy's
-``linear_sum_assignment``). Errands that waited ``max_wait`` steps or more go before the
-others whatever their distance, the oldest first, so a far errand is never left waiting
-for good."""
+"""A fleet's errands (:class:`Errand`: work for one robot, with its states) and how free
+robots take them: all at once, at least total true distance (steps on the fleet's graph,
+from the errands' shared distance tables, :mod:`.goal_tables`), by the Hungarian method
+(scipy's ``linear_sum_assignment``). Errands that waited ``max_wait`` steps or more go
+before the others whatever their distance, the oldest first, so a far errand is never left
+waiting for good."""
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..budget import Deadline
 from .goal_tables import GoalTables
 
 #: the cost of a robot and an errand that cannot reach each other
@@ -17,6 +21,33 @@ FAR = 1e9
 URGENT = 1e5
 #: steps an errand waits before it goes before nearer ones
 MAX_WAIT = 100
+#: robots and pool errands one step's assignment matches at most (the rest wait a step)
+MAX_MATCH, MAX_CHOICE = 256, 512
+#: the share of what is left of a step's budget its matching may spend (building the
+#: errands' distance tables); errands without one by then wait for the next step
+ASSIGN_SHARE = 0.3
+
+ErrandStatus = Literal["waiting", "assigned", "done", "failed"]
+
+
+@dataclass
+class Errand:
+    """Work for one robot: ``cells`` to visit in order (pick, then drop); ``next`` the
+    index of the next one. ``robot``: the robot that must do it, then the one doing it.
+    ``added``, ``assigned_step`` and ``step`` (when it ended) are step numbers."""
+    cells: list[list[int]]
+    priority: float = 0.0
+    robot: str | None = None
+    added: int = 0
+    next: int = 0
+    status: ErrandStatus = "waiting"
+    assigned_step: int | None = None
+    step: int | None = None
+    reason: str | None = None
+
+    @property
+    def goal(self) -> list[int]:
+        return self.cells[self.next]
 
 
 def open_errands(errands: np.ndarray, busy: np.ndarray | None = None) -> np.ndarray:
@@ -60,3 +91,42 @@ def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
     d[far] = FAR
     rows, cols = linear_sum_assignment(d)
     return [(int(r), int(known[c])) for r, c in zip(rows, cols) if not far[r, c]]
+
+
+def take_errands(doing: list[str | None], errands: dict[str, Errand], ids: list[str],
+                 planner, vertex: np.ndarray, t: int,
+                 deadline: Deadline) -> list[tuple[int, str]]:
+    """Which free robots (``doing[i]`` None) take which waiting errands at step ``t``, as
+    ``(robot index, errand id)``: errands naming a robot go to it first; then, of the
+    pool's errands that may be matched now (:func:`open_errands`), the first
+    :data:`MAX_CHOICE` by priority and age, at least total true distance
+    (:func:`assign_nearest`, ``planner``'s tables, robots at ``vertex``), at most
+    :data:`MAX_MATCH` robots a step."""
+    free = {i for i, e in enumerate(doing) if e is None}
+    out: list[tuple[int, str]] = []
+    index = {rid: i for i, rid in enumerate(ids)}
+    pool = []
+    for eid, e in errands.items():
+        if e.status != "waiting":
+            continue
+        i = index.get(e.robot) if e.robot is not None else None
+        if i is not None:
+            if i in free:
+                free.discard(i)
+                out.append((i, eid))
+            continue
+        pool.append((-e.priority, e.added, eid))
+    if not free or not pool:
+        return out
+    robots = sorted(free)[:MAX_MATCH]
+    order = [eid for _, _, eid in sorted(pool)]
+    starts = planner.vertices(np.array([errands[eid].cells[0] for eid in order], np.int64))
+    busy = [errands[e].goal for e in doing if e is not None] + \
+        [errands[eid].goal for _, eid in out]
+    ok = open_errands(starts, planner.vertices(np.array(busy, np.int64).reshape(-1, 2)))
+    pick = np.flatnonzero(ok)[:MAX_CHOICE]     # errands behind busy cells do not crowd out
+    chosen = [order[k] for k in pick]
+    waited = np.array([t - errands[eid].added for eid in chosen], np.float64)
+    pairs = assign_nearest(planner.tables, vertex[robots], starts[pick], waited=waited,
+                           deadline=deadline.kernel)
+    return out + [(robots[r], chosen[k]) for r, k in pairs]

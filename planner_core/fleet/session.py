@@ -15,9 +15,8 @@ The protocol of a step (:meth:`FleetSession.step`):
 - the robots' observed states must all be possible (OBSERVATION_CONFLICT names the robots:
   off the free cells, two on one cell, a jump since the last step) or nothing changes;
 - errands progress and end, free robots take errands (those naming them first, then the
-  pool's first :data:`MAX_CHOICE` by priority and age, matched at least total true
-  distance, :func:`.errands.assign_nearest`), and the lifelong planner gives each robot its
-  actions.
+  pool's first ones by priority and age, matched at least total true distance,
+  :func:`.errands.take_errands`), and the lifelong planner gives each robot its actions.
 
 Every answer is safe under delays: robots never follow one another (``follow=False``), so
 whichever robots fail to do their first action, the others never share a cell or swap with
@@ -32,70 +31,31 @@ import time
 import uuid
 import zlib
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol, Sequence
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 import orjson
 
 from ..budget import Deadline
 from ..errors import InvalidRequest, ObservationConflict, PlanningError, StepConflict
-from ..frames import MAX_CELL, check_theta, to_cell
+from ..frames import to_cell
 from ..grid import Grid
-from ..numbers import all_whole
 from . import session_orders as orders
-from .errands import assign_nearest, open_errands
+from .errands import ASSIGN_SHARE, Errand, ErrandStatus, take_errands
 from .lifelong import TIMED_OUT
 from .models import ACTIONS, MODELS
+from .observations import Observation, check_observations, observed_states
 from .session_planner import SessionPlanner, SessionPlanners, check_tables
 
 #: ended (done or failed) errands a session keeps for its listing: as many as its robots,
 #: and at least this many
 KEEP_ENDED = 100
-#: robots and pool errands one step's assignment matches at most (the rest wait a step)
-MAX_MATCH, MAX_CHOICE = 256, 512
-#: the share of what is left of a step's budget its matching may spend (building the
-#: errands' distance tables); errands without one by then wait for the next step
-ASSIGN_SHARE = 0.3
 #: seconds a step keeps for its answer and state after planning, at least and per robot
 #: and errand (and per robot's VDA 5050 order); docs/BENCHMARKS.md measures them
 ANSWER_S = 0.005
 ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6
 ANSWER_S_PER_ORDER = 10e-6
-
-ErrandStatus = Literal["waiting", "assigned", "done", "failed"]
-
-
-@dataclass
-class Errand:
-    """Work for one robot: ``cells`` to visit in order (pick, then drop); ``next`` the
-    index of the next one. ``robot``: the robot that must do it, then the one doing it.
-    ``added``, ``assigned_step`` and ``step`` (when it ended) are step numbers."""
-    cells: list[list[int]]
-    priority: float = 0.0
-    robot: str | None = None
-    added: int = 0
-    next: int = 0
-    status: ErrandStatus = "waiting"
-    assigned_step: int | None = None
-    step: int | None = None
-    reason: str | None = None
-
-    @property
-    def goal(self) -> list[int]:
-        return self.cells[self.next]
-
-
-@dataclass
-class Observation:
-    """A robot's observed state: a ``cell`` (``{"x", "y"}``) or a ``pose`` (metres and
-    radians in the map frame, ``{"x", "y", "theta"}``), and a heading (None: from the
-    pose's theta, else kept)."""
-    id: str
-    cell: dict | None = None
-    pose: dict | None = None
-    heading: int | None = None
-
 
 class MapSource(Protocol):
     """Where a session's map comes from: ``resolve(ref)`` gives the grid and its version
@@ -410,7 +370,10 @@ class FleetSession:
                 if e.next == len(e.cells):
                     self.end(eid, "done")
                     finished.append({"errand": eid, "robot": self.ids[i], "step": t})
-        assigned = self._assign(planner, vertex, t, deadline.share(ASSIGN_SHARE))
+        assigned: list[dict] = []
+        for i, eid in take_errands(self.errand, self.errands, self.ids, planner, vertex, t,
+                                   deadline.share(ASSIGN_SHARE)):
+            self._give(i, eid, t, assigned)
         goals = np.full((len(self.ids), 2), -1, np.int64)
         ages = np.zeros(len(self.ids), np.float64)    # steps since each errand was given
         for i, eid in enumerate(self.errand):
@@ -437,108 +400,8 @@ class FleetSession:
         self.next_step = t + 1
         return answer
 
-    def _assign(self, planner, vertex: np.ndarray, t: int, deadline: Deadline) -> list[dict]:
-        """Free robots take errands: those naming them first, then, of the pool's errands
-        that may be matched now (:func:`.errands.open_errands`), the first
-        :data:`MAX_CHOICE` by priority and age, at least total true distance."""
-        free = {i for i, e in enumerate(self.errand) if e is None}
-        out: list[dict] = []
-        index = {rid: i for i, rid in enumerate(self.ids)}
-        pool = []
-        for eid, e in self.errands.items():
-            if e.status != "waiting":
-                continue
-            i = index.get(e.robot) if e.robot is not None else None
-            if i is not None:
-                if i in free:
-                    free.discard(i)
-                    self._give(i, eid, t, out)
-                continue
-            pool.append((-e.priority, e.added, eid))
-        if not free or not pool:
-            return out
-        robots = sorted(free)[:MAX_MATCH]
-        order = [eid for _, _, eid in sorted(pool)]
-        starts = planner.vertices(np.array([self.errands[eid].cells[0] for eid in order],
-                                           np.int64))
-        busy = [self.errands[e].goal for e in self.errand if e is not None]
-        ok = open_errands(starts, planner.vertices(np.array(busy, np.int64).reshape(-1, 2)))
-        pick = np.flatnonzero(ok)[:MAX_CHOICE]   # errands behind busy cells do not crowd out
-        chosen = [order[k] for k in pick]
-        waited = np.array([t - self.errands[eid].added for eid in chosen], np.float64)
-        pairs = assign_nearest(planner.tables, vertex[robots], starts[pick], waited=waited,
-                               deadline=deadline.kernel)
-        for r, k in pairs:
-            self._give(robots[r], chosen[k], t, out)
-        return out
-
     def _give(self, i: int, eid: str, t: int, out: list[dict]) -> None:
         e = self.errands[eid]
         e.status, e.robot, e.assigned_step = "assigned", self.ids[i], t
         self.errand[i] = eid
         out.append({"errand": eid, "robot": self.ids[i]})
-
-
-def heading_of(theta: float) -> int:
-    """The heading (0 east, 1 south, 2 west, 3 north) nearest an angle (radians,
-    counter-clockwise from the map's +x column axis: a map-frame angle less the map's
-    yaw)."""
-    return int(-round(theta / (np.pi / 2))) % 4
-
-
-def observed_states(grid: Grid, robots: Sequence[Observation]) -> tuple[np.ndarray,
-                                                                        np.ndarray]:
-    """Robots' cells ``(n, 2)`` and headings from their cells or poses (-1: a robot that
-    gave neither a heading nor a pose's theta). Cells are read at once when every robot
-    gives whole cell numbers; poses (and anything else) go through :func:`to_cell`."""
-    n = len(robots)
-    heads = np.array([-1 if r.heading is None else r.heading for r in robots], np.int64)
-    if all(r.cell is not None for r in robots):
-        xy = np.array([(r.cell["x"], r.cell["y"]) for r in robots], np.float64).reshape(n, 2)
-        if all_whole(xy, MAX_CELL):
-            return xy.astype(np.int64), heads
-    cells = np.empty((n, 2), np.int64)
-    for k, r in enumerate(robots):
-        point, frame = (r.cell, "cell") if r.cell is not None else (r.pose, "map")
-        (x, y), _ = to_cell(grid, point["x"], point["y"], frame, f"robots[{r.id}]")
-        cells[k] = (x, y)
-        theta = None if r.pose is None else check_theta(r.pose.get("theta"),
-                                                        f"robots[{r.id}].pose")
-        if r.heading is None and theta is not None:
-            heads[k] = heading_of(theta - grid.yaw)
-    return cells, heads
-
-
-def check_observations(blocked: np.ndarray, ids: list[str], prev: list[list[int]],
-                       prev_heads: list[int], cells: np.ndarray, heads: np.ndarray,
-                       rotation: bool) -> None:
-    """OBSERVATION_CONFLICT naming the robots when states cannot all be true: a robot off
-    the free cells, two on one cell, or a jump (more than one cell, or a half turn, since
-    the last step)."""
-    h, w = blocked.shape
-    x, y = cells[:, 0], cells[:, 1]
-    inside = (x >= 0) & (y >= 0) & (x < w) & (y < h)
-    off = ~inside
-    off[inside] = blocked[y[inside], x[inside]]
-    if off.any():
-        bad = [ids[i] for i in np.flatnonzero(off)[:20]]
-        raise ObservationConflict(f"robot(s) {', '.join(bad)} observed off the free cells",
-                                  {"robots": bad, "reason": "blocked"})
-    flat = y * w + x
-    order = np.argsort(flat, kind="stable")
-    same = np.flatnonzero(flat[order][1:] == flat[order][:-1])
-    if len(same):
-        a, b = ids[order[same[0]]], ids[order[same[0] + 1]]
-        raise ObservationConflict(f"robots {a} and {b} observed on one cell",
-                                  {"robots": [a, b], "reason": "shared_cell",
-                                   "cell": {"x": int(x[order[same[0]]]),
-                                            "y": int(y[order[same[0]]])}})
-    before = np.asarray(prev, np.int64).reshape(-1, 2)
-    jump = np.abs(cells - before).sum(axis=1) > 1
-    if rotation:
-        jump |= (np.asarray(heads) - np.asarray(prev_heads)) % 4 == 2
-    if jump.any():
-        bad = [ids[i] for i in np.flatnonzero(jump)[:20]]
-        raise ObservationConflict(f"robot(s) {', '.join(bad)} moved further than one step "
-                                  "allows since the last step", {"robots": bad,
-                                                                 "reason": "jump"})

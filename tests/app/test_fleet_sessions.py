@@ -303,8 +303,8 @@ def test_errands_behind_a_busy_cell_do_not_crowd_out_the_others(tmp_path, monkey
     """One robot at a time is bound for a cell: errands at a cell another robot is going
     to wait, and the errands a step chooses among are taken from the others (here more
     such waiting errands than a step looks at come first)."""
-    from planner_core.fleet import session
-    monkeypatch.setattr(session, "MAX_CHOICE", 3)
+    from planner_core.fleet import errands
+    monkeypatch.setattr(errands, "MAX_CHOICE", 3)
     with client(tmp_path) as c:
         _map(c, "room", ROOM)
         fid = c.post("/v1/fleets", json={"map_id": "room", "step_ms": 200, "robots":
