@@ -42,14 +42,8 @@ class Instance:
     reveal: int
     strategy: str
     map_file: str
-
-    @property
-    def rows(self) -> int:
-        return self.blocked.shape[0]
-
-    @property
-    def cols(self) -> int:
-        return self.blocked.shape[1]
+    rows = property(lambda self: self.blocked.shape[0])
+    cols = property(lambda self: self.blocked.shape[1])
 
 
 def _lines(path: Path) -> list[str]:

@@ -153,9 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong: drive the instance over HTTP through a fleet session on "
                         "this service (URL, or URL,URL,... for replicas on one Redis: the "
                         "steps go round them)")
-    b.add_argument("--session", action="store_true",
-                   help="lifelong: drive the instance through a library fleet session in "
-                        "this process (the service's protocol and rules, no server)")
+    b.add_argument("--session", action="store_true", help="lifelong: drive the instance "
+                   "through a library fleet session in this process (no server)")
     b.add_argument("--replicas", type=int, default=0,
                    help="lifelong: start Redis and this many replicas and drive the instance "
                         "through them, the steps going round (needs redis-server)")

@@ -81,6 +81,12 @@ def _kwargs(call: Call) -> dict[str, Any]:
                               ("headers", call.headers or None)) if v is not None}
 
 
+def _http(base_url: str, api_key: str | None, timeout: float) -> dict[str, Any]:
+    """The settings of either client's httpx client (the key as ``X-API-Key``)."""
+    return {"base_url": base_url, "timeout": timeout,
+            "headers": {"X-API-Key": api_key} if api_key else {}}
+
+
 class PlannerClient(Endpoints):
     """The synchronous client. ``api_key`` is sent as ``X-API-Key`` (map writes);
     ``retries``: how many times a 503 is retried after its ``Retry-After`` (at most
@@ -89,9 +95,7 @@ class PlannerClient(Endpoints):
     def __init__(self, base_url: str = "http://127.0.0.1:8000", *, api_key: str | None = None,
                  timeout: float = 60.0, retries: int = 3, max_wait: float = 30.0,
                  transport: httpx.BaseTransport | None = None):
-        headers = {"X-API-Key": api_key} if api_key else {}
-        self._http = httpx.Client(base_url=base_url, headers=headers, timeout=timeout,
-                                  transport=transport)
+        self._http = httpx.Client(**_http(base_url, api_key, timeout), transport=transport)
         self.retries, self.max_wait = retries, max_wait
 
     def _send(self, call: Call):
@@ -139,8 +143,7 @@ class AsyncPlannerClient(Endpoints):
     def __init__(self, base_url: str = "http://127.0.0.1:8000", *, api_key: str | None = None,
                  timeout: float = 60.0, retries: int = 3, max_wait: float = 30.0,
                  transport: httpx.AsyncBaseTransport | None = None):
-        headers = {"X-API-Key": api_key} if api_key else {}
-        self._http = httpx.AsyncClient(base_url=base_url, headers=headers, timeout=timeout,
+        self._http = httpx.AsyncClient(**_http(base_url, api_key, timeout),
                                        transport=transport)
         self.retries, self.max_wait = retries, max_wait
 

@@ -140,8 +140,26 @@ def _base(name: str, fields: dict[str, str], all_fields: dict[str, dict[str, str
     return best or "TypedDict"
 
 
+def _typed_dict(name: str, items: list[str], width: int = 92) -> str:
+    """``name = TypedDict(name, {items})`` on one line, or the items packed into lines of
+    ``width``."""
+    one = f"{name} = TypedDict({name!r}, {{{' '.join(items)[:-1]}}})"
+    if len(one) <= width:
+        return one + "\n"
+    lines, line = [f"{name} = TypedDict({name!r}, {{"], "   "
+    for item in items:
+        if len(line) + 1 + len(item) > width and line.strip():
+            lines.append(line)
+            line = "   "
+        line += " " + item
+    lines.append(line[:-1] + "})")
+    return "\n".join(lines) + "\n"
+
+
 def render(doc: dict) -> str:
-    """The module's text."""
+    """The module's text: each answer schema a ``TypedDict`` in the functional form, its
+    fields packed a few to a line (their types as strings: the schemas refer to each other
+    in any order); one whose fields are all another's a subclass of it."""
     comps = doc["components"]["schemas"]
     names = answer_schemas(doc)
     all_fields = {n: _fields(comps[n]) for n in names if "properties" in comps[n]}
@@ -153,12 +171,13 @@ def render(doc: dict) -> str:
         if "properties" not in s:
             blocks.append(wrapped(f"{name} = {annotation(s)}") + "\n")
             continue
-        fields = all_fields[name]
-        base = bases[name]
-        inherited = all_fields.get(base, {})
+        fields, base = all_fields[name], bases[name]
+        if base == "TypedDict":
+            blocks.append(_typed_dict(name, [f"{k!r}: {a!r}," for k, a in fields.items()]))
+            continue
         lines = [f"class {name}({base}):"]
         lines += [wrapped(f"    {field}: {a}") for field, a in fields.items()
-                  if field not in inherited]
+                  if field not in all_fields[base]]
         blocks.append("\n".join(lines) + "\n")
     aliases = [f"{alias} = {target}" for alias, target in ALIASES.items() if target in names]
     blocks.append("# the client's names for the answers\n" + "\n".join(aliases) + "\n")

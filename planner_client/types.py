@@ -5,68 +5,42 @@ from __future__ import annotations
 
 from typing import Any, Literal, NotRequired, TypedDict
 
-class AlgorithmInfo(TypedDict):
-    id: str
-    name: str
-    description: str
-    optimal: bool
-    any_angle: bool
-    suboptimality_bound: float | None
-    reference: str
-    defaults: dict[str, Any]
-    fixed: dict[str, Any]
-    requires: dict[str, Any]
+AlgorithmInfo = TypedDict('AlgorithmInfo', {
+    'id': 'str', 'name': 'str', 'description': 'str', 'optimal': 'bool',
+    'any_angle': 'bool', 'suboptimality_bound': 'float | None', 'reference': 'str',
+    'defaults': 'dict[str, Any]', 'fixed': 'dict[str, Any]', 'requires': 'dict[str, Any]'})
 
-class AlgorithmsResponse(TypedDict):
-    algorithms: list[AlgorithmInfo]
-    paper_algorithms: list[str]
-    options: OptionVocabulary
-    fleet_algorithms: list[FleetAlgorithmInfo]
+AlgorithmsResponse = TypedDict('AlgorithmsResponse', {
+    'algorithms': 'list[AlgorithmInfo]', 'paper_algorithms': 'list[str]',
+    'options': 'OptionVocabulary', 'fleet_algorithms': 'list[FleetAlgorithmInfo]'})
 
-class Assigned(TypedDict):
-    errand: str
-    robot: str
+Assigned = TypedDict('Assigned', {'errand': 'str', 'robot': 'str'})
 
-class AssignmentOut(TypedDict):
-    robot: str
-    task: str
-    cost: float
-    cost_m: NotRequired[float | None]
+AssignmentOut = TypedDict('AssignmentOut', {
+    'robot': 'str', 'task': 'str', 'cost': 'float', 'cost_m': 'NotRequired[float | None]'})
 
-class CostResponse(TypedDict):
-    costs: list[list[float | None]]
-    costs_m: NotRequired[list[list[float | None]] | None]
-    reasons: list[list[Literal['unreachable', 'source_outside', 'source_occupied',
-        'target_outside', 'target_occupied'] | None]]
-    sources: list[PointIn]
-    targets: list[PointIn]
-    snapped: NotRequired[list[SnappedPoint] | None]
-    map_version: NotRequired[str | None]
-    source_errors: list[ErrorInfo | None]
-    target_errors: list[ErrorInfo | None]
-    expanded_nodes: int
-    planning_time_ms: float
+CostResponse = TypedDict('CostResponse', {
+    'costs': 'list[list[float | None]]',
+    'costs_m': 'NotRequired[list[list[float | None]] | None]',
+    'reasons': "list[list[Literal['unreachable', 'source_outside', 'source_occupied', 'target_outside', 'target_occupied'] | None]]",
+    'sources': 'list[PointIn]', 'targets': 'list[PointIn]',
+    'snapped': 'NotRequired[list[SnappedPoint] | None]',
+    'map_version': 'NotRequired[str | None]', 'source_errors': 'list[ErrorInfo | None]',
+    'target_errors': 'list[ErrorInfo | None]', 'expanded_nodes': 'int',
+    'planning_time_ms': 'float'})
 
-class Dependency(TypedDict):
-    robot: str
-    waypoint: int
+Dependency = TypedDict('Dependency', {'robot': 'str', 'waypoint': 'int'})
 
-class ErrandList(TypedDict):
-    errands: list[ErrandOut]
+ErrandList = TypedDict('ErrandList', {'errands': 'list[ErrandOut]'})
 
-class ErrandOut(TypedDict):
-    id: str
-    status: Literal['waiting', 'assigned', 'done', 'failed']
-    cells: list[dict[str, Any]]
-    next: int
-    priority: float
-    robot: NotRequired[str | None]
-    step: NotRequired[int]
-    reason: NotRequired[str]
+ErrandOut = TypedDict('ErrandOut', {
+    'id': 'str', 'status': "Literal['waiting', 'assigned', 'done', 'failed']",
+    'cells': 'list[dict[str, Any]]', 'next': 'int', 'priority': 'float',
+    'robot': 'NotRequired[str | None]', 'step': 'NotRequired[int]',
+    'reason': 'NotRequired[str]'})
 
-class ErrandsAnswer(TypedDict):
-    accepted: list[str]
-    refused: list[Refused]
+ErrandsAnswer = TypedDict('ErrandsAnswer', {
+    'accepted': 'list[str]', 'refused': 'list[Refused]'})
 
 ErrorCode = Literal['START_OUTSIDE_MAP', 'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', 'GOAL_OCCUPIED',
         'NO_VALID_PATH', 'TIMEOUT', 'INVALID_PLANNER', 'INVALID_MAP', 'INVALID_REQUEST',
@@ -77,315 +51,184 @@ ErrorCode = Literal['START_OUTSIDE_MAP', 'GOAL_OUTSIDE_MAP', 'START_OCCUPIED', '
         'METHOD_NOT_ALLOWED', 'UNSUPPORTED_MEDIA_TYPE', 'REQUEST_TIMEOUT', 'STORAGE_FULL',
         'QUOTA_EXCEEDED', 'INTERNAL']
 
-class ErrorInfo(TypedDict):
-    code: ErrorCode
-    message: str
-    details: NotRequired[dict[str, Any]]
-    request_id: NotRequired[str | None]
+ErrorInfo = TypedDict('ErrorInfo', {
+    'code': 'ErrorCode', 'message': 'str', 'details': 'NotRequired[dict[str, Any]]',
+    'request_id': 'NotRequired[str | None]'})
 
-class ErrorRow(TypedDict):
-    status: NotRequired[Literal['error']]
-    algorithm: NotRequired[str | None]
-    error: ErrorInfo
+ErrorRow = TypedDict('ErrorRow', {
+    'status': "NotRequired[Literal['error']]", 'algorithm': 'NotRequired[str | None]',
+    'error': 'ErrorInfo'})
 
-class ExpandedMask(TypedDict):
-    encoding: NotRequired[Literal['bitmask-base64']]
-    width: int
-    height: int
-    count: int
-    data: str
+ExpandedMask = TypedDict('ExpandedMask', {
+    'encoding': "NotRequired[Literal['bitmask-base64']]", 'width': 'int', 'height': 'int',
+    'count': 'int', 'data': 'str'})
 
-class Failed(TypedDict):
-    errand: str
-    robot: str | None
-    step: int
-    reason: str
+Failed = TypedDict('Failed', {
+    'errand': 'str', 'robot': 'str | None', 'step': 'int', 'reason': 'str'})
 
-class Finished(TypedDict):
-    errand: str
-    robot: str
-    step: int
+Finished = TypedDict('Finished', {'errand': 'str', 'robot': 'str', 'step': 'int'})
 
-class FleetAlgorithmInfo(TypedDict):
-    name: str
-    summary: str
-    complete: bool
-    optimal_in: str | None
-    anytime: bool
+FleetAlgorithmInfo = TypedDict('FleetAlgorithmInfo', {
+    'name': 'str', 'summary': 'str', 'complete': 'bool', 'optimal_in': 'str | None',
+    'anytime': 'bool'})
 
-class FleetAssignResponse(TypedDict):
-    assignments: list[AssignmentOut]
-    total_cost: float
-    total_cost_m: NotRequired[float | None]
-    unassigned_robots: list[str]
-    unassigned_tasks: list[str]
-    costs: list[list[float | None]]
-    robot_errors: list[ErrorInfo | None]
-    snapped: NotRequired[list[SnappedPoint] | None]
-    task_errors: list[ErrorInfo | None]
-    plan: NotRequired[FleetPlanResponse | None]
+FleetAssignResponse = TypedDict('FleetAssignResponse', {
+    'assignments': 'list[AssignmentOut]', 'total_cost': 'float',
+    'total_cost_m': 'NotRequired[float | None]', 'unassigned_robots': 'list[str]',
+    'unassigned_tasks': 'list[str]', 'costs': 'list[list[float | None]]',
+    'robot_errors': 'list[ErrorInfo | None]',
+    'snapped': 'NotRequired[list[SnappedPoint] | None]',
+    'task_errors': 'list[ErrorInfo | None]',
+    'plan': 'NotRequired[FleetPlanResponse | None]'})
 
-class FleetCounts(TypedDict):
-    robots: int
-    waiting: int
-    assigned: int
-    done: int
-    failed: int
+FleetCounts = TypedDict('FleetCounts', {
+    'robots': 'int', 'waiting': 'int', 'assigned': 'int', 'done': 'int', 'failed': 'int'})
 
-class FleetGridInfo(TypedDict):
-    width: int
-    height: int
-    cells_per_side: int
-    cell_size_m: NotRequired[float | None]
+FleetGridInfo = TypedDict('FleetGridInfo', {
+    'width': 'int', 'height': 'int', 'cells_per_side': 'int',
+    'cell_size_m': 'NotRequired[float | None]'})
 
-class FleetInfo(TypedDict):
-    fleet_id: str
-    step: int
-    map_id: str
-    map_version: str
-    model: str
-    window: int
-    step_ms: float
-    assigner: str
-    rollouts: int
-    counts: FleetCounts
-    robots: NotRequired[list[SessionRobot] | None]
-    created_at: float
-    idle_expiry_s: float
-    state_bytes: int
-    vda5050: NotRequired[FleetVda | None]
+FleetInfo = TypedDict('FleetInfo', {
+    'fleet_id': 'str', 'step': 'int', 'map_id': 'str', 'map_version': 'str', 'model': 'str',
+    'window': 'int', 'step_ms': 'float', 'assigner': 'str', 'rollouts': 'int',
+    'counts': 'FleetCounts', 'robots': 'NotRequired[list[SessionRobot] | None]',
+    'created_at': 'float', 'idle_expiry_s': 'float', 'state_bytes': 'int',
+    'vda5050': 'NotRequired[FleetVda | None]'})
 
-class FleetMetricsOut(TypedDict):
-    sum_of_costs: int
-    sum_of_loss: int
-    makespan: int
-    lower_bound: int
-    planning_time_ms: float
-    first_solution_ms: float
-    optimal: bool
-    suboptimality_bound: float
+FleetMetricsOut = TypedDict('FleetMetricsOut', {
+    'sum_of_costs': 'int', 'sum_of_loss': 'int', 'makespan': 'int', 'lower_bound': 'int',
+    'planning_time_ms': 'float', 'first_solution_ms': 'float', 'optimal': 'bool',
+    'suboptimality_bound': 'float'})
 
-class FleetPlanResponse(TypedDict):
-    status: NotRequired[Literal['ok']]
-    algorithm: str
-    robots: list[FleetRobotPlan]
-    metrics: FleetMetricsOut
-    grid: FleetGridInfo
-    options: dict[str, Any]
-    stats: dict[str, int]
-    map_id: NotRequired[str | None]
-    map_version: NotRequired[str | None]
-    snapped: NotRequired[list[SnappedPoint] | None]
-    vda5050: NotRequired[dict[str, Any] | None]
+FleetPlanResponse = TypedDict('FleetPlanResponse', {
+    'status': "NotRequired[Literal['ok']]", 'algorithm': 'str',
+    'robots': 'list[FleetRobotPlan]', 'metrics': 'FleetMetricsOut', 'grid': 'FleetGridInfo',
+    'options': 'dict[str, Any]', 'stats': 'dict[str, int]',
+    'map_id': 'NotRequired[str | None]', 'map_version': 'NotRequired[str | None]',
+    'snapped': 'NotRequired[list[SnappedPoint] | None]',
+    'vda5050': 'NotRequired[dict[str, Any] | None]'})
 
-class FleetRobotPlan(TypedDict):
-    id: str
-    arrival: int
-    path: NotRequired[list[TimedPoint] | None]
-    world_path: NotRequired[list[TimedWorldPoint] | None]
-    waypoints: list[TimedPoint]
-    world_waypoints: NotRequired[list[TimedWorldPoint] | None]
-    poses: NotRequired[list[TimedPose] | None]
-    depends_on: list[list[Dependency]]
+FleetRobotPlan = TypedDict('FleetRobotPlan', {
+    'id': 'str', 'arrival': 'int', 'path': 'NotRequired[list[TimedPoint] | None]',
+    'world_path': 'NotRequired[list[TimedWorldPoint] | None]',
+    'waypoints': 'list[TimedPoint]',
+    'world_waypoints': 'NotRequired[list[TimedWorldPoint] | None]',
+    'poses': 'NotRequired[list[TimedPose] | None]', 'depends_on': 'list[list[Dependency]]'})
 
-class FleetVda(TypedDict):
-    manufacturer: str
-    version: NotRequired[Literal['2.0.0', '2.1.0']]
-    mapId: NotRequired[str | None]
-    allowedDeviationXY: NotRequired[float | None]
+FleetVda = TypedDict('FleetVda', {
+    'manufacturer': 'str', 'version': "NotRequired[Literal['2.0.0', '2.1.0']]",
+    'mapId': 'NotRequired[str | None]', 'allowedDeviationXY': 'NotRequired[float | None]'})
 
-class HoldRelease(TypedDict):
-    serialNumber: str
-    nodeSequenceId: int
+HoldRelease = TypedDict('HoldRelease', {'serialNumber': 'str', 'nodeSequenceId': 'int'})
 
-class JobInfo(TypedDict):
-    job_id: str
-    kind: str
-    status: Literal['queued', 'running', 'done', 'failed', 'cancelled']
-    progress: JobProgress
-    created_at: float
-    started_at: NotRequired[float | None]
-    finished_at: NotRequired[float | None]
-    result: NotRequired[dict[str, Any] | None]
-    error: NotRequired[ErrorInfo | None]
+JobInfo = TypedDict('JobInfo', {
+    'job_id': 'str', 'kind': 'str',
+    'status': "Literal['queued', 'running', 'done', 'failed', 'cancelled']",
+    'progress': 'JobProgress', 'created_at': 'float',
+    'started_at': 'NotRequired[float | None]', 'finished_at': 'NotRequired[float | None]',
+    'result': 'NotRequired[dict[str, Any] | None]',
+    'error': 'NotRequired[ErrorInfo | None]'})
 
-class JobProgress(TypedDict):
-    done: int
-    total: int
+JobProgress = TypedDict('JobProgress', {'done': 'int', 'total': 'int'})
 
-class KernelGroup(TypedDict):
-    ready: bool
-    seconds: NotRequired[float | None]
+KernelGroup = TypedDict('KernelGroup', {
+    'ready': 'bool', 'seconds': 'NotRequired[float | None]'})
 
-class MapInfo(TypedDict):
-    map_id: str
-    name: NotRequired[str | None]
-    bundled: bool
-    width: int
-    height: int
-    resolution: NotRequired[float | None]
-    origin: NotRequired[Origin | None]
-    blocked_cells: NotRequired[int | None]
-    unknown_cells: NotRequired[int | None]
-    cost_layer: NotRequired[bool | None]
-    description: NotRequired[str | None]
-    created: NotRequired[bool | None]
-    version: NotRequired[int | None]
-    latest_version: NotRequired[int | None]
-    content_id: NotRequired[str | None]
-    zones: NotRequired[list[str] | None]
-    kind: NotRequired[str | None]
-    created_at: NotRequired[str | None]
+MapInfo = TypedDict('MapInfo', {
+    'map_id': 'str', 'name': 'NotRequired[str | None]', 'bundled': 'bool', 'width': 'int',
+    'height': 'int', 'resolution': 'NotRequired[float | None]',
+    'origin': 'NotRequired[Origin | None]', 'blocked_cells': 'NotRequired[int | None]',
+    'unknown_cells': 'NotRequired[int | None]', 'cost_layer': 'NotRequired[bool | None]',
+    'description': 'NotRequired[str | None]', 'created': 'NotRequired[bool | None]',
+    'version': 'NotRequired[int | None]', 'latest_version': 'NotRequired[int | None]',
+    'content_id': 'NotRequired[str | None]', 'zones': 'NotRequired[list[str] | None]',
+    'kind': 'NotRequired[str | None]', 'created_at': 'NotRequired[str | None]'})
 
-class MapList(TypedDict):
-    maps: list[MapInfo]
-    next_cursor: NotRequired[str | None]
+MapList = TypedDict('MapList', {
+    'maps': 'list[MapInfo]', 'next_cursor': 'NotRequired[str | None]'})
 
-class Metrics(TypedDict):
-    planning_time_ms: float
-    length: float
-    length_m: NotRequired[float | None]
-    grid_path_length: float
-    expanded_nodes: int
-    waypoints: int
-    turns_ge_45: int
+Metrics = TypedDict('Metrics', {
+    'planning_time_ms': 'float', 'length': 'float', 'length_m': 'NotRequired[float | None]',
+    'grid_path_length': 'float', 'expanded_nodes': 'int', 'waypoints': 'int',
+    'turns_ge_45': 'int'})
 
-class OptionVocabulary(TypedDict):
-    names: list[str]
-    heuristics: list[str]
-    smoothing: list[str]
-    connectivity: list[int]
+OptionVocabulary = TypedDict('OptionVocabulary', {
+    'names': 'list[str]', 'heuristics': 'list[str]', 'smoothing': 'list[str]',
+    'connectivity': 'list[int]'})
 
-class OrderUpdateResponse(TypedDict):
-    order: dict[str, Any] | None
-    released_through: int
-    waiting_for: list[HoldRelease]
+OrderUpdateResponse = TypedDict('OrderUpdateResponse', {
+    'order': 'dict[str, Any] | None', 'released_through': 'int',
+    'waiting_for': 'list[HoldRelease]'})
 
-class Origin(TypedDict):
-    x: float
-    y: float
-    yaw: NotRequired[float]
+Origin = TypedDict('Origin', {'x': 'float', 'y': 'float', 'yaw': 'NotRequired[float]'})
 
-class PlanAnswer(TypedDict):
-    status: NotRequired[Literal['ok']]
-    algorithm: str
-    path: list[Point]
-    world_path: NotRequired[list[WorldPoint] | None]
-    poses: NotRequired[list[Pose] | None]
-    snapped: NotRequired[list[SnappedPoint] | None]
-    grid_path: NotRequired[list[Point] | None]
-    metrics: Metrics
-    optimal: bool
-    suboptimality_bound: NotRequired[float | None]
-    options: dict[str, Any]
-    goal: NotRequired[Point | None]
-    requested_goal: NotRequired[Point | None]
-    start: NotRequired[Point | None]
-    requested_start: NotRequired[Point | None]
-    expanded: NotRequired[ExpandedMask | None]
+PlanAnswer = TypedDict('PlanAnswer', {
+    'status': "NotRequired[Literal['ok']]", 'algorithm': 'str', 'path': 'list[Point]',
+    'world_path': 'NotRequired[list[WorldPoint] | None]',
+    'poses': 'NotRequired[list[Pose] | None]',
+    'snapped': 'NotRequired[list[SnappedPoint] | None]',
+    'grid_path': 'NotRequired[list[Point] | None]', 'metrics': 'Metrics', 'optimal': 'bool',
+    'suboptimality_bound': 'NotRequired[float | None]', 'options': 'dict[str, Any]',
+    'goal': 'NotRequired[Point | None]', 'requested_goal': 'NotRequired[Point | None]',
+    'start': 'NotRequired[Point | None]', 'requested_start': 'NotRequired[Point | None]',
+    'expanded': 'NotRequired[ExpandedMask | None]'})
 
-class Point(TypedDict):
-    x: int
-    y: int
+Point = TypedDict('Point', {'x': 'int', 'y': 'int'})
 
-class PointIn(TypedDict):
-    x: float
-    y: float
-    theta: NotRequired[float]
+PointIn = TypedDict('PointIn', {'x': 'float', 'y': 'float', 'theta': 'NotRequired[float]'})
 
-class Pose(TypedDict):
-    x: float
-    y: float
-    theta: float
+Pose = TypedDict('Pose', {'x': 'float', 'y': 'float', 'theta': 'float'})
 
-class Refused(TypedDict):
-    id: str
-    error: dict[str, Any]
+Refused = TypedDict('Refused', {'id': 'str', 'error': 'dict[str, Any]'})
 
-class ResultsResponse(TypedDict):
-    results: list[PlanAnswer | ErrorRow]
-    overlay_png: NotRequired[str | None]
-    map_version: NotRequired[str | None]
+ResultsResponse = TypedDict('ResultsResponse', {
+    'results': 'list[PlanAnswer | ErrorRow]', 'overlay_png': 'NotRequired[str | None]',
+    'map_version': 'NotRequired[str | None]'})
 
-class RobotActions(TypedDict):
-    id: str
-    actions: list[str]
+RobotActions = TypedDict('RobotActions', {'id': 'str', 'actions': 'list[str]'})
 
-class RobotOrder(TypedDict):
-    robot: str
-    order: dict[str, Any]
+RobotOrder = TypedDict('RobotOrder', {'robot': 'str', 'order': 'dict[str, Any]'})
 
-class SessionRobot(TypedDict):
-    id: str
-    cell: dict[str, Any]
-    heading: int
-    errand: str | None
+SessionRobot = TypedDict('SessionRobot', {
+    'id': 'str', 'cell': 'dict[str, Any]', 'heading': 'int', 'errand': 'str | None'})
 
-class SnappedPoint(TypedDict):
-    point: str
-    requested: WorldPoint
-    cell: Point
-    distance_m: float
+SnappedPoint = TypedDict('SnappedPoint', {
+    'point': 'str', 'requested': 'WorldPoint', 'cell': 'Point', 'distance_m': 'float'})
 
-class Status(TypedDict):
-    status: Literal['ok', 'ready', 'warming', 'store_unavailable']
-    kernels: NotRequired[dict[str, KernelGroup] | None]
+Status = TypedDict('Status', {
+    'status': "Literal['ok', 'ready', 'warming', 'store_unavailable']",
+    'kernels': 'NotRequired[dict[str, KernelGroup] | None]'})
 
-class StepAnswer(TypedDict):
-    step: int
-    robots: list[RobotActions]
-    finished: list[Finished]
-    assigned: list[Assigned]
-    failed: NotRequired[list[Failed]]
-    map_version: str
-    late: bool
-    planning_ms: float
-    orders: NotRequired[list[RobotOrder] | None]
+StepAnswer = TypedDict('StepAnswer', {
+    'step': 'int', 'robots': 'list[RobotActions]', 'finished': 'list[Finished]',
+    'assigned': 'list[Assigned]', 'failed': 'NotRequired[list[Failed]]',
+    'map_version': 'str', 'late': 'bool', 'planning_ms': 'float',
+    'orders': 'NotRequired[list[RobotOrder] | None]'})
 
-class TimedPoint(TypedDict):
-    x: int
-    y: int
-    t: int
-    heading: NotRequired[int]
+TimedPoint = TypedDict('TimedPoint', {
+    'x': 'int', 'y': 'int', 't': 'int', 'heading': 'NotRequired[int]'})
 
-class TimedPose(TypedDict):
-    x: float
-    y: float
-    theta: float
-    t: int
+TimedPose = TypedDict('TimedPose', {
+    'x': 'float', 'y': 'float', 'theta': 'float', 't': 'int'})
 
-class TimedWorldPoint(TypedDict):
-    x: float
-    y: float
-    t: int
+TimedWorldPoint = TypedDict('TimedWorldPoint', {'x': 'float', 'y': 'float', 't': 'int'})
 
-class VersionInfo(TypedDict):
-    version: int
-    map_id: str
-    content_id: str
-    kind: str
-    zones: list[str]
-    created_at: str
+VersionInfo = TypedDict('VersionInfo', {
+    'version': 'int', 'map_id': 'str', 'content_id': 'str', 'kind': 'str',
+    'zones': 'list[str]', 'created_at': 'str'})
 
-class VersionList(TypedDict):
-    name: str
-    versions: list[VersionInfo]
+VersionList = TypedDict('VersionList', {'name': 'str', 'versions': 'list[VersionInfo]'})
 
-class WorldPoint(TypedDict):
-    x: float
-    y: float
+WorldPoint = TypedDict('WorldPoint', {'x': 'float', 'y': 'float'})
 
-class Zone(TypedDict):
-    op: NotRequired[Literal['block', 'unknown', 'cost']]
-    rect: NotRequired[dict[str, float] | None]
-    circle: NotRequired[dict[str, float] | None]
-    polygon: NotRequired[list[list[float]] | None]
-    value: NotRequired[float | None]
-    frame: NotRequired[Literal['cell', 'map']]
+Zone = TypedDict('Zone', {
+    'op': "NotRequired[Literal['block', 'unknown', 'cost']]",
+    'rect': 'NotRequired[dict[str, float] | None]',
+    'circle': 'NotRequired[dict[str, float] | None]',
+    'polygon': 'NotRequired[list[list[float]] | None]',
+    'value': 'NotRequired[float | None]', 'frame': "NotRequired[Literal['cell', 'map']]"})
 
-class ZoneList(TypedDict):
-    name: str
-    zones: dict[str, dict[str, Any]]
+ZoneList = TypedDict('ZoneList', {'name': 'str', 'zones': 'dict[str, dict[str, Any]]'})
 
 class PlanResponse(PlanAnswer):
     map_id: NotRequired[str | None]

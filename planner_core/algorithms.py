@@ -115,6 +115,14 @@ class Algorithm:
                 "fixed": dict(self.fixed), "requires": dict(self.requires)}
 
 
+#: what JPS and JPS+ fix and require: their jump rules are the no-corner-cutting,
+#: uniform-cost, 8-connected model's
+JUMP_RULES: dict[str, Any] = dict(
+    fixed={"heuristic": "octile", "weight": 1.0},
+    requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
+    requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
+                 "cutting; use astar")
+
 _ENTRIES = [
     Algorithm(
         "adaptive_astar", "Adaptive A* (Cao et al. 2026)",
@@ -156,10 +164,7 @@ _ENTRIES = [
         "straight and diagonal lines and expands only jump points (the expanded-node count "
         "counts those). Rules for the no-corner-cutting model; no cost layers.",
         "Harabor, Grastien. Online Graph Pruning for Pathfinding on Grid Maps. AAAI 2011",
-        "jump", fixed={"heuristic": "octile", "weight": 1.0},
-        requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
-        requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
-                     "cutting; use astar"),
+        "jump", **JUMP_RULES),
     Algorithm(
         "jps_plus", "JPS+ (precomputed jumps)",
         "Jump Point Search with every jump read from a table built once per map (16 bytes "
@@ -167,10 +172,7 @@ _ENTRIES = [
         "jps, with no scanning at query time. Same rules and limits as jps.",
         "Harabor, Grastien. Improving Jump Point Search. ICAPS 2014; Rabin, Silva. JPS+: "
         "An Extreme A* Speed Optimization for Static Uniform Cost Grids. Game AI Pro 2, 2015",
-        "jump_table", fixed={"heuristic": "octile", "weight": 1.0},
-        requires={"connectivity": 8, "corner_cutting": False, "uniform_cost": True},
-        requires_why="its jump rules are for uniform-cost 8-connected grids without corner "
-                     "cutting; use astar"),
+        "jump_table", **JUMP_RULES),
     Algorithm(
         "theta_star", "Theta*",
         "Any-angle paths: A* whose nodes may link to their grandparent when the segment has "

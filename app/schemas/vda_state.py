@@ -108,20 +108,16 @@ class Reference(TypedDict):
     referenceValue: StrictStr
 
 
-@Open
-class Error(TypedDict):
-    errorType: StrictStr
-    errorLevel: Literal["WARNING", "FATAL"]
-    errorReferences: NotRequired[list[Reference]]
-    errorDescription: NotRequired[StrictStr]
+def _report(name: str, prefix: str, levels: type) -> type:
+    """An error or an information of a state: the two have the same fields, named by
+    ``prefix`` (``errorType``, ``infoType``, ...), with their own ``levels``."""
+    return Open(TypedDict(name, {f"{prefix}Type": StrictStr, f"{prefix}Level": levels,
+                                 f"{prefix}References": NotRequired[list[Reference]],
+                                 f"{prefix}Description": NotRequired[StrictStr]}))
 
 
-@Open
-class Information(TypedDict):
-    infoType: StrictStr
-    infoLevel: Literal["INFO", "DEBUG"]
-    infoReferences: NotRequired[list[Reference]]
-    infoDescription: NotRequired[StrictStr]
+Error = _report("Error", "error", Literal["WARNING", "FATAL"])
+Information = _report("Information", "info", Literal["INFO", "DEBUG"])
 
 
 @Open

@@ -11,7 +11,7 @@ Fleets move on 4 neighbours (the MovingAI MAPF rules): one step to a side cell, 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,14 +42,11 @@ class FleetGrid:
     nbrs: np.ndarray
     factor: int
     grid: Grid
+    height: int = field(init=False)
+    width: int = field(init=False)
 
-    @property
-    def width(self) -> int:
-        return self.blocked.shape[1]
-
-    @property
-    def height(self) -> int:
-        return self.blocked.shape[0]
+    def __post_init__(self):
+        self.height, self.width = self.blocked.shape
 
     @property
     def size(self) -> int:

@@ -2,7 +2,14 @@
 // playback with a time slider.
 import { $, acting, canvas, ctx, errorText, FREE, MESSAGES, post, say, state } from "./core.js";
 import { draw, mapPayload } from "./map.js";
-import { enableDownloads, showMetrics } from "./plan.js";
+import { failed, settled, showMetrics } from "./plan.js";
+
+/** The metrics table's columns: metric, heading, decimals. */
+const FLEET_COLUMNS = [
+  ["sum_of_costs", "sum of costs", 0], ["sum_of_loss", "sum of loss", 0],
+  ["lower_bound", "lower bound", 0], ["makespan", "makespan", 0],
+  ["planning_time_ms", "time (ms)", 1], ["first_solution_ms", "first solution (ms)", 1],
+];
 
 // ---------------------------------------------------------------- the fleet
 const robotColour = (i) => `hsl(${(i * 137.508) % 360}, 72%, 42%)`;
@@ -157,6 +164,7 @@ export function largestFreeRegion() {
         if (j >= 0 && j < cells.length && !seen[j] && cells[j] === FREE) {
           seen[j] = 1;
           region.push(j);
+
         }
       }
     }
@@ -224,18 +232,11 @@ export async function planFleet() {
         `sum of costs ${m.sum_of_costs} (lower bound ${m.lower_bound}).`, "ok");
   } catch (e) {
     f.plan = null;
-    showMetrics([]);
-    say(fleetError(e), "error");
+    failed(fleetError(e));
   }
-  enableDownloads();
-  draw();
+  settled();
 }
 
-const FLEET_COLUMNS = [
-  ["sum_of_costs", "sum of costs", 0], ["sum_of_loss", "sum of loss", 0],
-  ["lower_bound", "lower bound", 0], ["makespan", "makespan", 0],
-  ["planning_time_ms", "time (ms)", 1], ["first_solution_ms", "first solution (ms)", 1],
-];
 
 function showFleetMetrics(res) {
   const m = res.metrics;

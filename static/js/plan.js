@@ -4,6 +4,13 @@ import { $, acting, canvas, errorText, PALETTE, post, say, state } from "./core.
 import { decodeMask, draw, mapPayload, showVersion } from "./map.js";
 import { clearFleet } from "./fleet.js";
 
+/** The metrics table's columns: metric, heading, decimals. */
+const COLUMNS = [
+  ["planning_time_ms", "time (ms)", 3], ["length", "length (cells)", 2],
+  ["grid_path_length", "grid length", 2], ["expanded_nodes", "expanded", 0],
+  ["turns_ge_45", "turns ≥45°", 0], ["waypoints", "waypoints", 0],
+];
+
 // ---------------------------------------------------------------- planning
 function options() {
   const o = { connectivity: Number($("opt-connectivity").value) };
@@ -44,11 +51,9 @@ export async function runPlan() {
   } catch (e) {
     state.results = [];
     state.expanded = null;
-    showMetrics([]);
-    say(errorText(e), "error");
+    failed(errorText(e));
   }
-  enableDownloads();
-  draw();
+  settled();
 }
 
 export async function runCompare() {
@@ -71,18 +76,11 @@ export async function runCompare() {
         : `Compared ${res.results.length} algorithms.`, failed.length ? "error" : "ok");
   } catch (e) {
     state.results = [];
-    showMetrics([]);
-    say(errorText(e), "error");
+    failed(errorText(e));
   }
-  enableDownloads();
-  draw();
+  settled();
 }
 
-const COLUMNS = [
-  ["planning_time_ms", "time (ms)", 3], ["length", "length (cells)", 2],
-  ["grid_path_length", "grid length", 2], ["expanded_nodes", "expanded", 0],
-  ["turns_ge_45", "turns ≥45°", 0], ["waypoints", "waypoints", 0],
-];
 
 export function showMetrics(rows) {
   const t = $("metrics");
@@ -112,9 +110,21 @@ export function showMetrics(rows) {
 }
 
 // ---------------------------------------------------------------- downloads
-export function enableDownloads() {
+function enableDownloads() {
   $("dl-json").disabled = !state.lastResponse;
   $("dl-png").disabled = !state.lastResponse;
+}
+
+/** An action failed: no metrics, and why in words. */
+export function failed(text) {
+  showMetrics([]);
+  say(text, "error");
+}
+
+/** An action ended (answered or failed): the downloads and the canvas brought up to date. */
+export function settled() {
+  enableDownloads();
+  draw();
 }
 
 function save(blob, name) {
@@ -141,6 +151,7 @@ $("dl-png").addEventListener("click", async () => {
     } else {
       const png = await post("/v1/plan", body({ algorithm: $("algorithm").value }),
                              { Accept: "image/png" });
+
       save(png, "plan.png");
     }
   } catch (e) {

@@ -118,3 +118,18 @@ def inflate_brute(blocked, radius):
             if not out[y, x] and clearance_brute(blocked, x + 0.5, y + 0.5) < radius:
                 out[y, x] = True
     return out
+
+
+def random_queries(rng, rounds: int, sides: tuple[int, int], densities: tuple[float, float],
+                   starts: int, goals: int, connectivity=8, corner_cutting=False):
+    """Seeded random grids (``rounds`` of them, sides and obstacle densities drawn from the
+    ranges) and queries on each, with the oracle's length: ``(blocked, start, goal,
+    want)`` (``want`` inf when the goal cannot be reached)."""
+    from tests.helpers.grids import free_cells, random_grid
+    for _ in range(rounds):
+        blocked = random_grid(rng, int(rng.integers(*sides)), int(rng.integers(*sides)),
+                              float(rng.uniform(*densities)))
+        for start in free_cells(blocked, rng, starts):
+            dist = distances(blocked, start, connectivity, corner_cutting)
+            for goal in free_cells(blocked, rng, goals):
+                yield blocked, start, goal, dist[goal[1], goal[0]]

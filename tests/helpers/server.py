@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -74,3 +75,30 @@ def running_server(data_dir, ready_timeout: float = 300.0, all_kernels: bool | N
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def kill_during(proc: subprocess.Popen, call, after_s: float) -> None:
+    """Send ``call()`` (a request to the server ``proc``; its HTTP errors ignored) and
+    SIGKILL the server ``after_s`` seconds later, while it works on it."""
+    def send():
+        try:
+            call()
+        except httpx.HTTPError:
+            pass
+    th = threading.Thread(target=send)
+    th.start()
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(20)
+    th.join()
+
+
+@contextmanager
+def replicas_on_redis(tmp):
+    """Redis and two replicas on it (``tmp``: a folder for their data): ``(redis, (a,
+    process a), (b, process b))``."""
+    from tests.helpers.redis_server import running_redis
+    with running_redis(tmp / "redis") as redis, \
+            running_server(tmp / "a", store_url=redis.url, warm_up="false") as (a, pa), \
+            running_server(tmp / "b", store_url=redis.url, warm_up="false") as (b, pb):
+        yield redis, (a, pa), (b, pb)

@@ -158,11 +158,13 @@ def test_a_pool_assigner_gives_each_short_robot_one_errand(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("vda", [False, True])
-def test_an_instance_driven_over_http_through_a_fleet_session(tmp_path, vda):
+def test_an_instance_driven_through_a_session_over_http_and_in_process(tmp_path, vda):
     """``planner bench lifelong --service``'s driver against a real server: every joint
     action the service answered is valid by the LoRR rules, errands get done, and the
     session's own count is the driver's; with ``vda`` the robots report VDA 5050 state
-    messages built from the order updates they were sent."""
+    messages built from the order updates they were sent. The same driver through the
+    library's FleetSession in this process (``--session``), with a fixed number of
+    rollouts, answers every action exactly as the server did: one session, one protocol."""
     from planner_bench.lifelong_service import drive
     from tests.helpers.server import running_server
     rng = np.random.default_rng(9)
@@ -172,28 +174,10 @@ def test_an_instance_driven_over_http_through_a_fleet_session(tmp_path, vda):
     tasks = [int(v) for v in rng.choice(free, 200)]
     inst = load_instance(write_instance(tmp_path, rows, starts, tasks))
     with running_server(tmp_path / "data", warm_up="false") as (base, _):
-        sim, stats = drive(inst, 60, 300.0, [base], window=3, vda=vda)
-    assert sim.invalid_steps == 0 and sim.all_valid == (stats["late_steps"] == 0)
-    assert stats["errands"] >= 10
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("vda", [False, True])
-def test_a_library_session_in_process_answers_as_the_service_does(tmp_path, vda):
-    """The driver through the library's FleetSession in this process and through a real
-    server's session: with a fixed number of rollouts, every action answered is the
-    same (one session type, one protocol)."""
-    from planner_bench.lifelong_service import drive
-    from tests.helpers.server import running_server
-    rng = np.random.default_rng(4)
-    rows = ["".join("@" if v else "." for v in r) for r in rng.random((10, 12)) < 0.12]
-    free = [k for k in range(120) if rows[k // 12][k % 12] == "."]
-    starts = [int(v) for v in rng.choice(free, 10, replace=False)]
-    tasks = [int(v) for v in rng.choice(free, 200)]
-    inst = load_instance(write_instance(tmp_path, rows, starts, tasks))
-    _, local = drive(inst, 40, 3000.0, None, window=3, vda=vda, rollouts=3)
-    with running_server(tmp_path / "data", warm_up="false") as (base, _):
-        _, served = drive(inst, 40, 3000.0, [base], window=3, vda=vda, rollouts=3)
+        sim, served = drive(inst, 60, 3000.0, [base], window=3, vda=vda, rollouts=3)
+    assert sim.invalid_steps == 0 and sim.all_valid == (served["late_steps"] == 0)
+    assert served["errands"] >= 10 and served["session_errands_done"] == served["errands"]
+    _, local = drive(inst, 60, 3000.0, None, window=3, vda=vda, rollouts=3)
     assert local["late_steps"] == served["late_steps"] == 0
-    assert local["errands"] == served["errands"] > 0
+    assert local["errands"] == served["errands"]
     assert local["actions_sha256"] == served["actions_sha256"]

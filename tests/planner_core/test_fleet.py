@@ -31,6 +31,17 @@ def _random_fleet(rng, h, w, density, n):
     return blocked, starts, goals
 
 
+def _random_fleets(rng, rounds, side, robots, density):
+    """``rounds`` draws of a random fleet: sides in ``[4, side)``, up to ``robots`` robots,
+    obstacle density up to ``density``; the draws with too few free cells are left out."""
+    for _ in range(rounds):
+        h, w = int(rng.integers(4, side)), int(rng.integers(4, side))
+        n = int(rng.integers(2, robots))
+        inst = _random_fleet(rng, h, w, float(rng.uniform(0.0, density)), n)
+        if inst is not None:
+            yield inst
+
+
 def _check(fp, blocked_fleet=None):
     """The plan passes the independent checker (by its robot model), and its metrics are
     the checker's."""
@@ -58,13 +69,8 @@ def test_random_instances_pass_the_checker(algorithm):
     most are answered."""
     rng = np.random.default_rng(ALGORITHMS.index(algorithm))
     solved = failed = 0
-    for _ in range(1500):
-        h, w = int(rng.integers(4, 14)), int(rng.integers(4, 14))
-        n = int(rng.integers(2, 7 if algorithm == "cbs" else 16))
-        inst = _random_fleet(rng, h, w, float(rng.uniform(0.0, 0.3)), n)
-        if inst is None:
-            continue
-        blocked, starts, goals = inst
+    for blocked, starts, goals in _random_fleets(rng, 1500, 14,
+                                                 7 if algorithm == "cbs" else 16, 0.3):
         robots = [(f"r{i}", s, g) for i, (s, g) in enumerate(zip(starts, goals))]
         try:
             fp = plan_fleet(Grid(blocked), robots, algorithm, time_limit_ms=20,
@@ -84,13 +90,8 @@ def test_rotation_plans_pass_the_checker(algorithm):
     per step, by the independent checker, and cost at least the cell plan's lower bound."""
     rng = np.random.default_rng(40 + ALGORITHMS.index(algorithm))
     solved = 0
-    for _ in range(150):
-        h, w = int(rng.integers(4, 12)), int(rng.integers(4, 12))
-        n = int(rng.integers(2, 5 if algorithm == "cbs" else 12))
-        inst = _random_fleet(rng, h, w, float(rng.uniform(0.0, 0.25)), n)
-        if inst is None:
-            continue
-        blocked, starts, goals = inst
+    for blocked, starts, goals in _random_fleets(rng, 150, 12,
+                                                 5 if algorithm == "cbs" else 12, 0.25):
         robots = [(f"r{i}", s, g, int(rng.integers(0, 4)))
                   for i, (s, g) in enumerate(zip(starts, goals))]
         try:

@@ -8,8 +8,8 @@ import pytest
 
 from planner_core import Grid, PlanningError, plan
 from planner_core.formats import load_map_file
-from tests.helpers.grids import free_cells, random_grid, read_scen
-from tests.helpers.oracle import check_path, distances, segment_clear
+from tests.helpers.grids import free_cells, read_scen
+from tests.helpers.oracle import check_path, distances, random_queries, segment_clear
 
 OPTIMAL = [("astar", {}), ("dijkstra", {}), ("bidirectional_astar", {}),
            ("astar", {"heuristic": "euclidean"}), ("astar", {"heuristic": "chebyshev"})]
@@ -24,26 +24,21 @@ def test_optimal_on_random_grids(model):
     rng = np.random.default_rng(7)
     conn, cc = model["connectivity"], model.get("corner_cutting", False)
     checked = 0
-    for _ in range(12):
-        blocked = random_grid(rng, int(rng.integers(8, 40)), int(rng.integers(8, 40)),
-                              float(rng.uniform(0.1, 0.4)))
+    for blocked, start, goal, want in random_queries(rng, 12, (8, 40), (0.1, 0.4), 3, 4,
+                                                     conn, cc):
         grid = Grid(blocked)
-        for start in free_cells(blocked, rng, 3):
-            dist = distances(blocked, start, conn, cc)
-            for goal in free_cells(blocked, rng, 4):
-                want = dist[goal[1], goal[0]]
-                for algo, opts in OPTIMAL:
-                    try:
-                        r = plan(grid, start, goal, algo, **opts, **model)
-                    except PlanningError as e:
-                        assert e.code == "NO_VALID_PATH", e
-                        assert math.isinf(want), (algo, start, goal, want)
-                        continue
-                    assert r.optimal
-                    got = check_path(blocked, r.grid_path, start, goal, conn, cc)
-                    assert got == pytest.approx(want, abs=1e-9), (algo, opts, start, goal)
-                    assert r.metrics.grid_path_length == pytest.approx(got, abs=1e-9)
-                    checked += 1
+        for algo, opts in OPTIMAL:
+            try:
+                r = plan(grid, start, goal, algo, **opts, **model)
+            except PlanningError as e:
+                assert e.code == "NO_VALID_PATH", e
+                assert math.isinf(want), (algo, start, goal, want)
+                continue
+            assert r.optimal
+            got = check_path(blocked, r.grid_path, start, goal, conn, cc)
+            assert got == pytest.approx(want, abs=1e-9), (algo, opts, start, goal)
+            assert r.metrics.grid_path_length == pytest.approx(got, abs=1e-9)
+            checked += 1
     assert checked > 500
 
 
@@ -177,23 +172,16 @@ JUMPERS = ["jps", "jps_plus"]
 def test_jps_optimal_on_random_grids(algorithm):
     rng = np.random.default_rng(21)
     checked = 0
-    for _ in range(40):
-        blocked = random_grid(rng, int(rng.integers(5, 40)), int(rng.integers(5, 40)),
-                            float(rng.uniform(0.05, 0.45)))
-        grid = Grid(blocked)
-        for start in free_cells(blocked, rng, 3):
-            dist = distances(blocked, start)
-            for goal in free_cells(blocked, rng, 5):
-                want = dist[goal[1], goal[0]]
-                try:
-                    r = plan(grid, start, goal, algorithm)
-                except PlanningError as e:
-                    assert e.code == "NO_VALID_PATH" and math.isinf(want), (start, goal)
-                    continue
-                got = check_path(blocked, r.grid_path, start, goal)
-                assert got == pytest.approx(want, abs=1e-9), (start, goal)
-                assert r.metrics.length == pytest.approx(got)
-                checked += 1
+    for blocked, start, goal, want in random_queries(rng, 40, (5, 40), (0.05, 0.45), 3, 5):
+        try:
+            r = plan(Grid(blocked), start, goal, algorithm)
+        except PlanningError as e:
+            assert e.code == "NO_VALID_PATH" and math.isinf(want), (start, goal)
+            continue
+        got = check_path(blocked, r.grid_path, start, goal)
+        assert got == pytest.approx(want, abs=1e-9), (start, goal)
+        assert r.metrics.length == pytest.approx(got)
+        checked += 1
     assert checked > 300
 
 
@@ -252,22 +240,16 @@ def test_theta_star_segments_clear_and_never_longer_than_grid_optimal(model):
     rng = np.random.default_rng(8)
     conn, cc = model.get("connectivity", 8), model.get("corner_cutting", False)
     shorter = 0
-    for _ in range(25):
-        blocked = random_grid(rng, int(rng.integers(6, 30)), int(rng.integers(6, 30)),
-                            float(rng.uniform(0.1, 0.35)))
-        grid = Grid(blocked)
-        for start in free_cells(blocked, rng, 2):
-            dist = distances(blocked, start, conn, cc)
-            for goal in free_cells(blocked, rng, 4):
-                want = dist[goal[1], goal[0]]
-                try:
-                    r = plan(grid, start, goal, "theta_star", **model)
-                except PlanningError as e:
-                    assert e.code == "NO_VALID_PATH" and math.isinf(want)
-                    continue
-                assert r.path[0] == start and r.path[-1] == goal
-                for a, b in zip(r.path, r.path[1:]):
-                    assert segment_clear(blocked, a, b, cc), (a, b)
-                assert r.metrics.length <= want + 1e-9
-                shorter += r.metrics.length < want - 1e-9
+    for blocked, start, goal, want in random_queries(rng, 25, (6, 30), (0.1, 0.35), 2, 4,
+                                                     conn, cc):
+        try:
+            r = plan(Grid(blocked), start, goal, "theta_star", **model)
+        except PlanningError as e:
+            assert e.code == "NO_VALID_PATH" and math.isinf(want)
+            continue
+        assert r.path[0] == start and r.path[-1] == goal
+        for a, b in zip(r.path, r.path[1:]):
+            assert segment_clear(blocked, a, b, cc), (a, b)
+        assert r.metrics.length <= want + 1e-9
+        shorter += r.metrics.length < want - 1e-9
     assert shorter > 20

@@ -15,6 +15,17 @@ from tests.helpers.oracle import distances
 pytestmark = pytest.mark.browser
 
 
+def planned(pg, algorithm, start, goal, w, h):
+    """Set start and goal with the mouse on a ``w`` x ``h`` map, plan with ``algorithm``,
+    and read the length the metrics table shows."""
+    click_cell(pg, *start, w, h, tool="start")
+    click_cell(pg, *goal, w, h, tool="goal")
+    pg.select_option("#algorithm", algorithm)
+    pg.click("#plan")
+    pg.wait_for_selector(f"#metrics tr[data-algorithm='{algorithm}']")
+    return metric(pg, algorithm, "length")
+
+
 def metric(pg, algorithm, key):
     return float(pg.inner_text(f"#metrics tr[data-algorithm='{algorithm}'] "
                                f"td[data-metric='{key}']"))
@@ -59,13 +70,8 @@ def test_upload_png_then_plan(page, tmp_path):
     f.write_bytes(rows_png(rows))
     page.set_input_files("#map-file", str(f))
     page.wait_for_function("document.getElementById('message').textContent.includes('10×5')")
-    click_cell(page, 0, 0, 10, 5, tool="start")
-    click_cell(page, 9, 4, 10, 5, tool="goal")
-    page.select_option("#algorithm", "dijkstra")
-    page.click("#plan")
-    page.wait_for_selector("#metrics tr[data-algorithm='dijkstra']")
     want = distances(rows_to_blocked(rows), (0, 0))[4, 9]
-    assert metric(page, "dijkstra", "length") == pytest.approx(want, abs=0.01)
+    assert planned(page, "dijkstra", (0, 0), (9, 4), 10, 5) == pytest.approx(want, abs=0.01)
     page.screenshot(path=str(ARTIFACTS / "upload.png"))
 
 
@@ -85,12 +91,7 @@ def test_draw_obstacles_changes_the_plan(page):
     page.fill("#new-w", "12")
     page.fill("#new-h", "5")
     page.click("#new-grid")
-    click_cell(page, 0, 4, 12, 5, tool="start")
-    click_cell(page, 11, 4, 12, 5, tool="goal")
-    page.select_option("#algorithm", "astar")
-    page.click("#plan")
-    page.wait_for_selector("#metrics tr[data-algorithm='astar']")
-    straight = metric(page, "astar", "length")
+    straight = planned(page, "astar", (0, 4), (11, 4), 12, 5)
     assert straight == pytest.approx(11)
     for y in range(1, 5):                            # a wall with a gap at the top
         click_cell(page, 6, y, 12, 5, tool="draw")

@@ -1,7 +1,6 @@
 """A fleet session on two `planner serve` replicas sharing one real Redis: steps alternate
 between them, concurrent steps of one session never both apply, and a replica killed
 mid-step leaves the step either applied or not."""
-import signal
 import threading
 import time
 
@@ -9,7 +8,7 @@ import httpx
 import pytest
 
 from tests.helpers.redis_server import running_redis
-from tests.helpers.server import running_server
+from tests.helpers.server import kill_during, replicas_on_redis, running_server
 
 pytestmark = pytest.mark.slow
 ROWS = ["." * 10] * 6
@@ -18,10 +17,8 @@ ROBOTS = [{"id": f"r{i}", "cell": {"x": i, "y": 0}, "heading": 1} for i in range
 
 @pytest.fixture
 def cluster(tmp_path):
-    with running_redis(tmp_path / "redis") as redis, \
-            running_server(tmp_path / "a", store_url=redis.url, warm_up="false") as (a, pa), \
-            running_server(tmp_path / "b", store_url=redis.url, warm_up="false") as (b, pb):
-        yield redis, (a, pa), (b, pb)
+    with replicas_on_redis(tmp_path) as c:
+        yield c
 
 
 def _session(base, step_ms=40, **options):
@@ -132,18 +129,8 @@ def test_a_replica_killed_mid_step_loses_nothing(tmp_path):
             with running_server(tmp_path / f"a{attempt}", store_url=redis.url,
                                 warm_up="false") as (a, pa):
                 t = httpx.get(f"{b}/v1/fleets/{fid}", timeout=30).json()["step"]
-
-                def step():
-                    try:
-                        _step(a, fid, t, budget_ms=4000)
-                    except httpx.HTTPError:
-                        pass
-                th = threading.Thread(target=step)
-                th.start()
-                time.sleep(0.5 + 0.8 * attempt)
-                pa.send_signal(signal.SIGKILL)
-                pa.wait(20)
-                th.join()
+                kill_during(pa, lambda: _step(a, fid, t, budget_ms=4000),
+                            0.5 + 0.8 * attempt)
             # b serves step t once the dead replica's lease runs out; the step is applied
             # once, whether a had written it or not
             until = time.monotonic() + 30

@@ -12,7 +12,7 @@ import pytest
 
 from tests.helpers.api import rows_png
 from tests.helpers.redis_server import RedisProcess, running_redis
-from tests.helpers.server import running_server
+from tests.helpers.server import kill_during, replicas_on_redis, running_server
 
 pytestmark = pytest.mark.slow
 ROWS = ["." * 12] * 4
@@ -22,10 +22,8 @@ Q = {"start": {"x": 0, "y": 1}, "goal": {"x": 11, "y": 1}, "algorithm": "astar"}
 
 @pytest.fixture
 def cluster(tmp_path):
-    with running_redis(tmp_path / "redis") as redis, \
-            running_server(tmp_path / "a", store_url=redis.url, warm_up="false") as (a, pa), \
-            running_server(tmp_path / "b", store_url=redis.url, warm_up="false") as (b, pb):
-        yield redis, (a, pa), (b, pb)
+    with replicas_on_redis(tmp_path) as c:
+        yield c
 
 
 def plan(base, map_id="bay", q=Q):
@@ -105,18 +103,8 @@ def test_kill_9_mid_put_leaves_no_half_version(tmp_path):
         for attempt in range(4):
             with running_server(tmp_path / f"a{attempt}", store_url=redis.url,
                                 warm_up="false") as (a, pa):
-                def put():
-                    try:
-                        httpx.put(a + "/v1/maps/big", json={"map": {"format": "rows",
-                                                                    "rows": big}}, timeout=60)
-                    except httpx.HTTPError:
-                        pass
-                t = threading.Thread(target=put)
-                t.start()
-                time.sleep(0.3 + 0.4 * attempt)
-                pa.send_signal(signal.SIGKILL)
-                pa.wait(20)
-                t.join()
+                kill_during(pa, lambda: httpx.put(a + "/v1/maps/big", json={"map": {
+                    "format": "rows", "rows": big}}, timeout=60), 0.3 + 0.4 * attempt)
             versions = httpx.get(b + "/v1/maps/big/versions")
             if versions.status_code == 404:
                 continue                       # killed before the commit: no version
