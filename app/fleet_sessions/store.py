@@ -1,5 +1,7 @@
-"""Where fleet sessions live: in this process (no shared store), or in Redis with the map
-store (``PLANNER_STORE_URL=redis://...``), where every replica sees them.
+"""Where fleet sessions live, as their stored state (bytes: what
+:meth:`planner_core.fleet.session.FleetSession.dumps` writes): in this process (no shared
+store), or in Redis with the map store (``PLANNER_STORE_URL=redis://...``), where every
+replica sees them.
 
 A change to a session (a step, errands added) holds the session's lease while it works:
 one change at a time, whichever replica makes it. A step that finds the lease taken is
@@ -20,7 +22,6 @@ from typing import Iterator
 import redis
 
 from planner_core.errors import StepConflict
-from planner_core.fleet.session import FleetSession as Session
 
 from ..errors import ApiError, Overloaded, StoreUnavailable
 
@@ -53,23 +54,23 @@ class LocalSessions:
             del self._items[fid]
             self._leases.pop(fid, None)
 
-    def create(self, session: Session) -> None:
+    def create(self, fid: str, state: bytes) -> None:
         with self._lock:
             self._sweep()
             if len(self._items) >= self.max_sessions:
                 raise Overloaded(f"this service holds {self.max_sessions} fleet sessions, "
                                  "as many as it may: delete one first",
                                  {"max_fleets": self.max_sessions}, retry_after=60)
-            self._items[session.id] = (1, session.dumps(), time.monotonic())
-            self._leases[session.id] = threading.Lock()
+            self._items[fid] = (1, state, time.monotonic())
+            self._leases[fid] = threading.Lock()
 
-    def get(self, fid: str) -> tuple[int, Session]:
+    def get(self, fid: str) -> tuple[int, bytes]:
         with self._lock:
             self._sweep()
             item = self._items.get(fid)
         if item is None:
             raise unknown_fleet(fid)
-        return item[0], Session.loads(item[1])
+        return item[0], item[1]
 
     def rev(self, fid: str) -> int:
         """The session's revision (cheaper than :meth:`get`: nothing decoded)."""
@@ -100,14 +101,14 @@ class LocalSessions:
         finally:
             lock.release()
 
-    def write(self, session: Session, rev: int) -> int:
+    def write(self, fid: str, state: bytes, rev: int) -> int:
         with self._lock:
-            item = self._items.get(session.id)
+            item = self._items.get(fid)
             if item is None:
-                raise unknown_fleet(session.id)
+                raise unknown_fleet(fid)
             if item[0] != rev:
                 raise LeaseLost()
-            self._items[session.id] = (rev + 1, session.dumps(), time.monotonic())
+            self._items[fid] = (rev + 1, state, time.monotonic())
         return rev + 1
 
 
@@ -146,7 +147,7 @@ class RedisSessions:
             raise StoreUnavailable("the shared store (Redis) cannot be reached",
                                    {"reason": type(e).__name__}) from None
 
-    def create(self, session: Session) -> None:
+    def create(self, fid: str, state: bytes) -> None:
         live = [f for f in self._call(self.r.smembers, "planner:f")
                 if self._call(self.r.exists, self._key(f.decode()))]
         if len(live) >= self.max_sessions:
@@ -157,16 +158,16 @@ class RedisSessions:
         pipe.delete("planner:f")
         if live:
             pipe.sadd("planner:f", *live)
-        pipe.sadd("planner:f", session.id)
-        pipe.hset(self._key(session.id), mapping={"rev": 1, "state": session.dumps()})
-        pipe.pexpire(self._key(session.id), int(self.idle_s * 1000))
+        pipe.sadd("planner:f", fid)
+        pipe.hset(self._key(fid), mapping={"rev": 1, "state": state})
+        pipe.pexpire(self._key(fid), int(self.idle_s * 1000))
         self._call(pipe.execute)
 
-    def get(self, fid: str) -> tuple[int, Session]:
+    def get(self, fid: str) -> tuple[int, bytes]:
         rev, state = self._call(self.r.hmget, self._key(fid), "rev", "state")
         if rev is None or state is None:
             raise unknown_fleet(fid)
-        return int(rev), Session.loads(state)
+        return int(rev), state
 
     def rev(self, fid: str) -> int:
         """The session's revision (cheaper than :meth:`get`: nothing decoded)."""
@@ -195,11 +196,11 @@ class RedisSessions:
         finally:
             self._call(self._release, keys=[key], args=[token])
 
-    def write(self, session: Session, rev: int) -> int:
-        done = self._call(self._write, keys=[self._key(session.id)],
-                          args=[rev, session.dumps(), int(self.idle_s * 1000)])
+    def write(self, fid: str, state: bytes, rev: int) -> int:
+        done = self._call(self._write, keys=[self._key(fid)],
+                          args=[rev, state, int(self.idle_s * 1000)])
         if done == -1:
-            raise unknown_fleet(session.id)
+            raise unknown_fleet(fid)
         if done == 0:
             raise LeaseLost()
         return rev + 1

@@ -68,10 +68,13 @@ def _info(s: FleetSession, ctx: Context, robots: bool = True) -> FleetInfo:
     return FleetInfo(**body)
 
 
-def _owned(s: FleetSession, ctx: Context) -> FleetSession:
+def _read(ctx: Context, fid: str) -> tuple[int, FleetSession]:
+    """The session ``fid`` of this caller (another's is not found) and its revision."""
+    rev, state = ctx.app.fleets.sessions.get(fid)
+    s = FleetSession.loads(state)
     if s.owner is not None and s.owner != ctx.caller:
         raise unknown_fleet(s.id)
-    return s
+    return rev, s
 
 
 def create_fleet(req: FleetCreate, ctx: Context) -> Created:
@@ -84,18 +87,16 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
                             window=req.window, step_ms=req.step_ms, assigner=req.assigner,
                             rollouts=req.rollouts, vda=vda,
                             table_bytes=ctx.app.settings.fleet_table_bytes, owner=ctx.caller)
-    ctx.app.fleets.sessions.create(s)
+    ctx.app.fleets.sessions.create(s.id, s.dumps())
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
 
 
 def get_fleet(req: FleetRef, ctx: Context) -> FleetInfo:
-    _, s = ctx.app.fleets.sessions.get(req.fleet_id)
-    return _info(_owned(s, ctx), ctx)
+    return _info(_read(ctx, req.fleet_id)[1], ctx)
 
 
 def delete_fleet(req: FleetRef, ctx: Context) -> None:
-    _, s = ctx.app.fleets.sessions.get(req.fleet_id)
-    _owned(s, ctx)
+    _read(ctx, req.fleet_id)
     ctx.app.fleets.sessions.delete(req.fleet_id)
     ctx.app.fleets.planners.drop(req.fleet_id)
 
@@ -104,17 +105,16 @@ def add_errands(req: ErrandsRef, ctx: Context) -> ErrandsAnswer:
     """Accept the errands whose cells a robot can reach; refuse the others, saying why."""
     store = ctx.app.fleets.sessions
     with store.lease(req.fleet_id, LEASE_WAIT_S + LEASE_SLACK_S, LEASE_WAIT_S):
-        rev, s = store.get(req.fleet_id)
-        _owned(s, ctx)
-        accepted, refused = s.add_errands(req.body.errands, ctx.app.store, ctx.app.fleets.planners)
+        rev, s = _read(ctx, req.fleet_id)
+        accepted, refused = s.add_errands(req.body.errands, ctx.app.store,
+                                          ctx.app.fleets.planners)
         if accepted:
-            store.write(s, rev)
+            store.write(s.id, s.dumps(), rev)
     return ErrandsAnswer(accepted=accepted, refused=refused)
 
 
 def list_errands(req: FleetRef, ctx: Context) -> ErrandList:
-    _, s = ctx.app.fleets.sessions.get(req.fleet_id)
-    return ErrandList(errands=_owned(s, ctx).errand_rows())
+    return ErrandList(errands=_read(ctx, req.fleet_id)[1].errand_rows())
 
 
 def step_fleet(req: StepRef, ctx: Context) -> Response:
@@ -122,18 +122,18 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
     protocol), its new state written by compare-and-set; a retry of the last step answers
     from the state read, without the lease."""
     body, store = req.body, ctx.app.fleets.sessions
-    rev, s = store.get(req.fleet_id)
-    again = _owned(s, ctx).retry(body.step)
+    rev, s = _read(ctx, req.fleet_id)
+    again = s.retry(body.step)
     if again is not None:
         return Response(again, media_type="application/json")
     budget_ms = body.budget_ms or s.step_ms
     with store.lease(req.fleet_id, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
         if store.rev(req.fleet_id) != rev:   # changed since it was read: read it again
-            rev, s = store.get(req.fleet_id)
+            rev, s = _read(ctx, req.fleet_id)
         answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms), ctx.app.store,
                         ctx.app.fleets.planners, states=body.states)
         try:
-            store.write(s, rev)
+            store.write(s.id, s.dumps(), rev)
         except LeaseLost:
             raise StepConflict("the session changed while this step planned (its lease "
                                "ran out): nothing was applied; retry the step",
@@ -147,13 +147,12 @@ def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:
     ``end`` event when the session ends. Steps taken faster than the stream polls
     (every 50 ms) are sent as the latest one."""
     store = ctx.app.fleets.sessions
-    _, s = store.get(req.fleet_id)
-    _owned(s, ctx)
+    _read(ctx, req.fleet_id)
     fid = req.fleet_id
 
     def poll(seen: int) -> tuple[bytes | None, int]:
         """The event of a step after ``seen`` (None: none yet); raises UnknownFleet."""
-        _, s = store.get(fid)
+        s = FleetSession.loads(store.get(fid)[1])
         if s.last is None or s.next_step - 1 <= seen:
             return None, seen
         answer = orjson.loads(s.last)
