@@ -26,9 +26,10 @@ import numpy as np
 import orjson
 
 from planner_core import Grid
+from planner_core.grid import OneMap
 from planner_core.budget import Deadline
-from planner_core.fleet.session import FleetSession, Observation, OneMap
-from planner_core.fleet.session_planner import SessionPlanners
+from planner_core.fleet.session import FleetSession, Observation
+from planner_core.fleet.lifelong import SessionPlanners
 
 from .lorr import Instance, Simulation, per_250
 

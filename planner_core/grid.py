@@ -10,7 +10,7 @@ import math
 import threading
 import weakref
 from collections import OrderedDict
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -285,3 +285,19 @@ def _origin(o) -> tuple[float, float]:
         raise InvalidMap("origin must be (x, y) in metres", {"origin": repr(o)[:80]}) from None
     return tuple(numbers.number(v, f"origin.{k}", minimum=-MAX_ORIGIN, maximum=MAX_ORIGIN,
                                 refuse=_frame_refused) for v, k in ((x, "x"), (y, "y")))
+
+
+class MapSource(Protocol):
+    """Where a session's map comes from: ``resolve(ref)`` gives the grid and its version
+    label (a map store, or :class:`OneMap`)."""
+    def resolve(self, ref: str) -> tuple[Grid, str]: ...
+
+
+class OneMap:
+    """A :class:`MapSource` of one grid (a library session on a map that never changes)."""
+
+    def __init__(self, grid: Grid, label: str = "map"):
+        self.grid, self.label = grid, label
+
+    def resolve(self, ref: str) -> tuple[Grid, str]:
+        return self.grid, self.label

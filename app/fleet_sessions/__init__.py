@@ -3,7 +3,7 @@
 is the library's (:class:`planner_core.fleet.session.FleetSession`)."""
 from __future__ import annotations
 
-from planner_core.fleet.session_planner import SessionPlanners
+from planner_core.fleet.lifelong import SessionPlanners
 
 from .store import LocalSessions, RedisSessions, session_store
 

@@ -3,7 +3,7 @@
 A session is the library's :class:`planner_core.fleet.session.FleetSession`; its state
 lives in the session store (:mod:`app.fleet_sessions.store`: this process, or Redis for
 every replica), and each replica keeps the planner of a session it served
-(:class:`planner_core.fleet.session_planner.SessionPlanners`). A step holds the
+(:class:`planner_core.fleet.lifelong.SessionPlanners`). A step holds the
 session's lease while it plans and writes its answer by compare-and-set, so a retry of
 step t returns the answer that was written, and no step is applied twice.
 """

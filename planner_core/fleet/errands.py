@@ -49,6 +49,17 @@ class Errand:
     def goal(self) -> list[int]:
         return self.cells[self.next]
 
+    def row(self, eid: str) -> dict:
+        """The errand as a fleet session lists it."""
+        out = {"id": eid, "status": self.status, "next": self.next,
+               "cells": [{"x": x, "y": y} for x, y in self.cells],
+               "priority": self.priority, "robot": self.robot}
+        if self.step is not None:
+            out["step"] = self.step
+        if self.reason is not None:
+            out["reason"] = self.reason
+        return out
+
 
 def open_errands(errands: np.ndarray, busy: np.ndarray | None = None) -> np.ndarray:
     """The errands (at vertices ``errands``, in the order they are to be served) that may

@@ -14,7 +14,8 @@ out; and robots that may not follow one another never plan a cycle of moves, whi
 them could make. Last, :func:`.models.legalise` makes the joint action legal whatever came
 before, so a step never answers an invalid joint action; past its budget it answers every
 robot waiting. A step may compare rollouts of several steps and commit to a window of the
-best one's joint actions, kept while the robots follow it (:class:`LifelongPlanner`).
+best one's joint actions, kept while the robots follow it (:class:`LifelongPlanner`). A fleet session plans with one
+per map version (:class:`SessionPlanner`), kept per process (:class:`SessionPlanners`).
 
 What it does not do yet, against the field's best (WPPL: guidance graphs and LNS
 refinement of the window; EPIBT: multi-action operations): see docs/BENCHMARKS.md for the
@@ -23,15 +24,19 @@ rules would prevent.
 """
 from __future__ import annotations
 
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from .. import compiled
 from ..clock import clock
+from ..errors import InvalidRequest
 from ..grid import Grid
-from .goal_tables import DEFAULT_BYTES, GoalTables
+from .goal_tables import DEFAULT_BYTES, GoalTables, bytes_needed
 from .graph import FleetGrid, fleet_grid
 from .lifelong_pibt import DONE, TIMED_OUT, rollout, step_actions, way_out
 from .models import ROTATION, apply, model_id, wait_action
@@ -234,3 +239,86 @@ class LifelongPlanner:
                 best_score = score
                 best[:] = first
         return best, tried
+
+
+#: rollout steps a fleet session's planner looks ahead (at least the window)
+HORIZON = 5
+
+
+class SessionPlanner:
+    """The planner of one session on one map version, with the regions of its free
+    cells (``regions[y, x]``: 0 blocked, else the connected part's label); ``lock``: one
+    step at a time plans with it."""
+
+    def __init__(self, grid: Grid, robots: int, model: str, window: int,
+                 kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int):
+        fg = fleet_grid(grid, kept=kept)
+        check_tables(fg.size, robots, table_bytes)
+        self.regions, _ = ndimage.label(~fg.blocked)
+        self.planner = LifelongPlanner(fg, robots, model, follow=False,
+                                       table_bytes=table_bytes,
+                                       horizon=max(HORIZON, window), window=window,
+                                       replan=True, rollouts=rollouts)
+        self.lock = threading.Lock()
+
+    def unreachable(self, cells: list[tuple[int, int]], robots: np.ndarray) -> str | None:
+        """Why an errand's ``cells`` cannot be reached from robots at ``robots`` (``(n, 2)``
+        x, y), or None: a cell off the free cells, or cells apart from each other or from
+        every robot."""
+        h, w = self.regions.shape
+        marks = set()
+        for x, y in cells:
+            if not (0 <= x < w and 0 <= y < h) or self.regions[y, x] == 0:
+                return f"cell {(x, y)} is blocked or outside the map"
+            marks.add(int(self.regions[y, x]))
+        if len(marks) > 1:
+            return "its cells are not connected to each other"
+        if not (self.regions[robots[:, 1], robots[:, 0]] == marks.pop()).any():
+            return "no robot can reach its cells"
+        return None
+
+
+class SessionPlanners:
+    """Planners by ``(session id, map version, kept cells)``, the least recently used
+    dropped past ``size``; a session's is made on the first step a process serves."""
+
+    def __init__(self, size: int = 16, table_bytes: int = DEFAULT_BYTES):
+        self.size, self.table_bytes = size, table_bytes
+        self._items: OrderedDict[tuple, SessionPlanner] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
+            robots: int, kept: tuple[tuple[int, int], ...] = (),
+            rollouts: int = 0) -> SessionPlanner:
+        key = (fid, version, kept)
+        with self._lock:
+            sp = self._items.get(key)
+            if sp is not None:
+                self._items.move_to_end(key)
+                return sp
+        sp = SessionPlanner(grid, robots, model, window, kept, rollouts, self.table_bytes)
+        with self._lock:
+            for k in [k for k in self._items if k[0] == fid]:
+                del self._items[k]                     # the session's older versions
+            self._items[key] = sp
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        return sp
+
+    def drop(self, fid: str) -> None:
+        """Free session ``fid``'s planners (it ended)."""
+        with self._lock:
+            for k in [k for k in self._items if k[0] == fid]:
+                del self._items[k]
+
+
+def check_tables(vertices: int, robots: int, table_bytes: int) -> None:
+    """INVALID_REQUEST unless a distance table per robot fits ``table_bytes``
+    (:func:`planner_core.fleet.goal_tables.bytes_needed`)."""
+    need = bytes_needed(vertices, robots)
+    if need > table_bytes:
+        raise InvalidRequest(
+            f"{robots} robots on {vertices} free cells need {need} bytes of distance "
+            f"tables, more than the {table_bytes} a session may hold: fewer robots, or a "
+            "smaller map", {"robots": robots, "cells": vertices, "bytes": need,
+                            "max_bytes": table_bytes})

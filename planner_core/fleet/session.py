@@ -5,7 +5,7 @@ each does), its errands (:class:`Errand`), its step counter, the map version it 
 and, with ``vda``, its VDA 5050 orders (:mod:`.session_orders`). Its state is plain data
 that :meth:`FleetSession.dumps` writes as one compressed JSON document, so that a store can
 hold it and any process can take the next step; what it plans with (distance tables) is
-kept per process by :class:`~.session_planner.SessionPlanners`.
+kept per process by :class:`~.lifelong.SessionPlanners`.
 
 The protocol of a step (:meth:`FleetSession.step`):
 
@@ -31,21 +31,20 @@ import time
 import uuid
 import zlib
 from dataclasses import dataclass, field
-from typing import Any, Protocol, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import orjson
 
 from ..budget import Deadline
 from ..errors import InvalidRequest, ObservationConflict, PlanningError, StepConflict
-from ..frames import to_cell
-from ..grid import Grid
+from ..frames import MAX_CELL, check_theta, to_cell
+from ..grid import Grid, MapSource
+from ..numbers import all_whole
 from . import session_orders as orders
 from .errands import ASSIGN_SHARE, Errand, ErrandStatus, take_errands
-from .lifelong import TIMED_OUT
+from .lifelong import TIMED_OUT, SessionPlanner, SessionPlanners, check_tables
 from .models import ACTIONS, MODELS
-from .observations import Observation, check_observations, observed_states
-from .session_planner import SessionPlanner, SessionPlanners, check_tables
 
 #: ended (done or failed) errands a session keeps for its listing: as many as its robots,
 #: and at least this many
@@ -57,20 +56,16 @@ ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6
 ANSWER_S_PER_ORDER = 10e-6
 
-class MapSource(Protocol):
-    """Where a session's map comes from: ``resolve(ref)`` gives the grid and its version
-    label (a map store, or one grid)."""
-    def resolve(self, ref: str) -> tuple[Grid, str]: ...
 
-
-class OneMap:
-    """A :class:`MapSource` of one grid (a library session on a map that never changes)."""
-
-    def __init__(self, grid: Grid, label: str = "map"):
-        self.grid, self.label = grid, label
-
-    def resolve(self, ref: str) -> tuple[Grid, str]:
-        return self.grid, self.label
+@dataclass
+class Observation:
+    """A robot's observed state: a ``cell`` (``{"x", "y"}``) or a ``pose`` (metres and
+    radians in the map frame, ``{"x", "y", "theta"}``), and a heading (None: from the
+    pose's theta, else kept)."""
+    id: str
+    cell: dict | None = None
+    pose: dict | None = None
+    heading: int | None = None
 
 
 @dataclass
@@ -168,17 +163,7 @@ class FleetSession:
 
     def errand_rows(self) -> list[dict]:
         """Every errand kept, as the protocol lists them."""
-        out = []
-        for eid, e in self.errands.items():
-            row = {"id": eid, "status": e.status, "next": e.next,
-                   "cells": [{"x": x, "y": y} for x, y in e.cells],
-                   "priority": e.priority, "robot": e.robot}
-            if e.step is not None:
-                row["step"] = e.step
-            if e.reason is not None:
-                row["reason"] = e.reason
-            out.append(row)
-        return out
+        return [e.row(eid) for eid, e in self.errands.items()]
 
     def planner(self, grid: Grid, planners: SessionPlanners) -> SessionPlanner:
         """This session's planner on its map version ``grid`` (made on first use)."""
@@ -204,16 +189,14 @@ class FleetSession:
                                          {"errand": e.id, "reason": "duplicate"})
                 if e.robot is not None and e.robot not in self.ids:
                     raise InvalidRequest(f"errand {e.id!r} names robot {e.robot!r}, not "
-                                         "in this session", {"errand": e.id,
-                                                             "robot": e.robot})
+                                         "in this session", {"errand": e.id, "robot": e.robot})
                 why = sp.unreachable(cells, robots)
                 if why is not None:
                     raise InvalidRequest(f"errand {e.id!r} cannot be reached: {why}",
                                          {"errand": e.id, "reason": "unreachable"})
             except InvalidRequest as err:
-                refused.append({"id": e.id, "error": {"code": err.code,
-                                                      "message": err.message,
-                                                      "details": err.details}})
+                refused.append({"id": e.id, "error": {
+                    "code": err.code, "message": err.message, "details": err.details}})
                 continue
             self.errands[e.id] = Errand([list(c) for c in cells], e.priority, e.robot,
                                         self.next_step)
@@ -247,9 +230,9 @@ class FleetSession:
              maps: MapSource, planners: SessionPlanners,
              states: Sequence[dict] | None = None) -> bytes:
         """Step ``t`` from every robot's observed state (``robots``, or VDA 5050 ``states``
-        messages), planned before ``deadline``; returns the answer as JSON bytes (a retry
-        answers what step ``t`` answered; no deadline: the session's ``step_ms``). Raises STEP_CONFLICT or OBSERVATION_CONFLICT
-        with the session unchanged."""
+        messages), planned before ``deadline`` (none: the session's ``step_ms``); returns
+        the answer as JSON bytes (a retry: what step ``t`` answered). Raises STEP_CONFLICT
+        or OBSERVATION_CONFLICT with the session unchanged."""
         if math.isinf(deadline.at):
             deadline = Deadline.after_ms(self.step_ms)
         again = self.retry(t)
@@ -262,7 +245,7 @@ class FleetSession:
         grid, label = maps.resolve(self.map_ref)
         index = {rid: i for i, rid in enumerate(self.ids)}
         if states is not None:
-            robots = self._from_states(index, states)
+            robots = [Observation(**o) for o in orders.observations(self, index, states)]
         at, hd = self._observed(grid, index, robots)
         kept = self._kept(maps, grid, label, at)
         changed = label != self.map_version or kept != self.kept
@@ -301,17 +284,6 @@ class FleetSession:
         keep = hd < 0                        # left out: the robot kept its heading
         hd[keep] = np.asarray(self.heads, np.int64)[keep]
         return at, hd
-
-    def _from_states(self, index: dict[str, int], states) -> list[Observation]:
-        """Observations from VDA 5050 state messages (:func:`.session_orders.observed`);
-        OBSERVATION_CONFLICT names the robots that give no position."""
-        seen = [orders.observed(self, index.get(st["serialNumber"]), st) for st in states]
-        lost = [o["id"] for o in seen if "cell" not in o and "pose" not in o][:20]
-        if lost:
-            raise ObservationConflict(
-                f"robot(s) {', '.join(lost)} report neither a node of their order nor an "
-                "initialised agvPosition", {"robots": lost, "reason": "no_position"})
-        return [Observation(**o) for o in seen]
 
     def _kept(self, maps: MapSource, grid: Grid, label: str,
               at: np.ndarray) -> list[list[int]]:
@@ -405,3 +377,68 @@ class FleetSession:
         e.status, e.robot, e.assigned_step = "assigned", self.ids[i], t
         self.errand[i] = eid
         out.append({"errand": eid, "robot": self.ids[i]})
+
+
+def heading_of(theta: float) -> int:
+    """The heading (0 east, 1 south, 2 west, 3 north) nearest an angle (radians,
+    counter-clockwise from the map's +x column axis: a map-frame angle less the map's
+    yaw)."""
+    return int(-round(theta / (np.pi / 2))) % 4
+
+
+def observed_states(grid: Grid, robots: Sequence[Observation]) -> tuple[np.ndarray,
+                                                                        np.ndarray]:
+    """Robots' cells ``(n, 2)`` and headings from their cells or poses (-1: a robot that
+    gave neither a heading nor a pose's theta). Cells are read at once when every robot
+    gives whole cell numbers; poses (and anything else) go through :func:`to_cell`."""
+    n = len(robots)
+    heads = np.array([-1 if r.heading is None else r.heading for r in robots], np.int64)
+    if all(r.cell is not None for r in robots):
+        xy = np.array([(r.cell["x"], r.cell["y"]) for r in robots], np.float64).reshape(n, 2)
+        if all_whole(xy, MAX_CELL):
+            return xy.astype(np.int64), heads
+    cells = np.empty((n, 2), np.int64)
+    for k, r in enumerate(robots):
+        point, frame = (r.cell, "cell") if r.cell is not None else (r.pose, "map")
+        (x, y), _ = to_cell(grid, point["x"], point["y"], frame, f"robots[{r.id}]")
+        cells[k] = (x, y)
+        theta = None if r.pose is None else check_theta(r.pose.get("theta"),
+                                                        f"robots[{r.id}].pose")
+        if r.heading is None and theta is not None:
+            heads[k] = heading_of(theta - grid.yaw)
+    return cells, heads
+
+
+def check_observations(blocked: np.ndarray, ids: list[str], prev: list[list[int]],
+                       prev_heads: list[int], cells: np.ndarray, heads: np.ndarray,
+                       rotation: bool) -> None:
+    """OBSERVATION_CONFLICT naming the robots when states cannot all be true: a robot off
+    the free cells, two on one cell, or a jump (more than one cell, or a half turn, since
+    the last step)."""
+    h, w = blocked.shape
+    x, y = cells[:, 0], cells[:, 1]
+    inside = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+    off = ~inside
+    off[inside] = blocked[y[inside], x[inside]]
+    if off.any():
+        bad = [ids[i] for i in np.flatnonzero(off)[:20]]
+        raise ObservationConflict(f"robot(s) {', '.join(bad)} observed off the free cells",
+                                  {"robots": bad, "reason": "blocked"})
+    flat = y * w + x
+    order = np.argsort(flat, kind="stable")
+    same = np.flatnonzero(flat[order][1:] == flat[order][:-1])
+    if len(same):
+        a, b = ids[order[same[0]]], ids[order[same[0] + 1]]
+        raise ObservationConflict(f"robots {a} and {b} observed on one cell",
+                                  {"robots": [a, b], "reason": "shared_cell",
+                                   "cell": {"x": int(x[order[same[0]]]),
+                                            "y": int(y[order[same[0]]])}})
+    before = np.asarray(prev, np.int64).reshape(-1, 2)
+    jump = np.abs(cells - before).sum(axis=1) > 1
+    if rotation:
+        jump |= (np.asarray(heads) - np.asarray(prev_heads)) % 4 == 2
+    if jump.any():
+        bad = [ids[i] for i in np.flatnonzero(jump)[:20]]
+        raise ObservationConflict(f"robot(s) {', '.join(bad)} moved further than one step "
+                                  "allows since the last step", {"robots": bad,
+                                                                 "reason": "jump"})

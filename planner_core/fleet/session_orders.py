@@ -27,6 +27,7 @@ import math
 from datetime import datetime, timezone
 import numpy as np
 
+from ..errors import ObservationConflict
 from ..grid import Grid
 from ..vda5050 import order
 from .models import C, F, MODELS, R, ROTATION, apply
@@ -68,6 +69,18 @@ def observed(session, i: int | None, state: dict) -> dict:
     if p is not None and p["positionInitialized"]:
         return {"id": rid, "pose": {"x": p["x"], "y": p["y"], "theta": p["theta"]}}
     return {"id": rid}
+
+
+def observations(session, index: dict[str, int], states) -> list[dict]:
+    """Every robot's observed state from its state message (:func:`observed`; ``index``:
+    robot id -> its index); OBSERVATION_CONFLICT names the robots that give no position."""
+    seen = [observed(session, index.get(st["serialNumber"]), st) for st in states]
+    lost = [o["id"] for o in seen if "cell" not in o and "pose" not in o][:20]
+    if lost:
+        raise ObservationConflict(
+            f"robot(s) {', '.join(lost)} report neither a node of their order nor an "
+            "initialised agvPosition", {"robots": lost, "reason": "no_position"})
+    return seen
 
 
 def _moved(session, i: int) -> bool:

@@ -6,10 +6,11 @@ import orjson
 import pytest
 
 from planner_core import Grid
+from planner_core.grid import OneMap
 from planner_core.budget import Deadline
 from planner_core.errors import ObservationConflict, StepConflict
-from planner_core.fleet.session import FleetSession, Observation, OneMap
-from planner_core.fleet.session_planner import SessionPlanners
+from planner_core.fleet.session import FleetSession, Observation
+from planner_core.fleet.lifelong import SessionPlanners
 
 ROWS = ["........",
         ".@@..@@.",
