@@ -25,6 +25,8 @@ class TimeBudget:
     def __init__(self, default_ms: float, field: str = "timeout_ms"):
         self.default_ms, self.field = default_ms, field
         self.began: float | None = None
+        #: the budget the request's deadline was made from, ms (:meth:`of`)
+        self.ms: float | None = None
 
     def start(self) -> None:
         self.began = time.perf_counter()
@@ -47,6 +49,7 @@ class TimeBudget:
             t = self.default_ms if default_ms is None else default_ms
         if not isinstance(t, (int, float)) or isinstance(t, bool) or not t > 0:
             return Deadline()
+        self.ms = float(t)
         return self.deadline(t)
 
     def left(self, deadline: Deadline) -> Deadline:
@@ -59,11 +62,15 @@ class TimeBudget:
 
     def terms(self, e: PlanningError) -> PlanningError:
         """A library error in the request's terms: a TIMEOUT whose deadline ran out names
-        the request's budget field."""
-        if isinstance(e, Timeout) and e.details.get("reason") == "deadline":
+        the request's budget field, and its details carry the budget it had (ms)."""
+        if not isinstance(e, Timeout):
+            return e
+        if e.details.get("reason") == "deadline":
             e.details["reason"] = self.field
             e.message = e.message.replace("deadline", self.field)
             e.args = (e.message,)
+        if e.details.get(self.field, 0) is None:
+            e.details[self.field] = self.ms
         return e
 
 

@@ -32,12 +32,6 @@ class Deadline:
             return cls()
         return cls((time.perf_counter() if start is None else start) + ms / 1000.0)
 
-    def within(self, ms: float | None, start: float | None = None) -> "Deadline":
-        """The earlier of this deadline and ``ms`` milliseconds after ``start`` (an
-        option's own budget; None: this one)."""
-        return self if ms is None else min(self, Deadline.after_ms(ms, start),
-                                           key=lambda d: d.at)
-
     def remaining_ms(self) -> float:
         """Milliseconds left (<= 0 once spent; -inf once the work is stopped,
         :mod:`planner_core.clock`)."""
@@ -59,6 +53,17 @@ class Deadline:
     def kernel(self) -> float:
         """What the kernels take: the perf_counter value, 0.0 for none."""
         return 0.0 if math.isinf(self.at) else self.at
+
+
+def kernel_deadline(deadline: Deadline | None, timeout_ms: float | None,
+                    start: float) -> float:
+    """What the kernels take for the earlier of ``deadline`` and ``timeout_ms`` after
+    ``start`` (a perf_counter value; 0.0: neither). A plain function: every plan calls it,
+    and an object per plan costs more than the smallest plans."""
+    at = math.inf if deadline is None else deadline.at
+    if timeout_ms is not None:
+        at = min(at, start + timeout_ms / 1000.0)
+    return 0.0 if at == math.inf else at
 
 
 def expansion_limit(max_expansions: int | None) -> int:

@@ -103,7 +103,7 @@ def cost_matrix(grid: Grid, sources: Sequence, targets: Sequence, *,
         raise InvalidRequest(f"a cost matrix cannot use {', '.join(unsupported)}",
                              {"unsupported": unsupported, "supported": list(MATRIX_OPTIONS)})
     opts = parse_options(options, PlanOptions())
-    end = (deadline or Deadline()).within(opts.timeout_ms, t0).kernel
+    end = budget.kernel_deadline(deadline, opts.timeout_ms, t0)
     sg = search_grid(grid, opts, end)
     srcs, src_err = _check(grid, sg, opts, sources, "start", "sources")
     tgts, tgt_err = _check(grid, sg, opts, targets, "goal", "targets")

@@ -73,9 +73,8 @@ def _points(xy: np.ndarray) -> list[Point]:
 def get_algorithm(algorithm: str | Algorithm) -> Algorithm:
     """The catalogue entry of an algorithm id (an entry is its own); INVALID_PLANNER for
     an unknown one."""
-    if isinstance(algorithm, Algorithm):
-        return algorithm
-    spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else None
+    spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else \
+        algorithm if isinstance(algorithm, Algorithm) else None
     if spec is None:
         raise InvalidPlanner(f"unknown algorithm {str(algorithm)[:100]!r}",
                              {"algorithm": str(algorithm)[:100], "available": list(ALGORITHMS)})
@@ -91,14 +90,14 @@ def resolve_options(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
     try:
         # the key holds each value's type too: True == 1, but only one is a valid weight
         key = tuple(sorted((k, type(v), v) for k, v in options.items()))
-        return _resolved(spec, key)
+        return _resolved(spec.id, key)
     except TypeError:            # an unhashable value (a list, ...): parse says what is wrong
         return _resolve(spec, options)
 
 
 @lru_cache(maxsize=1024)
-def _resolved(spec: Algorithm, key: tuple) -> PlanOptions:
-    return _resolve(spec, {k: v for k, _, v in key})
+def _resolved(algorithm: str, key: tuple) -> PlanOptions:
+    return _resolve(ALGORITHMS[algorithm], {k: v for k, _, v in key})
 
 
 def _resolve(spec: Algorithm, options: dict[str, Any]) -> PlanOptions:
@@ -235,7 +234,7 @@ def plan(grid: Grid, start: Point, goal: Point,
     opts = resolve_options(spec, options)
     asked_start = start = check_point(grid, start, "start")
     requested = goal = check_point(grid, goal, "goal")
-    end = (deadline or Deadline()).within(opts.timeout_ms, t0).kernel
+    end = budget.kernel_deadline(deadline, opts.timeout_ms, t0)
     sg = search_grid(grid, opts, end)
     spec.check(opts, sg.cost.size == 0)
     if sg.blocked[sg.index(*start)] and opts.start_tolerance > 0:

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .. import compiled
-from ..budget import Deadline
+from ..budget import Deadline, kernel_deadline
 from ..clock import stopped
 from ..errors import (
     GoalOccupied,
@@ -243,7 +243,7 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     if len(robots) > max_robots:
         raise TooManyRobots(f"{len(robots)} robots, more than the {max_robots} allowed",
                             {"robots": len(robots), "max_robots": max_robots})
-    end = (deadline or Deadline()).within(opts.time_limit_ms, began).at
+    end = kernel_deadline(deadline, opts.time_limit_ms, began)
     fg = fleet_grid(grid, cell_size_m=opts.cell_size_m, robot_radius_m=opts.robot_radius_m,
                     allow_unknown=opts.allow_unknown, deadline=end)
     starts, goals = _vertices(fg, grid, robots)

@@ -30,3 +30,18 @@ def test_docstring_examples(name):
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
     assert result.failed == 0
     assert result.attempted > 0, f"{name} has examples but none ran"
+
+
+def test_the_readme_session_example_runs():
+    """The README's in-process fleet session, as written: it steps and its state reloads."""
+    import re
+    import orjson
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    code = next(b for b in blocks if "FleetSession.create" in b)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    answer = orjson.loads(scope["answer"])
+    assert [r["id"] for r in answer["robots"]] == ["a", "b"]
+    assert answer["assigned"] == [{"errand": "e1", "robot": "b"}]
+    again = scope["FleetSession"].loads(scope["state"])
+    assert again.next_step == 1 and again.errands["e1"].status == "assigned"
