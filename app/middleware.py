@@ -62,6 +62,7 @@ async def send_error(send, scope, code: str, message: str, details: dict | None 
     """An error answer that also closes the connection (the request was not read to its
     end, or the server is in doubt about it)."""
     body = orjson.dumps(error_body(code, message, details, request_id(scope)))
+    scope.setdefault("state", {})["error_code"] = code          # for the access log
     await send({"type": "http.response.start", "status": STATUS[code],
                 "headers": [(b"content-type", b"application/json"),
                             (b"content-length", str(len(body)).encode()),
@@ -146,6 +147,7 @@ class ServiceMiddleware:
                 await self.app(scope, replay, tagged)
         except Exception as e:
             log.exception("unhandled error on %s", scope.get("path", "")[:200])
+            state["error_code"] = "INTERNAL"
             if not status:
                 await send_error(tagged, scope, "INTERNAL", "internal error",
                                  {"type": type(e).__name__})

@@ -87,6 +87,17 @@ class GuardedProtocol(HttpToolsProtocol):
             return
         super().on_headers_complete()
 
+    # a request answered here (the liveness probe) has no cycle: the parser's callbacks
+    # for the rest of its message are no-ops (uvicorn's would fail, logged as an invalid
+    # request on every probe)
+    def on_body(self, body: bytes) -> None:
+        if self.cycle is not None:
+            super().on_body(body)
+
+    def on_message_complete(self) -> None:
+        if self.cycle is not None:
+            super().on_message_complete()
+
     def connection_lost(self, exc) -> None:
         self._disarm()
         if self.write_timer is not None:

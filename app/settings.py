@@ -99,10 +99,12 @@ class Settings(BaseSettings):
     max_jobs: int = Field(64, ge=1)
     job_ttl_s: float = Field(3600.0, gt=0)
     job_workers: int = Field(1, ge=1)
-    #: fleet sessions (``/v1/fleets``): how many live at once, robots in one, how long an
-    #: idle one lives (seconds), and the bytes of one session's distance tables
+    #: fleet sessions (``/v1/fleets``): how many live at once, robots in one, errands one
+    #: holds open (waiting or assigned), how long an idle one lives (seconds), and the
+    #: bytes of one session's distance tables
     max_fleets: int = Field(8, ge=1)
     max_session_robots: int = Field(10_000, ge=1)
+    max_session_errands: int = Field(20_000, ge=1)
     fleet_idle_s: float = Field(3600.0, gt=0)
     fleet_table_bytes: int = Field(1024 * MIB, ge=MIB)
     #: path points (waypoints and cell paths, over all results) in one answer (~25 bytes

@@ -57,20 +57,21 @@ def order(poses: list[dict], *, manufacturer: str, serial_number: str, order_id:
 
 
 def released_through(hold: list[dict], progress: dict[str, int], base_end: int,
-                     last_node: int) -> int:
+                     nodes: list[int]) -> int:
     """The sequence id of the last node that may be released: past ``base_end`` (the
-    current base's last node) up to the first node whose ``hold`` is not met yet.
-    ``hold``: ``[{"nodeSequenceId", "until": [{"serialNumber", "nodeSequenceId"}]}]`` (the
-    fleet answer's); ``progress``: each robot's ``lastNodeSequenceId`` (its VDA 5050
-    state)."""
+    current base's last node) up to the first of the order's ``nodes`` (their sequence
+    ids, in order) whose ``hold`` is not met yet. ``hold``: ``[{"nodeSequenceId", "until":
+    [{"serialNumber", "nodeSequenceId"}]}]`` (the fleet answer's); ``progress``: each
+    robot's ``lastNodeSequenceId`` (its VDA 5050 state)."""
     waits = {h["nodeSequenceId"]: h["until"] for h in hold}
     end = base_end
-    while end < last_node:
-        nxt = end + 2
+    for seq in nodes:
+        if seq <= base_end:
+            continue
         if any(progress.get(u["serialNumber"], -1) < u["nodeSequenceId"]
-               for u in waits.get(nxt, ())):
+               for u in waits.get(seq, ())):
             break
-        end = nxt
+        end = seq
     return end
 
 

@@ -14,7 +14,7 @@ class Fleets:
     def __init__(self, backend, max_sessions: int, idle_s: float, table_bytes: int):
         self.sessions: LocalSessions | RedisSessions = session_store(backend, max_sessions,
                                                                      idle_s)
-        self.planners = SessionPlanners(max_sessions, table_bytes)
+        self.planners = SessionPlanners(max_sessions, table_bytes, idle_s)
 
 
 __all__ = ["Fleets"]

@@ -6,7 +6,6 @@ from typing import Any
 
 import numpy as np
 
-from planner_core.errors import InvalidRequest
 from planner_core.fleet import FleetPlan, plan_fleet
 from planner_core.fleet.plan import DEFAULT_TIME_LIMIT_MS
 from planner_core.fleet.assign import assign_tasks
@@ -154,24 +153,15 @@ def _orders(ctx: Context, fp: FleetPlan, grid: Grid, robots: list[dict], params:
 
 def order_update(req: OrderUpdateRequest, ctx: Context) -> OrderUpdateResponse:
     """The order update that releases the horizon nodes whose holds ``progress`` meets."""
-    prev = req.order
-    try:
-        nodes = prev["nodes"]
-        base_end = max((int(n["sequenceId"]) for n in nodes if n["released"]), default=0)
-        last = max(int(n["sequenceId"]) for n in nodes)
-        serial, manufacturer = str(prev["serialNumber"]), str(prev["manufacturer"])
-        if type(prev["orderUpdateId"]) is not int:
-            raise TypeError
-    except (KeyError, TypeError, ValueError):
-        raise InvalidRequest("order must be a VDA 5050 order as the fleet answer gave it "
-                             "(nodes with sequenceId and released, serialNumber, "
-                             "manufacturer, orderUpdateId)", {"field": "order"}) from None
+    prev = req.order          # checked by its model: what follows is bounded by its nodes
+    seq = [n.sequenceId for n in prev.nodes]
+    base_end = max((n.sequenceId for n in prev.nodes if n.released), default=seq[0])
     hold = [h.model_dump() for h in req.hold]
-    through = released_through(hold, req.progress, base_end, last)
+    through = released_through(hold, req.progress, base_end, seq)
     update = None
     if through > base_end:
-        update = order_update_of(prev, through, header_id=header_id(
-            ctx.app.store, {"manufacturer": manufacturer}, serial))
+        update = order_update_of(prev.model_dump(), through, header_id=header_id(
+            ctx.app.store, {"manufacturer": prev.manufacturer}, prev.serialNumber))
     waits = {h["nodeSequenceId"]: h["until"] for h in hold}
     waiting = [u for u in waits.get(through + 2, ())
                if req.progress.get(u["serialNumber"], -1) < u["nodeSequenceId"]]

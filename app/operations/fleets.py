@@ -69,8 +69,15 @@ def _info(s: FleetSession, ctx: Context, robots: bool = True) -> FleetInfo:
 
 
 def _read(ctx: Context, fid: str) -> tuple[int, FleetSession]:
-    """The session ``fid`` of this caller (another's is not found) and its revision."""
-    rev, state = ctx.app.fleets.sessions.get(fid)
+    """The session ``fid`` of this caller (another's is not found) and its revision; a
+    session found gone (expired) has its planners freed here."""
+    fleets = ctx.app.fleets
+    fleets.planners.sweep()
+    try:
+        rev, state = fleets.sessions.get(fid)
+    except UnknownFleet:
+        fleets.planners.drop(fid)
+        raise
     s = FleetSession.loads(state)
     if s.owner is not None and s.owner != ctx.caller:
         raise unknown_fleet(s.id)
@@ -107,7 +114,8 @@ def add_errands(req: ErrandsRef, ctx: Context) -> ErrandsAnswer:
     with store.lease(req.fleet_id, LEASE_WAIT_S + LEASE_SLACK_S, LEASE_WAIT_S):
         rev, s = _read(ctx, req.fleet_id)
         accepted, refused = s.add_errands(req.body.errands, ctx.app.store,
-                                          ctx.app.fleets.planners)
+                                          ctx.app.fleets.planners,
+                                          ctx.app.settings.max_session_errands)
         if accepted:
             store.write(s.id, s.dumps(), rev)
     return ErrandsAnswer(accepted=accepted, refused=refused)
@@ -119,11 +127,11 @@ def list_errands(req: FleetRef, ctx: Context) -> ErrandList:
 
 def step_fleet(req: StepRef, ctx: Context) -> Response:
     """Step ``t`` of a session under its lease (:meth:`FleetSession.step` is the
-    protocol), its new state written by compare-and-set; a retry of the last step answers
-    from the state read, without the lease."""
+    protocol), its new state written by compare-and-set; a retry of the last step (the
+    same observations) answers from the state read, without the lease."""
     body, store = req.body, ctx.app.fleets.sessions
     rev, s = _read(ctx, req.fleet_id)
-    again = s.retry(body.step)
+    again = s.retry(body.step, body.robots, body.states)
     if again is not None:
         return Response(again, media_type="application/json")
     budget_ms = body.budget_ms or s.step_ms

@@ -242,16 +242,68 @@ class Hold(Strict):
     until: list[HoldRelease] = Field(..., max_length=10_000)
 
 
+#: VDA 5050 ids and counters as orders carry them
+_ID = Field(..., min_length=1, max_length=200)
+_COUNTER = Field(..., ge=0, le=2 ** 32 - 1)
+_PRIOR = ConfigDict(extra="allow", strict=True)
+
+
+class PriorNode(BaseModel):
+    model_config = _PRIOR
+    nodeId: str = _ID
+    sequenceId: int = Field(..., ge=0, le=2 ** 31)
+    released: bool
+
+
+class PriorEdge(BaseModel):
+    model_config = _PRIOR
+    edgeId: str = _ID
+    sequenceId: int = Field(..., ge=1, le=2 ** 31)
+    released: bool
+    startNodeId: str = _ID
+    endNodeId: str = _ID
+
+
+class PriorOrder(BaseModel):
+    """A VDA 5050 order as a fleet answer (or an earlier order update) gave it: its
+    fields as the standard types them (no string for a number, no number for a flag), its
+    nodes at consecutive even sequence ids and its edges at odd ones between them; fields
+    it does not name are kept as they are."""
+    model_config = _PRIOR
+    headerId: int = _COUNTER
+    manufacturer: str = _ID
+    serialNumber: str = _ID
+    orderId: str = _ID
+    orderUpdateId: int = _COUNTER
+    nodes: list[PriorNode] = Field(..., min_length=1, max_length=100_000)
+    edges: list[PriorEdge] = Field(..., max_length=100_000)
+
+    @model_validator(mode="after")
+    def _route(self):
+        seq = [n.sequenceId for n in self.nodes]
+        if seq[0] % 2 or any(b - a != 2 for a, b in zip(seq, seq[1:])):
+            raise ValueError("the nodes' sequenceIds must be even and consecutive (0, 2, "
+                             "4, ...), as the fleet answer gave them")
+        if any(e.sequenceId % 2 == 0 or not seq[0] < e.sequenceId < seq[-1]
+               for e in self.edges):
+            raise ValueError("the edges' sequenceIds must be odd, between the nodes'")
+        return self
+
+
 class OrderUpdateRequest(Strict):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
         "order": {"headerId": 0, "timestamp": "2026-12-17T10:00:00.000Z", "version": "2.0.0",
                   "manufacturer": "acme", "serialNumber": "left", "orderId": "w-9-left",
-                  "orderUpdateId": 0, "nodes": [], "edges": []},
-        "hold": [{"nodeSequenceId": 4, "until": [{"serialNumber": "right",
+                  "orderUpdateId": 0, "nodes": [
+                      {"nodeId": "n0", "sequenceId": 0, "released": True, "actions": []},
+                      {"nodeId": "n1", "sequenceId": 2, "released": False, "actions": []}],
+                  "edges": [{"edgeId": "e0", "sequenceId": 1, "released": False,
+                             "startNodeId": "n0", "endNodeId": "n1", "actions": []}]},
+        "hold": [{"nodeSequenceId": 2, "until": [{"serialNumber": "right",
                                                    "nodeSequenceId": 6}]}],
         "progress": {"right": 6}}]})
-    order: dict[str, Any] = Field(..., description="the order (or order update) last sent "
-                                  "to the robot, as the fleet answer gave it")
+    order: PriorOrder = Field(..., description="the order (or order update) last sent to "
+                              "the robot, as the fleet answer gave it")
     hold: list[Hold] = Field(..., max_length=100_000, description="the robot's hold list "
                              "from the same fleet answer")
     progress: dict[str, Annotated[int, Field(ge=-1, le=2 ** 31)]] = Field(

@@ -24,13 +24,13 @@ rules would prevent.
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from .. import compiled
 from ..clock import clock
@@ -252,6 +252,8 @@ class SessionPlanner:
 
     def __init__(self, grid: Grid, robots: int, model: str, window: int,
                  kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int):
+        from scipy import ndimage      # the fleet layer's: the planner alone runs without it
+
         fg = fleet_grid(grid, kept=kept)
         check_tables(fg.size, robots, table_bytes)
         self.regions, _ = ndimage.label(~fg.blocked)
@@ -280,11 +282,14 @@ class SessionPlanner:
 
 class SessionPlanners:
     """Planners by ``(session id, map version, kept cells)``, the least recently used
-    dropped past ``size``; a session's is made on the first step a process serves."""
+    dropped past ``size``, and any unused for ``idle_s`` seconds (the sessions' idle
+    expiry: what an expired session held is freed as a deleted one's is); a session's is
+    made on the first step a process serves."""
 
-    def __init__(self, size: int = 16, table_bytes: int = DEFAULT_BYTES):
-        self.size, self.table_bytes = size, table_bytes
-        self._items: OrderedDict[tuple, SessionPlanner] = OrderedDict()
+    def __init__(self, size: int = 16, table_bytes: int = DEFAULT_BYTES,
+                 idle_s: float = math.inf):
+        self.size, self.table_bytes, self.idle_s = size, table_bytes, idle_s
+        self._items: OrderedDict[tuple, tuple[SessionPlanner, float]] = OrderedDict()
         self._lock = threading.Lock()
 
     def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
@@ -292,24 +297,40 @@ class SessionPlanners:
             rollouts: int = 0) -> SessionPlanner:
         key = (fid, version, kept)
         with self._lock:
-            sp = self._items.get(key)
-            if sp is not None:
+            self._sweep()
+            item = self._items.get(key)
+            if item is not None:
+                self._items[key] = (item[0], time.monotonic())
                 self._items.move_to_end(key)
-                return sp
+                return item[0]
         sp = SessionPlanner(grid, robots, model, window, kept, rollouts, self.table_bytes)
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:
                 del self._items[k]                     # the session's older versions
-            self._items[key] = sp
+            self._items[key] = (sp, time.monotonic())
             while len(self._items) > self.size:
                 self._items.popitem(last=False)
         return sp
 
     def drop(self, fid: str) -> None:
-        """Free session ``fid``'s planners (it ended)."""
+        """Free session ``fid``'s planners (it ended, or expired)."""
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:
                 del self._items[k]
+
+    def sweep(self) -> None:
+        """Free the planners unused for ``idle_s``."""
+        with self._lock:
+            self._sweep()
+
+    def held(self) -> int:
+        """How many planners are kept."""
+        return len(self._items)
+
+    def _sweep(self) -> None:
+        until = time.monotonic() - self.idle_s
+        while self._items and next(iter(self._items.values()))[1] < until:
+            self._items.popitem(last=False)            # the least recently used first
 
 
 def check_tables(vertices: int, robots: int, table_bytes: int) -> None:

@@ -26,6 +26,7 @@ another would (exactly so with a fixed number of rollouts).
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 import uuid
@@ -104,6 +105,9 @@ class FleetSession:
     base: list[list[int]] | None = None
     #: PIBT rollouts per step (0: as many as half the budget allows; n: exactly n)
     rollouts: int = 0
+    #: a digest of what the last step was told (its observations), to tell a retry from a
+    #: different step under the same number
+    last_seen: str | None = None
     #: bytes of the stored document this state was read from (0: not read)
     stored_bytes: int = field(default=0, compare=False)
 
@@ -172,16 +176,25 @@ class FleetSession:
 
     # -- changes ------------------------------------------------------------------------
     def add_errands(self, errands: Sequence[Any], maps: MapSource,
-                    planners: SessionPlanners) -> tuple[list[str], list[dict]]:
+                    planners: SessionPlanners,
+                    max_open: int | None = None) -> tuple[list[str], list[dict]]:
         """Accept the errands (objects with ``id``, ``cells`` as ``{"x", "y"}``,
-        ``priority``, ``robot``) whose cells a robot can reach; refuse the others, saying
-        why. Returns the accepted ids and the refused ``{"id", "error"}``."""
+        ``priority``, ``robot``) whose cells a robot can reach, while the session holds
+        fewer than ``max_open`` open (waiting or assigned); refuse the others, saying why.
+        Returns the accepted ids and the refused ``{"id", "error"}``."""
         grid, _ = maps.resolve(self.map_version)
         sp = self.planner(grid, planners)
         robots = np.asarray(self.cells, np.int64).reshape(-1, 2)
         accepted, refused = [], []
+        room = math.inf if max_open is None else \
+            max_open - sum(e.status in ("waiting", "assigned") for e in self.errands.values())
         for e in errands:
             try:
+                if len(accepted) >= room:
+                    raise InvalidRequest(f"the session holds {max_open} open errands, as "
+                                         "many as it may: add more as these end",
+                                         {"errand": e.id, "reason": "full",
+                                          "max_errands": max_open})
                 cells = [to_cell(grid, p["x"], p["y"], "cell", f"errands[{e.id}]")[0]
                          for p in e.cells]
                 if e.id in self.errands:
@@ -222,9 +235,18 @@ class FleetSession:
                 self.errands.pop(old, None)
             del self.ended[:len(self.ended) - keep]
 
-    def retry(self, t: int) -> bytes | None:
-        """The answer of step ``t`` when it is the retry of the last step, else None."""
-        return self.last if t == self.next_step - 1 and self.last is not None else None
+    def retry(self, t: int, robots: Sequence[Observation] | None = None,
+              states: Sequence[dict] | None = None) -> bytes | None:
+        """The answer of step ``t`` when it is the retry of the last step, else None;
+        STEP_CONFLICT (``reason`` changed) when step ``t`` was told other observations."""
+        if t != self.next_step - 1 or self.last is None:
+            return None
+        if _seen(robots, states) != self.last_seen:
+            raise StepConflict(f"step {t} was planned from other observations: a retry "
+                               "sends what the step sent; the next step is "
+                               f"{self.next_step}", {"step": t, "expected": self.next_step,
+                                                     "reason": "changed"})
+        return self.last
 
     def step(self, t: int, robots: Sequence[Observation] | None, deadline: Deadline,
              maps: MapSource, planners: SessionPlanners,
@@ -235,7 +257,7 @@ class FleetSession:
         or OBSERVATION_CONFLICT with the session unchanged."""
         if math.isinf(deadline.at):
             deadline = Deadline.after_ms(self.step_ms)
-        again = self.retry(t)
+        again = self.retry(t, robots, states)
         if again is not None:
             return again
         if t != self.next_step:
@@ -261,7 +283,7 @@ class FleetSession:
         answer["failed"] = failed
         answer["map_version"] = label
         self.touched_at = time.time()
-        self.last = orjson.dumps(answer)
+        self.last, self.last_seen = orjson.dumps(answer), _seen(robots, states)
         return self.last
 
     # -- a step's parts -----------------------------------------------------------------
@@ -377,6 +399,13 @@ class FleetSession:
         e.status, e.robot, e.assigned_step = "assigned", self.ids[i], t
         self.errand[i] = eid
         out.append({"errand": eid, "robot": self.ids[i]})
+
+
+def _seen(robots: Sequence[Observation] | None, states: Sequence[dict] | None) -> str:
+    """A digest of a step's observations (robots as given, or VDA 5050 state messages)."""
+    told = states if states is not None else \
+        [(r.id, r.cell, r.pose, r.heading) for r in robots or ()]
+    return hashlib.blake2b(orjson.dumps(told), digest_size=12).hexdigest()
 
 
 def heading_of(theta: float) -> int:

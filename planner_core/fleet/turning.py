@@ -37,18 +37,21 @@ def _visits(paths: list[np.ndarray]) -> tuple[np.ndarray, ...]:
 
 
 @njit(cache=True, nogil=True)
-def _run(nbrs, vertex, first, prev, headings, max_steps):
+def _run(nbrs, vertex, first, prev, headings, max_steps, steps):
     """Execute the visits: per step, each robot turns toward its next cell, or moves into
     it once the previous visitor had left before the step, or waits. Returns ``(vertices,
-    headings)`` ``(steps + 1, robots)``, or empty arrays past ``max_steps``."""
+    headings)`` ``(steps + 1, robots)``, or empty arrays past ``max_steps``. The rows
+    start at ``steps`` and double as needed: memory follows the timed plan's makespan, not
+    the bound."""
     n = first.shape[0] - 1
     owner = np.empty(vertex.shape[0], np.int64)
     for i in range(n):
         owner[first[i]:first[i + 1]] = i
     cur = first[:-1].copy()          # the visit each robot is on
     head = headings.astype(np.int64)
-    out_v = np.empty((max_steps + 1, n), np.int32)
-    out_h = np.empty((max_steps + 1, n), np.int8)
+    cap = min(steps, max_steps)
+    out_v = np.empty((cap + 1, n), np.int32)
+    out_h = np.empty((cap + 1, n), np.int8)
     for i in range(n):
         out_v[0, i] = vertex[cur[i]]
         out_h[0, i] = head[i]
@@ -64,6 +67,13 @@ def _run(nbrs, vertex, first, prev, headings, max_steps):
             return out_v[:t + 1].copy(), out_h[:t + 1].copy()
         if t == max_steps:
             return np.empty((0, n), np.int32), np.empty((0, n), np.int8)
+        if t == cap:
+            cap = min(2 * cap, max_steps)
+            grown_v = np.empty((cap + 1, n), np.int32)
+            grown_h = np.empty((cap + 1, n), np.int8)
+            grown_v[:t + 1] = out_v[:t + 1]
+            grown_h[:t + 1] = out_h[:t + 1]
+            out_v, out_h = grown_v, grown_h
         before[:] = cur
         for i in range(n):
             k = cur[i]
@@ -90,7 +100,9 @@ def with_turns(nbrs: np.ndarray, paths: list[np.ndarray],
     ``headings``: per robot its vertices and headings per step up to its arrival."""
     vertex, first, prev = _visits(paths)
     max_steps = 4 * sum(len(p) for p in paths) + 8
-    vs, hs = _run(nbrs, vertex, first, prev, np.asarray(headings, np.int64), max_steps)
+    longest = max((len(p) for p in paths), default=0)
+    vs, hs = _run(nbrs, vertex, first, prev, np.asarray(headings, np.int64), max_steps,
+                  2 * longest + 16)
     if len(vs) == 0:
         raise AssertionError("the plan's order of visits has a cycle")
     out_v, out_h = [], []

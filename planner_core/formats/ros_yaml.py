@@ -9,6 +9,7 @@ transform rotates by it).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,6 +64,14 @@ class _FlatLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+
+# YAML 1.1 (PyYAML's) takes a float only with a dot: ``5e-2`` would be a string. map_server
+# (yaml-cpp) reads it as a number, as YAML 1.2 does: so does this loader, for every field
+_FlatLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
 def _short(v) -> str:

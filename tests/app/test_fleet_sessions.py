@@ -98,6 +98,10 @@ def test_the_step_protocol(tmp_path):
         retry = c.post(f"/v1/fleets/{fid}/step", json={"step": 0,
                                                        "robots": _robots(states, ids)})
         assert retry.status_code == 200 and retry.content == first.content
+        other = [(states[0][0] + 1, states[0][1], states[0][2])] + states[1:]
+        e = assert_error(c.post(f"/v1/fleets/{fid}/step", json={
+            "step": 0, "robots": _robots(other, ids)}), 409, "STEP_CONFLICT")
+        assert e["details"]["reason"] == "changed"      # not a retry: said, not answered
         moved = [do(s, r["actions"][0]) for s, r in zip(states, body["robots"])]
 
         # observations that cannot be true: 422 naming the robots, the session unchanged
@@ -165,14 +169,50 @@ def test_distance_tables_past_the_bound_are_refused_not_crashed_on(tmp_path):
         assert e["details"]["cells"] == 40_000
 
 
-def test_sessions_expire_when_idle(tmp_path):
-    with client(tmp_path, fleet_idle_s=0.3) as c:
+def test_a_session_holds_a_bounded_number_of_open_errands(tmp_path):
+    """Past PLANNER_MAX_SESSION_ERRANDS open errands (waiting or assigned), errands are
+    refused saying so, and taken again once some end: every step's work and the state's
+    size stay bounded."""
+    with client(tmp_path, max_session_errands=3) as c:
         _map(c, "room", ROOM)
-        fid = c.post("/v1/fleets", json={"map_id": "room", "robots": _robots(
-            [(0, 0, 0)], ["a"])}).json()["fleet_id"]
-        assert c.get(f"/v1/fleets/{fid}").status_code == 200
-        time.sleep(0.5)
+        robots = _robots([(0, 0, 0)], ["a"])
+        fid = c.post("/v1/fleets", json={"map_id": "room", "robots": robots}
+                     ).json()["fleet_id"]
+        r = c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": f"e{k}", "cells": [{"x": 1, "y": 0}]} for k in range(5)]}).json()
+        assert r["accepted"] == ["e0", "e1", "e2"]
+        assert [(x["id"], x["error"]["details"]["reason"]) for x in r["refused"]] == \
+            [("e3", "full"), ("e4", "full")]
+        assert r["refused"][0]["error"]["details"]["max_errands"] == 3
+        states, t = [(0, 0, 0)], 0
+        while not c.get(f"/v1/fleets/{fid}").json()["counts"]["done"]:   # e0 gets done
+            body = c.post(f"/v1/fleets/{fid}/step", json={
+                "step": t, "robots": _robots(states, ["a"])}).json()
+            states = [do(states[0], body["robots"][0]["actions"][0])]
+            t += 1
+            assert t < 30
+        again = c.post(f"/v1/fleets/{fid}/errands", json={"errands": [
+            {"id": "e5", "cells": [{"x": 2, "y": 0}]}, {"id": "e6", "cells": [{"x": 2, "y": 0}]}]})
+        assert again.json()["accepted"] == ["e5"]
+
+
+def test_sessions_expire_when_idle_and_free_what_they_held(tmp_path):
+    """An idle session expires, and its planner (its distance tables) is freed with it,
+    as a deleted session's is."""
+    from planner_core import compiled
+    compiled.ensure("fleet")                 # loading the kernels is no part of the idle time
+    with client(tmp_path, fleet_idle_s=1.0) as c:
+        planners = c.app.state.svc.resources.fleets.planners
+        _map(c, "room", ROOM)
+        robots = _robots([(0, 0, 0)], ["a"])
+        fid = c.post("/v1/fleets", json={"map_id": "room", "robots": robots}
+                     ).json()["fleet_id"]
+        assert c.post(f"/v1/fleets/{fid}/step", json={"step": 0, "robots": robots}
+                      ).status_code == 200
+        assert planners.held() == 1
+        time.sleep(1.5)
         assert_error(c.get(f"/v1/fleets/{fid}"), 404, "UNKNOWN_FLEET")
+        assert planners.held() == 0
 
 
 def run_fleet(c, fid, blocked, states, ids, steps, rng, late=0.2, edit=None):

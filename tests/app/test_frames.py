@@ -288,6 +288,35 @@ def test_fleet_order_update_releases_the_horizon(c):
                  422, "INVALID_REQUEST")
 
 
+def test_malformed_prior_orders_are_refused_before_any_work(c):
+    """A prior order goes through its model (the standard's types; nodes at consecutive
+    even sequence ids, edges at odd ones between them): each malformed one is a 422, and
+    none spends a headerId of the robot. A node far past the others (sequenceId 10^8) is
+    refused at once, not walked up to."""
+    r = c.post("/v1/fleet/plan", json={"map": AISLE, "robots": AISLE_ROBOTS, "output": "vda5050",
+                                       "vda5050": {"manufacturer": "acme", "orderId": "w-2"},
+                                       "options": {"time_limit_ms": 300, "cell_size_m": 0.5}})
+    waiting = next(o for o in r.json()["vda5050"]["orders"] if o["hold"])
+    order, hold = waiting["order"], waiting["hold"]
+    done = {b["serialNumber"]: 10 ** 6 for h in hold for b in h["until"]}
+
+    def update(o):
+        return c.post("/v1/fleet/order-update", json={"order": o, "hold": hold,
+                                                      "progress": done})
+    first = update(order).json()["order"]["headerId"]
+    edge, node = order["edges"][0], order["nodes"][1]
+    bad = [{k: v for k, v in order.items() if k != "edges"}, {**order, "edges": None},
+           {**order, "edges": "x"}, {**order, "edges": [1, 2, 3]},
+           {**order, "edges": [{"edgeId": "e0"}]},
+           {**order, "edges": [{**edge, "sequenceId": str(edge["sequenceId"])}]},
+           {**order, "nodes": [{**order["nodes"][0], "sequenceId": "0"}, *order["nodes"][1:]]},
+           {**order, "nodes": [order["nodes"][0], {**node, "sequenceId": 10 ** 8}]},
+           {**order, "orderUpdateId": "0"}, {**order, "serialNumber": "s" * 10_000}]
+    for o in bad:
+        assert_error(update(o), 422, "INVALID_REQUEST")
+    assert update(order).json()["order"]["headerId"] == first + 1
+
+
 @pytest.mark.parametrize("fields", [
     {"start": "-,-", "goal": "9,4"}, {"start": "0,0", "goal": "nan,4"},
     {"start": "0,0", "goal": "9,4", "origin": "5"}, {"start": "0,0", "goal": "9,4",

@@ -336,3 +336,18 @@ def test_a_stop_ends_the_solver_at_its_next_budget_check(algorithm):
     worker.join(20)
     assert ended, "the solver ran on after its stop"
     assert ended[0] - set_at < 5.0        # 60 s of budget left; the bench measures the lag
+
+
+def test_timing_turns_for_thousands_of_robots_takes_memory_by_the_makespan():
+    """5,000 robots on long paths: the timed plan's arrays grow with its makespan (they
+    were sized by 4 x the sum of all path lengths x robots: 100 TB, a MemoryError)."""
+    from planner_core.fleet.graph import fleet_grid
+    from planner_core.fleet.turning import with_turns
+    n, length = 5000, 200
+    fg = fleet_grid(Grid(np.zeros((n, length + 1), bool)))
+    paths = [fg.vertex[y * fg.width + np.arange(length + 1)].astype(np.int64)
+             for y in range(n)]                          # each robot down its own row
+    heads = np.full(n, 1, np.int64)                      # facing south: one turn each first
+    vs, hs = with_turns(fg.nbrs.astype(np.int32), paths, heads)
+    assert [len(v) for v in vs[:3]] == [length + 2] * 3  # a quarter turn, then the row
+    assert all(int(h[-1]) == 0 for h in hs) and all(v[-1] == p[-1] for v, p in zip(vs, paths))

@@ -55,9 +55,12 @@ def test_the_step_protocol_in_process():
     states = {"a": (0, 0, 0), "b": (7, 4, 2)}
     first = s.step(0, _obs(states), Deadline.after_ms(2000), maps, planners)
     assert orjson.loads(first)["step"] == 0 and s.next_step == 1
-    # a retry answers exactly what the step answered, however it is observed
-    assert s.step(0, _obs({"a": (3, 3, 1), "b": (7, 4, 2)}), Deadline(), maps,
-                  planners) == first
+    # a retry answers exactly what the step answered; other observations under the same
+    # number are not a retry
+    assert s.step(0, _obs(states), Deadline(), maps, planners) == first
+    with pytest.raises(StepConflict) as e:
+        s.step(0, _obs({"a": (1, 0, 0), "b": (7, 4, 2)}), Deadline(), maps, planners)
+    assert e.value.details["reason"] == "changed"
     before = s.dumps()
     for t, reason in ((5, "ahead"), (-1, "stale")):
         with pytest.raises(StepConflict) as e:

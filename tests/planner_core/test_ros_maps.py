@@ -100,6 +100,16 @@ def test_the_issue_example_origin():
     assert g.cell_to_world(60, 0) == pytest.approx((-15.1 + 60.5 * 0.03, -25.0 + 1579.5 * 0.03))
 
 
+def test_numbers_in_exponent_form_read_as_map_server_reads_them():
+    """yaml-cpp (map_server) reads ``5e-2`` as a number; YAML 1.1 alone would make it a
+    string and the field would be refused."""
+    m = parse_ros_yaml("image: a.pgm\nresolution: 5e-2\norigin: [1E1, -2e-1, +0e0]\n"
+                       "occupied_thresh: 6.5e-1\nfree_thresh: 196E-3\n")
+    assert (m.resolution, m.origin, m.yaw) == (0.05, (10.0, -0.2), 0.0)
+    assert (m.occupied_thresh, m.free_thresh) == (0.65, 0.196)
+    assert parse_ros_yaml("image: a.pgm\nresolution: 1\n").resolution == 1.0
+
+
 def test_yaml_errors_name_the_field():
     from planner_core.errors import InvalidMap
     for text, field in [("resolution: x\n", "resolution"), ("resolution: 1\norigin: 5\n", "origin"),

@@ -1,5 +1,5 @@
 """The layers hold: the library's single-robot planner plans with only numpy, numba,
-Pillow and PyYAML (scipy is the fleet layer's: pyproject.toml) in a fresh virtual
+Pillow and PyYAML (scipy and orjson are the fleet layer's: pyproject.toml) in a fresh virtual
 environment without the web stack; `planner plan` works
 there, and `planner serve` says what to install. And nothing in planner_core imports the
 service, the benchmarks or the CLI."""
@@ -20,7 +20,7 @@ SCRIPT = """
 import importlib.util, sys
 import numpy as np
 from planner_core import Grid, plan, cost_matrix
-for web in ("fastapi", "uvicorn", "pydantic", "starlette", "scipy"):
+for web in ("fastapi", "uvicorn", "pydantic", "starlette", "scipy", "orjson"):
     assert importlib.util.find_spec(web) is None, web
 blocked = np.zeros((20, 30), bool); blocked[5:15, 10] = True
 r = plan(Grid(blocked), (0, 0), (29, 19), "astar")

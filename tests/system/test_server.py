@@ -91,3 +91,20 @@ def test_access_log_one_json_line_per_request(tmp_path):
         httpx.get(base + "/v1/algorithms")
         time.sleep(0.3)
         assert _access_lines(proc) == []
+
+
+def test_liveness_probes_leave_the_log_quiet(tmp_path):
+    """/healthz is answered before the app (no request cycle): a probe, on a new
+    connection each time as kubelet's and the image's HEALTHCHECK make them, logs nothing
+    (uvicorn had logged each one as an invalid request)."""
+    import urllib.request
+    from pathlib import Path
+    with running_server(tmp_path / "d", warm_up="false") as (base, proc):
+        for _ in range(10):
+            assert httpx.get(base + "/healthz", timeout=10).status_code == 200
+            assert httpx.head(base + "/healthz", timeout=10).status_code == 200
+            assert urllib.request.urlopen(base + "/healthz", timeout=10).status == 200
+        with httpx.Client(timeout=10) as keep:         # and after a request on one connection
+            assert keep.get(base + "/v1/algorithms").status_code == 200
+            assert keep.get(base + "/healthz").status_code == 200
+    assert "Invalid HTTP request" not in Path(proc.stderr_path).read_text()
