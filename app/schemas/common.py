@@ -22,12 +22,15 @@ ErrorCode = enum.Enum("ErrorCode", {c: c for c in STATUS}, type=str)
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    """A request body's model: no field it does not name, and no value of another JSON
+    type than its field's (strict: ``"10"`` and ``true`` are not numbers, ``1`` is not a
+    flag)."""
+    model_config = ConfigDict(extra="forbid", strict=True)
 
 
 # Points are typed dicts: the same schema as a model, validated and serialised in
 # pydantic's core without a Python object per point (a long path has many)
-@with_config(ConfigDict(extra="forbid"))
+@with_config(ConfigDict(extra="forbid", strict=True))
 class Point(TypedDict):
     """A cell: ``x`` column from the left, ``y`` row from the top, 0-based."""
     x: int
@@ -40,7 +43,7 @@ class WorldPoint(TypedDict):
     y: float
 
 
-@with_config(ConfigDict(extra="forbid"))
+@with_config(ConfigDict(extra="forbid", strict=True))
 class PointIn(TypedDict):
     """A request's point: a cell (whole numbers: ``x`` column, ``y`` row from the top) in
     frame ``cell``, metres (ROS map frame, y up) in frame ``map``. ``theta``: the heading
@@ -225,7 +228,9 @@ class _MapRef(Strict):
 
 class UploadFields(Strict):
     """A map file, optionally with its ROS map YAML, and the frame and image options as
-    form fields (which override the YAML's)."""
+    form fields (which override the YAML's). Form fields are text: read as their types
+    say (not strict)."""
+    model_config = ConfigDict(extra="forbid", strict=False)
     map: UploadFile = Field(..., description="PNG, PGM or MovingAI .map")
     map_yaml: UploadFile | None = Field(None, description="its ROS map YAML (resolution, "
                                         "origin with yaw, negate, thresholds, mode); its "
