@@ -7,12 +7,15 @@ waiting for good."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..budget import Deadline
+from ..errors import InvalidRequest
+from ..frames import to_cell
+from ..grid import Grid
 from .goal_tables import GoalTables
 
 #: the cost of a robot and an errand that cannot reach each other
@@ -102,6 +105,30 @@ def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
     d[far] = FAR
     rows, cols = linear_sum_assignment(d)
     return [(int(r), int(known[c])) for r, c in zip(rows, cols) if not far[r, c]]
+
+
+def errand_of(e, grid: Grid, session, unreachable: Callable[[list], str | None],
+              full: int | None = None) -> Errand:
+    """The new errand of a request's ``e`` (``id``, ``cells`` as ``{"x", "y"}``,
+    ``priority``, ``robot``) in ``session`` (its ``errands``, ``ids``, ``next_step``), or
+    INVALID_REQUEST saying why not: the session holds ``full`` open errands already, a cell
+    off the map, its id taken, a robot not of the session, or ``unreachable(cells)``."""
+    if full is not None:
+        raise InvalidRequest(f"the session holds {full} open errands, as many as it may: "
+                             "add more as these end", {"errand": e.id, "reason": "full",
+                                                       "max_errands": full})
+    cells = [to_cell(grid, p["x"], p["y"], "cell", f"errands[{e.id}]")[0] for p in e.cells]
+    if e.id in session.errands:
+        raise InvalidRequest(f"errand {e.id!r} exists in this session",
+                             {"errand": e.id, "reason": "duplicate"})
+    if e.robot is not None and e.robot not in session.ids:
+        raise InvalidRequest(f"errand {e.id!r} names robot {e.robot!r}, not in this "
+                             "session", {"errand": e.id, "robot": e.robot})
+    why = unreachable(cells)
+    if why is not None:
+        raise InvalidRequest(f"errand {e.id!r} cannot be reached: {why}",
+                             {"errand": e.id, "reason": "unreachable"})
+    return Errand([list(c) for c in cells], e.priority, e.robot, session.next_step)
 
 
 def take_errands(doing: list[str | None], errands: dict[str, Errand], ids: list[str],

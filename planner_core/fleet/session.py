@@ -1,28 +1,21 @@
 """A fleet session: a live fleet that a dispatcher steps all day, as one library object.
 
 A :class:`FleetSession` owns its robots (ids, last observed cells and headings, the errand
-each does), its errands (:class:`Errand`), its step counter, the map version it plans on
-and, with ``vda``, its VDA 5050 orders (:mod:`.session_orders`). Its state is plain data
-that :meth:`FleetSession.dumps` writes as one compressed JSON document, so that a store can
-hold it and any process can take the next step; what it plans with (distance tables) is
-kept per process by :class:`~.lifelong.SessionPlanners`.
+each does), its errands (:class:`~.errands.Errand`), its step counter, the map version it
+plans on and, with ``vda``, its VDA 5050 orders (:mod:`.session_orders`). Its state is plain
+data (:meth:`FleetSession.dumps`: one compressed JSON document), so a store can hold it and
+any process take the next step; what it plans with is kept per process
+(:class:`~.lifelong.SessionPlanners`).
 
-The protocol of a step (:meth:`FleetSession.step`):
-
-- step ``t`` is the session's next step, or the retry of the last one, which answers
-  exactly what it answered (:meth:`FleetSession.retry`); any other is STEP_CONFLICT
-  (``reason`` stale or ahead);
-- the robots' observed states must all be possible (OBSERVATION_CONFLICT names the robots:
-  off the free cells, two on one cell, a jump since the last step) or nothing changes;
-- errands progress and end, free robots take errands (those naming them first, then the
-  pool's first ones by priority and age, matched at least total true distance,
-  :func:`.errands.take_errands`), and the lifelong planner gives each robot its actions.
-
-Every answer is safe under delays: robots never follow one another (``follow=False``), so
-whichever robots fail to do their first action, the others never share a cell or swap with
-them. ``actions[0]`` is what a robot does now; the rest is the committed window. Every step
-plans afresh, its random draws from the step's number, so that any process plans a step as
-another would (exactly so with a fixed number of rollouts).
+A step (:meth:`FleetSession.step`) is the session's next, or a retry of the last with the
+same observations, which answers what it answered; any other is STEP_CONFLICT. Observed
+states that cannot all be true are OBSERVATION_CONFLICT, the session unchanged. Errands
+progress and end, free robots take errands (:func:`.errands.take_errands`), and the
+lifelong planner gives each robot its actions: ``actions[0]`` now, then the committed
+window. Robots never follow one another (``follow=False``), so whichever fail to do their
+first action, the others never share a cell or swap with them. Every step plans afresh,
+its random draws from the step's number: any process plans a step as another would
+(exactly so with a fixed number of rollouts).
 """
 from __future__ import annotations
 
@@ -43,7 +36,7 @@ from ..frames import MAX_CELL, check_theta, to_cell
 from ..grid import Grid, MapSource
 from ..numbers import all_whole
 from . import session_orders as orders
-from .errands import ASSIGN_SHARE, Errand, ErrandStatus, take_errands
+from .errands import ASSIGN_SHARE, Errand, ErrandStatus, errand_of, take_errands
 from .lifelong import TIMED_OUT, SessionPlanner, SessionPlanners, check_tables
 from .models import ACTIONS, MODELS
 
@@ -190,29 +183,13 @@ class FleetSession:
             max_open - sum(e.status in ("waiting", "assigned") for e in self.errands.values())
         for e in errands:
             try:
-                if len(accepted) >= room:
-                    raise InvalidRequest(f"the session holds {max_open} open errands, as "
-                                         "many as it may: add more as these end",
-                                         {"errand": e.id, "reason": "full",
-                                          "max_errands": max_open})
-                cells = [to_cell(grid, p["x"], p["y"], "cell", f"errands[{e.id}]")[0]
-                         for p in e.cells]
-                if e.id in self.errands:
-                    raise InvalidRequest(f"errand {e.id!r} exists in this session",
-                                         {"errand": e.id, "reason": "duplicate"})
-                if e.robot is not None and e.robot not in self.ids:
-                    raise InvalidRequest(f"errand {e.id!r} names robot {e.robot!r}, not "
-                                         "in this session", {"errand": e.id, "robot": e.robot})
-                why = sp.unreachable(cells, robots)
-                if why is not None:
-                    raise InvalidRequest(f"errand {e.id!r} cannot be reached: {why}",
-                                         {"errand": e.id, "reason": "unreachable"})
+                self.errands[e.id] = errand_of(
+                    e, grid, self, lambda cells: sp.unreachable(cells, robots),
+                    max_open if len(accepted) >= room else None)
             except InvalidRequest as err:
                 refused.append({"id": e.id, "error": {
                     "code": err.code, "message": err.message, "details": err.details}})
                 continue
-            self.errands[e.id] = Errand([list(c) for c in cells], e.priority, e.robot,
-                                        self.next_step)
             accepted.append(e.id)
         if accepted:
             self.touched_at = time.time()
