@@ -72,7 +72,6 @@ def _read(ctx: Context, fid: str) -> tuple[int, FleetSession]:
     """The session ``fid`` of this caller (another's is not found) and its revision; a
     session found gone (expired) has its planners freed here."""
     fleets = ctx.app.fleets
-    fleets.planners.sweep()
     try:
         rev, state = fleets.sessions.get(fid)
     except UnknownFleet:

@@ -318,11 +318,6 @@ class SessionPlanners:
             for k in [k for k in self._items if k[0] == fid]:
                 del self._items[k]
 
-    def sweep(self) -> None:
-        """Free the planners unused for ``idle_s``."""
-        with self._lock:
-            self._sweep()
-
     def held(self) -> int:
         """How many planners are kept."""
         return len(self._items)
