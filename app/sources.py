@@ -49,8 +49,11 @@ class MapResolver:
     def is_small(self, req) -> bool:
         """True when a JSON request's map (``map`` or ``map_id``) is known to be small
         enough to plan inline, from its model alone (nothing decoded or copied: this runs
-        on the event loop)."""
+        on the event loop). A named map is never planned inline: finding its latest
+        version asks the store's backend (Redis, files), and no I/O runs on the loop."""
         if req.map_id is not None:
+            if self.store.kind_or_none(req.map_id) not in ("bundled", "content"):
+                return False
             g = self.store.cached(req.map_id)
             return g is not None and g.width * g.height <= INLINE_CELLS
         rows = getattr(req.map, "rows", None) or getattr(req.map, "cells", None)

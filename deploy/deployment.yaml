@@ -45,6 +45,7 @@ spec:
             httpGet: {path: /healthz, port: http}
             initialDelaySeconds: 20
             periodSeconds: 10
+            timeoutSeconds: 1
             failureThreshold: 3
           volumeMounts:
             - {name: data, mountPath: /data}

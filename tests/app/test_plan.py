@@ -184,3 +184,30 @@ def test_overloaded(tmp_path):
         assert r.headers["Retry-After"] == "1"
         svc.scheduler.in_flight["interactive"] = 0
         assert plan(c).status_code == 200
+
+
+def test_a_named_map_is_never_planned_on_the_event_loop(tmp_path, monkeypatch):
+    """Small plans run on the event loop, but not on a named map: finding its latest
+    version asks the store's backend (Redis, or files), and nothing that does I/O may run
+    on the loop (a hung Redis would stall /healthz)."""
+    import asyncio
+    with client(tmp_path) as c:
+        assert c.put("/v1/maps/tiny", json={"map": {"format": "rows", "rows": ROWS}}
+                     ).status_code in (200, 201)
+        body = {"map_id": "tiny", "start": {"x": 0, "y": 0}, "goal": {"x": 9, "y": 4}}
+        assert c.post("/v1/plan", json=body).status_code == 200     # now in the cache
+        backend, seen = c.app.state.svc.resources.store.backend, []
+
+        def spy(fn):
+            def call(*a, **kw):
+                try:
+                    asyncio.get_running_loop()
+                    seen.append("event loop")
+                except RuntimeError:
+                    seen.append("thread")
+                return fn(*a, **kw)
+            return call
+        for name in ("record", "version"):
+            monkeypatch.setattr(backend, name, spy(getattr(backend, name)))
+        assert c.post("/v1/plan", json=body).status_code == 200
+        assert seen and "event loop" not in seen, seen
