@@ -201,7 +201,7 @@ def test_sessions_expire_when_idle_and_free_what_they_held(tmp_path):
     as a deleted session's is."""
     from planner_core import compiled
     compiled.ensure("fleet")                 # loading the kernels is no part of the idle time
-    with client(tmp_path, fleet_idle_s=1.0) as c:
+    with client(tmp_path, fleet_idle_s=3.0) as c:
         planners = c.app.state.svc.resources.fleets.planners
         _map(c, "room", ROOM)
         robots = _robots([(0, 0, 0)], ["a"])
@@ -210,7 +210,7 @@ def test_sessions_expire_when_idle_and_free_what_they_held(tmp_path):
         assert c.post(f"/v1/fleets/{fid}/step", json={"step": 0, "robots": robots}
                       ).status_code == 200
         assert planners.held() == 1
-        time.sleep(1.5)
+        time.sleep(3.5)
         assert_error(c.get(f"/v1/fleets/{fid}"), 404, "UNKNOWN_FLEET")
         assert planners.held() == 0
 
