@@ -10,6 +10,7 @@ from planner_core.errors import InvalidRequest
 from planner_core.vda5050 import order
 
 from .store import MapStore
+from .store.counters import counter_names
 
 
 def vda_params(req) -> dict | None:
@@ -18,11 +19,13 @@ def vda_params(req) -> dict | None:
     return req.vda5050.model_dump(exclude_none=True) if req.output == "vda5050" else None
 
 
-def header_id(store: MapStore, params: dict, serial: str | None) -> int:
-    """The next VDA 5050 ``headerId`` of a robot's order topic, from the map store."""
+def header_id(store: MapStore, params: dict, serial: str | None, caller: str | None) -> int:
+    """The next VDA 5050 ``headerId`` of a robot's order topic, from the map store's
+    counters of ``caller`` (:mod:`app.store.counters`)."""
     if not serial:
         return 0                 # vda_order refuses the order
-    return store.backend.next_id(f"vda5050/order/{params['manufacturer']}/{serial}")
+    return store.backend.next_id(*counter_names(
+        caller, f"vda5050/order/{params['manufacturer']}/{serial}"))
 
 
 def metric_map(grid: Grid) -> None:

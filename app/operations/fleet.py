@@ -142,8 +142,9 @@ def _orders(ctx: Context, fp: FleetPlan, grid: Grid, robots: list[dict], params:
             "robot": row["id"],
             "order": vda_order(grid, [{k: p[k] for k in ("x", "y", "theta")}
                                       for p in row["poses"]], order_params, map_id,
-                               header_id(ctx.app.store, params, row["id"]), start, goal,
-                               serial=row["id"], released=first - 1, cell_m=cell_m),
+                               header_id(ctx.app.store, params, row["id"], ctx.caller),
+                               start, goal, serial=row["id"], released=first - 1,
+                               cell_m=cell_m),
             "hold": [{"nodeSequenceId": 2 * k,
                       "until": [{"serialNumber": d["robot"],
                                  "nodeSequenceId": 2 * d["waypoint"]} for d in dk]}
@@ -161,7 +162,8 @@ def order_update(req: OrderUpdateRequest, ctx: Context) -> OrderUpdateResponse:
     update = None
     if through > base_end:
         update = order_update_of(prev.model_dump(), through, header_id=header_id(
-            ctx.app.store, {"manufacturer": prev.manufacturer}, prev.serialNumber))
+            ctx.app.store, {"manufacturer": prev.manufacturer}, prev.serialNumber,
+            ctx.caller))
     waits = {h["nodeSequenceId"]: h["until"] for h in hold}
     waiting = [u for u in waits.get(through + 2, ())
                if req.progress.get(u["serialNumber"], -1) < u["nodeSequenceId"]]

@@ -67,7 +67,8 @@ def _plan(ctx: Context, src: MapSource, req, vda5050: dict | None) -> PlanRespon
     if vda5050 is not None:
         body["vda5050"] = {"order": vda_order(
             grid, poses(grid, turning_points(res.path_xy), q.goal_theta), vda5050,
-            src.map_id, header_id(ctx.app.store, vda5050, vda5050.get("serialNumber")),
+            src.map_id, header_id(ctx.app.store, vda5050, vda5050.get("serialNumber"),
+                                  ctx.caller),
             world_point(grid, req.start, req.frame), world_point(grid, req.goal, req.frame))}
     return PlanResponse(**body)
 

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..errors import StorageFull
+from .counters import COUNTER_TTL_S, MAX_COUNTERS, counters_full
 
 CONTENT_ID = re.compile(r"^m[0-9a-f]{24}$")
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
@@ -102,16 +103,37 @@ class FileBackend:
                 os.close(fd)
 
     # ---- counters ----------------------------------------------------------------------
-    def next_id(self, key: str) -> int:
-        """The next value (0, 1, 2, ...) of the counter ``key`` (VDA 5050 header ids),
-        kept in ``data_dir/maps/counters.json`` under the directory's lock."""
-        path = self.dir / "counters.json"
+    def next_id(self, scope: str, key: str) -> int:
+        """The next value (0, 1, 2, ...) of the counter ``key`` of ``scope`` (VDA 5050
+        header ids; both hex digests, :func:`app.store.counter_names`): one small file
+        ``counters/<scope>/<key>``. A counter unused for :data:`COUNTER_TTL_S` starts over;
+        a scope holds at most :data:`MAX_COUNTERS` (QUOTA_EXCEEDED past it)."""
+        folder = self.dir / "counters" / scope
+        path = folder / key
         with self.locked("counters"):
-            counters = _read_json(path) or {}
-            value = int(counters.get(key, -1)) + 1
-            counters[key] = value
-            atomic_write(path, json.dumps(counters).encode())
+            folder.mkdir(parents=True, exist_ok=True)
+            try:
+                expired = time.time() - path.stat().st_mtime > COUNTER_TTL_S
+                value = -1 if expired else int(path.read_bytes() or b"-1")
+            except FileNotFoundError:
+                self._room_for_counter(folder)
+                value = -1
+            value += 1
+            atomic_write(path, str(value).encode())
         return value
+
+    @staticmethod
+    def _room_for_counter(folder: Path) -> None:
+        """Expired counters of ``folder`` removed; QUOTA_EXCEEDED if it is still full."""
+        stale, live = time.time() - COUNTER_TTL_S, 0
+        with os.scandir(folder) as entries:
+            for e in entries:
+                if e.stat().st_mtime < stale:
+                    Path(e.path).unlink(missing_ok=True)
+                else:
+                    live += 1
+        if live >= MAX_COUNTERS:
+            raise counters_full()
 
     # ---- contents ----------------------------------------------------------------------
     def _files(self, mid: str) -> tuple[Path, Path, Path]:

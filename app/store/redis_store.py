@@ -24,12 +24,23 @@ from typing import Any, Callable
 import redis
 
 from ..errors import StoreUnavailable
+from .counters import COUNTER_TTL_S, MAX_COUNTERS, counters_full
 from .files import CONTENT_ID, NAME
 
 log = logging.getLogger("planner")
 P = "planner:"
 CHANNEL = P + "notices"
 
+_NEXT_ID = """
+redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', ARGV[1] - ARGV[2])
+if redis.call('EXISTS', KEYS[1]) == 0 and
+   redis.call('ZCARD', KEYS[2]) >= tonumber(ARGV[3]) then return -1 end
+local v = redis.call('INCR', KEYS[1])
+redis.call('PEXPIRE', KEYS[1], ARGV[2])
+redis.call('ZADD', KEYS[2], ARGV[1], KEYS[1])
+redis.call('PEXPIRE', KEYS[2], ARGV[2])
+return v
+"""
 _COMMIT = """
 local rec = redis.call('HGET', KEYS[1], 'record')
 local latest = 0
@@ -53,6 +64,7 @@ class RedisBackend:
         self.r = redis.Redis.from_url(url, socket_timeout=2.0, socket_connect_timeout=1.0,
                                       health_check_interval=10)
         self._commit = self.r.register_script(_COMMIT)
+        self._next_id = self.r.register_script(_NEXT_ID)
         self._listeners: list[Callable[[dict], None]] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -64,10 +76,17 @@ class RedisBackend:
             raise _unavailable(e) from None
 
     # ---- counters ----------------------------------------------------------------------
-    def next_id(self, key: str) -> int:
-        """The next value (0, 1, 2, ...) of the counter ``key`` (VDA 5050 header ids): one
-        INCR, so replicas never hand out the same value."""
-        return int(self._call(self.r.incr, P + "id:" + key)) - 1
+    def next_id(self, scope: str, key: str) -> int:
+        """The next value (0, 1, 2, ...) of the counter ``key`` of ``scope`` (VDA 5050
+        header ids, :mod:`.counters`): one script (an INCR), so replicas never hand out
+        the same value. ``id:<scope>:<key>`` expires unused; ``ids:<scope>`` (a sorted
+        set, by last use) counts the scope's counters."""
+        value = self._call(self._next_id, [P + f"id:{scope}:{key}", P + f"ids:{scope}"],
+                           [int(time.time() * 1000), int(COUNTER_TTL_S * 1000),
+                            MAX_COUNTERS])
+        if value < 0:
+            raise counters_full()
+        return int(value) - 1
 
     # ---- contents ----------------------------------------------------------------------
     def content_meta(self, mid: str) -> dict | None:
