@@ -9,7 +9,9 @@ handler runs it
 2. counts the objects and values of the raw bytes (``{`` and ``,``, on a worker thread,
    vectorised) and answers 413 PAYLOAD_TOO_LARGE past ``max_json_objects`` /
    ``max_json_values``: a parse of what passes takes a few tens of milliseconds at most;
-3. parses and validates the body against the route's model on a worker thread, with the
+3. runs the endpoint's own check of the raw body, if it has one (:func:`check_first`:
+   a session step's lease and size, an edit's vertices), on a worker thread;
+4. parses and validates the body against the route's model on a worker thread, with the
    settings as validation context (count limits), and hands the model to FastAPI, which
    takes a model instance as it is.
 
@@ -47,10 +49,28 @@ def _count(body: bytes, byte: int) -> int:
     return int(np.count_nonzero(np.frombuffer(body, np.uint8) == byte))
 
 
+def count_values(body: bytes) -> int:
+    """The JSON values of ``body`` at most (its commas, plus one)."""
+    return _count(body, ord(",")) + 1
+
+
+#: a check of a request and its raw body before the body is parsed (it raises to refuse)
+RawCheck = Callable[[Request, bytes], None]
+
+
+def check_first(check: RawCheck) -> Callable[[Callable], Callable]:
+    """Mark a route's endpoint: ``check(request, body)`` runs before its body is parsed
+    (on a worker thread: it may read the store)."""
+    def mark(endpoint: Callable) -> Callable:
+        endpoint.check_first = check
+        return endpoint
+    return mark
+
+
 def parse_json(model: type[BaseModel], body: bytes, settings) -> BaseModel:
     """``body`` as ``model``, or PAYLOAD_TOO_LARGE / INVALID_REQUEST."""
     if len(body) > min(settings.max_json_objects, settings.max_json_values):
-        objects, values = _count(body, ord("{")), _count(body, ord(",")) + 1
+        objects, values = _count(body, ord("{")), count_values(body)
     else:                       # too short to pass either limit
         objects = values = 0
     if objects > settings.max_json_objects or values > settings.max_json_values:
@@ -87,6 +107,7 @@ class BodyRoute(APIRoute):
                 or not (isinstance(model, type) and issubclass(model, BaseModel))):
             return handler          # no JSON body (a form is FastAPI's to parse)
         twin = (self.openapi_extra or {}).get(UPLOAD)
+        check: RawCheck | None = getattr(self.endpoint, "check_first", None)
 
         async def route(request: Request):
             media = media_type(request)
@@ -98,6 +119,8 @@ class BodyRoute(APIRoute):
                     {"content_type": request.headers.get("content-type", "")[:100]})
             body = await request.body()
             settings = request.app.state.settings
+            if check is not None:
+                await asyncio.to_thread(check, request, body)
             # Starlette's Request.json() returns this: FastAPI then takes the model as is
             if len(body) <= INLINE_BYTES:
                 request._json = parse_json(model, body, settings)

@@ -25,8 +25,9 @@ from pydantic import BaseModel, ValidationError
 from planner_core.clock import stopped_by
 from planner_core.errors import InvalidRequest, PlanningError
 
-from .errors import ApiError, NotFound, Overloaded, error_of, validation_details
+from .errors import ApiError, NotFound, error_of, validation_details
 from .operations.base import Context, Operation
+from .shares import check_room
 
 #: runs an operation for a job, as a route's would run (:class:`app.operations.runner.Executor`)
 Execute = Callable[[Operation, BaseModel, Context], Response]
@@ -100,10 +101,11 @@ class JobStore:
 
     def __init__(self, kinds: dict[str, Operation], execute: Execute,
                  context: Callable[[], Context], max_jobs: int, ttl_s: float, workers: int,
-                 thread_init: Callable[[], None] | None = None):
+                 thread_init: Callable[[], None] | None = None, share: float = 1.0):
         self.kinds, self.execute, self.context = kinds, execute, context
         self.thread_init = thread_init
-        self.max_jobs, self.ttl_s = max_jobs, ttl_s
+        #: ``share``: of ``max_jobs``, what one API key may hold (:mod:`.shares`)
+        self.max_jobs, self.ttl_s, self.share = max_jobs, ttl_s, share
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
         self.workers = workers
@@ -132,11 +134,10 @@ class JobStore:
                                  validation_details(e.errors())) from None
         with self._lock:
             self._prune()
-            live = [j for j in self._jobs.values() if j.finished_at is None]
-            if len(self._jobs) >= self.max_jobs:
-                raise Overloaded(f"{len(self._jobs)} jobs are kept ({len(live)} running or "
-                                 f"queued), the most this replica holds; retry later",
-                                 {"max_jobs": self.max_jobs}, retry_after=5)
+            check_room(len(self._jobs), self.max_jobs,
+                       sum(j.owner == owner for j in self._jobs.values()), self.share, owner,
+                       "jobs (running, queued, and finished ones until their TTL)",
+                       "max_jobs", retry_after=5)
             job = Job(f"j{next(self._seq)}-{secrets.token_hex(6)}", kind, req, owner=owner)
             self._jobs[job.id] = job
             if self._pool is None:

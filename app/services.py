@@ -59,11 +59,12 @@ class Services:
                            scheduler.bulk.map, caller, wants_png)
 
         jobs = JobStore(JOBS, execute, context, settings.max_jobs, settings.job_ttl_s,
-                        settings.job_workers, on_thread)
+                        settings.job_workers, on_thread, settings.key_share)
         resources = Resources(settings, store, MapResolver(store, settings), metrics,
                               Warmup(settings.warm_up),
                               Fleets(store.backend, settings.max_fleets,
-                                     settings.fleet_idle_s, settings.fleet_table_bytes),
+                                     settings.fleet_idle_s, settings.fleet_table_bytes,
+                                     settings.max_event_streams, settings.key_share),
                               jobs)
         resources.warmup.start()
         return cls(resources, scheduler, workspaces, jobs, Runner(scheduler, context, execute))

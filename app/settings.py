@@ -107,6 +107,11 @@ class Settings(BaseSettings):
     max_session_errands: int = Field(20_000, ge=1)
     fleet_idle_s: float = Field(3600.0, gt=0)
     fleet_table_bytes: int = Field(1024 * MIB, ge=MIB)
+    #: event streams (``/v1/fleets/{id}/events``) this replica serves at once
+    max_event_streams: int = Field(64, ge=1)
+    #: the share of the fleet sessions, the jobs and the event streams one API key may
+    #: hold (app/shares.py), so that one client cannot lock the others out
+    key_share: float = Field(0.5, gt=0, le=1)
     #: path points (waypoints and cell paths, over all results) in one answer (~25 bytes
     #: each in JSON); longer paths can be asked for with compress_path
     max_answer_points: int = Field(100_000, ge=1000)

@@ -23,8 +23,12 @@ OPS = ("block", "clear", "unknown", "cost")
 SHAPES = ("rect", "circle", "polygon")
 #: operations one request may hold
 MAX_OPERATIONS = 1000
-#: vertices one polygon may hold
+#: vertices one polygon may hold, and one edit in all (its parse takes ~0.1 s)
 MAX_VERTICES = 1000
+MAX_EDIT_VERTICES = 100_000
+#: JSON values (numbers, strings) one edit's body may hold: its vertices' coordinates
+#: and a few per operation (what a service can count on the raw bytes before parsing)
+MAX_EDIT_VALUES = 2 * MAX_EDIT_VERTICES + 8 * MAX_OPERATIONS
 #: the largest coordinate or radius of an operation, cells or metres
 MAX_COORDINATE = 1e9
 #: cell tests one edit may cost: each operation's bounding box (within the map) in cells,
@@ -73,7 +77,7 @@ def parse_operations(raw: Any) -> list[Operation]:
     if len(raw) > MAX_OPERATIONS:
         raise InvalidRequest(f"at most {MAX_OPERATIONS} operations per edit",
                              {"count": len(raw), "max": MAX_OPERATIONS})
-    out = []
+    out, vertices = [], 0
     for k, o in enumerate(raw):
         if not isinstance(o, dict):
             raise _bad(k, "must be an object")
@@ -101,6 +105,10 @@ def parse_operations(raw: Any) -> list[Operation]:
             if not isinstance(s, list) or not 3 <= len(s) <= MAX_VERTICES or not all(
                     isinstance(p, list) and len(p) == 2 for p in s):
                 raise _bad(k, f"polygon is a list of 3 to {MAX_VERTICES} [x, y] points")
+            vertices += len(s)
+            if vertices > MAX_EDIT_VERTICES:
+                raise _bad(k, f"an edit holds at most {MAX_EDIT_VERTICES} polygon vertices "
+                           "in all: split it")
             pts = tuple((_number(k, p[0], "x"), _number(k, p[1], "y")) for p in s)
         value = None
         if op == "cost":

@@ -1,15 +1,20 @@
-"""Where fleet sessions live, as their stored state (bytes: what
-:meth:`planner_core.fleet.session.FleetSession.dumps` writes): in this process (no shared
-store), or in Redis with the map store (``PLANNER_STORE_URL=redis://...``), where every
-replica sees them.
+"""Where fleet sessions live: in this process (no shared store), or in Redis with the map
+store (``PLANNER_STORE_URL=redis://...``), where every replica sees them.
+
+A session is stored as named parts (bytes), so that a cheap question reads a small part:
+``state`` (what :meth:`planner_core.fleet.session.FleetSession.dumps` writes), ``head``
+(its step counter and size, read before a step's body is parsed or its state decoded) and
+``event`` (its last step's event, which every event stream sends without decoding the
+state); the store also keeps each session's owner (the API key) and revision.
 
 A change to a session (a step, errands added) holds the session's lease while it works:
 one change at a time, whichever replica makes it. A step that finds the lease taken is
 refused (STEP_CONFLICT, 409); errands wait for it, up to a few seconds. A change is
-written by compare-and-set on the session's revision, so a replica that lost its lease
-(it stalled past it, or was killed) never writes over the change made after it: its
-change is either applied whole or not at all. Sessions expire after ``idle_s`` without a
-change (Redis expires the key; here, a sweep on each call).
+written by compare-and-set on the revision, so a replica that lost its lease (it stalled
+past it, or was killed) never writes over the change made after it: its change is either
+applied whole or not at all. Sessions expire after ``idle_s`` without a change (Redis
+expires the key; here, a sweep on each call). One API key holds at most its share of the
+sessions (:mod:`app.shares`).
 """
 from __future__ import annotations
 
@@ -17,13 +22,17 @@ import threading
 import time
 import uuid
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from typing import Iterator
 
 import redis
 
 from planner_core.errors import StepConflict
 
-from ..errors import ApiError, Overloaded, StoreUnavailable
+from ..errors import ApiError, StoreUnavailable
+from ..shares import check_room
+
+Parts = dict[str, bytes]
 
 
 class UnknownFleet(ApiError):
@@ -39,76 +48,90 @@ def unknown_fleet(fid: str) -> UnknownFleet:
                         {"fleet_id": str(fid)[:100]})
 
 
+def in_flight(fid: str) -> StepConflict:
+    return StepConflict("another change of this session is in flight",
+                        {"fleet_id": fid, "reason": "in_flight"})
+
+
+def _room(held: list[str], owner: str | None, max_sessions: int, share: float) -> None:
+    """OVERLOADED when the sessions (their owners ``held``) leave none for ``owner``."""
+    check_room(len(held), max_sessions, held.count(owner or ""), share, owner,
+               "fleet sessions", "max_fleets")
+
+
+@dataclass
+class _Record:
+    rev: int
+    parts: Parts
+    owner: str
+    at: float = field(default_factory=time.monotonic)
+    lease: threading.Lock = field(default_factory=threading.Lock)
+
+
 class LocalSessions:
     """Sessions in this process's memory."""
 
-    def __init__(self, max_sessions: int, idle_s: float):
-        self.max_sessions, self.idle_s = max_sessions, idle_s
-        self._items: dict[str, tuple[int, bytes, float]] = {}    # id -> (rev, state, at)
-        self._leases: dict[str, threading.Lock] = {}
+    def __init__(self, max_sessions: int, idle_s: float, share: float = 1.0):
+        self.max_sessions, self.idle_s, self.share = max_sessions, idle_s, share
+        self._items: dict[str, _Record] = {}
         self._lock = threading.Lock()
 
     def _sweep(self) -> None:
         now = time.monotonic()
-        for fid in [f for f, (_, _, at) in self._items.items() if now - at > self.idle_s]:
+        for fid in [f for f, r in self._items.items() if now - r.at > self.idle_s]:
             del self._items[fid]
-            self._leases.pop(fid, None)
 
-    def create(self, fid: str, state: bytes) -> None:
-        with self._lock:
-            self._sweep()
-            if len(self._items) >= self.max_sessions:
-                raise Overloaded(f"this service holds {self.max_sessions} fleet sessions, "
-                                 "as many as it may: delete one first",
-                                 {"max_fleets": self.max_sessions}, retry_after=60)
-            self._items[fid] = (1, state, time.monotonic())
-            self._leases[fid] = threading.Lock()
-
-    def get(self, fid: str) -> tuple[int, bytes]:
+    def _record(self, fid: str) -> _Record:
         with self._lock:
             self._sweep()
             item = self._items.get(fid)
         if item is None:
             raise unknown_fleet(fid)
-        return item[0], item[1]
+        return item
+
+    def create(self, fid: str, parts: Parts, owner: str | None) -> None:
+        with self._lock:
+            self._sweep()
+            _room([r.owner for r in self._items.values()], owner, self.max_sessions,
+                  self.share)
+            self._items[fid] = _Record(1, dict(parts), owner or "")
+
+    def get(self, fid: str, *names: str) -> tuple[int, list[bytes | None]]:
+        """The revision and the parts ``names`` ("owner": the owner, "" for none)."""
+        r = self._record(fid)
+        return r.rev, [r.owner.encode() if n == "owner" else r.parts.get(n) for n in names]
 
     def rev(self, fid: str) -> int:
-        """The session's revision (cheaper than :meth:`get`: nothing decoded)."""
-        with self._lock:
-            item = self._items.get(fid)
-        if item is None:
-            raise unknown_fleet(fid)
-        return item[0]
+        return self._record(fid).rev
+
+    def leased(self, fid: str) -> bool:
+        """A change of the session is in flight."""
+        return self._record(fid).lease.locked()
 
     def delete(self, fid: str) -> None:
         with self._lock:
             if self._items.pop(fid, None) is None:
                 raise unknown_fleet(fid)
-            self._leases.pop(fid, None)
 
     @contextmanager
     def lease(self, fid: str, seconds: float, wait_s: float) -> Iterator[None]:
-        with self._lock:
-            lock = self._leases.get(fid)
-        if lock is None:
-            raise unknown_fleet(fid)
-        got = lock.acquire(timeout=wait_s) if wait_s > 0 else lock.acquire(blocking=False)
-        if not got:
-            raise StepConflict("another change of this session is in flight",
-                               {"fleet_id": fid, "reason": "in_flight"})
+        lock = self._record(fid).lease
+        if not (lock.acquire(timeout=wait_s) if wait_s > 0 else lock.acquire(blocking=False)):
+            raise in_flight(fid)
         try:
             yield
         finally:
             lock.release()
 
-    def write(self, fid: str, state: bytes, rev: int) -> int:
+    def write(self, fid: str, parts: Parts, rev: int) -> int:
         with self._lock:
             item = self._items.get(fid)
             if item is None:
                 raise unknown_fleet(fid)
-            if item[0] != rev:
+            if item.rev != rev:
                 raise LeaseLost()
-            self._items[fid] = (rev + 1, state, time.monotonic())
+            item.rev, item.at = rev + 1, time.monotonic()
+            item.parts.update(parts)
         return rev + 1
 
 
@@ -116,8 +139,8 @@ _WRITE = """
 local rev = redis.call('HGET', KEYS[1], 'rev')
 if not rev then return -1 end
 if tonumber(rev) ~= tonumber(ARGV[1]) then return 0 end
-redis.call('HSET', KEYS[1], 'rev', ARGV[1] + 1, 'state', ARGV[2])
-redis.call('PEXPIRE', KEYS[1], ARGV[3])
+redis.call('HSET', KEYS[1], 'rev', ARGV[1] + 1, unpack(ARGV, 3))
+redis.call('PEXPIRE', KEYS[1], ARGV[2])
 return 1
 """
 _RELEASE = """
@@ -127,12 +150,13 @@ return 0
 
 
 class RedisSessions:
-    """Sessions in Redis: ``planner:f:<id>`` a hash (``rev``, ``state``) that expires
-    when idle, ``planner:f:<id>:lease`` the lease (a token, with a TTL), ``planner:f``
-    the set of ids (for the count)."""
+    """Sessions in Redis: ``planner:f:<id>`` a hash (``rev``, ``owner`` and the parts)
+    that expires when idle, ``planner:f:<id>:lease`` the lease (a token, with a TTL),
+    ``planner:f`` the set of ids (for the counts)."""
 
-    def __init__(self, r: redis.Redis, max_sessions: int, idle_s: float):
-        self.r, self.max_sessions, self.idle_s = r, max_sessions, idle_s
+    def __init__(self, r: redis.Redis, max_sessions: int, idle_s: float,
+                 share: float = 1.0):
+        self.r, self.max_sessions, self.idle_s, self.share = r, max_sessions, idle_s, share
         self._write = r.register_script(_WRITE)
         self._release = r.register_script(_RELEASE)
 
@@ -147,34 +171,34 @@ class RedisSessions:
             raise StoreUnavailable("the shared store (Redis) cannot be reached",
                                    {"reason": type(e).__name__}) from None
 
-    def create(self, fid: str, state: bytes) -> None:
-        live = [f for f in self._call(self.r.smembers, "planner:f")
-                if self._call(self.r.exists, self._key(f.decode()))]
-        if len(live) >= self.max_sessions:
-            raise Overloaded(f"the shared store holds {self.max_sessions} fleet sessions, "
-                             "as many as it may: delete one first",
-                             {"max_fleets": self.max_sessions}, retry_after=60)
+    def create(self, fid: str, parts: Parts, owner: str | None) -> None:
+        ids = [f.decode() for f in self._call(self.r.smembers, "planner:f")]
+        pipe = self.r.pipeline()
+        for f in ids:
+            pipe.hget(self._key(f), "owner")
+        owners = self._call(pipe.execute) if ids else []
+        live = [(f, o.decode()) for f, o in zip(ids, owners) if o is not None]
+        _room([o for _, o in live], owner, self.max_sessions, self.share)
         pipe = self.r.pipeline()
         pipe.delete("planner:f")
-        if live:
-            pipe.sadd("planner:f", *live)
-        pipe.sadd("planner:f", fid)
-        pipe.hset(self._key(fid), mapping={"rev": 1, "state": state})
+        pipe.sadd("planner:f", fid, *[f for f, _ in live])
+        pipe.hset(self._key(fid), mapping={"rev": 1, "owner": owner or "", **parts})
         pipe.pexpire(self._key(fid), int(self.idle_s * 1000))
         self._call(pipe.execute)
 
-    def get(self, fid: str) -> tuple[int, bytes]:
-        rev, state = self._call(self.r.hmget, self._key(fid), "rev", "state")
-        if rev is None or state is None:
-            raise unknown_fleet(fid)
-        return int(rev), state
-
-    def rev(self, fid: str) -> int:
-        """The session's revision (cheaper than :meth:`get`: nothing decoded)."""
-        rev = self._call(self.r.hget, self._key(fid), "rev")
+    def get(self, fid: str, *names: str) -> tuple[int, list[bytes | None]]:
+        """The revision and the parts ``names`` ("owner": the owner, "" for none)."""
+        rev, *parts = self._call(self.r.hmget, self._key(fid), "rev", *names)
         if rev is None:
             raise unknown_fleet(fid)
-        return int(rev)
+        return int(rev), parts
+
+    def rev(self, fid: str) -> int:
+        return self.get(fid)[0]
+
+    def leased(self, fid: str) -> bool:
+        """A change of the session is in flight."""
+        return bool(self._call(self.r.exists, self._key(fid) + ":lease"))
 
     def delete(self, fid: str) -> None:
         if not self._call(self.r.delete, self._key(fid)):
@@ -188,17 +212,17 @@ class RedisSessions:
         until = time.monotonic() + wait_s
         while not self._call(self.r.set, key, token, nx=True, px=max(1, int(seconds * 1000))):
             if time.monotonic() >= until:
-                raise StepConflict("another change of this session is in flight",
-                                   {"fleet_id": fid, "reason": "in_flight"})
+                raise in_flight(fid)
             time.sleep(0.005)
         try:
             yield
         finally:
             self._call(self._release, keys=[key], args=[token])
 
-    def write(self, fid: str, state: bytes, rev: int) -> int:
+    def write(self, fid: str, parts: Parts, rev: int) -> int:
+        pairs = [x for name, value in parts.items() for x in (name, value)]
         done = self._call(self._write, keys=[self._key(fid)],
-                          args=[rev, state, int(self.idle_s * 1000)])
+                          args=[rev, int(self.idle_s * 1000), *pairs])
         if done == -1:
             raise unknown_fleet(fid)
         if done == 0:
@@ -206,9 +230,9 @@ class RedisSessions:
         return rev + 1
 
 
-def session_store(backend, max_sessions: int, idle_s: float):
+def session_store(backend, max_sessions: int, idle_s: float, share: float = 1.0):
     """The sessions beside a map store's backend: in its Redis, or in this process."""
     r = getattr(backend, "r", None)
     if isinstance(r, redis.Redis):
-        return RedisSessions(r, max_sessions, idle_s)
-    return LocalSessions(max_sessions, idle_s)
+        return RedisSessions(r, max_sessions, idle_s, share)
+    return LocalSessions(max_sessions, idle_s, share)

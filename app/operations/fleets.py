@@ -15,9 +15,14 @@ from dataclasses import dataclass
 import orjson
 from fastapi.responses import Response, StreamingResponse
 
-from planner_core.fleet.session import FleetSession
+from starlette.requests import Request
 
-from ..fleet_sessions.store import LeaseLost, StepConflict, UnknownFleet, unknown_fleet
+from planner_core.fleet.session import FleetSession, out_of_turn
+
+from ..errors import PayloadTooLarge
+from ..fleet_sessions import EVENTS_POLL_S, Fleets
+from ..fleet_sessions.store import (LeaseLost, Parts, StepConflict, UnknownFleet, in_flight,
+                                    unknown_fleet)
 from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
 from ..vda import metric_map
 from .base import Context, Created
@@ -27,10 +32,14 @@ LEASE_WAIT_S = 5.0
 #: what a step's lease lasts beyond its budget, seconds (a replica killed mid-step holds
 #: the session no longer than this)
 LEASE_SLACK_S = 5.0
-#: how often an event stream looks for a new step, seconds, and sends a comment when
-#: nothing happened (proxies close silent connections)
-EVENTS_POLL_S = 0.05
+#: an event stream sends a comment when nothing happened this long, seconds (proxies
+#: close silent connections)
 EVENTS_KEEPALIVE_S = 15.0
+#: a step's body: at most this many bytes, and as many again per robot (an observation),
+#: or per VDA 5050 state message
+STEP_BYTES = 64 * 1024
+STEP_BYTES_PER_ROBOT = 1024
+STEP_BYTES_PER_STATE = 16 * 1024
 
 
 @dataclass
@@ -68,19 +77,51 @@ def _info(s: FleetSession, ctx: Context, robots: bool = True) -> FleetInfo:
     return FleetInfo(**body)
 
 
+def _parts(s: FleetSession, answer: bytes | None = None) -> Parts:
+    """What the store keeps of a session (:mod:`app.fleet_sessions.store`); with a
+    step's ``answer``, the event that streams send of it."""
+    parts = {"state": s.dumps(), "head": orjson.dumps(s.head())}
+    if answer is not None:
+        parts["event"] = _event(s, answer)
+    return parts
+
+
+def _event(s: FleetSession, answer: bytes) -> bytes:
+    """The ``step`` event of the step just taken: its answer without the actions, the
+    counts, and every robot's observed state."""
+    event = orjson.loads(answer)
+    event.pop("robots", None)
+    event["counts"] = s.counts()
+    event["robots"] = [{"id": r["id"], "x": r["cell"]["x"], "y": r["cell"]["y"],
+                        "heading": r["heading"], "errand": r["errand"]}
+                       for r in s.robot_states()]
+    return b"id: %d\nevent: step\ndata: %s\n\n" % (s.next_step - 1, orjson.dumps(event))
+
+
+def _owned(fid: str, owner: bytes | None, caller: str | None) -> None:
+    """Another caller's session is not found."""
+    if owner is not None and owner.decode() != (caller or ""):
+        raise unknown_fleet(fid)
+
+
+def _head(fleets: Fleets, fid: str, caller: str | None) -> dict:
+    """The session's head (:meth:`FleetSession.head`), read without its state."""
+    _, (owner, head) = fleets.sessions.get(fid, "owner", "head")
+    _owned(fid, owner, caller)
+    return orjson.loads(head)
+
+
 def _read(ctx: Context, fid: str) -> tuple[int, FleetSession]:
     """The session ``fid`` of this caller (another's is not found) and its revision; a
     session found gone (expired) has its planners freed here."""
     fleets = ctx.app.fleets
     try:
-        rev, state = fleets.sessions.get(fid)
+        rev, (owner, state) = fleets.sessions.get(fid, "owner", "state")
     except UnknownFleet:
         fleets.planners.drop(fid)
         raise
-    s = FleetSession.loads(state)
-    if s.owner is not None and s.owner != ctx.caller:
-        raise unknown_fleet(s.id)
-    return rev, s
+    _owned(fid, owner, ctx.caller)
+    return rev, FleetSession.loads(state)
 
 
 def create_fleet(req: FleetCreate, ctx: Context) -> Created:
@@ -93,7 +134,7 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
                             window=req.window, step_ms=req.step_ms, assigner=req.assigner,
                             rollouts=req.rollouts, vda=vda,
                             table_bytes=ctx.app.settings.fleet_table_bytes, owner=ctx.caller)
-    ctx.app.fleets.sessions.create(s.id, s.dumps())
+    ctx.app.fleets.sessions.create(s.id, _parts(s), ctx.caller)
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
 
 
@@ -102,7 +143,7 @@ def get_fleet(req: FleetRef, ctx: Context) -> FleetInfo:
 
 
 def delete_fleet(req: FleetRef, ctx: Context) -> None:
-    _read(ctx, req.fleet_id)
+    _head(ctx.app.fleets, req.fleet_id, ctx.caller)
     ctx.app.fleets.sessions.delete(req.fleet_id)
     ctx.app.fleets.planners.drop(req.fleet_id)
 
@@ -116,7 +157,7 @@ def add_errands(req: ErrandsRef, ctx: Context) -> ErrandsAnswer:
                                           ctx.app.fleets.planners,
                                           ctx.app.settings.max_session_errands)
         if accepted:
-            store.write(s.id, s.dumps(), rev)
+            store.write(s.id, _parts(s), rev)
     return ErrandsAnswer(accepted=accepted, refused=refused)
 
 
@@ -124,23 +165,47 @@ def list_errands(req: FleetRef, ctx: Context) -> ErrandList:
     return ErrandList(errands=_read(ctx, req.fleet_id)[1].errand_rows())
 
 
+def step_body_bytes(head: dict) -> int:
+    """The largest step body a session takes (its robots' observations, or VDA 5050
+    states), in bytes."""
+    per_robot = STEP_BYTES_PER_STATE if head["vda"] else STEP_BYTES_PER_ROBOT
+    return STEP_BYTES + per_robot * head["robots"]
+
+
+def check_step(request: Request, body: bytes) -> None:
+    """Before a step's body is parsed: the session is the caller's, the body is no
+    larger than its robots take (PAYLOAD_TOO_LARGE), and no other change of it is in
+    flight (STEP_CONFLICT ``in_flight``). It reads the session's head, not its state."""
+    fid, fleets = request.path_params["fleet_id"], request.app.state.svc.resources.fleets
+    head = _head(fleets, fid, request.scope["state"].get("caller"))
+    if len(body) > step_body_bytes(head):
+        raise PayloadTooLarge("the step's body is larger than this session's robots "
+                              "need", {"bytes": len(body), "max_bytes": step_body_bytes(head),
+                                       "robots": head["robots"]})
+    if fleets.sessions.leased(fid):
+        raise in_flight(fid)
+
+
 def step_fleet(req: StepRef, ctx: Context) -> Response:
     """Step ``t`` of a session under its lease (:meth:`FleetSession.step` is the
-    protocol), its new state written by compare-and-set; a retry of the last step (the
-    same observations) answers from the state read, without the lease."""
-    body, store = req.body, ctx.app.fleets.sessions
-    rev, s = _read(ctx, req.fleet_id)
-    again = s.retry(body.step, body.robots, body.states)
-    if again is not None:
-        return Response(again, media_type="application/json")
-    budget_ms = body.budget_ms or s.step_ms
-    with store.lease(req.fleet_id, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
-        if store.rev(req.fleet_id) != rev:   # changed since it was read: read it again
-            rev, s = _read(ctx, req.fleet_id)
-        answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms), ctx.app.store,
-                        ctx.app.fleets.planners, states=body.states)
+    protocol), its new state written by compare-and-set. A step out of turn is refused
+    from the session's head; a retry of the last step (the same observations) answers
+    from the state read, without the lease."""
+    body, fid, store = req.body, req.fleet_id, ctx.app.fleets.sessions
+    head = _head(ctx.app.fleets, fid, ctx.caller)
+    next_step, budget_ms = head["next_step"], body.budget_ms or head["step_ms"]
+    if body.step != next_step:
+        if body.step != next_step - 1:
+            raise out_of_turn(body.step, next_step)
+        again = _read(ctx, fid)[1].retry(body.step, body.robots, body.states)
+        if again is not None:
+            return Response(again, media_type="application/json")
+    with store.lease(fid, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
+        rev, s = _read(ctx, fid)
+        answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms),
+                        ctx.app.store, ctx.app.fleets.planners, states=body.states)
         try:
-            store.write(s.id, s.dumps(), rev)
+            store.write(s.id, _parts(s, answer), rev)
         except LeaseLost:
             raise StepConflict("the session changed while this step planned (its lease "
                                "ran out): nothing was applied; retry the step",
@@ -149,45 +214,37 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
 
 
 def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:
-    """Server-Sent Events: one ``step`` event per step the session takes (the step's
-    answer without the actions, the counts, and every robot's observed state), then an
-    ``end`` event when the session ends. Steps taken faster than the stream polls
-    (every 50 ms) are sent as the latest one."""
-    store = ctx.app.fleets.sessions
-    _read(ctx, req.fleet_id)
-    fid = req.fleet_id
-
-    def poll(seen: int) -> tuple[bytes | None, int]:
-        """The event of a step after ``seen`` (None: none yet); raises UnknownFleet."""
-        s = FleetSession.loads(store.get(fid)[1])
-        if s.last is None or s.next_step - 1 <= seen:
-            return None, seen
-        answer = orjson.loads(s.last)
-        answer.pop("robots", None)
-        answer["counts"] = s.counts()
-        answer["robots"] = [{"id": r["id"], "x": r["cell"]["x"], "y": r["cell"]["y"],
-                             "heading": r["heading"], "errand": r["errand"]}
-                            for r in s.robot_states()]
-        return b"event: step\ndata: " + orjson.dumps(answer) + b"\n\n", s.next_step - 1
+    """Server-Sent Events: one ``step`` event per step the session takes (written by the
+    step: :func:`_event`), then an ``end`` event when the session ends. Steps taken faster
+    than the stream polls (every 50 ms) are sent as the latest one. The streams of this
+    replica share one read of the store per session per poll, and hold one of its
+    ``max_event_streams`` slots each (a key its share)."""
+    fid, fleets = req.fleet_id, ctx.app.fleets
+    _head(fleets, fid, ctx.caller)
 
     async def stream():
         seen, sent, quiet = -1, 0, 0.0
-        yield b": fleet session " + fid.encode() + b"\n\n"
-        while req.limit is None or sent < req.limit:
-            try:
-                event, seen = await asyncio.to_thread(poll, seen)
-            except UnknownFleet:
-                yield b"event: end\ndata: {}\n\n"
-                return
-            if event is not None:
-                sent += 1
-                quiet = 0.0
-                yield event
-                continue
-            await asyncio.sleep(EVENTS_POLL_S)
-            quiet += EVENTS_POLL_S
-            if quiet >= EVENTS_KEEPALIVE_S:
-                quiet = 0.0
-                yield b": keep-alive\n\n"
-    return StreamingResponse(stream(), media_type="text/event-stream",
+        try:
+            yield b": fleet session " + fid.encode() + b"\n\n"
+            while req.limit is None or sent < req.limit:
+                try:
+                    step, event = await asyncio.to_thread(fleets.events.latest, fid)
+                except UnknownFleet:
+                    yield b"event: end\ndata: {}\n\n"
+                    return
+                if event is not None and step > seen:
+                    seen, sent, quiet = step, sent + 1, 0.0
+                    yield event
+                    continue
+                await asyncio.sleep(EVENTS_POLL_S)
+                quiet += EVENTS_POLL_S
+                if quiet >= EVENTS_KEEPALIVE_S:
+                    quiet = 0.0
+                    yield b": keep-alive\n\n"
+        finally:
+            slot()
+
+    events = stream()
+    slot = fleets.streams.take(ctx.caller, events)
+    return StreamingResponse(events, media_type="text/event-stream",
                              headers={"Cache-Control": "no-cache"})

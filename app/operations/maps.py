@@ -5,12 +5,27 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import UnknownMap
+from starlette.requests import Request
+
+from planner_core.edits import MAX_EDIT_VALUES, MAX_EDIT_VERTICES
+
+from ..bodies import count_values
+from ..errors import PayloadTooLarge, UnknownMap
 from ..schemas import (MapForm, MapInfo, MapList, MapPatch, MapPut, MapUpload, VersionList,
                        Zone, ZoneList)
 from ..sources import MapSource
 from ..uploads import upload_source
 from .base import Context, Created, Png
+
+
+def edit_size(request: Request, body: bytes) -> None:
+    """PAYLOAD_TOO_LARGE, from the raw bytes, for an edit (a PATCH, a zone) with more
+    values than its vertices may take: its parse would hold the process for long."""
+    values = count_values(body)
+    if values > MAX_EDIT_VALUES:
+        raise PayloadTooLarge(f"an edit holds at most {MAX_EDIT_VERTICES} polygon vertices "
+                              "in all: split it", {"values": values,
+                                                   "max_values": MAX_EDIT_VALUES})
 
 
 @dataclass

@@ -5,9 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
-from ..bodies import BodyRoute
+from ..bodies import BodyRoute, check_first
 from ..dependencies import KEYED, RunnerDep
-from ..operations.fleets import ErrandsRef, EventsRef, FleetRef, StepRef
+from ..operations.fleets import ErrandsRef, EventsRef, FleetRef, StepRef, check_step
 from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, ErrorBody, FleetCreate, FleetInfo,
                        StepAnswer, StepIn)
 
@@ -66,6 +66,7 @@ async def list_errands(fleet_id: str, run: RunnerDep):
 @router.post("/{fleet_id}/step", response_model=StepAnswer, responses={
     **ERRORS, 409: {"model": ErrorBody}},
              summary="The next commands of every robot", operation_id="step_fleet")
+@check_first(check_step)
 async def step_fleet(fleet_id: str, req: StepIn, run: RunnerDep):
     """Step `t`: the robots' observed states in, each robot's actions out (`actions[0]`
     now, then its committed window), with the errands finished and assigned. A step is

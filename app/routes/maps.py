@@ -6,9 +6,9 @@ from typing import Annotated
 from fastapi import APIRouter, Form, Query
 from fastapi.responses import Response
 
-from ..bodies import UPLOAD, BodyRoute
+from ..bodies import UPLOAD, BodyRoute, check_first
 from ..dependencies import KEYED, RunnerDep
-from ..operations.maps import MapRef, Named, Page, ZoneRef
+from ..operations.maps import MapRef, Named, Page, ZoneRef, edit_size
 from ..store import MAX_PAGE, PAGE
 from ..schemas import (ErrorBody, MapForm, MapInfo, MapList, MapPatch, MapPut, MapUpload,
                        VersionList, Zone, ZoneList)
@@ -83,6 +83,7 @@ async def put_map_upload(name: str,
 
 @router.patch("/{name}", response_model=MapInfo, responses=ERRORS,
               summary="Edit a named map: the next version", operation_id="patch_map")
+@check_first(edit_size)
 async def patch_map(name: str, req: MapPatch, run: RunnerDep):
     """Operations (block, clear, unknown, cost over a rect, circle or polygon; in cells,
     or metres with ``frame: map``) on the latest version make the next one, answered
@@ -111,6 +112,7 @@ async def get_zone(name: str, zone: str, run: RunnerDep):
 @router.put("/{name}/zones/{zone}", response_model=MapInfo, responses=ERRORS,
             summary="Set a keep-out zone: the next version",
             operation_id="put_zone")
+@check_first(edit_size)
 async def put_zone(name: str, zone: str, req: Zone, run: RunnerDep):
     """A named region kept blocked (or unknown, or at a cost) in this and every later
     version, new uploads included, until it is deleted; answers the version it makes."""

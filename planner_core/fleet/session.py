@@ -146,6 +146,13 @@ class FleetSession:
         return cls(**d, errands=errands, last=None if last is None else last.encode(),
                    stored_bytes=len(raw))
 
+    def head(self) -> dict[str, Any]:
+        """What a step is checked against before its body is read whole or this state
+        decoded: the next step, the robots, the step budget (ms), whether it takes VDA
+        5050 states."""
+        return {"next_step": self.next_step, "robots": len(self.ids),
+                "step_ms": self.step_ms, "vda": self.vda is not None}
+
     # -- reading ------------------------------------------------------------------------
     def counts(self) -> dict[str, int]:
         waiting = sum(1 for e in self.errands.values() if e.status == "waiting")
@@ -238,9 +245,7 @@ class FleetSession:
         if again is not None:
             return again
         if t != self.next_step:
-            raise StepConflict(f"step {t} is not this session's next step ({self.next_step})",
-                               {"step": t, "expected": self.next_step,
-                                "reason": "stale" if t < self.next_step else "ahead"})
+            raise out_of_turn(t, self.next_step)
         grid, label = maps.resolve(self.map_ref)
         index = {rid: i for i, rid in enumerate(self.ids)}
         if states is not None:
@@ -376,6 +381,14 @@ class FleetSession:
         e.status, e.robot, e.assigned_step = "assigned", self.ids[i], t
         self.errand[i] = eid
         out.append({"errand": eid, "robot": self.ids[i]})
+
+
+def out_of_turn(t: int, next_step: int) -> StepConflict:
+    """The STEP_CONFLICT of step ``t`` when the session's next one is ``next_step`` and
+    ``t`` is neither it nor the retry of the one before."""
+    return StepConflict(f"step {t} is not this session's next step ({next_step})",
+                        {"step": t, "expected": next_step,
+                         "reason": "stale" if t < next_step else "ahead"})
 
 
 def _seen(robots: Sequence[Observation] | None, states: Sequence[dict] | None) -> str:

@@ -47,9 +47,11 @@ def test_strings_and_booleans_are_not_numbers_in_any_body(tmp_path):
         spec = c.get("/openapi.json").json()
         cases = list(json_examples(spec))
         assert len(cases) >= 15, [p for _, p, _ in cases]
+        made = c.post("/v1/fleets", json=next(b for m, p, b in cases if p == "/v1/fleets"))
+        assert made.status_code == 201, made.text     # a step is checked against its session
         checked = 0
         for method, path, body in cases:
-            url = path.format(fleet_id="f0", name="walk-map", zone="z", job_id="j0-none",
+            url = path.format(fleet_id=made.json()["fleet_id"], name="walk-map", zone="z", job_id="j0-none",
                               map_id="walk-map")
             for where in numbers_in(body):
                 number = body
