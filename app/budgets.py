@@ -77,8 +77,10 @@ class TimeBudget:
 class AnswerBudget:
     """The path points one answer may carry (``max_answer_points``), shared by its rows."""
 
-    def __init__(self, limit: int):
+    def __init__(self, limit: int, hint: str | None = None):
         self.left, self.limit = limit, limit
+        self.hint = hint or ("ask with compress_path: true (the points where the path "
+                             "turns), without include_expanded, or split it")
         self._lock = threading.Lock()
 
     def take(self, n: int) -> None:
@@ -86,7 +88,6 @@ class AnswerBudget:
             self.left -= n
             if self.left < 0:
                 raise AnswerTooLarge(
-                    f"the answer would carry more than {self.limit} path points; ask with "
-                    "compress_path: true (the points where the path turns), without "
-                    "include_expanded, or split it",
+                    f"the answer would carry more than {self.limit} path points; "
+                    + self.hint,
                     {"max_answer_points": self.limit, "points": self.limit - self.left})

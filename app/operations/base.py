@@ -97,8 +97,10 @@ class Context:
     def require_algorithm(self, algorithm: Algorithm) -> None:
         self.time.exclude(self.app.warmup.require_algorithm(algorithm))
 
-    def answer_budget(self) -> AnswerBudget:
-        return AnswerBudget(self.app.settings.max_answer_points)
+    def answer_budget(self, hint: str | None = None) -> AnswerBudget:
+        """The answer's points budget; ``hint``: what to do when it is spent (default:
+        ask for compressed paths)."""
+        return AnswerBudget(self.app.settings.max_answer_points, hint)
 
 
 @dataclass(frozen=True)

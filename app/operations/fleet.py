@@ -27,6 +27,10 @@ from .base import Context
 ANSWER_S_PER_STEP = 10e-6
 
 
+#: what a fleet whose answer is too large can do instead
+FLEET_HINT = "ask with include_paths: false (waypoints only), or plan fewer robots at once"
+
+
 def _timed(xy: np.ndarray, steps) -> list[dict]:
     return [{"x": x, "y": y, "t": t} for x, y, t in zip(xy[:, 0].tolist(), xy[:, 1].tolist(),
                                                          steps)]
@@ -52,17 +56,14 @@ def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
     limit = ctx.app.settings.max_answer_points
     per_point = 2 if grid.resolution is not None else 1     # cells, and metres
 
-    def admit(lengths: np.ndarray) -> None:
-        """Refuse at once a fleet whose answer cannot fit: its paths have at least their
-        shortest lengths' points, and every robot at least one waypoint."""
-        least = per_point * (len(lengths) + (int(lengths.sum()) + len(lengths)
-                                             if include_paths else 0))
+    def admit(points: np.ndarray, waypoints: np.ndarray) -> None:
+        """Refuse at once a fleet whose answer cannot fit: the points and waypoints every
+        plan of it holds at least (turns included)."""
+        least = per_point * int(waypoints.sum() + (points.sum() if include_paths else 0))
         if least > limit:
-            raise AnswerTooLarge(
-                f"the answer would carry at least {least} points, more than {limit}"
-                + ("; ask with include_paths: false (waypoints only)" if include_paths
-                   else "; plan fewer robots at once"),
-                {"max_answer_points": limit, "least_points": least})
+            raise AnswerTooLarge(f"the answer would carry at least {least} points, more "
+                                 f"than {limit}; {FLEET_HINT}",
+                                 {"max_answer_points": limit, "least_points": least})
     return plan_fleet(grid, robots, algorithm, max_robots=ctx.app.settings.max_fleet_robots,
                       reserve_s_per_step=ANSWER_S_PER_STEP, admit=admit,
                       deadline=ctx.time.left(ctx.time.of(options, DEFAULT_TIME_LIMIT_MS)),
@@ -72,7 +73,7 @@ def _plan(ctx: Context, grid: Grid, robots: list[tuple], algorithm: str,
 def _answer(ctx: Context, fp: FleetPlan, grid: Grid, include_paths: bool, src: MapSource,
             thetas: list[float | None], points: _Cells,
             vda5050: dict | None, ends: list[tuple] | None = None) -> FleetPlanResponse:
-    budget = ctx.answer_budget()
+    budget = ctx.answer_budget(FLEET_HINT)
     ex = fp.execution
     fg = fp.fleet
     world = grid.resolution is not None

@@ -31,7 +31,7 @@ from .adg import Execution, execution_plan
 from .graph import FleetGrid, distance_tables, fleet_grid
 from .models import MODELS
 from .solvers import FLEET_ALGORITHMS, Instance
-from .turning import with_turns
+from .turning import least_points, with_turns
 
 Cell = tuple[int, int]
 #: default of ``time_limit_ms`` (LaCAM refines until it is spent)
@@ -207,7 +207,7 @@ def _metrics(paths: list[np.ndarray], goals: np.ndarray, lower_bound: int, began
 def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
                time_limit_ms: float | None = None, max_robots: int = MAX_ROBOTS,
                reserve_s_per_step: float = 0.0, deadline: Deadline | None = None,
-               admit: Callable[[np.ndarray], None] | None = None, **options: Any) -> FleetPlan:
+               admit: Callable[[np.ndarray, np.ndarray], None] | None = None, **options: Any) -> FleetPlan:
     """Conflict-free timed paths for ``robots`` (:class:`FleetRobot` or ``(id, (x, y),
     (x, y))`` in map cells) on ``grid``.
 
@@ -222,9 +222,10 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
     from an incomplete solver. ``time_limit_ms`` (from this call) or ``deadline``, whichever
     comes first, bounds it; compiling the fleet kernels (once per process) comes before. ``reserve_s_per_step``: seconds per path step the caller will spend after
     planning (the execution graph, an answer); LaCAM's refinement stops that much before
-    ``time_limit_ms`` so that the whole answer comes within it. ``admit(lengths)``, when
-    given, sees each robot's shortest path length (steps) before any solving, and may
-    refuse the fleet (an answer that would be too large) by raising.
+    ``time_limit_ms`` so that the whole answer comes within it. ``admit(points,
+    waypoints)``, when given, sees the path points and waypoints each robot's answer
+    holds at least (:func:`.turning.least_points`) before any solving, and may refuse
+    the fleet (an answer that would be too large) by raising.
     """
     compiled.ensure("grid")
     compiled.ensure("fleet")
@@ -255,9 +256,10 @@ def plan_fleet(grid: Grid, robots: Sequence[Any], algorithm: str = "lacam", *,
         raise NoValidPath(f"robot {r.id!r} cannot reach its goal",
                           {"robot": r.id, "start": {"x": r.start[0], "y": r.start[1]},
                            "goal": {"x": r.goal[0], "y": r.goal[1]}})
-    if admit is not None:
-        admit(lengths)
     headings = np.array([r.heading for r in robots], np.int64)
+    if admit is not None:
+        admit(*least_points(fg.xy(starts), fg.xy(goals), lengths,
+                            headings if opts.model == "rotation" else None))
     ins = Instance(fg.nbrs.astype(np.int32), D, starts, goals, began, end, opts.seed,
                    opts.refine, reserve_s_per_step, MODELS[opts.model], headings)
     outcome = solver.run(ins)

@@ -112,3 +112,26 @@ def with_turns(nbrs: np.ndarray, paths: list[np.ndarray],
         out_v.append(vs[:end + 1, i].copy())
         out_h.append(hs[:end + 1, i].copy())
     return out_v, out_h
+
+
+def least_points(start_xy: np.ndarray, goal_xy: np.ndarray, lengths: np.ndarray,
+                 headings: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """What any plan's answer holds at least, per robot: its path's points (its shortest
+    length, the start, and in the rotation model, ``headings`` given, the quarter turns
+    an empty map would take) and its waypoints (the start; the goal, if it moves; a
+    corner, if it moves along both axes)."""
+    d = goal_xy - start_xy
+    # the headings (0 east, 1 south, 2 west, 3 north) the robot must face on the way
+    need_x = np.where(d[:, 0] > 0, 0, 2)
+    need_y = np.where(d[:, 1] > 0, 1, 3)
+    moves_x, moves_y = d[:, 0] != 0, d[:, 1] != 0
+    turns = np.zeros(len(d), np.int64)
+    if headings is not None:
+        def quarter(a, b):
+            return np.minimum((a - b) % 4, (b - a) % 4)
+        to_x, to_y = quarter(headings, need_x), quarter(headings, need_y)
+        turns = np.where(moves_x & moves_y, np.minimum(to_x, to_y) + 1,
+                         np.where(moves_x, to_x, np.where(moves_y, to_y, 0)))
+    points = lengths.astype(np.int64) + 1 + turns
+    waypoints = 1 + (moves_x | moves_y) + (moves_x & moves_y)
+    return points, waypoints.astype(np.int64)

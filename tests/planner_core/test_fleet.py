@@ -105,6 +105,28 @@ def test_rotation_plans_pass_the_checker(algorithm):
     assert solved >= 80, solved
 
 
+@pytest.mark.parametrize("model", ["omni", "rotation"])
+def test_what_admit_is_told_is_never_more_than_a_plan_holds(model):
+    """``admit(points, waypoints)`` sees per robot no more path points and waypoints than
+    the plan then answers with (counted here from its cells and waypoints)."""
+    rng = np.random.default_rng(7)
+    checked = 0
+    for blocked, starts, goals in _random_fleets(rng, 120, 12, 10, 0.25):
+        robots = [(f"r{i}", s, g, int(rng.integers(0, 4)))
+                  for i, (s, g) in enumerate(zip(starts, goals))]
+        told = {}
+        try:
+            fp = plan_fleet(Grid(blocked), robots, "lacam", time_limit_ms=20, model=model,
+                            admit=lambda p, w: told.update(points=p, waypoints=w))
+        except PlanningError:
+            continue
+        for i in range(len(robots)):
+            assert told["points"][i] <= len(fp.cells(i)), (i, robots[i], fp.cells(i))
+            assert told["waypoints"][i] <= len(fp.execution.waypoints[i]), (i, robots[i])
+        checked += 1
+    assert checked >= 80, checked
+
+
 def test_checker_refuses_a_rotating_cycle_and_allows_a_train():
     """Four robots turning round a 2x2 square in one step rotate (refused unless
     rotations are allowed); three in a row each moving into the cell ahead is a train."""
