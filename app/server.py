@@ -30,6 +30,7 @@ import functools
 import json
 import logging
 import resource
+import socket
 import time
 
 import uvicorn
@@ -40,6 +41,20 @@ from .settings import Settings
 
 
 HEALTHY = b'{"status":"ok"}'
+
+
+def _bytes_waiting(transport) -> bool:
+    """Bytes a client sent that the event loop has not read yet (peeked, not taken)."""
+    sock = transport.get_extra_info("socket")
+    if sock is None:
+        return False
+    peek = socket.socket(fileno=sock.fileno())
+    try:
+        return bool(peek.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT))
+    except OSError:                  # nothing waiting (EAGAIN), or the socket is gone
+        return False
+    finally:
+        peek.detach()
 
 
 class GuardedProtocol(HttpToolsProtocol):
@@ -124,13 +139,17 @@ class GuardedProtocol(HttpToolsProtocol):
             self.transport.close()
 
     def _make_room(self) -> bool:
-        """Close the oldest idle connection other than this one; False when none is."""
-        idle = [c for c in self.connections if c is not self and isinstance(c, GuardedProtocol)
-                and c.idle() and not c.transport.is_closing()]
-        if not idle:
-            return False
-        min(idle, key=lambda c: c.opened_at).transport.close()
-        return True
+        """Close the oldest idle connection other than this one; False when none is. A
+        connection whose request has arrived but is not read yet (a probe, while the loop
+        accepts a flood) is not idle."""
+        idle = sorted((c for c in self.connections if c is not self
+                       and isinstance(c, GuardedProtocol) and c.idle()
+                       and not c.transport.is_closing()), key=lambda c: c.opened_at)
+        for c in idle:
+            if not _bytes_waiting(c.transport):
+                c.transport.close()
+                return True
+        return False
 
     def _refuse(self) -> None:
         self._respond(503, "OVERLOADED", "too many open connections; retry shortly",

@@ -72,6 +72,7 @@ class Services:
     def close(self) -> None:
         """Cancel the jobs, let the threads finish what is queued, close the store and its
         backend."""
+        self.resources.warmup.stop()
         self.jobs.close()
         self.scheduler.close()
         self.resources.store.close()

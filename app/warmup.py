@@ -2,11 +2,20 @@
 background at start, commonest first. ``/readyz`` turns 200 once the ``grid`` group (every
 A*/Dijkstra variant, the cost matrix, smoothing, clearance) is warm and says which groups
 are; meanwhile, and for a group still compiling after that, a request that needs it gets
-503 NOT_READY with Retry-After, never a TIMEOUT spent on compiling."""
+503 NOT_READY with Retry-After, never a TIMEOUT spent on compiling.
+
+Compiling holds the GIL for long stretches (LLVM's passes), which would stall the event
+loop and ``/healthz`` by up to seconds. So a child process (``planner warm``) compiles
+every group into numba's on-disk cache, reporting each as it finishes, and this process
+then loads that group from the cache: milliseconds of GIL at a time. A group the child
+could not do is compiled here, as before."""
 from __future__ import annotations
 
 import gc
+import itertools
 import logging
+import subprocess
+import sys
 import threading
 import time
 
@@ -31,6 +40,8 @@ class Warmup:
         self.ready = threading.Event()
         self.began = time.perf_counter()
         self.thread: threading.Thread | None = None
+        self.child: subprocess.Popen | None = None
+        self.stopped = threading.Event()
         if not enabled:
             self.ready.set()
 
@@ -41,7 +52,9 @@ class Warmup:
 
     def _run(self) -> None:
         try:
-            for group in compiled.GROUPS:
+            for group in itertools.chain(self._compiled_elsewhere(), compiled.GROUPS):
+                if self.stopped.is_set():
+                    return
                 compiled.ensure(group)
                 if group == CORE:
                     self.ready.set()
@@ -52,6 +65,31 @@ class Warmup:
             # full passes from walking it again and again (each one holds every thread)
             gc.collect()
             gc.freeze()
+
+    def _compiled_elsewhere(self):
+        """The groups a child process (``planner warm``) has compiled into numba's cache,
+        as it finishes each; none if it cannot run."""
+        try:
+            self.child = subprocess.Popen([sys.executable, "-m", "planner_cli", "warm"],
+                                          stdout=subprocess.PIPE, stdin=subprocess.DEVNULL,
+                                          text=True)
+        except OSError as e:
+            log.warning("the warm-up process did not start (%s): compiling here", e)
+            return
+        with self.child as child:
+            for line in child.stdout:
+                group = line.split(":", 1)[0]
+                if group in compiled.GROUPS:
+                    yield group
+        if child.returncode:
+            log.warning("the warm-up process ended (exit %s): compiling the rest here",
+                        child.returncode)
+
+    def stop(self) -> None:
+        """End the warm-up and its child process (the service stops)."""
+        self.stopped.set()
+        if self.child is not None and self.child.poll() is None:
+            self.child.kill()
 
     def require(self, *groups: str) -> float:
         """Make sure ``groups`` are compiled: while warm-up runs, NOT_READY (503,
@@ -75,6 +113,10 @@ class Warmup:
         return [g for g, s in compiled.status().items() if s is not None]
 
     def describe(self) -> dict:
-        """``/readyz``'s kernels field: each group's state and warm-up seconds."""
-        return {g: {"ready": s is not None, "seconds": None if s is None else round(s, 2)}
-                for g, s in compiled.status().items()}
+        """``/readyz``'s kernels field: each group's state, warm-up seconds and kernels
+        compiled in this process."""
+        here = compiled.compiled_here()
+        return {g: {"ready": s is not None, "seconds": None if s is None else round(s, 2),
+                    "compiled": here.get(g)} for g, s in compiled.status().items()}
+
+

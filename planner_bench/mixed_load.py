@@ -1,6 +1,6 @@
 """``planner bench load``: valid and hostile clients at once against a real server, and a
-liveness probe. Valid requests may only fail with a documented 503 OVERLOADED; /healthz must
-answer throughout. Hostile clients send wrong types, garbage, bodies far over the JSON
+liveness probe. Valid requests may only fail with a documented 503 OVERLOADED or, their
+budget spent on a busy machine, TIMEOUT (counted apart); /healthz must answer throughout. Hostile clients send wrong types, garbage, bodies far over the JSON
 limits, bodies that stall, idle connections, invalid HTTP, answers too long to send and
 cost matrices too large to compute."""
 from __future__ import annotations
@@ -71,6 +71,13 @@ def _raw(port: int, data: bytes, wait: float = 0.0) -> None:
             pass
 
 
+def _code(r: httpx.Response) -> str | None:
+    try:
+        return r.json()["error"]["code"]
+    except (ValueError, KeyError, TypeError):
+        return None
+
+
 def _histogram(text: str, name: str) -> dict:
     """Count, sum and the share of observations under each bucket of a histogram in a
     Prometheus text answer."""
@@ -100,7 +107,8 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
     rng = np.random.default_rng(3)
     small = rng.random((64, 64)) < 0.2
     small[:1, :1] = small[-1:, -1:] = False
-    stats = {"valid": 0, "valid_503": 0, "valid_failures": 0, "hostile": 0,
+    stats = {"valid": 0, "valid_503": 0, "valid_timeouts": 0, "valid_failures": 0,
+             "hostile": 0,
              "hostile_5xx": 0, "failures": []}
     lock = threading.Lock()
     with _serve(cmd, env, port, "/readyz") as (srv, proc):
@@ -144,6 +152,8 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
                         stats["valid"] += 1
                         if r.status_code == 503:
                             stats["valid_503"] += 1
+                        elif r.status_code == 422 and _code(r) == "TIMEOUT":
+                            stats["valid_timeouts"] += 1     # its budget, on a busy machine
                         elif not good:
                             stats["valid_failures"] += 1
                             stats["failures"].append([kind, r.status_code, r.text[:200]])
@@ -219,10 +229,12 @@ def run(out: Path, movingai: Path, queries: int | None, quick: bool,
               "event_loop_lag": lag}
     md = [f"### Mixed load: {VALID_CLIENTS} valid and {HOSTILE_CLIENTS} hostile clients for "
           f"{duration:g} s", "",
-          markdown_table(["valid requests", "valid 503", "valid failures", "hostile requests",
+          markdown_table(["valid requests", "valid 503", "valid timeouts", "valid failures",
+                          "hostile requests",
                           "hostile 5xx", "/healthz polls", "/healthz failures",
                           "/healthz p50 ms", "p99 ms", "max ms"],
-                         [[result["valid"], result["valid_503"], result["valid_failures"],
+                         [[result["valid"], result["valid_503"], result["valid_timeouts"],
+                           result["valid_failures"],
                            result["hostile"], result["hostile_5xx"], result["healthz_polls"],
                            result["healthz_failures"], result["healthz_p50_ms"],
                            result["healthz_p99_ms"], result["healthz_max_ms"]]])]

@@ -77,12 +77,11 @@ def cmd_warm(args) -> int:
     from planner_core import warm
     t0 = time.perf_counter()
     try:
-        done = warm(args.groups or None)
+        warm(args.groups or None, lambda group, seconds: print(f"{group}: {seconds:.1f} s",
+                                                               flush=True))
     except ValueError as e:
         print(f"planner warm: {e}", file=sys.stderr)
         return 2
-    for group, seconds in done.items():
-        print(f"{group}: {seconds:.1f} s", flush=True)
     print(f"kernels warm in {time.perf_counter() - t0:.1f} s")
     return 0
 

@@ -15,6 +15,7 @@ registered by :mod:`planner_core.warm`, which also has ``warm()`` for all of the
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 import time
 from typing import Callable
@@ -27,6 +28,8 @@ GROUPS = ("grid", "jump", "any_angle", "two_sided", "jump_table", "fleet")
 _warmers: dict[str, Callable[[], None]] = {}
 _locks = {g: threading.RLock() for g in GROUPS}
 _seconds: dict[str, float] = {}
+#: per group, the kernels this process compiled itself (not loaded from numba's cache)
+_compiled: dict[str, int] = {}
 _inside = threading.local()
 
 
@@ -47,6 +50,24 @@ def status() -> dict[str, float | None]:
     return {g: _seconds.get(g) for g in GROUPS}
 
 
+def compiled_here() -> dict[str, int]:
+    """Per warm group, the kernels this process compiled rather than loaded from numba's
+    on-disk cache (0 when a warm-up in another process filled the cache)."""
+    return dict(_compiled)
+
+
+def _cache_misses() -> int:
+    """Compilations of this package's kernels in this process: each is a cache miss."""
+    from numba.core.registry import CPUDispatcher
+    seen: dict[int, CPUDispatcher] = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("planner_core") and module is not None:
+            for value in list(vars(module).values()):
+                if isinstance(value, CPUDispatcher):
+                    seen[id(value)] = value
+    return sum(sum(d.stats.cache_misses.values()) for d in seen.values())
+
+
 def ensure(group: str) -> float:
     """Compile ``group``'s kernels unless they are warm (waiting for another thread that
     is compiling them); returns the seconds this call spent. A warmer's own plans, which
@@ -58,6 +79,7 @@ def ensure(group: str) -> float:
         if group in _seconds:
             return time.perf_counter() - t0
         warmer = _warmers.get(group)
+        misses = _cache_misses()
         _inside.depth = getattr(_inside, "depth", 0) + 1
         try:
             if warmer is not None:
@@ -66,6 +88,7 @@ def ensure(group: str) -> float:
             log.exception("warming the %s kernels failed", group)
         finally:
             _inside.depth -= 1
+        _compiled[group] = _cache_misses() - misses
         _seconds[group] = time.perf_counter() - t0
         log.info("%s kernels warm in %.1f s", group, _seconds[group])
     return time.perf_counter() - t0

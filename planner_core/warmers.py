@@ -13,7 +13,7 @@ their group once per process before their budget starts; ``warm()`` runs them al
 """
 from __future__ import annotations
 
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -100,12 +100,19 @@ compiled.register("grid", _grid)
 compiled.register("fleet", _fleet)
 
 
-def warm(groups: Iterable[str] | None = None) -> dict[str, float]:
+def warm(groups: Iterable[str] | None = None,
+         done: Callable[[str, float], None] | None = None) -> dict[str, float]:
     """Compile the kernels of ``groups`` (default: all of :data:`compiled.GROUPS`, commonest
-    first) unless warm; returns the seconds each took here (0 when already warm). Raises
-    ValueError for an unknown group."""
+    first) unless warm; returns the seconds each took here (0 when already warm), and
+    tells ``done(group, seconds)`` as each one is. Raises ValueError for an unknown
+    group."""
     groups = compiled.GROUPS if groups is None else tuple(groups)
     unknown = sorted(set(groups) - set(compiled.GROUPS))
     if unknown:
         raise ValueError(f"unknown kernel groups {unknown}; known: {list(compiled.GROUPS)}")
-    return {g: compiled.ensure(g) for g in groups}
+    out = {}
+    for g in groups:
+        out[g] = compiled.ensure(g)
+        if done is not None:
+            done(g, out[g])
+    return out

@@ -56,6 +56,9 @@ class KernelGroup(BaseModel):
     ready: bool
     #: seconds it took to compile or load from numba's cache, once ready
     seconds: float | None = None
+    #: kernels the serving process compiled itself, once ready (0: all loaded from the
+    #: cache that the warm-up's child process filled)
+    compiled: int | None = None
 
 
 class Status(BaseModel):

@@ -20,6 +20,8 @@ class Liveness:
         self.base, self.every, self.timeout = base, every, timeout
         self.times: list[float] = []
         self.failures = 0
+        #: what the failed polls got (an answer's first bytes, or the error)
+        self.errors: list[str] = []
         self._stop = threading.Event()
 
     def _run(self):
@@ -29,11 +31,14 @@ class Liveness:
                 with connect(self.base) as s:
                     s.settimeout(self.timeout)
                     s.sendall(b"GET /healthz HTTP/1.1\r\nHost: probe\r\n\r\n")
-                    ok = s.recv(4096).startswith(b"HTTP/1.1 200")
-            except OSError:
-                ok = False
+                    got = s.recv(4096)
+                    ok = got.startswith(b"HTTP/1.1 200")
+            except OSError as e:
+                ok, got = False, repr(e).encode()
             self.times.append(time.monotonic() - t0)
             self.failures += not ok
+            if not ok:
+                self.errors.append(got[:120].decode(errors="replace"))
             self._stop.wait(self.every)
 
     def __enter__(self):

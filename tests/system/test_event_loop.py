@@ -135,3 +135,13 @@ def test_no_heavy_work_on_the_event_loop(server):
           f"{len(statuses)} requests; the loop's heaviest callbacks: {top}")
     assert not top or top[0]["own_ms"] < LOOP_CPU_MS, top
     assert live.worst < 1.0, f"worst /healthz {live.worst * 1000:.0f} ms"
+
+
+def test_the_serving_process_compiles_no_kernel_itself(server):
+    """Its warm-up's child process compiled every group into numba's cache, and the
+    server loaded them from there (compiling holds the GIL, and with it the loop, for up to
+    seconds at a time; loading, for milliseconds)."""
+    base, _ = server
+    kernels = httpx.get(base + "/readyz", timeout=30).json()["kernels"]
+    assert all(k["ready"] for k in kernels.values()), kernels
+    assert {g: k["compiled"] for g, k in kernels.items()} == {g: 0 for g in kernels}, kernels

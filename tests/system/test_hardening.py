@@ -171,7 +171,7 @@ def test_a_flood_of_idle_connections_does_not_lock_out_healthz(server):
                 except OSError:
                     break
             time.sleep(0.5)
-        assert live.failures == 0, live.times
+        assert live.failures == 0, (live.errors, live.times)
         assert httpx.get(base + "/healthz").status_code == 200
     finally:
         for s in socks:
