@@ -19,7 +19,7 @@ from starlette.requests import Request
 
 from planner_core.fleet.session import FleetSession, out_of_turn
 
-from ..errors import PayloadTooLarge
+from ..errors import PayloadTooLarge, StoreUnavailable
 from ..fleet_sessions import EVENTS_POLL_S, Fleets
 from ..fleet_sessions.store import (LeaseLost, Parts, StepConflict, UnknownFleet, in_flight,
                                     unknown_fleet)
@@ -232,6 +232,8 @@ def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:
                 except UnknownFleet:
                     yield b"event: end\ndata: {}\n\n"
                     return
+                except StoreUnavailable:      # the shared store is away: wait for it
+                    step, event = seen, None
                 if event is not None and step > seen:
                     seen, sent, quiet = step, sent + 1, 0.0
                     yield event
