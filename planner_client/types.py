@@ -132,7 +132,8 @@ JobInfo = TypedDict('JobInfo', {
 JobProgress = TypedDict('JobProgress', {'done': 'int', 'total': 'int'})
 
 KernelGroup = TypedDict('KernelGroup', {
-    'ready': 'bool', 'seconds': 'NotRequired[float | None]'})
+    'ready': 'bool', 'seconds': 'NotRequired[float | None]',
+    'compiled': 'NotRequired[int | None]'})
 
 MapInfo = TypedDict('MapInfo', {
     'map_id': 'str', 'name': 'NotRequired[str | None]', 'bundled': 'bool', 'width': 'int',
