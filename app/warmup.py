@@ -95,6 +95,7 @@ class Warmup:
         """Make sure ``groups`` are compiled: while warm-up runs, NOT_READY (503,
         Retry-After) for a group not warm yet; without warm-up, compile it now. Returns
         the seconds spent compiling (no request's budget is spent on them)."""
+        groups = tuple(dict.fromkeys(groups))       # each once ("grid" may be asked twice)
         if not self.enabled:
             return sum(compiled.ensure(g) for g in groups)
         pending = [g for g in groups if not compiled.ready(g)]

@@ -5,6 +5,7 @@ stack is missing."""
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 
@@ -106,15 +107,29 @@ def cmd_serve(args) -> int:
     return 2 if serve is None else serve(host=args.host, port=args.port, workers=args.workers)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="planner", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+class _Defaults(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that shows an option's default, when it has one worth saying."""
 
-    pl = sub.add_parser("plan", help="plan one path on a map file (.map, .png, .pgm, .yaml)")
-    pl.add_argument("mapfile")
+    def _get_help_string(self, action):
+        if action.default in (None, False, [], {}) or action.default is argparse.SUPPRESS:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="planner", description=__doc__.replace("``", ""))
+    sub = p.add_subparsers(dest="command", required=True)
+    sub_parser = functools.partial(sub.add_parser,
+                                   formatter_class=_Defaults)
+
+    pl = sub_parser("plan", help="plan one path on a map file (.map, .png, .pgm, .yaml)")
+    pl.add_argument("mapfile", help="the map: a MovingAI .map, a PNG or PGM image, or a ROS "
+                                    "map YAML beside its image")
     pl.add_argument("--start", type=_point, required=True, help="X,Y (column,row)")
     pl.add_argument("--goal", type=_point, required=True, help="X,Y (column,row)")
-    pl.add_argument("--algorithm", default="adaptive_astar")
+    pl.add_argument("--algorithm", default="adaptive_astar",
+                    help="adaptive_astar, astar, dijkstra, bidirectional_astar, "
+                         "weighted_astar, jps, jps_plus or theta_star")
     pl.add_argument("--options", type=_json_object, default={},
                     help='JSON object, e.g. \'{"connectivity": 4}\'')
     pl.add_argument("--resolution", type=float, default=None,
@@ -122,10 +137,11 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--origin", type=_floats, default=None,
                     help="X,Y[,YAW]: world pose (m) of the map's lower-left corner")
     pl.add_argument("--json", action="store_true", help="print the answer as the API does")
-    pl.add_argument("--overlay", help="write the overlay PNG here")
+    pl.add_argument("--overlay", help="write the overlay PNG here (the path in blue, the "
+                    "expanded cells shaded)")
     pl.set_defaults(func=cmd_plan)
 
-    b = sub.add_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
+    b = sub_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
     b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet", "maps",
                                      "budgets", "startup", "cache", "lifelong"],
                    help="fleet: multi-robot solvers (LACAM3_BIN: a LaCAM3 binary to run "
@@ -177,16 +193,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.set_defaults(func=cmd_bench)
 
-    w = sub.add_parser("warm", help="compile every kernel into numba's cache ahead of time")
+    w = sub_parser("warm", help="compile every kernel into numba's cache ahead of time")
     w.add_argument("groups", nargs="*",
                    help="kernel groups (default all: grid jump any_angle two_sided "
                         "jump_table fleet)")
     w.set_defaults(func=cmd_warm)
 
-    s = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
-    s.add_argument("--host", default=None)
-    s.add_argument("--port", type=int, default=None)
-    s.add_argument("--workers", type=int, default=None)
+    s = sub_parser("serve", help="run the HTTP service (uvicorn); every setting is a "
+                   "PLANNER_* variable (docs/DEPLOY.md)")
+    s.add_argument("--host", default=None,
+                   help="the address to listen on (default PLANNER_HOST, or 127.0.0.1)")
+    s.add_argument("--port", type=int, default=None,
+                   help="the port (default PLANNER_PORT, or 8000)")
+    s.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default PLANNER_WORKERS, or 1)")
     s.set_defaults(func=cmd_serve)
     return p
 

@@ -50,18 +50,20 @@ def _answer(r: httpx.Response, call: Call):
 
 
 def server_events(text: str) -> list[dict[str, Any]]:
-    """Server-Sent Events as ``{"event", "data"}`` (``data`` parsed as JSON), comments
-    left out."""
+    """Server-Sent Events as ``{"event", "data", "id"}`` (``data`` parsed as JSON; ``id``
+    None when the event has none), comments left out."""
     out = []
     for block in text.split("\n\n"):
-        event, data = "message", []
+        event, data, eid = "message", [], None
         for line in block.split("\n"):
             if line.startswith("event:"):
                 event = line[6:].strip()
             elif line.startswith("data:"):
                 data.append(line[5:].strip())
+            elif line.startswith("id:"):
+                eid = line[3:].strip()
         if data:
-            out.append({"event": event, "data": json.loads("\n".join(data))})
+            out.append({"event": event, "data": json.loads("\n".join(data)), "id": eid})
     return out
 
 

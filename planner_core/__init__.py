@@ -16,6 +16,7 @@ from .cost_matrix import CostMatrix, cost_matrix
 from .errors import (GoalOccupied, GoalOutsideMap, InvalidMap, InvalidPlanner, InvalidRequest,
                      MapTooLarge, NoValidPath, PlanningError, StartOccupied, StartOutsideMap,
                      Timeout)
+from .formats import load_map_file
 from .grid import Grid
 from .planning import PlanResult, plan
 from .warmers import warm
@@ -23,4 +24,4 @@ from .warmers import warm
 __all__ = ["ALGORITHMS", "CostMatrix", "GoalOccupied", "GoalOutsideMap", "Grid", "InvalidMap",
            "InvalidPlanner", "InvalidRequest", "MapTooLarge", "NoValidPath", "PlanResult",
            "PlanningError", "StartOccupied", "StartOutsideMap", "Timeout", "cost_matrix",
-           "plan", "warm"]
+           "load_map_file", "plan", "warm"]

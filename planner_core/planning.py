@@ -76,7 +76,8 @@ def get_algorithm(algorithm: str | Algorithm) -> Algorithm:
     spec = ALGORITHMS.get(algorithm) if isinstance(algorithm, str) else \
         algorithm if isinstance(algorithm, Algorithm) else None
     if spec is None:
-        raise InvalidPlanner(f"unknown algorithm {str(algorithm)[:100]!r}",
+        raise InvalidPlanner(f"unknown algorithm {str(algorithm)[:100]!r}; choose one of "
+                             f"{', '.join(ALGORITHMS)}",
                              {"algorithm": str(algorithm)[:100], "available": list(ALGORITHMS)})
     return spec
 
@@ -141,18 +142,55 @@ def check_point(grid: Grid, point: Any, which: str) -> Point:
 
 def occupied_error(grid: Grid, sg: SearchGrid, p: Point, which: str,
                    allow_unknown: bool) -> PlanningError:
-    """START_OCCUPIED or GOAL_OCCUPIED for a cell the search may not enter, saying why."""
+    """START_OCCUPIED or GOAL_OCCUPIED for a cell the search may not enter, saying why,
+    and the nearest cell it may enter with the option that would use it (``details``:
+    ``nearest_free``, ``distance`` in cells, ``use``)."""
     x, y = p
     occupied = StartOccupied if which == "start" else GoalOccupied
     details: dict[str, Any] = {which: {"x": x, "y": y}}
-    if grid.impassable(allow_unknown)[y, x]:
+    inside = bool(grid.impassable(allow_unknown)[y, x])
+    near = nearest_free(sg, p)
+    hint = ""
+    if near is not None:
+        (nx, ny), d = near
+        # a start inside an obstacle is no tolerance's to move (the robot is not there)
+        use = {f"{which}_tolerance": math.ceil(d * 100) / 100} \
+            if which == "goal" or not inside else {which: {"x": nx, "y": ny}}
+        details.update(nearest_free={"x": nx, "y": ny}, distance=round(d, 3), use=use)
+        option = next(iter(use))
+        hint = (f"; the nearest free cell is ({nx}, {ny}), {d:.2f} cells away: "
+                + (f"{option}: {use[option]} plans from it" if option.endswith("tolerance")
+                   else f"send it as the {which}"))
+    if inside:
         unknown = grid.unknown is not None and grid.unknown[y, x] and not grid.blocked[y, x]
         reason = "unknown space" if unknown else "an obstacle"
-        return occupied(f"{which} ({x}, {y}) is inside {reason}", details)
+        return occupied(f"{which} ({x}, {y}) is inside {reason}{hint}", details)
     details.update(clearance=clearance(grid.impassable(allow_unknown), x, y, sg.radius),
                    inflation_radius=sg.radius)
     return occupied(f"{which} ({x}, {y}) is closer than the robot clearance "
-                    f"({sg.radius:g} cells) to an obstacle", details)
+                    f"({sg.radius:g} cells) to an obstacle{hint}", details)
+
+
+def nearest_free(sg: SearchGrid, p: Point) -> tuple[Point, float] | None:
+    """The nearest cell to ``p`` the search may enter and its distance (cells; ties:
+    smallest y, then x), in windows growing fourfold; None on a map with none."""
+    x, y = p
+    r = 8
+    while True:
+        x0, x1 = max(0, x - r), min(sg.width, x + r + 1)
+        y0, y1 = max(0, y - r), min(sg.height, y + r + 1)
+        ys, xs = np.mgrid[y0:y1, x0:x1]
+        xs, ys = xs.ravel(), ys.ravel()
+        ok = ~sg.blocked[(ys + 1) * sg.stride + xs + 1].astype(bool)
+        whole = x0 == 0 and y0 == 0 and x1 == sg.width and y1 == sg.height
+        if ok.any():
+            d = np.hypot(xs[ok] - x, ys[ok] - y)
+            i = np.lexsort((xs[ok], ys[ok], d))[0]
+            if d[i] <= r or whole:          # nothing outside the window is nearer
+                return (int(xs[ok][i]), int(ys[ok][i])), float(d[i])
+        if whole:
+            return None
+        r *= 4
 
 
 def substitute_start(grid: Grid, sg: SearchGrid, start: Point, tolerance: float,

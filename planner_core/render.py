@@ -136,11 +136,13 @@ def _panel(grid, base: _Base, result, colour, title: str,
     return out
 
 
-def _legend(width: int, show_expanded: bool) -> Image.Image:
+def _legend(width: int, show_expanded: bool, panels: int) -> Image.Image:
     items = [("free", FREE), ("obstacle", BLOCKED), ("unknown", UNKNOWN)]
     if show_expanded:
         items.append(("expanded", EXPANDED))
-    items += [("grid path", GRID_PATH), ("start", START), ("goal", GOAL)]
+    items += [("grid path", GRID_PATH),
+              ("path" if panels <= 1 else "path (a colour a panel)", PALETTE[0]),
+              ("start", START), ("goal", GOAL)]
     im = Image.new("RGB", (width, 24), (250, 250, 252))
     d = ImageDraw.Draw(im)
     f = _font(12)
@@ -183,7 +185,7 @@ def render_overlay(grid, results: Sequence, titles: Sequence[str] | None = None,
     gap = 8
     rows = [panels[i:i + COLUMNS] for i in range(0, len(panels), COLUMNS)]
     w = max(sum(p.width for p in row) + gap * (len(row) - 1) for row in rows)
-    legend = _legend(max(w, 420), show_expanded)
+    legend = _legend(max(w, 420), show_expanded, len(panels))
     heights = [max(p.height for p in row) for row in rows]
     h = sum(heights) + gap * (len(rows) - 1) + legend.height
     out = Image.new("RGB", (max(w, legend.width), h), (250, 250, 252))

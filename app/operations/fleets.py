@@ -18,6 +18,7 @@ from fastapi.responses import Response, StreamingResponse
 from starlette.requests import Request
 
 from planner_core.fleet.session import FleetSession, out_of_turn
+from planner_core.numbers import number_text
 
 from ..errors import PayloadTooLarge, StoreUnavailable
 from ..fleet_sessions import EVENTS_POLL_S, Fleets
@@ -52,6 +53,8 @@ class EventsRef:
     fleet_id: str
     #: the stream ends after this many step events (None: when the session ends)
     limit: int | None = None
+    #: the ``Last-Event-ID`` header: the stream resumes after this step
+    last_event_id: str | None = None
 
 
 @dataclass
@@ -220,10 +223,12 @@ def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:
     replica share one read of the store per session per poll, and hold one of its
     ``max_event_streams`` slots each (a key its share)."""
     fid, fleets = req.fleet_id, ctx.app.fleets
+    after = -1 if req.last_event_id is None else number_text(
+        req.last_event_id, "Last-Event-ID", minimum=-1, integer=True)
     _head(fleets, fid, ctx.caller)
 
     async def stream():
-        seen, sent, quiet = -1, 0, 0.0
+        seen, sent, quiet = after, 0, 0.0
         try:
             yield b": fleet session " + fid.encode() + b"\n\n"
             while req.limit is None or sent < req.limit:

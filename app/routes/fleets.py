@@ -2,7 +2,7 @@
 steps."""
 from __future__ import annotations
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Header, Query
 from fastapi.responses import Response, StreamingResponse
 
 from ..bodies import BodyRoute, check_first
@@ -87,10 +87,16 @@ async def step_fleet(fleet_id: str, req: StepIn, run: RunnerDep):
 async def fleet_events(fleet_id: str, run: RunnerDep,
                        limit: int | None = Query(None, ge=1, le=1_000_000,
                                                  description="end after this many step "
-                                                             "events")):
+                                                             "events"),
+                       last_event_id: str | None = Header(
+                           None, alias="Last-Event-ID", description="resume after this "
+                           "step (the id of the last event received)")):
     """`text/event-stream`: an `event: step` per step the session takes — its `step`,
     `finished`, `assigned`, `failed`, `map_version`, `late`, `planning_ms`, the errand
     `counts`, and `robots` (each robot's observed cell, heading and errand at that step) —
-    and `event: end` once the session ends. Steps that come faster than the stream polls
-    (every 50 ms) arrive as the latest one; a comment every 15 s keeps proxies open."""
-    return await run("fleet_events", EventsRef(fleet_id, limit))
+    and `event: end` once the session ends. Each step event's `id` is its step. A stream
+    starts with the latest step taken (a snapshot; none before the first step), or with
+    the first step after `Last-Event-ID` (a client resuming). Steps that come faster than
+    the stream polls (every 50 ms) arrive as the latest one; a comment every 15 s keeps
+    proxies open."""
+    return await run("fleet_events", EventsRef(fleet_id, limit, last_event_id))

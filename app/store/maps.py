@@ -19,6 +19,7 @@ answer STORE_UNAVAILABLE.
 """
 from __future__ import annotations
 
+import difflib
 import io
 import logging
 import threading
@@ -116,9 +117,17 @@ class MapStore(NamedMaps):
             if version >= self._latest.get(name, (0, ""))[0]:
                 self._latest[name] = (version, mid)
 
-    @staticmethod
-    def _unknown(ref: Any) -> UnknownMap:
-        return UnknownMap("no map with this id, name or version", {"map_id": str(ref)[:100]})
+    def _unknown(self, ref: Any) -> UnknownMap:
+        """UNKNOWN_MAP naming the maps whose names are near ``ref`` (a typo), if any."""
+        ref = str(ref)[:100]
+        try:
+            known = list(self.bundled) + self.backend.names()
+        except StoreUnavailable:               # the shared store is away: no suggestions
+            known = list(self.bundled)
+        near = difflib.get_close_matches(ref.split("@")[0], known, n=5, cutoff=0.6)
+        hint = f" (did you mean {', '.join(near)}?)" if near else ""
+        return UnknownMap(f"no map with this id, name or version{hint}; GET /v1/maps lists "
+                          "the maps", {"map_id": ref, "near": near})
 
     # ---- contents ----------------------------------------------------------------------
     def _store_content(self, grid: Grid, meta_extra: dict,

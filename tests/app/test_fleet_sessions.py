@@ -1,6 +1,7 @@
 """Fleet sessions (/v1/fleets): the step protocol, robots that run late, map edits during
 a session, and expiry. The robots here are simulated by the test's own rules (MAPF_T and
 omni moves, written below), which share no code with the planner."""
+import threading
 import time
 
 import numpy as np
@@ -139,6 +140,23 @@ def test_the_step_protocol(tmp_path):
         assert ev["event"] == "step" and ev["data"]["step"] == 1
         assert ev["data"]["counts"]["robots"] == 4
         assert [(r["x"], r["y"]) for r in ev["data"]["robots"]] == [m[:2] for m in moved]
+        assert ev["id"] == "1"                       # its step: what Last-Event-ID resumes
+        (ev,) = server_events(c.get(f"/v1/fleets/{fid}/events", params={"limit": 1},
+                                    headers={"Last-Event-ID": "0"}).text)
+        assert ev["id"] == "1"
+        resumed: list = []
+        follower = threading.Thread(target=lambda: resumed.extend(server_events(c.get(
+            f"/v1/fleets/{fid}/events", params={"limit": 1},
+            headers={"Last-Event-ID": "1"}).text)))
+        follower.start()                         # it has step 1: it waits for step 2
+        time.sleep(0.3)
+        assert not resumed
+        assert c.post(f"/v1/fleets/{fid}/step", json={"step": 2, "robots": _robots(
+            moved, ids)}).status_code == 200
+        follower.join(30)
+        assert [e["id"] for e in resumed] == ["2"], resumed
+        e = assert_error(c.get(f"/v1/fleets/{fid}/events", headers={"Last-Event-ID": "x"}),
+                         422, "INVALID_REQUEST")
         assert c.delete(f"/v1/fleets/{fid}").status_code == 204
         assert_error(c.get(f"/v1/fleets/{fid}"), 404, "UNKNOWN_FLEET")
         assert_error(c.get(f"/v1/fleets/{fid}/events"), 404, "UNKNOWN_FLEET")

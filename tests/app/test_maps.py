@@ -115,3 +115,18 @@ def test_an_anonymous_upload_is_not_labelled_with_another_name(c):
     assert again.status_code in (200, 201), again.text
     assert again.json()["map_id"] == named.json()["map_id"]      # the same content
     assert again.json().get("name") is None
+
+
+def test_an_unknown_map_names_the_near_ones_and_where_the_list_is(tmp_path):
+    with client(tmp_path) as c:
+        assert c.put("/v1/maps/bay-3", json={"map": {"format": "rows", "rows": ["..."]}}
+                     ).status_code in (200, 201)
+        for ref, near in (("paper-maze-6", "paper-maze-60"), ("bay-4", "bay-3"),
+                          ("bay3@2", "bay-3")):
+            e = assert_error(c.post("/v1/plan", json={"map_id": ref, "start": {"x": 0, "y": 0},
+                                                      "goal": {"x": 1, "y": 0}}),
+                             404, "UNKNOWN_MAP")
+            assert near in e["details"]["near"] and near in e["message"], e
+            assert "GET /v1/maps" in e["message"]
+        e = assert_error(c.get("/v1/maps/zzzzzzzz"), 404, "UNKNOWN_MAP")
+        assert e["details"]["near"] == [] and "GET /v1/maps" in e["message"]

@@ -50,6 +50,28 @@ def test_errors_exit_2_with_the_error_code(tmp_path):
     assert r.returncode == 2 and "options must be a JSON object" in r.stderr
 
 
+def test_help_says_what_each_option_does_and_an_unknown_planner_lists_the_choices():
+    from planner_core import ALGORITHMS
+    top = planner("--help")
+    assert top.returncode == 0 and "``" not in top.stdout
+    import argparse
+    from planner_cli import build_parser
+    commands = next(a for a in build_parser()._actions
+                    if isinstance(a, argparse._SubParsersAction)).choices
+    assert set(commands) == {"plan", "bench", "warm", "serve"}
+    for name, sub in commands.items():
+        assert planner(name, "--help").returncode == 0
+        for action in sub._actions:
+            assert action.help, (name, action.dest)          # each says what it is for
+    def said(command):
+        return " ".join(planner(command, "--help").stdout.split())
+    assert "(default: adaptive_astar)" in said("plan") and "(default: None)" not in said("plan")
+    assert "(default: 1000.0)" in said("bench")
+    r = planner("plan", str(MAP), "--start", "1,1", "--goal", "57,57", "--algorithm", "nope")
+    assert r.returncode == 2 and "INVALID_PLANNER" in r.stderr
+    assert all(name in r.stderr for name in ALGORITHMS), r.stderr
+
+
 def test_bench_peers_without_movingai_maps(tmp_path):
     r = planner("bench", "peers", "--quick", "--movingai", str(tmp_path / "none"),
                 "--out", str(tmp_path / "o"))

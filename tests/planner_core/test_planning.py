@@ -127,3 +127,31 @@ def test_goal_tolerance_picks_nearest_reachable_free_cell():
     assert err(plan, g, (0, 0), (9, 5), "astar", goal_tolerance=1).code == "NO_VALID_PATH"
     # a free, reachable goal is kept as it is
     assert plan(g, (0, 0), (2, 2), "astar", goal_tolerance=3).requested_goal is None
+
+
+@pytest.mark.parametrize("start,goal,options", [
+    ((7, 7), (15, 15), {}),                           # a start inside the obstacle
+    ((1, 1), (7, 7), {}),                             # a goal inside it
+    ((4, 4), (15, 15), {"inflation_radius": 1.5}),    # a start only the clearance blocks
+    ((15, 15), (4, 4), {"inflation_radius": 1.5}),    # a goal only the clearance blocks
+])
+def test_an_occupied_endpoint_names_the_nearest_free_cell_and_what_plans_from_it(
+        start, goal, options):
+    b = np.zeros((20, 20), bool)
+    b[5:10, 5:10] = True
+    with pytest.raises(PlanningError) as refused:
+        plan(Grid(b), start=start, goal=goal, algorithm="astar", **options)
+    d = refused.value.details
+    which = "start" if refused.value.code == "START_OCCUPIED" else "goal"
+    free = (d["nearest_free"]["x"], d["nearest_free"]["y"])
+    asked = start if which == "start" else goal
+    assert abs(np.hypot(free[0] - asked[0], free[1] - asked[1]) - d["distance"]) < 1e-9
+    use = d["use"]
+    if which in use:                                  # send the free cell instead
+        ends = {"start": free, "goal": goal} if which == "start" else \
+            {"start": start, "goal": free}
+        res = plan(Grid(b), algorithm="astar", **ends, **options)
+    else:                                             # or the tolerance it names
+        res = plan(Grid(b), start=start, goal=goal, algorithm="astar", **options, **use)
+    assert res.path and (res.path[0] == free or res.path[-1] == free)
+    assert str(next(iter(use))) in refused.value.message
