@@ -24,8 +24,16 @@ def header_id(store: MapStore, params: dict, serial: str | None, caller: str | N
     counters of ``caller`` (:mod:`app.store.counters`)."""
     if not serial:
         return 0                 # vda_order refuses the order
-    return store.backend.next_id(*counter_names(
-        caller, f"vda5050/order/{params['manufacturer']}/{serial}"))
+    return header_blocks(store, params["manufacturer"], [serial], caller, 1)[0]
+
+
+def header_blocks(store: MapStore, manufacturer: str, serials: list[str],
+                  caller: str | None, count: int) -> list[int]:
+    """Per robot, the first of ``count`` consecutive ``headerId`` values of its order
+    topic, taken from its counter (a fleet session's messages use them in turn)."""
+    keys = [counter_names(caller, f"vda5050/order/{manufacturer}/{s}") for s in serials]
+    scope = keys[0][0] if keys else ""
+    return store.backend.next_ids(scope, [k for _, k in keys], count)
 
 
 def metric_map(grid: Grid) -> None:

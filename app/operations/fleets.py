@@ -17,6 +17,7 @@ from fastapi.responses import Response, StreamingResponse
 
 from starlette.requests import Request
 
+from planner_core.fleet import session_orders as orders
 from planner_core.fleet.session import FleetSession, out_of_turn
 from planner_core.numbers import number_text
 
@@ -25,7 +26,7 @@ from ..fleet_sessions import EVENTS_POLL_S, Fleets
 from ..fleet_sessions.store import (LeaseLost, Parts, StepConflict, UnknownFleet, in_flight,
                                     unknown_fleet)
 from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
-from ..vda import metric_map
+from ..vda import header_blocks, metric_map
 from .base import Context, Created
 
 #: how long a change waits for the session's lease held by another (errands), seconds
@@ -101,6 +102,15 @@ def _event(s: FleetSession, answer: bytes) -> bytes:
     return b"id: %d\nevent: step\ndata: %s\n\n" % (s.next_step - 1, orjson.dumps(event))
 
 
+def _headers(s: FleetSession, t: int, ctx: Context) -> None:
+    """A VDA 5050 session's next block of headerIds per robot, from the robots' header
+    counters (so that its messages follow the plans' and order updates' in one sequence
+    per robot), when step ``t`` needs one."""
+    if orders.headers_due(s, t):
+        orders.take_headers(s, t, header_blocks(ctx.app.store, s.vda["manufacturer"], s.ids,
+                                                ctx.caller, orders.HEADER_BLOCK))
+
+
 def _owned(fid: str, owner: bytes | None, caller: str | None) -> None:
     """Another caller's session is not found."""
     if owner is not None and owner.decode() != (caller or ""):
@@ -137,6 +147,7 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
                             window=req.window, step_ms=req.step_ms, assigner=req.assigner,
                             rollouts=req.rollouts, vda=vda,
                             table_bytes=ctx.app.settings.fleet_table_bytes, owner=ctx.caller)
+    _headers(s, 0, ctx)
     ctx.app.fleets.sessions.create(s.id, _parts(s), ctx.caller)
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
 
@@ -205,6 +216,8 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
             return Response(again, media_type="application/json")
     with store.lease(fid, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
         rev, s = _read(ctx, fid)
+        if body.step == s.next_step:
+            _headers(s, body.step, ctx)
         answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms),
                         ctx.app.store, ctx.app.fleets.planners, states=body.states)
         try:

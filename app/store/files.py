@@ -103,28 +103,33 @@ class FileBackend:
                 os.close(fd)
 
     # ---- counters ----------------------------------------------------------------------
-    def next_id(self, scope: str, key: str) -> int:
-        """The next value (0, 1, 2, ...) of the counter ``key`` of ``scope`` (VDA 5050
-        header ids; both hex digests, :func:`app.store.counter_names`): one small file
-        ``counters/<scope>/<key>``. A counter unused for :data:`COUNTER_TTL_S` starts over;
-        a scope holds at most :data:`MAX_COUNTERS` (QUOTA_EXCEEDED past it)."""
+    def next_ids(self, scope: str, keys: list[str], count: int = 1) -> list[int]:
+        """Per counter of ``keys`` (of ``scope``: VDA 5050 header ids, both hex digests,
+        :func:`app.store.counters.counter_names`), the first of its next ``count`` values
+        (0, 1, 2, ... for count 1), which it hands out no more. One small file a counter,
+        ``counters/<scope>/<key>``. A counter unused for :data:`COUNTER_TTL_S` starts
+        over; a scope holds at most :data:`MAX_COUNTERS` (QUOTA_EXCEEDED past it)."""
         folder = self.dir / "counters" / scope
-        path = folder / key
+        out = []
         with self.locked("counters"):
             folder.mkdir(parents=True, exist_ok=True)
-            try:
-                expired = time.time() - path.stat().st_mtime > COUNTER_TTL_S
-                value = -1 if expired else int(path.read_bytes() or b"-1")
-            except FileNotFoundError:
-                self._room_for_counter(folder)
-                value = -1
-            value += 1
-            atomic_write(path, str(value).encode())
-        return value
+            new = sum(not (folder / key).exists() for key in keys)
+            if new and self._live_counters(folder) + new > MAX_COUNTERS:
+                raise counters_full()
+            for key in keys:
+                path = folder / key
+                try:
+                    expired = time.time() - path.stat().st_mtime > COUNTER_TTL_S
+                    used = 0 if expired else int(path.read_bytes() or b"0")
+                except FileNotFoundError:
+                    used = 0
+                atomic_write(path, str(used + count).encode())
+                out.append(used)
+        return out
 
     @staticmethod
-    def _room_for_counter(folder: Path) -> None:
-        """Expired counters of ``folder`` removed; QUOTA_EXCEEDED if it is still full."""
+    def _live_counters(folder: Path) -> int:
+        """The counters of ``folder`` in use, the expired ones removed."""
         stale, live = time.time() - COUNTER_TTL_S, 0
         with os.scandir(folder) as entries:
             for e in entries:
@@ -132,8 +137,7 @@ class FileBackend:
                     Path(e.path).unlink(missing_ok=True)
                 else:
                     live += 1
-        if live >= MAX_COUNTERS:
-            raise counters_full()
+        return live
 
     # ---- contents ----------------------------------------------------------------------
     def _files(self, mid: str) -> tuple[Path, Path, Path]:

@@ -31,15 +31,21 @@ log = logging.getLogger("planner")
 P = "planner:"
 CHANNEL = P + "notices"
 
-_NEXT_ID = """
-redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', ARGV[1] - ARGV[2])
-if redis.call('EXISTS', KEYS[1]) == 0 and
-   redis.call('ZCARD', KEYS[2]) >= tonumber(ARGV[3]) then return -1 end
-local v = redis.call('INCR', KEYS[1])
+_NEXT_IDS = """
+redis.call('ZREMRANGEBYSCORE', KEYS[1], '-inf', ARGV[1] - ARGV[2])
+local new = 0
+for i = 2, #KEYS do
+  if redis.call('EXISTS', KEYS[i]) == 0 then new = new + 1 end
+end
+if new > 0 and redis.call('ZCARD', KEYS[1]) + new > tonumber(ARGV[3]) then return false end
+local out = {}
+for i = 2, #KEYS do
+  out[i - 1] = redis.call('INCRBY', KEYS[i], ARGV[4]) - ARGV[4]
+  redis.call('PEXPIRE', KEYS[i], ARGV[2])
+  redis.call('ZADD', KEYS[1], ARGV[1], KEYS[i])
+end
 redis.call('PEXPIRE', KEYS[1], ARGV[2])
-redis.call('ZADD', KEYS[2], ARGV[1], KEYS[1])
-redis.call('PEXPIRE', KEYS[2], ARGV[2])
-return v
+return out
 """
 _COMMIT = """
 local rec = redis.call('HGET', KEYS[1], 'record')
@@ -64,7 +70,7 @@ class RedisBackend:
         self.r = redis.Redis.from_url(url, socket_timeout=2.0, socket_connect_timeout=1.0,
                                       health_check_interval=10)
         self._commit = self.r.register_script(_COMMIT)
-        self._next_id = self.r.register_script(_NEXT_ID)
+        self._next_ids = self.r.register_script(_NEXT_IDS)
         self._listeners: list[Callable[[dict], None]] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -76,17 +82,18 @@ class RedisBackend:
             raise _unavailable(e) from None
 
     # ---- counters ----------------------------------------------------------------------
-    def next_id(self, scope: str, key: str) -> int:
-        """The next value (0, 1, 2, ...) of the counter ``key`` of ``scope`` (VDA 5050
-        header ids, :mod:`.counters`): one script (an INCR), so replicas never hand out
-        the same value. ``id:<scope>:<key>`` expires unused; ``ids:<scope>`` (a sorted
-        set, by last use) counts the scope's counters."""
-        value = self._call(self._next_id, [P + f"id:{scope}:{key}", P + f"ids:{scope}"],
-                           [int(time.time() * 1000), int(COUNTER_TTL_S * 1000),
-                            MAX_COUNTERS])
-        if value < 0:
+    def next_ids(self, scope: str, keys: list[str], count: int = 1) -> list[int]:
+        """Per counter of ``keys`` (of ``scope``: VDA 5050 header ids, :mod:`.counters`),
+        the first of its next ``count`` values: one script (INCRBY each), so replicas
+        never hand out the same value. ``id:<scope>:<key>`` expires unused;
+        ``ids:<scope>`` (a sorted set, by last use) counts the scope's counters."""
+        firsts = self._call(self._next_ids, [P + f"ids:{scope}",
+                                             *[P + f"id:{scope}:{k}" for k in keys]],
+                            [int(time.time() * 1000), int(COUNTER_TTL_S * 1000),
+                             MAX_COUNTERS, count])
+        if firsts is None:
             raise counters_full()
-        return int(value) - 1
+        return [int(v) for v in firsts]
 
     # ---- contents ----------------------------------------------------------------------
     def content_meta(self, mid: str) -> dict | None:

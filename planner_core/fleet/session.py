@@ -96,6 +96,8 @@ class FleetSession:
     vda: dict[str, Any] | None = None
     #: per robot, its order's last base node (:mod:`.session_orders`)
     base: list[list[int]] | None = None
+    #: the robots' blocks of VDA 5050 headerIds (:func:`.session_orders.take_headers`)
+    headers: dict[str, Any] | None = None
     #: PIBT rollouts per step (0: as many as half the budget allows; n: exactly n)
     rollouts: int = 0
     #: a digest of what the last step was told (its observations), to tell a retry from a

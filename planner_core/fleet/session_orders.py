@@ -3,8 +3,11 @@
 A session made with ``vda5050`` answers every step with one order message per robot:
 
 - robot r's order is ``{fleet}-{r}-{k}``; each step sends its next update, so that
-  ``orderUpdateId`` (steps since the order began) and ``headerId`` (the step) count up by
-  one per message and robot;
+  ``orderUpdateId`` (steps since the order began) and ``headerId`` count up by one per
+  message and robot. A session's ``headers`` (``{"from": step, "first": [id per
+  robot]}``, set by whoever keeps the robots' header counters: :func:`take_headers`)
+  make robot i's ``headerId`` at step t ``first[i] + t - from``, for
+  :data:`HEADER_BLOCK` steps; without them it is the step;
 - an update begins at the previous base's last node (the stitching node: the same
   ``nodeId`` and ``sequenceId``), releases the node the step's first action reaches (the
   base holds what the step answer makes safe whatever the other robots' delays), and
@@ -124,6 +127,27 @@ def held(session, planner, vertex: np.ndarray, at: np.ndarray,
     return fixed, renew
 
 
+#: headerIds a session takes per robot at a time (a day at 1 step a second)
+HEADER_BLOCK = 100_000
+
+
+def headers_due(session, t: int) -> bool:
+    """Step ``t`` needs a new block of header ids (:func:`take_headers`)."""
+    h = session.headers
+    return session.vda is not None and (h is None or t - h["from"] >= HEADER_BLOCK)
+
+
+def take_headers(session, t: int, firsts: list[int]) -> None:
+    """From step ``t`` on, robot i's headerIds are ``firsts[i]``, ``firsts[i] + 1``, ...
+    (a block of :data:`HEADER_BLOCK` taken from its header counter)."""
+    session.headers = {"from": t, "first": [int(f) for f in firsts]}
+
+
+def _header_id(session, i: int, t: int) -> int:
+    h = session.headers
+    return t if h is None else h["first"][i] + t - h["from"]
+
+
 def step_orders(session, grid: Grid, planner, window: np.ndarray,
                 at: np.ndarray, hd: np.ndarray, renew: list[int], t: int) -> list[dict]:
     """Step ``t``'s order message per robot from its committed ``window`` (``(k, n)``
@@ -170,7 +194,8 @@ def step_orders(session, grid: Grid, planner, window: np.ndarray,
         out.append({"robot": session.ids[i], "order": order(
             poses, manufacturer=vda["manufacturer"], serial_number=session.ids[i],
             order_id=order_id(session, i), map_id=vda.get("mapId") or session.map_ref,
-            order_update_id=t - b[SINCE], header_id=t, version=vda["version"],
+            order_update_id=t - b[SINCE], header_id=_header_id(session, i, t),
+            version=vda["version"],
             allowed_deviation_xy=deviation, released=released, timestamp=stamp,
             first_node=b[NODE])})
         if released:

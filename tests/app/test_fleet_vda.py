@@ -287,3 +287,62 @@ def test_vda_orders_need_a_metric_map(tmp_path):
                                        "robots": [{"id": "a", "cell": {"x": 0, "y": 0}}]})
         assert_error(r, 422, "INVALID_REQUEST")
         assert "resolution" in r.json()["error"]["message"]
+
+
+def test_a_robots_header_ids_never_repeat_or_go_back_across_every_route(tmp_path, monkeypatch):
+    """One robot's VDA 5050 headerIds over a plan, a fleet plan, an order update, a
+    fleet session's steps (and its retry), a second session after the first ends, and
+    plans again: one sequence, never repeating, never going back. (A short block here,
+    so that a session also takes a new one mid-way.)"""
+    from planner_core.fleet import session_orders
+    monkeypatch.setattr(session_orders, "HEADER_BLOCK", 3)
+    vda = {"manufacturer": "acme", "serialNumber": "amr-1", "orderId": "o-1"}
+    seen: list[tuple[str, int]] = []
+    with client(tmp_path) as c:
+        assert c.put("/v1/maps/room", json={"map": {"format": "rows", "rows": ROOM,
+                                                    "resolution": RES}}).status_code in (200, 201)
+
+        def plan():
+            r = c.post("/v1/plan", json={"map_id": "room", "start": {"x": 0, "y": 0},
+                                         "goal": {"x": 11, "y": 5}, "output": "vda5050",
+                                         "vda5050": vda})
+            assert r.status_code == 200, r.text
+            seen.append(("plan", r.json()["vda5050"]["order"]["headerId"]))
+
+        def session(steps):
+            robots = [{"id": "amr-1", "cell": {"x": 0, "y": 0}},
+                      {"id": "amr-2", "cell": {"x": 11, "y": 5}}]
+            fid = c.post("/v1/fleets", json={"map_id": "room", "robots": robots,
+                                             "vda5050": {"manufacturer": "acme"}}
+                         ).json()["fleet_id"]
+            for t in range(steps):
+                body = {"step": t, "robots": robots}
+                r = c.post(f"/v1/fleets/{fid}/step", json=body)
+                assert r.status_code == 200, r.text
+                order = next(o["order"] for o in r.json()["orders"] if o["robot"] == "amr-1")
+                seen.append((f"step {t}", order["headerId"]))
+                assert c.post(f"/v1/fleets/{fid}/step", json=body).json() == r.json()
+            assert c.delete(f"/v1/fleets/{fid}").status_code == 204
+
+        plan()
+        plan()
+        r = c.post("/v1/fleet/plan", json={
+            "map_id": "room", "output": "vda5050", "vda5050": {"manufacturer": "acme",
+                                                               "orderId": "w-1"},
+            "robots": [{"id": "amr-1", "start": {"x": 0, "y": 0}, "goal": {"x": 11, "y": 5}},
+                       {"id": "amr-2", "start": {"x": 11, "y": 0}, "goal": {"x": 0, "y": 5}}],
+            "options": {"time_limit_ms": 300}})
+        assert r.status_code == 200, r.text
+        mine = next(o for o in r.json()["vda5050"]["orders"] if o["robot"] == "amr-1")
+        seen.append(("fleet plan", mine["order"]["headerId"]))
+        u = c.post("/v1/fleet/order-update", json={"order": mine["order"], "hold": mine["hold"],
+                                                   "progress": {"amr-2": 10 ** 6}})
+        assert u.status_code == 200, u.text
+        if u.json()["order"] is not None:
+            seen.append(("order update", u.json()["order"]["headerId"]))
+        session(7)                      # 3 blocks of 3
+        plan()
+        session(2)
+        plan()
+    ids = [h for _, h in seen]
+    assert all(a < b for a, b in zip(ids, ids[1:])), seen
