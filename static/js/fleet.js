@@ -32,6 +32,9 @@ function positionAt(rp, t) {
 /** Each robot's radius in canvas pixels: at least 6, so small cells still show robots. */
 const robotRadius = (s) => Math.max(6, s * 0.45);
 
+// a heading's step (0 east, 1 south, 2 west, 3 north), in cells
+const HEADINGS = [[1, 0], [0, 1], [-1, 0], [0, -1]];
+
 export function drawFleet(s) {
   const { robots, plan, hover } = state.fleet;
   const r = robotRadius(s);
@@ -56,6 +59,19 @@ export function drawFleet(s) {
       ctx.globalAlpha = 1;
     });
   }
+  robots.forEach((rb, i) => {              // a live robot's committed window
+    if (!rb.path || rb.path.length < 2) return;
+    ctx.strokeStyle = robotColour(i);
+    ctx.globalAlpha = 0.6;
+    ctx.lineWidth = Math.max(1.5, s / 6);
+    ctx.beginPath();
+    rb.path.forEach((p, k) => {
+      const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
+      if (k === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
+    });
+    ctx.stroke();
+    ctx.globalAlpha = 1;
+  });
   const labels = s >= 16 && robots.length <= 60;
   robots.forEach((rb, i) => {
     const p = robotAt(i);
@@ -67,6 +83,13 @@ export function drawFleet(s) {
     ctx.arc(X, Y, r, 0, 2 * Math.PI);
     ctx.fill();
     ctx.stroke();
+    if (rb.heading !== undefined && rb.heading !== null) {     // a dark dot ahead
+      const [dx, dy] = HEADINGS[rb.heading];
+      ctx.fillStyle = "#111";
+      ctx.beginPath();
+      ctx.arc(X + dx * r * 0.6, Y + dy * r * 0.6, Math.max(1.5, r * 0.35), 0, 2 * Math.PI);
+      ctx.fill();
+    }
     if (labels || i === hover) label(rb.id, X, Y - r - 3);
   });
   canvas.dataset.robots = String(robots.length);
@@ -107,11 +130,14 @@ export function robotUnder(ev) {
 
 export function fleetLegend() {
   const n = state.fleet.robots.length;
+  const live = state.fleet.robots.some((r) => r.heading !== undefined);
   $("legend").innerHTML =
     `<span><i class="dot" style="background:${robotColour(0)}"></i>robot (${n}; hover for its id)</span>` +
+    (live ? `<span><i class="dot" style="background:#111"></i>its heading</span>` : "") +
     `<span><i class="goal" style="background:${robotColour(0)}"></i>its goal</span>` +
-    (state.fleet.plan ? `<span><i style="background:${robotColour(0)};opacity:.6"></i>` +
-                        "planned route</span>" : "");
+    (state.fleet.plan || live ? `<span><i style="background:${robotColour(0)};opacity:.6"></i>` +
+                                (live ? "its committed window" : "planned route") + "</span>"
+                              : "");
 }
 
 export function clearFleet() {

@@ -9,15 +9,43 @@ import { largestFreeRegion } from "./fleet.js";
 const AHEAD = [[1, 0], [0, 1], [-1, 0], [0, -1]];
 const live = { fleet: null, robots: [], step: 0, timer: null, region: [], next: 0,
                perStep: [], finished: 0, waiting: 0, reader: null, mapName: null,
-               pending: [] };
+               pending: [], errands: new Map(), madeMap: false, paused: false,
+               startedAt: 0 };
 
 function liveRunning() { return live.fleet !== null; }
 
-/** The robots as app.js draws them (a fleet without a plan: each at its start). */
+/** The robots as the map draws them: each where it is, with its heading, its errand's
+ *  cell and the cells of its committed window. */
 function showLiveRobots() {
   state.fleet.robots = live.robots.map((r) => ({ id: r.id, start: { x: r.x, y: r.y },
-                                                 goal: r.goal }));
+                                                 goal: r.goal, heading: r.h, path: r.path,
+                                                 errand: r.errand }));
   draw();
+}
+
+/** The cells a robot passes doing ``actions`` from its pose (F R C W, rotation model). */
+function windowCells(r, actions) {
+  let x = r.x, y = r.y, h = r.h;
+  const out = [{ x, y }];
+  for (const a of actions) {
+    if (a === "F") { x += AHEAD[h][0]; y += AHEAD[h][1]; out.push({ x, y }); }
+    else if (a === "R") h = (h + 1) % 4;
+    else if (a === "C") h = (h + 3) % 4;
+  }
+  return out;
+}
+
+/** The status line: the step, the errands done (as the chart has them), the map. */
+function showStatus() {
+  if (!liveRunning()) return;
+  $("live-status").textContent = `step ${live.step}: ${doneText()}, map ` +
+    `${live.mapVersion}${live.late ? " (late)" : ""}`;
+}
+
+/** Errands done in all and per minute: one source (the event stream's counts). */
+function doneText() {
+  const minutes = Math.max(1 / 60, (performance.now() - live.startedAt) / 60000);
+  return `${live.finished} errands done (${(live.finished / minutes).toFixed(1)} a minute)`;
 }
 
 function drawChart() {
@@ -43,7 +71,9 @@ function newErrands(n) {
   const out = [];
   for (let k = 0; k < n; k++) {
     const i = live.region[Math.floor(Math.random() * live.region.length)];
-    out.push({ id: `e${live.next++}`, cells: [{ x: i % state.w, y: Math.floor(i / state.w) }] });
+    const e = { id: `e${live.next++}`, cells: [{ x: i % state.w, y: Math.floor(i / state.w) }] };
+    live.errands.set(e.id, e.cells[0]);
+    out.push(e);
   }
   return out;
 }
@@ -79,6 +109,7 @@ async function followEvents() {
       live.finished = ev.counts.done;
       live.waiting = ev.counts.waiting;
       drawChart();
+      showStatus();
     }
   }
 }
@@ -96,30 +127,46 @@ async function liveStep() {
     }
     const res = await api(`/v1/fleets/${live.fleet}/step`, { method: "POST",
       headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
+    if (!liveRunning()) return;                     // stopped while it planned
     res.robots.forEach((row, i) => {
       const r = live.robots[i], a = row.actions[0];
       if (a === "F") { r.x += AHEAD[r.h][0]; r.y += AHEAD[r.h][1]; }
       else if (a === "R") r.h = (r.h + 1) % 4;
       else if (a === "C") r.h = (r.h + 3) % 4;
+      r.path = windowCells(r, row.actions.slice(1));      // the rest of its window
     });
+    const byId = new Map(live.robots.map((r) => [r.id, r]));
+    for (const f of res.finished) {
+      const r = byId.get(f.robot);
+      if (r && r.errand === f.errand) Object.assign(r, { goal: null, errand: null });
+      live.errands.delete(f.errand);
+    }
     for (const a of res.assigned) {
-      const r = live.robots.find((x) => x.id === a.robot);
-      if (r) r.goal = null;
+      const r = byId.get(a.robot);
+      if (r) Object.assign(r, { goal: live.errands.get(a.errand) || null, errand: a.errand });
     }
     live.step += 1;
     if (live.waiting < live.robots.length) {            // keep the pool full
       live.waiting += live.robots.length;
       await addErrands(live.robots.length);
     }
-    $("live-status").textContent = `step ${live.step}: ${res.finished.length} errands done, ` +
-      `map ${res.map_version}${res.late ? " (late)" : ""}`;
+    canvas.dataset.poses = JSON.stringify(live.robots.map((r) => [r.x, r.y, r.h]));
+    Object.assign(live, { mapVersion: res.map_version, late: res.late });
+    showStatus();
     showLiveRobots();
   } catch (e) {
+    if (!liveRunning()) return;                     // stopped: nothing went wrong
     say(errorText(e), "error", "live-status");
     stopLive();
     return;
   }
-  if (liveRunning()) live.timer = setTimeout(liveStep, Number($("live-ms").value) || 300);
+  schedule();
+}
+
+function schedule() {
+  if (liveRunning() && !live.paused) {
+    live.timer = setTimeout(liveStep, Number($("live-ms").value) || 300);
+  }
 }
 
 async function startLive() {
@@ -145,20 +192,22 @@ async function startLive() {
         headers: { "Content-Type": "application/json" }, body: JSON.stringify({ map }) });
       state.edited = false;
     }
+    live.madeMap = !named;
     const cells = live.region.slice();
     for (let i = cells.length - 1; i > 0; i--) {
       const j = Math.floor(Math.random() * (i + 1));
       [cells[i], cells[j]] = [cells[j], cells[i]];
     }
     live.robots = cells.slice(0, n).map((k, i) => ({ id: `r${i + 1}`, x: k % state.w,
-      y: Math.floor(k / state.w), h: 0, goal: null }));
+      y: Math.floor(k / state.w), h: 0, goal: null, errand: null, path: null }));
     const made = await api("/v1/fleets", { method: "POST",
       headers: { "Content-Type": "application/json" },
       body: JSON.stringify({ map_id: live.mapName, model: "rotation",
         step_ms: Math.max(20, (Number($("live-ms").value) || 300) * 0.6),
         robots: live.robots.map((r) => ({ id: r.id, cell: { x: r.x, y: r.y }, heading: 0 })) }) });
     Object.assign(live, { fleet: made.fleet_id, step: 0, next: 0, perStep: [], finished: 0,
-                          waiting: 2 * n });
+                          waiting: 2 * n, errands: new Map(), paused: false,
+                          startedAt: performance.now() });
     await addErrands(2 * n);
   } catch (e) {
     say(errorText(e), "error");
@@ -167,6 +216,8 @@ async function startLive() {
   }
   $("live-start").disabled = true;
   $("live-stop").disabled = false;
+  $("live-pause").disabled = false;
+  $("live-pause").textContent = "Pause";
   canvas.dataset.live = live.fleet;
   say(`Live: ${n} robots on ${live.mapName}. Draw to block cells while they run.`, "ok");
   followEvents().catch(() => {});
@@ -174,14 +225,31 @@ async function startLive() {
   liveStep();
 }
 
+/** End the session (and the map Start stored for it), saying what it did. */
 function stopLive() {
   clearTimeout(live.timer);
   if (live.reader) live.reader.cancel().catch(() => {});
-  if (live.fleet) api(`/v1/fleets/${live.fleet}`, { method: "DELETE" }).catch(() => {});
-  Object.assign(live, { fleet: null, timer: null, reader: null, pending: [] });
+  const { fleet, madeMap, mapName } = live;
+  if (fleet) {
+    api(`/v1/fleets/${fleet}`, { method: "DELETE" }).catch(() => {})
+      .then(() => madeMap ? api(`/v1/maps/${encodeURIComponent(mapName)}`,
+                                { method: "DELETE" }).catch(() => {}) : null);
+    say(`Stopped after ${live.step} steps: ${doneText()}.`, "ok", "live-status");
+  }
+  Object.assign(live, { fleet: null, timer: null, reader: null, pending: [], paused: false,
+                        madeMap: false });
   $("live-start").disabled = false;
   $("live-stop").disabled = true;
+  $("live-pause").disabled = true;
   delete canvas.dataset.live;
+}
+
+function pauseLive() {
+  live.paused = !live.paused;
+  $("live-pause").textContent = live.paused ? "Resume" : "Pause";
+  canvas.dataset.paused = String(live.paused);
+  if (live.paused) clearTimeout(live.timer);
+  else schedule();
 }
 
 // while live, the draw tool blocks cells of the named map (never a robot's cell)
@@ -197,3 +265,4 @@ canvas.addEventListener("mousemove", (ev) => {
 });
 $("live-start").addEventListener("click", startLive);
 $("live-stop").addEventListener("click", stopLive);
+$("live-pause").addEventListener("click", pauseLive);

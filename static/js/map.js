@@ -222,7 +222,10 @@ canvas.addEventListener("mousemove", (ev) => {
   const i = robotUnder(ev);
   if (i === state.fleet.hover) return;
   state.fleet.hover = i;
-  canvas.title = i === null ? "" : state.fleet.robots[i].id;
+  const rb = i === null ? null : state.fleet.robots[i];
+  canvas.title = rb === null ? "" : rb.heading === undefined ? rb.id :
+    `${rb.id}: ${rb.errand ? `errand ${rb.errand}` : "no errand"}, heading ` +
+    `${["east", "south", "west", "north"][rb.heading]}`;
   draw();
 });
 

@@ -1,5 +1,6 @@
 """The page's fleet and live modes, end to end in headless Chromium: robots placed by hand
 or at random, a fleet plan played back and drawn with its legend, and a live session."""
+import json
 import time
 from pathlib import Path
 
@@ -168,10 +169,47 @@ def test_random_robots_stay_in_the_largest_connected_region(page, server):
         assert all(labels[c["y"], c["x"]] == biggest for c in cells)
 
 
+PIXEL = """([x, y]) => Array.from(document.getElementById('canvas').getContext('2d')
+    .getImageData(Math.round(x), Math.round(y), 1, 1).data.slice(0, 3))"""
+
+
+def _assert_headings_goals_and_counts(page, info):
+    """Each robot has a dark mark ahead of it (its heading) and none behind; a robot with
+    an errand has its goal cell tinted; the page's count of errands done is the
+    session's."""
+    s = page.evaluate("document.getElementById('canvas').width") / 30
+    ahead = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
+    # where the page drew them: each robot's pose after the last step's first action
+    for x, y, h in json.loads(page.get_attribute("#canvas", "data-poses")):
+        cx, cy = (x + 0.5) * s, (y + 0.5) * s
+        dx, dy = ahead[h]
+
+        def darkest(sign):
+            return min(sum(page.evaluate(PIXEL, [cx + sign * dx * k, cy + sign * dy * k]))
+                       for k in np.linspace(s * 0.1, s * 0.4, 7))
+        assert darkest(+1) < 120 < darkest(-1), ((x, y, h), darkest(1), darkest(-1))
+    errands = {e["id"]: e for e in httpx.get(
+        page.url.rstrip("/") + f"/v1/fleets/{info['fleet_id']}/errands").json()["errands"]}
+    tinted = 0
+    for r in info["robots"]:
+        e = errands.get(r["errand"])
+        if e is not None and e["status"] == "assigned":
+            c = e["cells"][-1]
+            tinted += page.evaluate(PIXEL, [(c["x"] + 0.5) * s, (c["y"] + 0.5) * s]) != \
+                [255, 255, 255]
+    assert tinted >= 1, "no goal drawn"
+    page.wait_for_function(
+        f"Number(document.getElementById('live-chart').dataset.finished) === "
+        f"{info['counts']['done']}", timeout=10000)
+    assert f"{info['counts']['done']} errands done" in page.text_content("#live-status")
+
+
 def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
-    """Live mode: a session on the shown map runs step after step, its event stream fills
-    the chart (errands finished per step), a cell blocked with the mouse is a map edit the
-    next step plans on, and Stop ends the session."""
+    """Live mode: a session on the shown map runs step after step, its robots drawn with
+    their heading and goal, its event stream fills the chart (errands finished per step)
+    and the count the status gives (one source), pause holds it, a cell blocked with the
+    mouse is a map edit the next step plans on, and Stop ends the session and deletes the
+    map Start stored."""
     choose_map(page, "paper-outdoor-30")
     page.fill("#live-n", "8")
     page.fill("#live-ms", "120")
@@ -181,8 +219,14 @@ def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
     page.wait_for_function("Number(document.getElementById('live-chart').dataset.steps) >= 10",
                            timeout=60000)
     assert page.get_attribute("#canvas", "data-robots") == "8"
+    page.click("#live-pause")                      # paused: what is drawn holds still
+    page.wait_for_function("document.getElementById('canvas').dataset.paused === 'true'")
+    time.sleep(1.0)                                # the step in flight lands
     info = httpx.get(f"{server}/v1/fleets/{fid}").json()
     assert info["counts"]["robots"] == 8 and info["step"] >= 10
+    _assert_headings_goals_and_counts(page, info)
+    page.screenshot(path=str(ARTIFACTS / "live-fleet-paused.png"))
+    page.click("#live-pause")
     taken = {(r["cell"]["x"], r["cell"]["y"]) for r in info["robots"]}
     from planner_core.formats import decode_map_bytes
     blocked = decode_map_bytes(httpx.get(server + "/v1/maps/paper-outdoor-30/image").content
@@ -197,8 +241,14 @@ def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
     page.screenshot(path=str(ARTIFACTS / "live-fleet.png"))
     page.click("#live-stop")
     page.wait_for_function("!document.getElementById('canvas').dataset.live")
+    status = page.text_content("#live-status")
+    assert status.startswith("Stopped after") and "error" not in \
+        page.get_attribute("#live-status", "class"), status
     for _ in range(50):
-        if httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404:
+        gone = httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404 and not any(
+            m["map_id"].startswith("live-") for m in httpx.get(server + "/v1/maps").json()["maps"])
+        if gone:
             break
         time.sleep(0.1)
     assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404
+    assert gone, "the map Start stored is deleted with its session"
