@@ -28,6 +28,14 @@ export const MESSAGES = {
 export const $ = (id) => document.getElementById(id);
 export const canvas = $("canvas");
 export const ctx = canvas.getContext("2d");
+
+/** A mouse event's point in the map's unzoomed canvas pixels (the view undone). */
+export function canvasPoint(ev) {
+  const r = canvas.getBoundingClientRect(), v = state.view;
+  const px = (ev.clientX - r.left) * (canvas.width / r.width);
+  const py = (ev.clientY - r.top) * (canvas.height / r.height);
+  return { px: (px + v.x) / v.z, py: (py + v.y) / v.z };
+}
 export const state = {
   w: 0, h: 0, cells: null, mapId: null, edited: false,
   start: { x: 0, y: 0 }, goal: { x: 0, y: 0 },
@@ -39,6 +47,9 @@ export const state = {
   // the animation's time (steps)
   fleet: { robots: [], pending: null, plan: null, solvers: [], t: 0, playing: false,
            hover: null },
+  // the map's view: zoom (1: the whole map) and the offset of its top-left corner, in
+  // canvas pixels; a pan in progress (shift-drag or the middle button)
+  view: { z: 1, x: 0, y: 0 }, pan: null,
   // the status line beside the controls of the action running now
   where: null,
 };

@@ -1,6 +1,7 @@
 // The fleet mode: robots placed by hand or at random, a one-shot fleet plan, and its
 // playback with a time slider.
-import { $, acting, canvas, ctx, errorText, FREE, MESSAGES, post, say, state } from "./core.js";
+import { $, acting, canvas, canvasPoint, ctx, errorText, FREE, MESSAGES, post, say,
+         state } from "./core.js";
 import { draw, mapPayload } from "./map.js";
 import { failed, settled, showMetrics } from "./plan.js";
 
@@ -30,14 +31,16 @@ function positionAt(rp, t) {
 }
 
 /** Each robot's radius in canvas pixels: at least 6, so small cells still show robots. */
-const robotRadius = (s) => Math.max(6, s * 0.45);
+/** A robot's radius in map pixels, for cells of ``s`` map pixels seen at zoom ``z``: at
+ *  least 6 screen pixels, at most a cell's (so that it stays in its aisle when zoomed). */
+const robotRadius = (s, z = 1) => Math.max(6 / z, s * 0.45);
 
 // a heading's step (0 east, 1 south, 2 west, 3 north), in cells
 const HEADINGS = [[1, 0], [0, 1], [-1, 0], [0, -1]];
 
-export function drawFleet(s) {
+export function drawFleet(s, z = 1) {
   const { robots, plan, hover } = state.fleet;
-  const r = robotRadius(s);
+  const r = robotRadius(s, z);
   robots.forEach((rb, i) => {
     if (!rb.goal) return;
     ctx.fillStyle = robotColour(i);
@@ -49,7 +52,7 @@ export function drawFleet(s) {
     plan.robots.forEach((rp, i) => {
       ctx.strokeStyle = robotColour(i);
       ctx.globalAlpha = 0.6;
-      ctx.lineWidth = Math.max(2, s / 5);
+      ctx.lineWidth = Math.max(2 / z, s / 5);
       ctx.beginPath();
       rp.waypoints.forEach((p, k) => {
         const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
@@ -63,7 +66,7 @@ export function drawFleet(s) {
     if (!rb.path || rb.path.length < 2) return;
     ctx.strokeStyle = robotColour(i);
     ctx.globalAlpha = 0.6;
-    ctx.lineWidth = Math.max(1.5, s / 6);
+    ctx.lineWidth = Math.max(1.5 / z, s / 6);
     ctx.beginPath();
     rb.path.forEach((p, k) => {
       const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
@@ -72,13 +75,13 @@ export function drawFleet(s) {
     ctx.stroke();
     ctx.globalAlpha = 1;
   });
-  const labels = s >= 16 && robots.length <= 60;
+  const labels = s * z >= 16 && robots.length <= 60;
   robots.forEach((rb, i) => {
     const p = robotAt(i);
     const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
     ctx.fillStyle = robotColour(i);
     ctx.strokeStyle = i === hover ? "#000" : "#fff";
-    ctx.lineWidth = i === hover ? 3 : 2;
+    ctx.lineWidth = (i === hover ? 3 : 2) / z;
     ctx.beginPath();
     ctx.arc(X, Y, r, 0, 2 * Math.PI);
     ctx.fill();
@@ -87,19 +90,19 @@ export function drawFleet(s) {
       const [dx, dy] = HEADINGS[rb.heading];
       ctx.fillStyle = "#111";
       ctx.beginPath();
-      ctx.arc(X + dx * r * 0.6, Y + dy * r * 0.6, Math.max(1.5, r * 0.35), 0, 2 * Math.PI);
+      ctx.arc(X + dx * r * 0.6, Y + dy * r * 0.6, Math.max(1.5 / z, r * 0.35), 0, 2 * Math.PI);
       ctx.fill();
     }
-    if (labels || i === hover) label(rb.id, X, Y - r - 3);
+    if (labels || i === hover) label(rb.id, X, Y - r - 3 / z, z);
   });
   canvas.dataset.robots = String(robots.length);
 }
 
-function label(text, X, Y) {
-  ctx.font = "bold 12px system-ui, sans-serif";
+function label(text, X, Y, z = 1) {
+  ctx.font = `bold ${12 / z}px system-ui, sans-serif`;
   ctx.textAlign = "center";
   ctx.textBaseline = "bottom";
-  ctx.lineWidth = 3;
+  ctx.lineWidth = 3 / z;
   ctx.strokeStyle = "#fff";
   ctx.strokeText(text, X, Y);
   ctx.fillStyle = "#000";
@@ -114,11 +117,9 @@ function robotAt(i) {
 
 /** The robot under the mouse (within its radius), or null. */
 export function robotUnder(ev) {
-  const rect = canvas.getBoundingClientRect();
   const s = canvas.width / state.w;
-  const px = (ev.clientX - rect.left) * (canvas.width / rect.width);
-  const py = (ev.clientY - rect.top) * (canvas.height / rect.height);
-  const r = robotRadius(s);
+  const { px, py } = canvasPoint(ev);
+  const r = robotRadius(s, state.view.z);
   let best = null, bestD = r * r;
   state.fleet.robots.forEach((rb, i) => {
     const p = robotAt(i);

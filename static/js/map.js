@@ -1,6 +1,6 @@
 // The map: loading and choosing maps, drawing the grid and its overlays (one pixel per
 // cell, scaled), editing it with the mouse, saving an edit as a new version, uploads.
-import { $, acting, api, BLOCKED, canvas, COLOURS, ctx, errorText, FREE, PALETTE, say,
+import { $, acting, api, BLOCKED, canvas, canvasPoint, COLOURS, ctx, errorText, FREE, PALETTE, say,
          state, UNKNOWN } from "./core.js";
 import { showMetrics } from "./plan.js";
 import { clearFleet, drawFleet, fleetChanged, fleetLegend, placeRobot,
@@ -10,6 +10,7 @@ import { clearFleet, drawFleet, fleetChanged, fleetLegend, placeRobot,
 function setGrid(w, h, cells, mapId = null) {
   Object.assign(state, { w, h, cells, mapId, edited: false, results: [], expanded: null });
   clearFleet();
+  resetView();
   const s = Math.max(1, Math.min(24, Math.floor(720 / Math.max(w, h))));
   canvas.width = w * s;
   canvas.height = h * s;
@@ -124,12 +125,17 @@ export function draw() {
   off.width = w;
   off.height = h;
   off.getContext("2d").putImageData(img, 0, 0);
+  const v = state.view;
+  ctx.setTransform(1, 0, 0, 1, 0, 0);
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  ctx.setTransform(v.z, 0, 0, v.z, -v.x, -v.y);          // the view: all below in map px
+  canvas.dataset.view = `${v.z},${v.x},${v.y}`;
   ctx.imageSmoothingEnabled = false;
   ctx.drawImage(off, 0, 0, canvas.width, canvas.height);
   const s = canvas.width / w;
-  if (s >= 8) {
+  if (s * v.z >= 8) {
     ctx.strokeStyle = "rgba(0,0,0,0.07)";
-    ctx.lineWidth = 1;
+    ctx.lineWidth = 1 / v.z;
     ctx.beginPath();
     for (let x = 0; x <= w; x++) { ctx.moveTo(x * s + 0.5, 0); ctx.lineTo(x * s + 0.5, h * s); }
     for (let y = 0; y <= h; y++) { ctx.moveTo(0, y * s + 0.5); ctx.lineTo(w * s, y * s + 0.5); }
@@ -140,7 +146,7 @@ export function draw() {
     if (r.status !== "ok") return;
     const colour = PALETTE[k % PALETTE.length];
     ctx.strokeStyle = colour;
-    ctx.lineWidth = Math.max(2, s / 3);
+    ctx.lineWidth = Math.max(2 / v.z, s / 3);
     ctx.lineJoin = "round";
     ctx.beginPath();
     r.path.forEach((p, i) => {
@@ -151,7 +157,7 @@ export function draw() {
     legend.push(`<span><i style="background:${colour}"></i>${r.algorithm}</span>`);
   });
   if (state.fleet.robots.length) {
-    drawFleet(s);
+    drawFleet(s, v.z);
     fleetLegend();
     return;
   }
@@ -159,9 +165,9 @@ export function draw() {
     const p = state[k];
     ctx.fillStyle = colour;
     ctx.strokeStyle = "#fff";
-    ctx.lineWidth = 2;
+    ctx.lineWidth = 2 / v.z;
     ctx.beginPath();
-    ctx.arc((p.x + 0.5) * s, (p.y + 0.5) * s, Math.max(4, s * 0.45), 0, 2 * Math.PI);
+    ctx.arc((p.x + 0.5) * s, (p.y + 0.5) * s, Math.max(4 / v.z, s * 0.45), 0, 2 * Math.PI);
     ctx.fill();
     ctx.stroke();
   }
@@ -170,11 +176,54 @@ export function draw() {
 
 // ---------------------------------------------------------------- mouse
 export function cellAt(ev) {
-  const r = canvas.getBoundingClientRect();
-  const x = Math.floor(((ev.clientX - r.left) / r.width) * state.w);
-  const y = Math.floor(((ev.clientY - r.top) / r.height) * state.h);
+  const { px, py } = canvasPoint(ev);
+  const x = Math.floor((px / canvas.width) * state.w);
+  const y = Math.floor((py / canvas.height) * state.h);
   return x >= 0 && y >= 0 && x < state.w && y < state.h ? { x, y } : null;
 }
+
+/** The view zoomed by ``factor`` about canvas pixel (cx, cy), kept on the map. */
+function zoomView(factor, cx, cy) {
+  const v = state.view, s = canvas.width / Math.max(1, state.w);
+  const z = Math.min(Math.max(1, 48 / s), Math.max(1, v.z * factor));
+  const ux = (cx + v.x) / v.z, uy = (cy + v.y) / v.z;      // the map point under it
+  Object.assign(v, { z, x: ux * z - cx, y: uy * z - cy });
+  clampView();
+}
+
+function clampView() {
+  const v = state.view;
+  v.x = Math.min(Math.max(0, v.x), canvas.width * (v.z - 1));
+  v.y = Math.min(Math.max(0, v.y), canvas.height * (v.z - 1));
+}
+
+export function resetView() {
+  Object.assign(state.view, { z: 1, x: 0, y: 0 });
+}
+
+canvas.addEventListener("wheel", (ev) => {
+  if (!state.cells) return;
+  ev.preventDefault();
+  const r = canvas.getBoundingClientRect();
+  zoomView(Math.exp(-ev.deltaY * 0.002), (ev.clientX - r.left) * (canvas.width / r.width),
+           (ev.clientY - r.top) * (canvas.height / r.height));
+  draw();
+}, { passive: false });
+canvas.addEventListener("mousedown", (ev) => {          // shift-drag or the middle button
+  if (!ev.shiftKey && ev.button !== 1) return;
+  ev.preventDefault();
+  state.pan = { sx: ev.clientX, sy: ev.clientY, x: state.view.x, y: state.view.y };
+});
+window.addEventListener("mousemove", (ev) => {
+  if (!state.pan) return;
+  const r = canvas.getBoundingClientRect(), k = canvas.width / r.width;
+  state.view.x = state.pan.x - (ev.clientX - state.pan.sx) * k;
+  state.view.y = state.pan.y - (ev.clientY - state.pan.sy) * k;
+  clampView();
+  draw();
+});
+window.addEventListener("mouseup", () => { state.pan = null; });
+canvas.addEventListener("dblclick", () => { resetView(); draw(); });
 
 export function tool() {
   return document.querySelector("input[name=tool]:checked").value;
@@ -203,6 +252,7 @@ function apply(c) {
 }
 
 canvas.addEventListener("mousedown", (ev) => {
+  if (ev.shiftKey || ev.button !== 0) return;            // a pan, not the tool
   const c = cellAt(ev);
   if (!c || !state.cells) return;
   for (const k of ["start", "goal"]) {
@@ -212,7 +262,7 @@ canvas.addEventListener("mousedown", (ev) => {
   apply(c);
 });
 canvas.addEventListener("mousemove", (ev) => {
-  if (!state.drag) return;
+  if (!state.drag || state.pan) return;
   const c = cellAt(ev);
   if (c) apply(c);
 });

@@ -252,3 +252,45 @@ def test_live_fleet_runs_streams_and_takes_a_map_edit(page, server):
         time.sleep(0.1)
     assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 404
     assert gone, "the map Start stored is deleted with its session"
+
+
+def test_the_map_zooms_and_pans_and_a_click_lands_on_the_cell_under_it(page):
+    """The wheel zooms about the mouse until a cell of the 300 × 200 warehouse is at
+    least 8 screen pixels; shift-drag pans; a click then sets the cell under the mouse
+    (what the plan request carries); a double click shows the whole map again."""
+    choose_map(page, "warehouse-300x200")
+    box = page.locator("#canvas").bounding_box()
+    page.mouse.move(box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.6)
+    for _ in range(12):
+        page.mouse.wheel(0, -240)
+    page.wait_for_function("Number(document.getElementById('canvas').dataset.view"
+                           ".split(',')[0]) > 1")
+
+    def view():
+        z, x, y = map(float, page.get_attribute("#canvas", "data-view").split(","))
+        return z, x, y
+
+    width = page.evaluate("document.getElementById('canvas').width")
+    z, x0, y0 = view()
+    cell_px = box["width"] / 300 * z
+    assert cell_px >= 8, (z, cell_px)
+    page.keyboard.down("Shift")
+    page.mouse.down()
+    page.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5, steps=5)
+    page.mouse.up()
+    page.keyboard.up("Shift")
+    z, x, y = view()
+    assert (x, y) != (x0, y0), "shift-drag pans"
+    # a free cell near the middle of the view, clicked where the view shows it
+    sx, sy = box["width"] * 0.5, box["height"] * 0.5
+    k = width / box["width"]
+    px, py = (sx * k + x) / z, (sy * k + y) / z           # map pixels under it
+    cx, cy = int(px / (width / 300)), int(py / (width / 300))
+    page.check("input[name=tool][value=start]")
+    page.mouse.click(box["x"] + sx, box["y"] + sy)
+    with page.expect_request(lambda r: r.url.endswith("/v1/plan")) as req:
+        page.click("#plan")
+    start = json.loads(req.value.post_data)["start"]
+    assert (start["x"], start["y"]) == (cx, cy), (start, cx, cy, z)
+    page.mouse.dblclick(box["x"] + 5, box["y"] + 5)
+    assert view()[0] == 1.0
