@@ -50,6 +50,8 @@ export const state = {
   // the map's view: zoom (1: the whole map) and the offset of its top-left corner, in
   // canvas pixels; a pan in progress (shift-drag or the middle button)
   view: { z: 1, x: 0, y: 0 }, pan: null,
+  // a recorded run is shown instead of the fleet (replay.js draws its robots)
+  replay: false, bitmap: null,
   // the status line beside the controls of the action running now
   where: null,
 };

@@ -1,11 +1,13 @@
 // The page's start: the catalogue into the controls, the first map, and the controls'
-// wiring. The page's modules, by concern: core, map, plan, fleet, live (no build step).
+// wiring. The page's modules, by concern: core, map, plan, fleet, live, replay (no build
+// step).
 import { $, api, errorText, say, state } from "./core.js";
 import { chooseMap, draw, newGrid, refreshMaps, saveVersion, uploadMap } from "./map.js";
 import { describeAlgorithm, runCompare, runPlan, showMetrics } from "./plan.js";
 import { clearFleet, describeFleetSolver, planFleet, randomFleet, showTime,
          startPlaying, stopPlaying } from "./fleet.js";
 import "./live.js";
+import "./replay.js";
 
 async function init() {
   try {

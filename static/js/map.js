@@ -3,6 +3,7 @@
 import { $, acting, api, BLOCKED, canvas, canvasPoint, COLOURS, ctx, errorText, FREE, PALETTE, say,
          state, UNKNOWN } from "./core.js";
 import { showMetrics } from "./plan.js";
+import { drawReplay, endReplay } from "./replay.js";
 import { clearFleet, drawFleet, fleetChanged, fleetLegend, placeRobot,
          robotUnder } from "./fleet.js";
 
@@ -10,6 +11,7 @@ import { clearFleet, drawFleet, fleetChanged, fleetLegend, placeRobot,
 function setGrid(w, h, cells, mapId = null) {
   Object.assign(state, { w, h, cells, mapId, edited: false, results: [], expanded: null });
   clearFleet();
+  endReplay();
   resetView();
   const s = Math.max(1, Math.min(24, Math.floor(720 / Math.max(w, h))));
   canvas.width = w * s;
@@ -110,21 +112,32 @@ export function decodeMask(m) {
   return out;
 }
 
-export function draw() {
-  if (!state.cells) return;
+/** The map's cells as a bitmap (one pixel a cell), made again only when they change. */
+function mapBitmap() {
   const { w, h } = state;
+  const exp = $("show-expanded").checked && state.expanded ? state.expanded : null;
+  const b = state.bitmap;
+  if (b && b.cells === state.cells && b.exp === exp && b.w === w) return b.canvas;
   const img = new ImageData(w, h);
-  const showExp = $("show-expanded").checked && state.expanded;
   for (let i = 0; i < state.cells.length; i++) {
     const c = state.cells[i];
     let rgb = c === BLOCKED ? COLOURS.blocked : c === UNKNOWN ? COLOURS.unknown : COLOURS.free;
-    if (c === FREE && showExp && state.expanded[i]) rgb = COLOURS.expanded;
+    if (c === FREE && exp && exp[i]) rgb = COLOURS.expanded;
     img.data.set([rgb[0], rgb[1], rgb[2], 255], 4 * i);
   }
   const off = document.createElement("canvas");
   off.width = w;
   off.height = h;
   off.getContext("2d").putImageData(img, 0, 0);
+  state.bitmap = { cells: state.cells, exp, w, canvas: off };
+  canvas.dataset.bitmaps = String(Number(canvas.dataset.bitmaps || 0) + 1);
+  return off;
+}
+
+export function draw() {
+  if (!state.cells) return;
+  const { w, h } = state;
+  const off = mapBitmap();
   const v = state.view;
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   ctx.clearRect(0, 0, canvas.width, canvas.height);
@@ -156,6 +169,10 @@ export function draw() {
     ctx.stroke();
     legend.push(`<span><i style="background:${colour}"></i>${r.algorithm}</span>`);
   });
+  if (state.replay && !state.fleet.robots.length) {
+    drawReplay(s, v.z);
+    return;
+  }
   if (state.fleet.robots.length) {
     drawFleet(s, v.z);
     fleetLegend();
@@ -243,6 +260,7 @@ function apply(c) {
     const i = c.y * state.w + c.x;
     if (state.cells[i] === v) return;
     state.cells[i] = v;
+    state.bitmap = null;
     state.edited = true;
     if (state.fleet.plan) fleetChanged();
   }

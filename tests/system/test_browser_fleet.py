@@ -294,3 +294,69 @@ def test_the_map_zooms_and_pans_and_a_click_lands_on_the_cell_under_it(page):
     assert (start["x"], start["y"]) == (cx, cy), (start, cx, cy, z)
     page.mouse.dblclick(box["x"] + 5, box["y"] + 5)
     assert view()[0] == 1.0
+
+
+def _lorr_run(blocked: np.ndarray, n: int, steps: int, seed: int = 0):
+    """A League of Robot Runners output of ``n`` robots on ``blocked`` (rows, columns)
+    for ``steps`` steps, by the test's own rules (F only onto a free cell), and each
+    robot's (column, row, heading) after every step."""
+    rng = np.random.default_rng(seed)
+    h_, w_ = blocked.shape
+    free = np.argwhere(~blocked)
+    pick = free[rng.choice(len(free), n, replace=False)]
+    x, y, h = pick[:, 1].copy(), pick[:, 0].copy(), rng.integers(0, 4, n)
+    ahead = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]])
+    start = [[int(r), int(c), "ESWN"[int(d)]] for (r, c), d in zip(pick, h)]
+    acts, poses = [[] for _ in range(n)], []
+    for _ in range(steps):
+        a = rng.choice(np.array(list("FFFRCW")), n)
+        nx, ny = x + ahead[h, 0], y + ahead[h, 1]
+        ok = (a == "F") & (nx >= 0) & (ny >= 0) & (nx < w_) & (ny < h_)
+        ok[ok] &= ~blocked[ny[ok], nx[ok]]
+        a[(a == "F") & ~ok] = "W"
+        x, y = np.where(ok, nx, x), np.where(ok, ny, y)
+        h = np.where(a == "R", (h + 1) % 4, np.where(a == "C", (h + 3) % 4, h))
+        for i in range(n):
+            acts[i].append(str(a[i]))
+        poses.append(np.stack([x, y, h], 1))
+    run = {"actionModel": "MAPF_T", "teamSize": n, "start": start,
+           "actualPaths": [",".join(r) for r in acts]}
+    return run, poses
+
+
+def test_a_recorded_run_of_10000_robots_replays_and_seeks(page, server, tmp_path):
+    """A League of Robot Runners output (10,000 robots, made here by the test's own rules)
+    opened in the page plays, and the slider seeks to any step: the robots are where the
+    test's rules put them. While it plays the map is not drawn again (a frame draws the
+    robots over the map's bitmap); the frames a second and the milliseconds a frame are
+    printed (docs/BENCHMARKS.md has them: a machine's load moves them, not the code)."""
+    from planner_core.formats import decode_map_bytes
+    choose_map(page, "warehouse-300x200")
+    blocked = decode_map_bytes(httpx.get(server + "/v1/maps/warehouse-300x200/image").content
+                               ).blocked
+    run, poses = _lorr_run(blocked, 10_000, 200)
+    path = tmp_path / "run.json"
+    path.write_text(json.dumps(run))
+    page.set_input_files("#replay-file", str(path))
+    page.wait_for_function("document.getElementById('canvas').dataset.replayStep === '0'",
+                           timeout=60000)
+    page.select_option("#replay-speed", "50")
+    bitmaps = page.get_attribute("#canvas", "data-bitmaps")
+    page.click("#replay-play")
+    page.wait_for_function("Number(document.getElementById('canvas').dataset.fps) > 0",
+                           timeout=30000)
+    time.sleep(3)
+    fps = float(page.get_attribute("#canvas", "data-fps"))
+    frame_ms = float(page.get_attribute("#canvas", "data-frame-ms"))
+    page.screenshot(path=str(ARTIFACTS / "replay-10000.png"))
+    if page.text_content("#replay-play") == "Pause":
+        page.click("#replay-play")                 # pause (unless it reached the end)
+    print(f"replay of 10,000 robots: {fps:.0f} frames/s, {frame_ms:.2f} ms a frame")
+    assert int(page.get_attribute("#canvas", "data-replay-step")) > 20     # it played
+    assert page.get_attribute("#canvas", "data-bitmaps") == bitmaps, "the map was redrawn"
+    for t in (137, 5, 200, 64):
+        page.evaluate(f"""() => {{ const r = document.getElementById('replay-t');
+            r.value = '{t}'; r.dispatchEvent(new Event('input')); }}""")
+        assert page.get_attribute("#canvas", "data-replay-step") == str(t)
+        sample = json.loads(page.get_attribute("#canvas", "data-replay-sample"))
+        assert sample == poses[t - 1][:5].tolist(), (t, sample, poses[t - 1][:5].tolist())
