@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from .types import (Assignment, CostMatrix, ErrandList, ErrandsAnswer, FleetInfo, FleetPlan, Job,
-                    MapInfo, MapList, PlanResponse, Results, StepAnswer)
+from .types import (Assignment, CostMatrix, ErrandList, ErrandsAnswer, FleetInfo, FleetList,
+                    FleetPlan, Job, MapInfo, MapList, PlanResponse, Results, StepAnswer)
 
 PointLike = tuple[float, float] | tuple[float, float, float] | dict[str, float]
 FileLike = bytes | str | Path
@@ -282,6 +282,10 @@ class Endpoints:
         if vda5050 is not None:
             body["vda5050"] = vda5050
         return self._send(Call("POST", "/v1/fleets", json=body))
+
+    @operation("list_fleets")
+    def list_fleets(self) -> FleetList:
+        return self._send(Call("GET", "/v1/fleets"))
 
     @operation("get_fleet")
     def get_fleet(self, fleet_id: str) -> FleetInfo:

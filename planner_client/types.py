@@ -95,6 +95,8 @@ FleetInfo = TypedDict('FleetInfo', {
     'created_at': 'float', 'idle_expiry_s': 'float', 'state_bytes': 'int',
     'vda5050': 'NotRequired[FleetVda | None]'})
 
+FleetList = TypedDict('FleetList', {'fleets': 'list[FleetSummary]'})
+
 FleetMetricsOut = TypedDict('FleetMetricsOut', {
     'sum_of_costs': 'int', 'sum_of_loss': 'int', 'makespan': 'int', 'lower_bound': 'int',
     'planning_time_ms': 'float', 'first_solution_ms': 'float', 'optimal': 'bool',
@@ -114,6 +116,10 @@ FleetRobotPlan = TypedDict('FleetRobotPlan', {
     'waypoints': 'list[TimedPoint]',
     'world_waypoints': 'NotRequired[list[TimedWorldPoint] | None]',
     'poses': 'NotRequired[list[TimedPose] | None]', 'depends_on': 'list[list[Dependency]]'})
+
+FleetSummary = TypedDict('FleetSummary', {
+    'fleet_id': 'str', 'map_id': 'str', 'robots': 'int', 'step': 'int', 'done': 'int',
+    'errands_per_minute': 'float', 'created_at': 'float', 'last_change_s': 'float'})
 
 FleetVda = TypedDict('FleetVda', {
     'manufacturer': 'str', 'version': "NotRequired[Literal['2.0.0', '2.1.0']]",

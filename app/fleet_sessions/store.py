@@ -104,6 +104,13 @@ class LocalSessions:
     def rev(self, fid: str) -> int:
         return self._record(fid).rev
 
+    def heads(self, owner: str | None) -> dict[str, bytes]:
+        """The ``head`` part of each live session of ``owner``, by id."""
+        with self._lock:
+            self._sweep()
+            return {f: r.parts["head"] for f, r in self._items.items()
+                    if r.owner == (owner or "") and "head" in r.parts}
+
     def leased(self, fid: str) -> bool:
         """A change of the session is in flight."""
         return self._record(fid).lease.locked()
@@ -195,6 +202,16 @@ class RedisSessions:
 
     def rev(self, fid: str) -> int:
         return self.get(fid)[0]
+
+    def heads(self, owner: str | None) -> dict[str, bytes]:
+        """The ``head`` part of each live session of ``owner``, by id."""
+        ids = [f.decode() for f in self._call(self.r.smembers, "planner:f")]
+        pipe = self.r.pipeline()
+        for f in ids:
+            pipe.hmget(self._key(f), "owner", "head")
+        rows = self._call(pipe.execute) if ids else []
+        return {f: head for f, (o, head) in zip(ids, rows)
+                if o is not None and head is not None and o.decode() == (owner or "")}
 
     def leased(self, fid: str) -> bool:
         """A change of the session is in flight."""

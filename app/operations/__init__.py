@@ -24,6 +24,7 @@ _OPERATIONS = [
     Operation("fleet_order_update", fleet.order_update, admit="bulk", runs="bulk"),
     # fleet sessions: a step plans on the bulk threads; the rest is bookkeeping
     Operation("create_fleet", fleets.create_fleet),
+    Operation("list_fleets", fleets.list_fleets, admit=None),
     Operation("get_fleet", fleets.get_fleet, admit=None),
     Operation("delete_fleet", fleets.delete_fleet, admit=None),
     Operation("add_errands", fleets.add_errands),

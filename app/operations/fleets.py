@@ -10,6 +10,7 @@ step t returns the answer that was written, and no step is applied twice.
 from __future__ import annotations
 
 import asyncio
+import time
 from dataclasses import dataclass
 
 import orjson
@@ -25,7 +26,8 @@ from ..errors import PayloadTooLarge, StoreUnavailable
 from ..fleet_sessions import EVENTS_POLL_S, Fleets
 from ..fleet_sessions.store import (LeaseLost, Parts, StepConflict, UnknownFleet, in_flight,
                                     unknown_fleet)
-from ..schemas import ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, StepIn
+from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, FleetList,
+                       FleetSummary, StepIn)
 from ..vda import header_blocks, metric_map
 from .base import Context, Created
 
@@ -150,6 +152,19 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
     _headers(s, 0, ctx)
     ctx.app.fleets.sessions.create(s.id, _parts(s), ctx.caller)
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
+
+
+def list_fleets(req: None, ctx: Context) -> FleetList:
+    """The caller's sessions, from their heads (no state is decoded)."""
+    now, out = time.time(), []
+    for fid, raw in ctx.app.fleets.sessions.heads(ctx.caller).items():
+        h = orjson.loads(raw)
+        minutes = max(1 / 60, (now - h["created_at"]) / 60)
+        out.append(FleetSummary(
+            fleet_id=fid, map_id=h["map_id"], robots=h["robots"], step=h["next_step"],
+            done=h["done"], errands_per_minute=round(h["done"] / minutes, 2),
+            created_at=h["created_at"], last_change_s=round(max(0.0, now - h["touched_at"]), 3)))
+    return FleetList(fleets=sorted(out, key=lambda f: f.created_at))
 
 
 def get_fleet(req: FleetRef, ctx: Context) -> FleetInfo:

@@ -9,7 +9,7 @@ from ..bodies import BodyRoute, check_first
 from ..dependencies import KEYED, RunnerDep
 from ..operations.fleets import ErrandsRef, EventsRef, FleetRef, StepRef, check_step
 from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, ErrorBody, FleetCreate, FleetInfo,
-                       StepAnswer, StepIn)
+                       FleetList, StepAnswer, StepIn)
 
 router = APIRouter(prefix="/v1/fleets", tags=["fleet sessions"], route_class=BodyRoute,
                    dependencies=KEYED)
@@ -28,6 +28,15 @@ async def create_fleet(req: FleetCreate, run: RunnerDep):
     Errors: OBSERVATION_CONFLICT (robots on blocked cells or on one cell, naming them),
     UNKNOWN_MAP (404), TOO_MANY_ROBOTS (413), OVERLOADED (503: `PLANNER_MAX_FLEETS`)."""
     return await run("create_fleet", req)
+
+
+@router.get("", response_model=FleetList, responses=ERRORS,
+            summary="This key's fleet sessions at a glance", operation_id="list_fleets")
+async def list_fleets(run: RunnerDep):
+    """Each running session of the caller's API key: its map, robots, next step, errands
+    done (in all and a minute) and the seconds since its last change; read from the
+    sessions' heads, never their whole state."""
+    return await run("list_fleets", None)
 
 
 @router.get("/{fleet_id}", response_model=FleetInfo, responses=ERRORS,

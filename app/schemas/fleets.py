@@ -119,6 +119,26 @@ class FleetInfo(BaseModel):
     vda5050: FleetVda | None = optional("the VDA 5050 fields it answers orders with")
 
 
+class FleetSummary(BaseModel):
+    fleet_id: str
+    map_id: str
+    robots: int
+    step: int = Field(..., description="the next step to plan")
+    done: int = Field(..., description="errands finished")
+    errands_per_minute: float = Field(..., description="errands finished a minute since "
+                                      "the session began")
+    created_at: float
+    last_change_s: float = Field(..., description="seconds since its last step or change")
+
+
+class FleetList(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"fleets": [{
+        "fleet_id": "923725d56dee4ac8", "map_id": "bay", "robots": 40, "step": 1200,
+        "done": 310, "errands_per_minute": 15.5, "created_at": 1766390400.0,
+        "last_change_s": 0.4}]}]})
+    fleets: list[FleetSummary]
+
+
 class ErrandIn(Strict):
     id: str = Field(..., min_length=1, max_length=64)
     cells: list[PointIn] = Field(..., min_length=1, max_length=64,
@@ -225,5 +245,5 @@ class StepAnswer(BaseModel):
         "the node its first action reaches released, the rest of its window as horizon)")
 
 
-__all__ = ["ErrandList", "ErrandsAnswer", "ErrandsIn", "FleetCreate", "FleetInfo",
-           "StepAnswer", "StepIn"]
+__all__ = ["ErrandList", "ErrandsAnswer", "ErrandsIn", "FleetCreate", "FleetInfo", "FleetList",
+           "FleetSummary", "StepAnswer", "StepIn"]

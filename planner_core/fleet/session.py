@@ -150,10 +150,13 @@ class FleetSession:
 
     def head(self) -> dict[str, Any]:
         """What a step is checked against before its body is read whole or this state
-        decoded: the next step, the robots, the step budget (ms), whether it takes VDA
-        5050 states."""
+        decoded (the next step, the robots, the step budget in ms, whether it takes VDA
+        5050 states), and what a list of sessions shows (its map, errands done, when it
+        was made and last changed, Unix seconds)."""
         return {"next_step": self.next_step, "robots": len(self.ids),
-                "step_ms": self.step_ms, "vda": self.vda is not None}
+                "step_ms": self.step_ms, "vda": self.vda is not None,
+                "map_id": self.map_ref, "done": self.finished,
+                "created_at": self.created_at, "touched_at": self.touched_at}
 
     # -- reading ------------------------------------------------------------------------
     def counts(self) -> dict[str, int]:

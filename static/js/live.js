@@ -3,14 +3,14 @@
 // step from the session's event stream (/v1/fleets/{id}/events), and cells blocked with
 // the mouse while it runs (an edit of the named map, taken in at the next step).
 import { $, acting, api, canvas, errorText, say, state } from "./core.js";
-import { cellAt, draw, mapContent, tool } from "./map.js";
+import { cellAt, chooseMap, draw, mapContent, tool } from "./map.js";
 import { largestFreeRegion } from "./fleet.js";
 
 const AHEAD = [[1, 0], [0, 1], [-1, 0], [0, -1]];
 const live = { fleet: null, robots: [], step: 0, timer: null, region: [], next: 0,
                perStep: [], finished: 0, waiting: 0, reader: null, mapName: null,
                pending: [], errands: new Map(), madeMap: false, paused: false,
-               startedAt: 0 };
+               startedAt: 0, watching: false };
 
 function liveRunning() { return live.fleet !== null; }
 
@@ -105,6 +105,7 @@ async function followEvents() {
         .map((l) => l.slice(5)).join("\n");
       if (!data || !block.includes("event: step")) continue;
       const ev = JSON.parse(data);
+      if (live.watching) watched(ev);
       live.perStep.push(ev.finished.length);
       live.finished = ev.counts.done;
       live.waiting = ev.counts.waiting;
@@ -112,6 +113,60 @@ async function followEvents() {
       showStatus();
     }
   }
+}
+
+/** A watched session's step event: its robots where the session saw them. */
+function watched(ev) {
+  live.robots = ev.robots.map((r) => ({ id: r.id, x: r.x, y: r.y, h: r.heading,
+                                        errand: r.errand, goal: null, path: null }));
+  Object.assign(live, { step: ev.step + 1, mapVersion: ev.map_version, late: ev.late });
+  showLiveRobots();
+}
+
+/** The key's running sessions, each with a button that watches it here. */
+async function listSessions() {
+  acting("live-status");
+  try {
+    const { fleets } = await api("/v1/fleets");
+    $("live-sessions").innerHTML = fleets.length ? fleets.map((f) =>
+      `<li data-fleet="${f.fleet_id}">${f.fleet_id} on ${f.map_id}: ${f.robots} robots, ` +
+      `step ${f.step}, ${f.errands_per_minute} errands a minute, last change ` +
+      `${f.last_change_s.toFixed(1)} s ago <button type="button">Watch</button></li>`).join("")
+      : "<li>No session is running for this key.</li>";
+    say(`${fleets.length} running session${fleets.length === 1 ? "" : "s"}.`, "ok",
+        "live-status");
+  } catch (e) {
+    say(errorText(e), "error", "live-status");
+  }
+}
+
+/** Watch a running session: its map, its robots and errands from its event stream; Stop
+ *  stops watching (the session goes on). */
+async function watchSession(fid) {
+  if (liveRunning()) stopLive();
+  try {
+    const info = await api(`/v1/fleets/${fid}`);
+    const maps = await api(`/v1/maps/${encodeURIComponent(info.map_id)}`);
+    await chooseMap(maps);
+    live.robots = info.robots.map((r) => ({ id: r.id, x: r.cell.x, y: r.cell.y,
+                                            h: r.heading, errand: r.errand, goal: null,
+                                            path: null }));
+    Object.assign(live, { fleet: fid, watching: true, step: info.step, perStep: [],
+                          finished: info.counts.done, mapVersion: info.map_version,
+                          late: false, startedAt: performance.now() - 1000 *
+                            Math.max(1, Date.now() / 1000 - info.created_at),
+                          madeMap: false });
+  } catch (e) {
+    say(errorText(e), "error", "live-status");
+    return;
+  }
+  $("live-start").disabled = true;
+  $("live-stop").disabled = false;
+  canvas.dataset.live = fid;
+  canvas.dataset.watching = "true";
+  showLiveRobots();
+  showStatus();
+  followEvents().catch(() => {});
 }
 
 async function liveStep() {
@@ -229,15 +284,18 @@ async function startLive() {
 function stopLive() {
   clearTimeout(live.timer);
   if (live.reader) live.reader.cancel().catch(() => {});
-  const { fleet, madeMap, mapName } = live;
-  if (fleet) {
+  const { fleet, madeMap, mapName, watching } = live;
+  if (fleet && watching) {
+    say(`Stopped watching ${fleet} (it goes on).`, "ok", "live-status");
+  } else if (fleet) {
     api(`/v1/fleets/${fleet}`, { method: "DELETE" }).catch(() => {})
       .then(() => madeMap ? api(`/v1/maps/${encodeURIComponent(mapName)}`,
                                 { method: "DELETE" }).catch(() => {}) : null);
     say(`Stopped after ${live.step} steps: ${doneText()}.`, "ok", "live-status");
   }
   Object.assign(live, { fleet: null, timer: null, reader: null, pending: [], paused: false,
-                        madeMap: false });
+                        madeMap: false, watching: false });
+  delete canvas.dataset.watching;
   $("live-start").disabled = false;
   $("live-stop").disabled = true;
   $("live-pause").disabled = true;
@@ -266,3 +324,8 @@ canvas.addEventListener("mousemove", (ev) => {
 $("live-start").addEventListener("click", startLive);
 $("live-stop").addEventListener("click", stopLive);
 $("live-pause").addEventListener("click", pauseLive);
+$("live-list").addEventListener("click", listSessions);
+$("live-sessions").addEventListener("click", (ev) => {
+  const li = ev.target.closest("li[data-fleet]");
+  if (ev.target.tagName === "BUTTON" && li) watchSession(li.dataset.fleet);
+});

@@ -183,3 +183,23 @@ def test_a_key_holds_its_share_of_sessions_jobs_and_streams(tmp_path):
         c.headers["X-API-Key"] = "k1"
         assert c.delete(f"/v1/fleets/{fids[0]}").status_code == 204
         assert _session(c)                        # its slot back once it ends one
+
+
+def test_a_key_lists_its_own_sessions_at_a_glance(tmp_path, counted):
+    with client(tmp_path, api_key="k1,k2") as c:
+        c.headers["X-API-Key"] = "k1"
+        mine = {_session(c), _session(c)}
+        assert _step(c, sorted(mine)[0], 0).status_code == 200
+        c.headers["X-API-Key"] = "k2"
+        theirs = _session(c)
+        before = counted["decode"]
+        listed = c.get("/v1/fleets").json()["fleets"]
+        assert [f["fleet_id"] for f in listed] == [theirs]
+        c.headers["X-API-Key"] = "k1"
+        listed = {f["fleet_id"]: f for f in c.get("/v1/fleets").json()["fleets"]}
+        assert set(listed) == mine
+        assert counted["decode"] == before               # heads only
+        stepped = listed[sorted(mine)[0]]
+        assert stepped["step"] == 1 and stepped["robots"] == 3 and stepped["map_id"] == "room"
+        assert stepped["done"] == 0 and stepped["errands_per_minute"] == 0
+        assert 0 <= stepped["last_change_s"] < 60

@@ -138,6 +138,7 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
                  ("create_fleet", "post", "/v1/fleets", {"json": {"map_id": "nowhere",
                                                                   "robots": robots}}),  # 404
                  ("get_fleet", "get", fleet, {}),
+                 ("list_fleets", "get", "/v1/fleets", {}),
                  ("add_errands", "post", fleet + "/errands", {"json": {"errands": [
                      {"id": "e", "cells": [{"x": 2, "y": 1}]},
                      {"id": "out", "cells": [{"x": 9, "y": 9}]}]}}),

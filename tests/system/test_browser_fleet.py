@@ -360,3 +360,29 @@ def test_a_recorded_run_of_10000_robots_replays_and_seeks(page, server, tmp_path
         assert page.get_attribute("#canvas", "data-replay-step") == str(t)
         sample = json.loads(page.get_attribute("#canvas", "data-replay-sample"))
         assert sample == poses[t - 1][:5].tolist(), (t, sample, poses[t - 1][:5].tolist())
+
+
+def test_running_sessions_are_listed_and_one_is_watched(page, server):
+    """The key's running sessions at a glance (robots, errands a minute, last change);
+    Watch shows one on its map, its robots moving with its steps (made here, by another
+    client), and Stop stops watching without ending it."""
+    robots = [{"id": f"w{i}", "cell": {"x": 2 + 3 * i, "y": 2}, "heading": 0}
+              for i in range(4)]
+    fid = httpx.post(server + "/v1/fleets", json={"map_id": "paper-outdoor-30",
+                                                  "robots": robots}).json()["fleet_id"]
+    page.click("#live-list")
+    item = page.locator(f"#live-sessions li[data-fleet='{fid}']")
+    item.wait_for()
+    assert "4 robots" in item.text_content() and "errands a minute" in item.text_content()
+    item.locator("button").click()
+    page.wait_for_function(f"document.getElementById('canvas').dataset.live === '{fid}'")
+    page.wait_for_function("document.getElementById('canvas').dataset.robots === '4'")
+    for t in range(3):                                  # the dispatcher steps it
+        r = httpx.post(f"{server}/v1/fleets/{fid}/step", json={"step": t, "robots": robots})
+        assert r.status_code == 200, r.text
+    page.wait_for_function("document.getElementById('live-status').textContent"
+                           ".startsWith('step 3')", timeout=30000)
+    page.click("#live-stop")
+    assert "goes on" in page.text_content("#live-status")
+    assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 200
+    httpx.delete(f"{server}/v1/fleets/{fid}")
