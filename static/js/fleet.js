@@ -80,8 +80,9 @@ export function drawFleet(s, z = 1) {
     const p = robotAt(i);
     const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
     ctx.fillStyle = robotColour(i);
-    ctx.strokeStyle = i === hover ? "#000" : "#fff";
-    ctx.lineWidth = (i === hover ? 3 : 2) / z;
+    // a late step (its budget ran out: every robot waits) rings the robots red
+    ctx.strokeStyle = i === hover ? "#000" : rb.late ? "#e01010" : "#fff";
+    ctx.lineWidth = (i === hover || rb.late ? 3 : 2) / z;
     ctx.beginPath();
     ctx.arc(X, Y, r, 0, 2 * Math.PI);
     ctx.fill();
@@ -134,7 +135,8 @@ export function fleetLegend() {
   const live = state.fleet.robots.some((r) => r.heading !== undefined);
   $("legend").innerHTML =
     `<span><i class="dot" style="background:${robotColour(0)}"></i>robot (${n}; hover for its id)</span>` +
-    (live ? `<span><i class="dot" style="background:#111"></i>its heading</span>` : "") +
+    (live ? `<span><i class="dot" style="background:#111"></i>its heading</span>` +
+            `<span><i class="dot" style="border:2px solid #e01010"></i>a late step</span>` : "") +
     `<span><i class="goal" style="background:${robotColour(0)}"></i>its goal</span>` +
     (state.fleet.plan || live ? `<span><i style="background:${robotColour(0)};opacity:.6"></i>` +
                                 (live ? "its committed window" : "planned route") + "</span>"

@@ -19,7 +19,7 @@ function liveRunning() { return live.fleet !== null; }
 function showLiveRobots() {
   state.fleet.robots = live.robots.map((r) => ({ id: r.id, start: { x: r.x, y: r.y },
                                                  goal: r.goal, heading: r.h, path: r.path,
-                                                 errand: r.errand }));
+                                                 errand: r.errand, late: live.late }));
   draw();
 }
 
@@ -207,6 +207,7 @@ async function liveStep() {
     }
     canvas.dataset.poses = JSON.stringify(live.robots.map((r) => [r.x, r.y, r.h]));
     Object.assign(live, { mapVersion: res.map_version, late: res.late });
+    canvas.dataset.late = String(res.late);
     showStatus();
     showLiveRobots();
   } catch (e) {

@@ -1,7 +1,8 @@
 // Replay of a recorded run on the map shown: the League of Robot Runners output JSON
 // (what `planner bench lifelong` and the start-kits write: `start` [[row, col, "E"], ...]
-// and `actualPaths`, one "F,R,C,W,..." string a robot), played with a time slider at any
-// speed. The map is drawn once into a bitmap; each frame draws only the robots (a path of
+// and `actualPaths`, one "F,R,C,W,..." string a robot), or a fleet session's event log
+// (the text of `GET /v1/fleets/{id}/events`: each step's robots), played with a time
+// slider at any speed. The map is drawn once into a bitmap; each frame draws only the robots (a path of
 // squares a colour), so that 10,000 robots play at the display's rate.
 import { $, canvas, ctx, say, state } from "./core.js";
 import { draw } from "./map.js";
@@ -14,8 +15,37 @@ const COLOURS = ["#1457c8", "#c83c96", "#00968c", "#965a14", "#6e3cbe", "#be7800
                  "#3c783c", "#d22828"];
 const EVERY = 64;                 // steps between the kept snapshots (for seeking)
 
-const rp = { n: 0, T: 0, acts: null, x: null, y: null, h: null, start: null, t: 0,
-             snaps: [], playing: false, carry: 0, last: 0, frames: 0, since: 0, busy: 0 };
+const rp = { n: 0, T: 0, acts: null, log: null, x: null, y: null, h: null, start: null,
+             t: 0,             snaps: [], playing: false, carry: 0, last: 0, frames: 0, since: 0, busy: 0 };
+
+/** A session's event log (Server-Sent Events text): each step event's robots, as
+ *  frames of [x, y, heading] a robot. */
+function loadEvents(text) {
+  const frames = [];
+  for (const block of text.split("\n\n")) {
+    if (!/^event: step$/m.test(block)) continue;
+    const data = block.split("\n").filter((l) => l.startsWith("data:"))
+      .map((l) => l.slice(5)).join("\n");
+    frames.push(JSON.parse(data).robots.map((r) => [r.x, r.y, r.heading]));
+  }
+  if (!frames.length) throw new Error("the event log holds no step event");
+  const n = frames[0].length;
+  for (const [x, y] of frames.flat()) {
+    if (!(x >= 0 && y >= 0 && x < state.w && y < state.h)) {
+      throw new Error(`a robot at (${x}, ${y}) is off this ${state.w} × ${state.h} map ` +
+                      "(open the session's map first)");
+    }
+  }
+  const x = new Int32Array(n), y = new Int32Array(n), h = new Int32Array(n);
+  Object.assign(rp, { n, T: frames.length - 1, acts: null, log: frames, x, y, h, t: 0,
+                      carry: 0, snaps: [] });
+  place(0);
+}
+
+function place(t) {
+  rp.log[t].forEach(([x, y, h], i) => { rp.x[i] = x; rp.y[i] = y; rp.h[i] = h; });
+  rp.t = t;
+}
 
 /** Parse a run: its robots' starts and actions (codes, robot-major). */
 function load(run) {
@@ -36,13 +66,14 @@ function load(run) {
     }
     x[i] = col; y[i] = row; h[i] = HEADING[dir] ?? 0;
   });
-  Object.assign(rp, { n, T, acts, x, y, h, t: 0, carry: 0,
+  Object.assign(rp, { n, T, acts, log: null, x, y, h, t: 0, carry: 0,
                       start: [x.slice(), y.slice(), h.slice()], snaps: [] });
   rp.snaps[0] = rp.start;
 }
 
 /** Every robot's action of step ``t`` applied (moves are not checked: a replay). */
 function advance() {
+  if (rp.log) { place(rp.t + 1); return; }
   const { n, T, acts, x, y, h, t } = rp;
   for (let i = 0; i < n; i++) {
     const a = acts[i * T + t];
@@ -59,6 +90,7 @@ function advance() {
 /** The robots at step ``t``: from the nearest snapshot before it. */
 function seek(t) {
   t = Math.max(0, Math.min(rp.T, t));
+  if (rp.log) { place(t); return; }
   if (t < rp.t || Math.floor(t / EVERY) > Math.floor(rp.t / EVERY)) {
     let k = Math.floor(t / EVERY);
     while (!rp.snaps[k]) k--;
@@ -152,7 +184,8 @@ $("replay-file").addEventListener("change", async (ev) => {
   const file = ev.target.files[0];
   if (!file || !state.cells) return;
   try {
-    load(JSON.parse(await file.text()));
+    const text = await file.text();
+    if (/^\s*[{[]/.test(text)) load(JSON.parse(text)); else loadEvents(text);
   } catch (e) {
     say(`Replay: ${e.message}`, "error", "replay-status");
     return;

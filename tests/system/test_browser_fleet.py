@@ -386,3 +386,36 @@ def test_running_sessions_are_listed_and_one_is_watched(page, server):
     assert "goes on" in page.text_content("#live-status")
     assert httpx.get(f"{server}/v1/fleets/{fid}").status_code == 200
     httpx.delete(f"{server}/v1/fleets/{fid}")
+
+
+def test_a_sessions_event_log_replays(page, server, tmp_path):
+    """A session's event log (the stream's text, as a client recorded it: here one event
+    the server sent, then two more in its format) replays on the session's map."""
+    robots = [{"id": f"v{i}", "cell": {"x": 2 + 3 * i, "y": 2}, "heading": 0}
+              for i in range(3)]
+    fid = httpx.post(server + "/v1/fleets", json={"map_id": "paper-outdoor-30",
+                                                  "robots": robots}).json()["fleet_id"]
+    assert httpx.post(f"{server}/v1/fleets/{fid}/step",
+                      json={"step": 0, "robots": robots}).status_code == 200
+    first = httpx.get(f"{server}/v1/fleets/{fid}/events", params={"limit": 1}).text
+    httpx.delete(f"{server}/v1/fleets/{fid}")
+    event = json.loads(next(line[5:] for line in first.splitlines()
+                            if line.startswith("data:")))
+    frames = [[(r["x"], r["y"], r["heading"]) for r in event["robots"]]]
+    log = first
+    for t in (1, 2):                               # the robots move east a cell a step
+        event["robots"] = [{**r, "x": r["x"] + t} for r in json.loads(
+            next(line[5:] for line in first.splitlines() if line.startswith("data:")))["robots"]]
+        event["step"] = t
+        frames.append([(r["x"], r["y"], r["heading"]) for r in event["robots"]])
+        log += f"id: {t}\nevent: step\ndata: {json.dumps(event)}\n\n"
+    path = tmp_path / "events.txt"
+    path.write_text(log)
+    choose_map(page, "paper-outdoor-30")
+    page.set_input_files("#replay-file", str(path))
+    page.wait_for_function("document.getElementById('canvas').dataset.replayStep === '0'")
+    for t in (2, 0, 1):
+        page.evaluate(f"""() => {{ const r = document.getElementById('replay-t');
+            r.value = '{t}'; r.dispatchEvent(new Event('input')); }}""")
+        sample = json.loads(page.get_attribute("#canvas", "data-replay-sample"))
+        assert sample == [list(p) for p in frames[t]], (t, sample)
