@@ -76,7 +76,9 @@ def run(out: Path, movingai: Path, queries: int | None = None, quick: bool = Fal
         markdown_table(["start", "readyz 200 (s)", "every kernel (s)",
                         "README's first plan at readyz", "bidirectional_astar at readyz"],
                        rows), "",
-        "Compile time per kernel group on the fresh start (s, in order): " +
+        "Time the server spent on each kernel group on the fresh start (s, in order; its "
+        "warm-up's child process compiles them into numba's cache, the server loads them "
+        "from there): " +
         ", ".join(f"{g} {s}" for g, s in groups.items()) + "."])
     write(out, "startup", {"machine": machine(), "runs": runs}, md)
     shutil.rmtree(tmp, ignore_errors=True)

@@ -2,8 +2,8 @@
 // (what `planner bench lifelong` and the start-kits write: `start` [[row, col, "E"], ...]
 // and `actualPaths`, one "F,R,C,W,..." string a robot), or a fleet session's event log
 // (the text of `GET /v1/fleets/{id}/events`: each step's robots), played with a time
-// slider at any speed. The map is drawn once into a bitmap; each frame draws only the robots (a path of
-// squares a colour), so that 10,000 robots play at the display's rate.
+// slider at any speed. The map is drawn once into a bitmap; each frame draws only the
+// robots (a path of squares a colour), so that 10,000 robots play at the display's rate.
 import { $, canvas, ctx, say, state } from "./core.js";
 import { draw } from "./map.js";
 import { clearFleet } from "./fleet.js";
@@ -16,7 +16,8 @@ const COLOURS = ["#1457c8", "#c83c96", "#00968c", "#965a14", "#6e3cbe", "#be7800
 const EVERY = 64;                 // steps between the kept snapshots (for seeking)
 
 const rp = { n: 0, T: 0, acts: null, log: null, x: null, y: null, h: null, start: null,
-             t: 0,             snaps: [], playing: false, carry: 0, last: 0, frames: 0, since: 0, busy: 0 };
+             t: 0, snaps: [], playing: false, carry: 0, last: 0, frames: 0, since: 0,
+             busy: 0 };
 
 /** A session's event log (Server-Sent Events text): each step event's robots, as
  *  frames of [x, y, heading] a robot. */
@@ -108,7 +109,9 @@ export function drawReplay(s, z) {
   for (let c = 0; c < COLOURS.length; c++) {
     ctx.fillStyle = COLOURS[c];
     ctx.beginPath();
-    for (let i = c; i < n; i += COLOURS.length) ctx.rect(x[i] * s + off, y[i] * s + off, side, side);
+    for (let i = c; i < n; i += COLOURS.length) {
+      ctx.rect(x[i] * s + off, y[i] * s + off, side, side);
+    }
     ctx.fill();
   }
   if (s * z >= 6) {                                       // headings, when cells are big
