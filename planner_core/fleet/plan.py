@@ -177,9 +177,7 @@ def _vertices(fg: FleetGrid, grid: Grid, robots: list[FleetRobot]) -> tuple[np.n
                                "height": grid.height})
             v = fg.vertex_of(x // fg.factor, y // fg.factor)
             if v < 0:
-                raise occupied(f"robot {r.id!r}: {which} {(x, y)} is blocked"
-                               + (" (its robot-sized cell is)" if fg.factor > 1 else ""),
-                               {"robot": r.id, which: cell})
+                raise _occupied(occupied, fg, grid, r.id, which, x, y)
             if v in seen:
                 raise RobotsShareCell(f"robots {seen[v]!r} and {r.id!r} share a {which} cell",
                                       {"robots": [seen[v], r.id], "which": which,
@@ -188,6 +186,28 @@ def _vertices(fg: FleetGrid, grid: Grid, robots: list[FleetRobot]) -> tuple[np.n
             vs[k] = v
         out.append(vs)
     return out[0], out[1]
+
+
+def _occupied(error, fg: FleetGrid, grid: Grid, rid: str, which: str, x: int, y: int):
+    """START_OCCUPIED or GOAL_OCCUPIED for robot ``rid``, naming the nearest map cell
+    whose (robot-sized) cell is free and that sending it instead would plan from."""
+    f = fg.factor
+    details: dict[str, Any] = {"robot": rid, which: {"x": x, "y": y}}
+    message = f"robot {rid!r}: {which} {(x, y)} is blocked" + \
+        (" (its robot-sized cell is)" if f > 1 else "")
+    free = np.flatnonzero(fg.vertex >= 0)
+    if len(free):
+        fx, fy = free % fg.width, free // fg.width
+        cx = np.minimum(fx * f + f // 2, grid.width - 1)      # a map cell inside each
+        cy = np.minimum(fy * f + f // 2, grid.height - 1)
+        d = np.hypot(cx - x, cy - y)
+        i = np.lexsort((cx, cy, d))[0]
+        near = {"x": int(cx[i]), "y": int(cy[i])}
+        details.update(nearest_free=near, distance=round(float(d[i]), 3),
+                       use={which: near})
+        message += (f"; the nearest free cell is ({near['x']}, {near['y']}): send it "
+                    f"as its {which}")
+    return error(message, details)
 
 
 def _metrics(paths: list[np.ndarray], goals: np.ndarray, lower_bound: int, began: float,

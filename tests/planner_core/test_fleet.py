@@ -373,3 +373,21 @@ def test_timing_turns_for_thousands_of_robots_takes_memory_by_the_makespan():
     vs, hs = with_turns(fg.nbrs.astype(np.int32), paths, heads)
     assert [len(v) for v in vs[:3]] == [length + 2] * 3  # a quarter turn, then the row
     assert all(int(h[-1]) == 0 for h in hs) and all(v[-1] == p[-1] for v, p in zip(vs, paths))
+
+
+@pytest.mark.parametrize("cell_size_m", [None, 2.0])
+def test_a_blocked_start_or_goal_names_the_nearest_free_cell_that_plans(cell_size_m):
+    b = np.zeros((16, 16), bool)
+    b[4:8, 4:8] = True
+    grid = Grid(b, resolution=1.0) if cell_size_m else Grid(b)
+    options = {"cell_size_m": cell_size_m} if cell_size_m else {}
+    for robots in ([("a", (5, 5), (14, 14))], [("a", (0, 0), (6, 6))]):
+        with pytest.raises(PlanningError) as refused:
+            plan_fleet(grid, robots, "lacam", time_limit_ms=200, **options)
+        d = refused.value.details
+        which = "start" if refused.value.code == "START_OCCUPIED" else "goal"
+        near = (d["use"][which]["x"], d["use"][which]["y"])
+        assert not b[near[1], near[0]] and "nearest free cell" in refused.value.message
+        rid, s, g = robots[0]
+        fixed = [(rid, near, g)] if which == "start" else [(rid, s, near)]
+        assert plan_fleet(grid, fixed, "lacam", time_limit_ms=200, **options).paths
