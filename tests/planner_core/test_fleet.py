@@ -274,8 +274,10 @@ def test_fleet_errors_name_the_robots():
     assert c == "ROBOTS_SHARE_CELL" and d["robots"] == ["a", "b"] and d["which"] == "start"
     c, d = code([("a", (0, 0), (1, 0)), ("b", (0, 1), (1, 0))])
     assert c == "ROBOTS_SHARE_CELL" and d["which"] == "goal"
-    assert code([("a", (2, 2), (1, 0))]) == ("START_OCCUPIED",
-                                             {"robot": "a", "start": {"x": 2, "y": 2}})
+    # the nearest free cells are the four a cell away; the first by y, then x, is (2, 1)
+    assert code([("a", (2, 2), (1, 0))]) == ("START_OCCUPIED", {
+        "robot": "a", "start": {"x": 2, "y": 2}, "nearest_free": {"x": 2, "y": 1},
+        "distance": 1.0, "use": {"start": {"x": 2, "y": 1}}})
     assert code([("a", (0, 0), (2, 2))])[0] == "GOAL_OCCUPIED"
     assert code([("a", (9, 0), (1, 0))])[0] == "START_OUTSIDE_MAP"
     assert code([("a", (0, 0), (0, -1))])[0] == "GOAL_OUTSIDE_MAP"
