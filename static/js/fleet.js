@@ -48,32 +48,9 @@ export function drawFleet(s, z = 1) {
     ctx.fillRect(rb.goal.x * s + s * 0.15, rb.goal.y * s + s * 0.15, s * 0.7, s * 0.7);
     ctx.globalAlpha = 1;
   });
-  if (plan) {
-    plan.robots.forEach((rp, i) => {
-      ctx.strokeStyle = robotColour(i);
-      ctx.globalAlpha = 0.6;
-      ctx.lineWidth = Math.max(2 / z, s / 5);
-      ctx.beginPath();
-      rp.waypoints.forEach((p, k) => {
-        const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
-        if (k === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
-      });
-      ctx.stroke();
-      ctx.globalAlpha = 1;
-    });
-  }
+  if (plan) plan.robots.forEach((rp, i) => polyline(rp.waypoints, i, Math.max(2 / z, s / 5), s));
   robots.forEach((rb, i) => {              // a live robot's committed window
-    if (!rb.path || rb.path.length < 2) return;
-    ctx.strokeStyle = robotColour(i);
-    ctx.globalAlpha = 0.6;
-    ctx.lineWidth = Math.max(1.5 / z, s / 6);
-    ctx.beginPath();
-    rb.path.forEach((p, k) => {
-      const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
-      if (k === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
-    });
-    ctx.stroke();
-    ctx.globalAlpha = 1;
+    if (rb.path && rb.path.length > 1) polyline(rb.path, i, Math.max(1.5 / z, s / 6), s);
   });
   const labels = s * z >= 16 && robots.length <= 60;
   robots.forEach((rb, i) => {
@@ -97,6 +74,20 @@ export function drawFleet(s, z = 1) {
     if (labels || i === hover) label(rb.id, X, Y - r - 3 / z, z);
   });
   canvas.dataset.robots = String(robots.length);
+}
+
+/** Cells joined through their centres in robot i's colour, ``width`` map pixels wide. */
+function polyline(cells, i, width, s) {
+  ctx.strokeStyle = robotColour(i);
+  ctx.globalAlpha = 0.6;
+  ctx.lineWidth = width;
+  ctx.beginPath();
+  cells.forEach((p, k) => {
+    const X = (p.x + 0.5) * s, Y = (p.y + 0.5) * s;
+    if (k === 0) ctx.moveTo(X, Y); else ctx.lineTo(X, Y);
+  });
+  ctx.stroke();
+  ctx.globalAlpha = 1;
 }
 
 function label(text, X, Y, z = 1) {

@@ -54,14 +54,14 @@ def test_the_waypoints_that_corners_and_turns_add_are_counted_before_solving(tmp
                "goal": {"x": 199 - k % 100, "y": 199 - k // 100}, "heading": 2}
               for k in range(400)]                   # each must turn and has a corner
     with client(tmp_path, max_answer_points=1000) as c:
-        assert fleet(c).status_code == 200        # the fleet kernels compiled: time the rest
-        t = time.perf_counter()
         r = c.post("/v1/fleet/plan", json={"map": {"format": "rows", "rows": rows},
                                             "robots": robots, "include_paths": False,
                                             "options": {"time_limit_ms": 20000,
                                                         "model": "rotation"}})
         e = assert_error(r, 422, "ANSWER_TOO_LARGE")
-        assert time.perf_counter() - t < 5 and e["details"]["least_points"] >= 400 * 3
+        # least_points: refused by the check before solving (after it, the answer's
+        # budget would say how many points it had counted instead)
+        assert e["details"]["least_points"] >= 400 * 3 and "points" not in e["details"]
         assert "compress_path" not in e["message"] and "fewer robots" in e["message"]
 
 

@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, precondition, rule
 
+from tests.app.test_fleet_sessions import do        # a robot's move, by the test's rules
 from tests.helpers.loopwatch import slowest
 from tests.helpers.probes import LivenessProcess
 from tests.helpers.redis_server import running_redis
@@ -31,22 +32,9 @@ LOOP_CPU_MS = 100
 ROWS = ["." * 16] * 3 + ["..@@@@....@@@@.."] + ["." * 16] * 4 + ["....@@@@@@@@...."] + \
        ["." * 16] * 3
 FREE = [(x, y) for y, row in enumerate(ROWS) for x, ch in enumerate(row) if ch == "."]
-AHEAD = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
-OMNI = {"east": (1, 0), "south": (0, 1), "west": (-1, 0), "north": (0, -1), "wait": (0, 0)}
 BASE: dict[str, str] = {}
 #: (method, route, status) -> how many were sent, over the whole run
 SENT: dict[tuple[str, str, int], int] = {}
-
-
-def do(state, action):
-    """A robot's (x, y, heading) after an action, by the test's own rules."""
-    x, y, h = state
-    if action in OMNI:
-        dx, dy = OMNI[action]
-        return x + dx, y + dy, h
-    if action == "F":
-        return x + AHEAD[h][0], y + AHEAD[h][1], h
-    return x, y, {"R": (h + 1) % 4, "C": (h + 3) % 4, "W": h}[action]
 
 
 def observations(ids, states):
