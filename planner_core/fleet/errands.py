@@ -97,7 +97,7 @@ def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
     known = cand[slots >= 0]
     if len(known) == 0:
         return []
-    d = tables.slab[slots[slots >= 0]][:, np.asarray(robots, np.int64)].T.astype(np.float64)
+    d = tables.distances(slots[slots >= 0], np.asarray(robots, np.int64)).T.astype(np.float64)
     far = d == tables.unreachable
     if waited is not None:
         w = np.asarray(waited, np.float64)[known]

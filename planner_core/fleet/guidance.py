@@ -1,0 +1,54 @@
+"""Guidance: per-cell, per-direction costs of a forward move, which the heading-aware
+distance tables (:mod:`.goal_tables`) add up instead of counting steps, so that the
+planners' robots keep to a traffic flow (WPPL's and EPIBT's guidance graphs; Zhang et al.,
+IJCAI 2024).
+
+A guidance is data: ``costs[v, d]``, uint16 >= 1, the cost of moving from vertex ``v`` in
+direction ``d`` (0 east, 1 south, 2 west, 3 north); a quarter turn costs :data:`TURN`.
+Built in (:data:`KINDS`):
+
+- ``none``: every move costs 1, as many as steps (the distances are true step counts);
+- ``rows``: alternating one-way rows and columns (row y flows east when y is even, west
+  when odd; column x flows south when x is even, north when odd): a move with the flow
+  costs 1, against it :data:`AGAINST`.
+
+Or given: any ``(V, 4)`` array of positive integers (:func:`check`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+#: the cost of a quarter turn
+TURN = 1
+#: the cost of a move against the flow of ``rows``
+AGAINST = 3
+KINDS = ("none", "rows")
+#: the largest cost a guidance may give one move
+MAX_COST = 1000
+
+
+def build(kind: str, cells: np.ndarray, width: int) -> np.ndarray:
+    """The ``(V, 4)`` move costs of a built-in guidance on vertices at flat ``cells``
+    (``y * width + x``); ValueError names the kinds when ``kind`` is unknown."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown guidance {str(kind)[:40]!r}: one of {', '.join(KINDS)}")
+    costs = np.ones((len(cells), 4), np.uint16)
+    if kind == "rows":
+        x, y = cells % width, cells // width
+        east = y % 2 == 0                        # the row's flow: east, else west
+        south = x % 2 == 0                       # the column's flow: south, else north
+        costs[~east, 0] = AGAINST
+        costs[east, 2] = AGAINST
+        costs[~south, 1] = AGAINST
+        costs[south, 3] = AGAINST
+    return costs
+
+
+def check(costs, vertices: int) -> np.ndarray:
+    """``costs`` as a ``(vertices, 4)`` uint16 array, or ValueError saying what is wrong."""
+    a = np.asarray(costs)
+    if a.shape != (vertices, 4) or not np.issubdtype(a.dtype, np.integer):
+        raise ValueError(f"a guidance is ({vertices}, 4) integers, not {a.shape} {a.dtype}")
+    if a.size and (a.min() < 1 or a.max() > MAX_COST):
+        raise ValueError(f"guidance costs are from 1 to {MAX_COST}")
+    return a.astype(np.uint16)
