@@ -68,8 +68,9 @@ class FleetCreate(Strict):
                         "what it does now, then the committed window")
     vda5050: FleetVda | None = Field(None, description="answer every step with each "
                                      "robot's VDA 5050 order update too")
-    rollouts: int = Field(0, ge=0, le=1000, description="the planner's rollouts per step: "
-                          "0, as many as half the step's budget allows; n, exactly n within "
+    rollouts: int = Field(0, ge=0, le=1000, description="the planner's LNS runs (operations) "
+                          "or rollouts (PIBT over the cells) per step: 0, as many as the "
+                          "step's budget allows; n, exactly n within "
                           "the budget (a step's answer then depends only on the session's "
                           "state, not on the machine's speed: reproducible runs)")
 

@@ -36,16 +36,21 @@ from .. import compiled
 from ..clock import clock
 from ..errors import InvalidRequest
 from ..grid import Grid
+from . import guidance as guidance_costs
+from .epibt_step import OperationSteps
 from .goal_tables import DEFAULT_BYTES, GoalTables, bytes_needed
 from .graph import FleetGrid, fleet_grid
 from .lifelong_pibt import DONE, TIMED_OUT, rollout, step_actions, way_out
-from .models import ROTATION, apply, model_id, wait_action
+from .models import ROTATION, apply, legalise, model_id, wait_action
 from .rng import seed_state
 
 
 #: the priority noise of a rollout after the first, in steps of an errand's age (the
 #: noise table and the long runs: docs/BENCHMARKS.md)
 NOISE = 8.0
+#: the share of a step's budget the operations' LNS may run to (the rest: the check and
+#: the answer)
+OPERATIONS_SHARE = 0.9
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
 #: the pusher's cell) and would wait at its mouth for good; the leaving one goes first
@@ -86,15 +91,30 @@ class LifelongPlanner:
     ``replan``, every step plans afresh and the window is only answered (a fleet session's
     rule: whichever replica serves a step plans it alike; docs/BENCHMARKS.md compares it
     with following the window).
+
+    With ``operations`` (the rotation model), a step plans multi-action operations on
+    heading-aware tables weighted by the ``guidance`` (:mod:`.guidance`), the window their
+    first actions (at most ``depth``), then improves them by LNS on ``threads`` cores for the
+    rest of its budget (:mod:`.epibt_step`; ``rollouts`` > 0: exactly that many LNS runs,
+    the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
+    operation; ``throttle``: the share of robots farthest from their goals held back).
+    Without it, PIBT over
+    the cells as above.
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
                  seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES,
                  horizon: int = 0, rollout_share: float = 0.5, rollouts: int = 0,
-                 window: int = 1, replan: bool = False):
+                 window: int = 1, replan: bool = False, operations: bool = False,
+                 guidance: str = "none", threads: int | None = None, lns: bool = True,
+                 depth: int = 3, throttle: float = 0.0):
         compiled.ensure("fleet")
-        if not 1 <= window <= max(1, horizon):
-            raise ValueError(f"window must be from 1 to the horizon ({horizon}), not {window}")
+        most = depth if operations else max(1, horizon)
+        if not 1 <= window <= most:
+            raise ValueError(f"window must be from 1 to the {'depth' if operations else 'horizon'}"
+                             f" ({most}), not {window}")
+        if operations and model_id(model) != ROTATION:
+            raise ValueError("operations plan the rotation model")
         self.fg = grid if isinstance(grid, FleetGrid) else fleet_grid(grid)
         self.model = model_id(model)
         self.n = int(robots)
@@ -106,7 +126,13 @@ class LifelongPlanner:
         self.committed = np.empty((0, self.n), np.int64)
         self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._cancelled = self._tried = 0     # the last step's legalised moves, rollouts
-        self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes)
+        costs = guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
+            if operations else None
+        self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes, costs)
+        self.ops = OperationSteps(self.fg.nbrs, self.tables, self.n, threads, lns, depth,
+                                  throttle, follow, carry=window == 1 and not replan) \
+            if operations else None
+        self._seed, self._steps = int(seed), 0
         self.rng = seed_state(seed)
         self._goal = np.full(self.n, -2, np.int64)
         self._age = np.zeros(self.n, np.float64)
@@ -159,9 +185,14 @@ class LifelongPlanner:
             self._age[goal == pos] = 0.0
         built = self.tables.built
         self._cancelled = self._tried = 0
+        self._steps += 1
         if self.replan or not self._on_window(pos, head, goal) or \
                 (self.committed[0][pinned] != fixed[pinned]).any():
-            self.committed = self._plan(pos, head, goal, fixed, t0, budget_ms, deadline)
+            self.committed = self._plan(pos, head, goal, fixed, t0, budget_ms, deadline) \
+                if self.ops is None else self._plan_operations(
+                    pos, head, goal, fixed, budget_ms,
+                    t0 + OPERATIONS_SHARE * budget_ms / 1000.0,
+                    self._seed * 1000003 + self._steps if seed is None else seed)
         actions = self.committed[0].copy() if len(self.committed) else \
             np.full(self.n, wait_action(self.model), np.int64)
         status = DONE if len(self.committed) else TIMED_OUT
@@ -171,6 +202,10 @@ class LifelongPlanner:
             status = TIMED_OUT
         actions[pinned] = fixed[pinned]
         self._advance(pos, head, goal, actions)
+        if self.ops is not None:
+            if status == TIMED_OUT:
+                self.ops.forget()
+            self.ops.expect(*self._expected[:2])
         return actions, StepReport(int(status), int(self._cancelled),
                                    self.tables.built - built,
                                    (time.perf_counter() - t0) * 1000.0, self._tried)
@@ -210,6 +245,24 @@ class LifelongPlanner:
             deadline, fixed, actions)
         return actions[None] if status == DONE else np.empty((0, self.n), np.int64)
 
+    def _plan_operations(self, pos, head, goal, fixed, budget_ms, deadline,
+                         seed) -> np.ndarray:
+        """A new window by operations (:attr:`ops`), each joint action checked legal after
+        the one before: ``(k, robots)`` (cut after a joint action the check changed)."""
+        slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
+        window = self.ops.step(pos, head, goal, slot, deadline, seed, self.rollouts,
+                               fixed if (fixed >= 0).any() else None, self.window)
+        self._tried = self.ops.lns_runs
+        p, h = pos, head
+        for k in range(len(window)):
+            self._cancelled = legalise(self.model, self.fg.nbrs, p, h, window[k],
+                                       self.follow)
+            if self._cancelled:
+                self.ops.forget()
+                return window[:k + 1]
+            p, h = apply(self.model, self.fg.nbrs, p, h, window[k])
+        return window
+
     def _leaving(self, pos, slot) -> np.ndarray:
         """The robots in a dead end whose way to their goal leads out of it."""
         out = self._way_out[pos]
@@ -243,12 +296,19 @@ class LifelongPlanner:
 
 #: rollout steps a fleet session's planner looks ahead (at least the window)
 HORIZON = 5
+#: the longest window a session plans by operations (deeper operations grow as 3^depth)
+OPERATION_WINDOW = 6
+#: the least depth of a session's operations, and its guidance
+SESSION_DEPTH, SESSION_GUIDANCE = 3, "rows"
 
 
 class SessionPlanner:
     """The planner of one session on one map version, with the regions of its free
     cells (``regions[y, x]``: 0 blocked, else the connected part's label); ``lock``: one
-    step at a time plans with it."""
+    step at a time plans with it. In the rotation model with windows of at most
+    :data:`OPERATION_WINDOW` it plans by operations (their depth the window, at least
+    :data:`SESSION_DEPTH`; one-way rows guidance) when their heading-aware tables fit
+    ``table_bytes``; else by PIBT over the cells with rollouts."""
 
     def __init__(self, grid: Grid, robots: int, model: str, window: int,
                  kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int):
@@ -257,10 +317,15 @@ class SessionPlanner:
         fg = fleet_grid(grid, kept=kept)
         check_tables(fg.size, robots, table_bytes)
         self.regions, _ = ndimage.label(~fg.blocked)
+        costs = guidance_costs.build(SESSION_GUIDANCE, fg.cells, fg.width)
+        ops = model == "rotation" and window <= OPERATION_WINDOW and \
+            bytes_needed(fg.size, robots, costs) <= table_bytes
         self.planner = LifelongPlanner(fg, robots, model, follow=False,
                                        table_bytes=table_bytes,
                                        horizon=max(HORIZON, window), window=window,
-                                       replan=True, rollouts=rollouts)
+                                       replan=True, rollouts=rollouts, operations=ops,
+                                       guidance=SESSION_GUIDANCE,
+                                       depth=max(SESSION_DEPTH, window))
         self.lock = threading.Lock()
 
     def unreachable(self, cells: list[tuple[int, int]], robots: np.ndarray) -> str | None:
