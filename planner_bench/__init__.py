@@ -23,14 +23,22 @@ def run_bench(args) -> int:
         return run(out=out, movingai=movingai, queries=args.queries, quick=args.quick,
                    figures_dir=Path(args.figures) if args.figures else None)
     if args.suite == "lifelong":
-        if not args.instance:
-            print("planner bench lifelong needs an instance JSON", file=sys.stderr)
+        if not args.instance and not args.instances:
+            print("planner bench lifelong needs an instance JSON or --instances DIR",
+                  file=sys.stderr)
             return 2
-        from .lifelong import run_instance
+        from .lifelong import run_folder, run_instance
+        options = dict(assigner=args.assigner, window=args.window, service=args.service,
+                       replicas=args.replicas, kill_every=args.kill_every,
+                       replan=args.replan, vda=args.vda5050, rollouts=args.rollouts,
+                       session=args.session, planner_kind=args.planner,
+                       guidance=args.guidance, depth=args.depth, lns=not args.no_lns,
+                       throttle=args.throttle)
+        if args.instances:
+            return run_folder(args.instances, args.steps, args.step_ms, args.referee, out,
+                              **options)
         return run_instance(args.instance, args.steps, args.step_ms, args.referee, out,
-                            args.assigner, args.window, args.service, args.replicas,
-                            args.kill_every, args.replan, args.vda5050, args.rollouts,
-                            args.session)
+                            **options)
     if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
         print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
               "directory (give --movingai DIR)", file=sys.stderr)

@@ -31,6 +31,8 @@ PLANNER_SHARE = 0.8
 #: steps a rollout looks ahead (:class:`LifelongPlanner`; longer ones did no better:
 #: docs/BENCHMARKS.md)
 HORIZON = 5
+#: actions per operation (deeper did better up to 6 on random-32-32-20: docs/BENCHMARKS.md)
+DEPTH = 6
 
 
 def simulation_time(path: Path) -> int | None:
@@ -58,17 +60,24 @@ def _cells(inst: Instance, locs: np.ndarray) -> np.ndarray:
 def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              progress: bool = False, horizon: int = HORIZON,
              assigner: str = "instance", window: int = 1,
-             replan: bool = False, rollouts: int = 0) -> tuple[Simulation, dict]:
+             replan: bool = False, rollouts: int = 0,
+             planner_kind: str = "operations", guidance: str = "rows", depth: int = DEPTH,
+             lns: bool = True, throttle: float = 0.0) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
     ``instance`` (the instance's 2023 strategy) or ``nearest`` (ours,
     :func:`planner_core.fleet.errands.assign_nearest`, on the planner's tables).
     ``window`` > 1: the planner commits to that many joint actions, robots never follow
     one another (so that a robot may run late: what a dispatcher's session needs);
     ``replan``: every step plans afresh, the window not followed, its random draws from
-    the step's number (a session's rules); ``rollouts`` > 0: exactly that many a step."""
+    the step's number (a session's rules); ``rollouts`` > 0: exactly that many a step.
+    ``planner_kind``: ``operations`` (EPIBT and LNS with ``guidance``, ``depth`` actions
+    per operation, ``lns``, ``throttle``) or ``cells`` (PIBT over the cells, rollouts)."""
+    ops = planner_kind == "operations"
     planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
-                              horizon=max(horizon, window), window=window,
-                              follow=window == 1, replan=replan, rollouts=rollouts)
+                              horizon=0 if ops else max(horizon, window), window=window,
+                              follow=window == 1, replan=replan, rollouts=rollouts,
+                              operations=ops, guidance=guidance, depth=depth, lns=lns,
+                              throttle=throttle)
     vertex = planner.fg.vertex
 
     made = []                 # the simulation (it gives its first errands as it is made)
@@ -106,6 +115,9 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     stats = {"steps": steps, "step_ms_budget": step_ms,
              "step_ms_median": float(np.median(a)), "step_ms_p99": float(np.percentile(a, 99)),
              "step_ms_max": float(a.max()), "planner_timed_out_steps": int(timed_out),
+             "planner": planner_kind, "guidance": guidance if ops else None,
+             "depth": depth if ops else None, "lns": lns if ops else None,
+             "throttle": throttle if ops else None,
              "rollouts_per_step_median": float(np.median(tried)),
              "moves_cancelled_by_final_check": int(cancelled),
              "distance_tables_built": planner.tables.built,
@@ -181,7 +193,16 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                  out: Path, assigner: str = "instance", window: int = 1,
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
                  replan: bool = False, vda: bool = False, rollouts: int = 0,
-                 session: bool = False) -> int:
+                 session: bool = False, planner_kind: str | None = None,
+                 guidance: str = "rows", depth: int = DEPTH, lns: bool = True,
+                 throttle: float = 0.0) -> int:
+    """Run one instance (see the module); returns the exit code (0: every run valid and,
+    with the referee, confirmed). ``planner_kind`` None: operations."""
+    planner_kind = planner_kind or "operations"
+    if planner_kind == "operations" and window > depth:
+        print(f"planner bench lifelong: a window of {window} is longer than the "
+              f"operations' depth ({depth})", file=sys.stderr)
+        return 2
     path = Path(instance)
     try:
         inst = load_instance(path)
@@ -210,8 +231,16 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
           f"errands by {inst.strategy if assigner == 'instance' else assigner}, "
           f"{step_ms:g} ms per step", file=sys.stderr)
     sim, stats = simulate(inst, steps, step_ms, progress=True, assigner=assigner,
-                          window=window, replan=replan, rollouts=rollouts)
+                          window=window, replan=replan, rollouts=rollouts,
+                          planner_kind=planner_kind, guidance=guidance, depth=depth, lns=lns,
+                          throttle=throttle)
     name = inst.name if assigner == "instance" else f"{inst.name}-{assigner}"
+    if planner_kind == "operations":
+        if (guidance, depth, lns, throttle) != ("rows", DEPTH, True, 0.0):
+            name += f"-{guidance}-depth{depth}" + ("" if lns else "-nolns") + \
+                (f"-throttle{throttle:g}" if throttle else "")
+    else:
+        name += "-cells"
     if window > 1:
         name += f"-window{window}"
     if replan:
@@ -223,7 +252,8 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
     result = sim.output()
     plan_file.write_text(json.dumps(result))
     plot(sim, out / f"{name}.png", name)
-    summary = {"instance": inst.name, "assigner": assigner, "window": window,
+    summary = {"instance": inst.name, "step_ms": step_ms, "assigner": assigner,
+               "window": window,
                "replan": replan, "rollouts": rollouts,
                "robots": len(inst.starts),
                "errands": sim.finished,
@@ -239,3 +269,39 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                                      and ref.get("AllValid") == result["AllValid"])
     _record(out, name, summary)
     return 0 if sim.all_valid and summary.get("referee_agrees", True) else 1
+
+
+def run_folder(folder: str, steps: int | None, step_ms: float, referee_bin: str | None,
+               out: Path, **options) -> int:
+    """Every instance JSON in ``folder`` (sorted), one after the other, then one table of
+    them all in ``OUT/table.md``; returns the worst exit code."""
+    paths = sorted(p for p in Path(folder).glob("*.json") if p.name != "simulation_time.json")
+    if not paths:
+        print(f"planner bench lifelong: no instance JSON in {folder}", file=sys.stderr)
+        return 2
+    code = 0
+    for p in paths:
+        code = max(code, run_instance(str(p), steps, step_ms, referee_bin, out, **options))
+    write_table(out)
+    return code
+
+
+def write_table(out: Path) -> None:
+    """``OUT/table.md``: one row per run recorded in ``OUT/summary.json``."""
+    runs = json.loads((out / "summary.json").read_text())
+    rows = ["| run | robots | steps | step ms | planner | errands | AllValid | referee's "
+            "errands | step ms median / p99 / max |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in sorted(runs.items()):
+        if "errands" not in r:
+            continue
+        ref = r.get("referee", {})
+        how = r.get("planner", "cells")
+        if how == "operations":
+            how += (f" ({r['guidance']}, depth {r['depth']}{'' if r['lns'] else ', no LNS'}"
+                    + (f", throttle {r['throttle']:g}" if r.get("throttle") else "") + ")")
+        rows.append(f"| {name} | {r['robots']} | {r['steps']} | {r.get('step_ms', '')} | "
+                    f"{how} | {r['errands']} | {r['all_valid']} | "
+                    f"{ref.get('numTaskFinished', '–')} ({ref.get('AllValid', '–')}) | "
+                    f"{r['step_ms_median']:.1f} / {r['step_ms_p99']:.1f} / "
+                    f"{r['step_ms_max']:.1f} |")
+    (out / "table.md").write_text("\n".join(rows) + "\n")

@@ -191,6 +191,22 @@ def build_parser() -> argparse.ArgumentParser:
                         "the robots report VDA 5050 state messages")
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
+    b.add_argument("--instances", default=None,
+                   help="lifelong: run every instance JSON in this folder and write one "
+                        "table (OUT/table.md)")
+    b.add_argument("--planner", choices=["operations", "cells"], default=None,
+                   help="lifelong: multi-action operations with LNS (default) or PIBT over "
+                        "the cells with rollouts")
+    b.add_argument("--guidance", choices=["none", "rows"], default="rows",
+                   help="lifelong, operations: the move costs of the distance tables "
+                        "(default rows: alternating one-way rows and columns)")
+    b.add_argument("--depth", type=int, default=6,
+                   help="lifelong, operations: actions per operation (default 6)")
+    b.add_argument("--no-lns", action="store_true",
+                   help="lifelong, operations: EPIBT's pass alone, no LNS after it")
+    b.add_argument("--throttle", type=float, default=0.0,
+                   help="lifelong, operations: the share of robots farthest from their goals "
+                        "held back each step (default 0)")
     b.set_defaults(func=cmd_bench)
 
     w = sub_parser("warm", help="compile every kernel into numba's cache ahead of time")

@@ -181,3 +181,28 @@ def test_an_instance_driven_through_a_session_over_http_and_in_process(tmp_path,
     assert local["late_steps"] == served["late_steps"] == 0
     assert local["errands"] == served["errands"]
     assert local["actions_sha256"] == served["actions_sha256"]
+
+
+def test_a_folder_of_instances_gives_one_table(tmp_path):
+    """``planner bench lifelong --instances DIR``: every instance JSON of the folder run,
+    one row each in OUT/table.md, and the planner's options in each summary."""
+    from planner_cli import main
+    rng = np.random.default_rng(8)
+    rows = ["".join("@" if v else "." for v in r) for r in rng.random((10, 10)) < 0.15]
+    free = [k for k in range(100) if rows[k // 10][k % 10] == "."]
+    folder = tmp_path / "instances"
+    folder.mkdir()
+    path = write_instance(folder, rows, [int(v) for v in rng.choice(free, 8, replace=False)],
+                          [int(v) for v in rng.choice(free, 200)])
+    spec = json.loads(path.read_text())
+    (folder / "other.json").write_text(json.dumps({**spec, "teamSize": 4}))
+    out = tmp_path / "out"
+    assert main(["bench", "lifelong", "--instances", str(folder), "--steps", "30",
+                 "--step-ms", "1000", "--depth", "3", "--rollouts", "2",
+                 "--out", str(out)]) == 0
+    runs = json.loads((out / "summary.json").read_text())
+    assert set(runs) == {"i-rows-depth3-rollouts2", "other-rows-depth3-rollouts2"}
+    assert [runs[k]["robots"] for k in sorted(runs)] == [8, 4]
+    assert all(r["planner"] == "operations" and r["all_valid"] for r in runs.values())
+    table = (out / "table.md").read_text().splitlines()
+    assert len(table) == 4 and table[2].startswith("| i-rows-depth3-rollouts2 | 8 | 30 |")
