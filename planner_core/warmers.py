@@ -70,9 +70,9 @@ def _grid() -> None:
 
 def _fleet() -> None:
     """Every fleet solver in both robot models, the refinement and the execution graph
-    once, on robots that must give way to each other, and a task assignment (the grid
-    group's cost matrix plus scipy, which compiles nothing but takes 150 ms to import: not
-    in a request's budget)."""
+    once, the lifelong planner's PIBT and operations (with LNS), on robots that must give
+    way to each other, and a task assignment (the grid group's cost matrix plus scipy,
+    which compiles nothing but takes 150 ms to import: not in a request's budget)."""
     blocked = np.zeros((6, 12), bool)
     blocked[1:5, 3:9] = True
     robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
@@ -92,6 +92,10 @@ def _fleet() -> None:
     for model in ("rotation", "omni"):
         LifelongPlanner(grid, len(robots), model, horizon=2).step(
             cells, np.zeros(len(robots)), goals, 1.0)
+    for follow, window in ((True, 1), (False, 3)):      # the bench's and a session's
+        LifelongPlanner(grid, len(robots), operations=True, guidance="rows", rollouts=2,
+                        follow=follow, window=window, replan=not follow).step(
+            cells, np.zeros(len(robots)), goals, 1000.0)
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):
