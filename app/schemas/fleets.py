@@ -107,8 +107,8 @@ class FleetInfo(BaseModel):
     window: int
     step_ms: float
     assigner: str
-    rollouts: int = Field(..., description="rollouts per step (0: as many as the budget "
-                          "allows)")
+    rollouts: int = Field(..., description="LNS runs (operations) or rollouts (PIBT over "
+                          "the cells) per step (0: as many as the budget allows)")
     counts: FleetCounts
     robots: list[SessionRobot] | None = optional("each robot's last observed state and "
                                                  "errand")

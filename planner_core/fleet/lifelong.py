@@ -1,26 +1,31 @@
 """A lifelong fleet planner: every time step, one action per robot, for robots whose errands
 keep coming (the League of Robot Runners' setting).
 
-Each step runs PIBT (priority inheritance with backtracking, Okumura et al., AIJ 2022;
-its kernels in :mod:`.lifelong_pibt`) over the cells, as the 2023 winners' planners do at
-their core: a robot's priority grows with the steps since it got its errand, and it takes
-the free neighbour cell nearest its goal (on the goal's shared distance table,
+Two step planners. **By operations** (the rotation model; the bench's default and a
+session's for windows up to :data:`OPERATION_WINDOW`): every robot holds a sequence of
+actions over F/R/C/W, planned by PIBT over those operations on heading-aware distance
+tables weighted by a guidance (one-way rows and columns, :mod:`.guidance`), then improved
+by LNS on both cores for the rest of the budget (:mod:`.epibt_step`, :mod:`.epibt`; the
+2024 winner's EPIBT and the 2023 winner's guidance and LNS).
+
+**Over the cells** (``omni``, longer windows, ``operations`` False): PIBT (priority
+inheritance with backtracking, Okumura et al., AIJ 2022; its kernels in
+:mod:`.lifelong_pibt`): a robot's priority grows with the steps since it got its errand,
+and it takes the free neighbour cell nearest its goal (on the goal's shared distance table,
 :mod:`.goal_tables`), pushing the robot there first. In the ``rotation`` model
 (:mod:`.models`) a robot whose chosen cell is not ahead turns toward it and stays, and a
 robot that planned to move into the cell of one that stays waits too. Two rules keep dense
 fleets from locking up: a robot leaving a dead end (:func:`.lifelong_pibt.way_out`) toward
 its goal goes before every other, since the robot bound into the pocket cannot push it
 out; and robots that may not follow one another never plan a cycle of moves, which none of
-them could make. Last, :func:`.models.legalise` makes the joint action legal whatever came
-before, so a step never answers an invalid joint action; past its budget it answers every
-robot waiting. A step may compare rollouts of several steps and commit to a window of the
-best one's joint actions, kept while the robots follow it (:class:`LifelongPlanner`). A fleet session plans with one
-per map version (:class:`SessionPlanner`), kept per process (:class:`SessionPlanners`).
+them could make. A step may compare rollouts of several steps and commit to a window of the
+best one's joint actions, kept while the robots follow it.
 
-What it does not do yet, against the field's best (WPPL: guidance graphs and LNS
-refinement of the window; EPIBT: multi-action operations): see docs/BENCHMARKS.md for the
-gap this leaves, and for the jams of opposing streams in one-cell aisles that traffic
-rules would prevent.
+Either way :func:`.models.legalise` makes every joint action legal whatever came before,
+so a step never answers an invalid joint action; past its budget it answers every robot
+waiting (:class:`LifelongPlanner`). A fleet session plans with one per map version
+(:class:`SessionPlanner`), kept per process (:class:`SessionPlanners`). The gap to the
+field's best that remains is measured in docs/BENCHMARKS.md.
 """
 from __future__ import annotations
 
