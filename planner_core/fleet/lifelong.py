@@ -98,20 +98,20 @@ class LifelongPlanner:
     with following the window).
 
     With ``operations`` (the rotation model), a step plans multi-action operations on
-    heading-aware tables weighted by the ``guidance`` (:mod:`.guidance`), the window their
+    heading-aware tables weighted by the ``guidance`` (:mod:`.guidance`: a built-in kind or
+    the ``(vertices, 4)`` move costs of :attr:`fg`'s vertices), the window their
     first actions (at most ``depth``), then improves them by LNS on ``threads`` cores for the
     rest of its budget (:mod:`.epibt_step`; ``rollouts`` > 0: exactly that many LNS runs,
     the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
     operation; ``throttle``: the share of robots farthest from their goals held back).
-    Without it, PIBT over
-    the cells as above.
+    Without it, PIBT over the cells as above.
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
                  seed: int = 0, follow: bool = True, table_bytes: int = DEFAULT_BYTES,
                  horizon: int = 0, rollout_share: float = 0.5, rollouts: int = 0,
                  window: int = 1, replan: bool = False, operations: bool = False,
-                 guidance: str = "none", threads: int | None = None, lns: bool = True,
+                 guidance: str | np.ndarray = "none", threads: int | None = None, lns: bool = True,
                  depth: int = 3, throttle: float = 0.0):
         compiled.ensure("fleet")
         most = depth if operations else max(1, horizon)
@@ -131,8 +131,9 @@ class LifelongPlanner:
         self.committed = np.empty((0, self.n), np.int64)
         self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._cancelled = self._tried = 0     # the last step's legalised moves, rollouts
-        costs = guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
-            if operations else None
+        costs = None if not operations else \
+            guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
+            if isinstance(guidance, str) else guidance_costs.check(guidance, self.fg.size)
         self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes, costs)
         self.ops = OperationSteps(self.fg.nbrs, self.tables, self.n, threads, lns, depth,
                                   throttle, follow, carry=window == 1 and not replan) \

@@ -280,3 +280,64 @@ def test_without_following_operations_finish_more_than_pibt_over_the_cells():
         assert sim.all_valid
         done[ops] = sim.finished
     assert done[True] >= 1.15 * done[False], done
+
+
+def instance(seed, h, w, n, density=0.2):
+    rng = np.random.default_rng(seed)
+    blocked = random_grid(rng, h, w, density)
+    free = np.flatnonzero(~blocked.ravel())
+    return blocked, rng.choice(free, n, replace=False), rng.choice(free, 40 * n)
+
+
+def test_one_way_rows_finish_more_errands_than_no_guidance():
+    """Guidance: the same instances, seeds and LNS runs, with and without one-way rows."""
+    done = {}
+    for kind in ("none", "rows"):
+        done[kind] = 0
+        for seed in range(3):
+            blocked, starts, tasks = instance(seed, 12, 24, 60)
+            planner = LifelongPlanner(Grid(blocked), 60, "rotation", operations=True,
+                                      guidance=kind, rollouts=2, threads=2)
+            done[kind] += run(sim_of(blocked, starts, tasks), planner, 150, 24).finished
+    assert done["rows"] >= 1.07 * done["none"], done
+
+
+def test_a_guidance_of_ones_own_is_planned_on_and_checked():
+    blocked, starts, tasks = instance(0, 8, 10, 6)
+    fg = fleet_grid(Grid(blocked))
+    mine = guidance.build("rows", fg.cells, fg.width)
+    answers = []
+    for g in ("rows", mine):
+        planner = LifelongPlanner(Grid(blocked), 6, "rotation", operations=True,
+                                  guidance=g, rollouts=2, threads=1)
+        sim = run(sim_of(blocked, starts, tasks), planner, 30, 10)
+        answers.append((sim.finished, sim.loc.tolist()))
+    assert answers[0] == answers[1]
+    for bad in (mine[:-1], mine * 0, mine.astype(float)):
+        with pytest.raises(ValueError, match="guidance"):
+            LifelongPlanner(Grid(blocked), 6, "rotation", operations=True, guidance=bad)
+
+
+def test_throttled_robots_give_way_to_those_near_their_goals():
+    """Throttling: the robots farthest from their goals go last and evict no one, so the
+    ones near their goals move more often (the same instance, seed and LNS runs)."""
+    blocked, starts, tasks = instance(1, 16, 16, 110)
+    moves = {}
+    for throttle in (0.0, 0.3):
+        planner = LifelongPlanner(Grid(blocked), 110, "rotation", operations=True,
+                                  guidance="rows", rollouts=2, threads=2,
+                                  throttle=throttle)
+        sim = sim_of(blocked, starts, tasks)
+        near = 0
+        for _ in range(60):
+            cells = np.stack([sim.loc % 16, sim.loc // 16], 1)
+            g = sim.goals()
+            slot = planner.tables.slots(planner.fg.vertex[g])
+            d = planner.tables.slab[slot, planner.fg.vertex[sim.loc] * 4 + sim.head]
+            actions, _ = planner.step(cells, sim.head, np.stack([g % 16, g // 16], 1),
+                                      1000.0)
+            near += int((actions[d < np.quantile(d, 0.7)] == 0).sum())
+            assert sim.check(actions) is None
+            sim.step(actions)
+        moves[throttle] = near
+    assert moves[0.3] > 1.02 * moves[0.0], moves
