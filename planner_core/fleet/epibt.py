@@ -231,6 +231,19 @@ def _place(r, k, desires, cells, edges, used_pos, used_edge, sd, power, score, s
     score[0] += sign * power[r] * float(sd[r, 0] - sd[r, k])
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _enter(r, stamp, visited, visits, on_stack, cursor, old, desires):
+    """Robot ``r`` joins the search's stack: a visit counted (this search's, ``stamp``),
+    its candidates from the first, its operation kept to undo to."""
+    if visited[r] != stamp:
+        visits[r] = 0
+    visits[r] += 1
+    visited[r] = stamp
+    on_stack[r] = stamp
+    cursor[r] = 0
+    old[r] = desires[r]
+
+
 @njit(cache=True, nogil=True)
 def _search(root, lns, desires, cells, edges, used_pos, used_edge, sd, cand, m, power,
             prio, score, marks, stamp, deadline, stack, child, cursor, old, rules):
@@ -248,14 +261,7 @@ def _search(root, lns, desires, cells, edges, used_pos, used_edge, sd, cand, m, 
     stack[0] = root
     calls = 0
     result = -1                               # -1: the frame on top tries its next
-    # enter the root
-    if visited[root] != stamp:
-        visits[root] = 0
-    visits[root] += 1
-    visited[root] = stamp
-    on_stack[root] = stamp
-    cursor[root] = 0
-    old[root] = desires[root]
+    _enter(root, stamp, visited, visits, on_stack, cursor, old, desires)
     while True:
         r = stack[top]
         if result == FAILED:                  # the evicted child found nothing: undo
@@ -302,13 +308,7 @@ def _search(root, lns, desires, cells, edges, used_pos, used_edge, sd, cand, m, 
             child[top] = to
             top += 1
             stack[top] = to
-            if visited[to] != stamp:
-                visits[to] = 0
-            visits[to] += 1
-            visited[to] = stamp
-            on_stack[to] = stamp
-            cursor[to] = 0
-            old[to] = desires[to]
+            _enter(to, stamp, visited, visits, on_stack, cursor, old, desires)
             calls += 1
             pushed = True
             break
