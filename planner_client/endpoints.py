@@ -274,9 +274,8 @@ class Endpoints:
         """POST /v1/fleets: ``robots`` ``{"id", "cell": {"x", "y"} | "pose": {"x", "y",
         "theta"}, "heading"}``; the answer's ``fleet_id`` names the session. ``vda5050``
         (``{"manufacturer", "version"?, "mapId"?}``): every step answers each robot's VDA
-        5050 order update too. ``rollouts`` > 0: the planner makes exactly that many LNS
-        runs (or PIBT rollouts) per step (answers that depend only on the session's
-        state)."""
+        5050 order update too. ``rollouts`` > 0: the planner compares exactly that many
+        per step (answers that depend only on the session's state)."""
         body: dict[str, Any] = {"map_id": map_id, "robots": robots, "model": model,
                                 "step_ms": step_ms, "window": window, "assigner": assigner,
                                 "rollouts": rollouts}

@@ -92,10 +92,8 @@ def _fleet() -> None:
     for model in ("rotation", "omni"):
         LifelongPlanner(grid, len(robots), model, horizon=2).step(
             cells, np.zeros(len(robots)), goals, 1.0)
-    for follow, window in ((True, 1), (False, 3)):      # the bench's and a session's
-        LifelongPlanner(grid, len(robots), operations=True, guidance="rows", rollouts=2,
-                        follow=follow, window=window, replan=not follow).step(
-            cells, np.zeros(len(robots)), goals, 1000.0)
+    LifelongPlanner(grid, len(robots), operations=True, guidance="rows", rollouts=2).step(
+        cells, np.zeros(len(robots)), goals, 1000.0)
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):

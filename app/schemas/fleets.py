@@ -68,9 +68,8 @@ class FleetCreate(Strict):
                         "what it does now, then the committed window")
     vda5050: FleetVda | None = Field(None, description="answer every step with each "
                                      "robot's VDA 5050 order update too")
-    rollouts: int = Field(0, ge=0, le=1000, description="the planner's LNS runs (operations) "
-                          "or rollouts (PIBT over the cells) per step: 0, as many as the "
-                          "step's budget allows; n, exactly n within "
+    rollouts: int = Field(0, ge=0, le=1000, description="the planner's rollouts per step: "
+                          "0, as many as half the step's budget allows; n, exactly n within "
                           "the budget (a step's answer then depends only on the session's "
                           "state, not on the machine's speed: reproducible runs)")
 
@@ -107,8 +106,8 @@ class FleetInfo(BaseModel):
     window: int
     step_ms: float
     assigner: str
-    rollouts: int = Field(..., description="LNS runs (operations) or rollouts (PIBT over "
-                          "the cells) per step (0: as many as the budget allows)")
+    rollouts: int = Field(..., description="rollouts per step (0: as many as the budget "
+                          "allows)")
     counts: FleetCounts
     robots: list[SessionRobot] | None = optional("each robot's last observed state and "
                                                  "errand")

@@ -1,14 +1,14 @@
 """A lifelong fleet planner: every time step, one action per robot, for robots whose errands
 keep coming (the League of Robot Runners' setting).
 
-Two step planners. **By operations** (the rotation model; the bench's default and a
-session's for windows up to :data:`OPERATION_WINDOW`): every robot holds a sequence of
-actions over F/R/C/W, planned by PIBT over those operations on heading-aware distance
-tables weighted by a guidance (one-way rows and columns, :mod:`.guidance`), then improved
-by LNS on both cores for the rest of the budget (:mod:`.epibt_step`, :mod:`.epibt`; the
-2024 winner's EPIBT and the 2023 winner's guidance and LNS).
+Two step planners. **By operations** (the rotation model; the bench's default): every
+robot holds a sequence of actions over F/R/C/W, planned by PIBT over those operations on
+heading-aware distance tables weighted by a guidance (one-way rows and columns,
+:mod:`.guidance`), then improved by LNS on both cores for the rest of the budget
+(:mod:`.epibt_step`, :mod:`.epibt`; the 2024 winner's EPIBT and the 2023 winner's guidance
+and LNS).
 
-**Over the cells** (``omni``, longer windows, ``operations`` False): PIBT (priority
+**Over the cells** (``operations`` False: ``omni``, and the fleet sessions): PIBT (priority
 inheritance with backtracking, Okumura et al., AIJ 2022; its kernels in
 :mod:`.lifelong_pibt`): a robot's priority grows with the steps since it got its errand,
 and it takes the free neighbour cell nearest its goal (on the goal's shared distance table,
@@ -302,19 +302,15 @@ class LifelongPlanner:
 
 #: rollout steps a fleet session's planner looks ahead (at least the window)
 HORIZON = 5
-#: the longest window a session plans by operations (deeper operations grow as 3^depth)
-OPERATION_WINDOW = 6
-#: the least depth of a session's operations, and its guidance
-SESSION_DEPTH, SESSION_GUIDANCE = 3, "rows"
 
 
 class SessionPlanner:
     """The planner of one session on one map version, with the regions of its free
     cells (``regions[y, x]``: 0 blocked, else the connected part's label); ``lock``: one
-    step at a time plans with it. In the rotation model with windows of at most
-    :data:`OPERATION_WINDOW` it plans by operations (their depth the window, at least
-    :data:`SESSION_DEPTH`; one-way rows guidance) when their heading-aware tables fit
-    ``table_bytes``; else by PIBT over the cells with rollouts."""
+    step at a time plans with it. It plans by PIBT over the cells, not by operations:
+    under a session's rules (no following, every step afresh, the pool's nearest errands)
+    operations finished 0.57-0.95x its errands, and their arrays grow as 3^depth per robot
+    (docs/BENCHMARKS.md)."""
 
     def __init__(self, grid: Grid, robots: int, model: str, window: int,
                  kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int):
@@ -323,15 +319,10 @@ class SessionPlanner:
         fg = fleet_grid(grid, kept=kept)
         check_tables(fg.size, robots, table_bytes)
         self.regions, _ = ndimage.label(~fg.blocked)
-        costs = guidance_costs.build(SESSION_GUIDANCE, fg.cells, fg.width)
-        ops = model == "rotation" and window <= OPERATION_WINDOW and \
-            bytes_needed(fg.size, robots, costs) <= table_bytes
         self.planner = LifelongPlanner(fg, robots, model, follow=False,
                                        table_bytes=table_bytes,
                                        horizon=max(HORIZON, window), window=window,
-                                       replan=True, rollouts=rollouts, operations=ops,
-                                       guidance=SESSION_GUIDANCE,
-                                       depth=max(SESSION_DEPTH, window))
+                                       replan=True, rollouts=rollouts)
         self.lock = threading.Lock()
 
     def unreachable(self, cells: list[tuple[int, int]], robots: np.ndarray) -> str | None:
