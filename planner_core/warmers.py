@@ -92,8 +92,10 @@ def _fleet() -> None:
     for model in ("rotation", "omni"):
         LifelongPlanner(grid, len(robots), model, horizon=2).step(
             cells, np.zeros(len(robots)), goals, 1.0)
+    # a budget that compiling cannot use up (the two LNS runs bound the work): the LNS
+    # kernels must be compiled here, not first when a later step has time for them
     LifelongPlanner(grid, len(robots), operations=True, guidance="rows", rollouts=2).step(
-        cells, np.zeros(len(robots)), goals, 1000.0)
+        cells, np.zeros(len(robots)), goals, 600_000.0)
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):
