@@ -193,12 +193,11 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                  out: Path, assigner: str = "instance", window: int = 1,
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
                  replan: bool = False, vda: bool = False, rollouts: int = 0,
-                 session: bool = False, planner_kind: str | None = None,
+                 session: bool = False, planner_kind: str = "operations",
                  guidance: str = "rows", depth: int = DEPTH, lns: bool = True,
                  throttle: float = 0.0) -> int:
     """Run one instance (see the module); returns the exit code (0: every run valid and,
-    with the referee, confirmed). ``planner_kind`` None: operations."""
-    planner_kind = planner_kind or "operations"
+    with the referee, confirmed)."""
     if planner_kind == "operations" and window > depth:
         print(f"planner bench lifelong: a window of {window} is longer than the "
               f"operations' depth ({depth})", file=sys.stderr)

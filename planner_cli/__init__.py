@@ -194,7 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--instances", default=None,
                    help="lifelong: run every instance JSON in this folder and write one "
                         "table (OUT/table.md)")
-    b.add_argument("--planner", choices=["operations", "cells"], default=None,
+    b.add_argument("--planner", choices=["operations", "cells"], default="operations",
                    help="lifelong: multi-action operations with LNS (default) or PIBT over "
                         "the cells with rollouts")
     b.add_argument("--guidance", choices=["none", "rows"], default="rows",

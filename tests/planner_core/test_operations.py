@@ -72,12 +72,17 @@ def sim_of(blocked, starts, tasks):
     return Simulation(Instance("t", blocked, starts, tasks, 1, "roundrobin", "m"))
 
 
+def observed(sim, cols):
+    """The robots' cells and their goals' cells, ``(x, y)`` rows, as a planner is told."""
+    g = sim.goals()
+    return (np.stack([sim.loc % cols, sim.loc // cols], 1),
+            np.stack([g % cols, g // cols], 1))
+
+
 def run(sim, planner, steps, cols, budget_ms=1000.0):
     for _ in range(steps):
-        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
-        g = sim.goals()
-        actions, rep = planner.step(cells, sim.head, np.stack([g % cols, g // cols], 1),
-                                    budget_ms)
+        cells, goals = observed(sim, cols)
+        actions, rep = planner.step(cells, sim.head, goals, budget_ms)
         assert sim.check(actions) is None, (sim.check(actions), sim.t)
         assert rep.cancelled == 0                     # legal as planned
         sim.step(actions)
@@ -213,10 +218,8 @@ def test_robots_that_may_not_follow_get_windows_legal_action_after_action(seed):
     owed = np.full(n, -1)
     held = moved = 0
     for t in range(120):
-        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
-        g = sim.goals()
-        actions, rep = planner.step(cells, sim.head, np.stack([g % cols, g // cols], 1),
-                                    5000.0, fixed=owed, seed=t)
+        cells, goals = observed(sim, cols)
+        actions, rep = planner.step(cells, sim.head, goals, 5000.0, fixed=owed, seed=t)
         assert rep.cancelled == 0 and (actions[owed >= 0] == owed[owed >= 0]).all()
         window = np.concatenate([actions[None], planner.committed])
         assert len(window) == 3
@@ -248,9 +251,7 @@ def test_a_fresh_operations_planner_answers_as_a_used_one_with_the_step_seed():
     sim = sim_of(blocked, starts, tasks)
     cols = blocked.shape[1]
     for t in range(40):
-        cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
-        g = sim.goals()
-        goals = np.stack([g % cols, g // cols], 1)
+        cells, goals = observed(sim, cols)
         actions, _ = used.step(cells, sim.head, goals, 5000.0, seed=t)
         window = np.concatenate([actions[None], used.committed])
         fresh = planner()
@@ -272,10 +273,8 @@ def test_without_following_operations_finish_more_than_pibt_over_the_cells():
         sim = sim_of(blocked, starts, tasks)
         cols = blocked.shape[1]
         for t in range(150):
-            cells = np.stack([sim.loc % cols, sim.loc // cols], 1)
-            g = sim.goals()
-            actions, _ = planner.step(cells, sim.head, np.stack([g % cols, g // cols], 1),
-                                      5000.0, seed=t)
+            cells, goals = observed(sim, cols)
+            actions, _ = planner.step(cells, sim.head, goals, 5000.0, seed=t)
             sim.step(actions)
         assert sim.all_valid
         done[ops] = sim.finished
@@ -330,12 +329,10 @@ def test_throttled_robots_give_way_to_those_near_their_goals():
         sim = sim_of(blocked, starts, tasks)
         near = 0
         for _ in range(60):
-            cells = np.stack([sim.loc % 16, sim.loc // 16], 1)
-            g = sim.goals()
-            slot = planner.tables.slots(planner.fg.vertex[g])
+            cells, goals = observed(sim, 16)
+            slot = planner.tables.slots(planner.fg.vertex[sim.goals()])
             d = planner.tables.slab[slot, planner.fg.vertex[sim.loc] * 4 + sim.head]
-            actions, _ = planner.step(cells, sim.head, np.stack([g % 16, g // 16], 1),
-                                      1000.0)
+            actions, _ = planner.step(cells, sim.head, goals, 1000.0)
             near += int((actions[d < np.quantile(d, 0.7)] == 0).sum())
             assert sim.check(actions) is None
             sim.step(actions)
