@@ -1,4 +1,4 @@
-"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup|cache|lifelong``.
+"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup|cache|lifelong|lorr2026``.
 
 They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
 peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
@@ -39,6 +39,14 @@ def run_bench(args) -> int:
                               **options)
         return run_instance(args.instance, args.steps, args.step_ms, args.referee, out,
                             **options)
+    if args.suite == "lorr2026":
+        if not (args.instance or args.instances) or not args.kit:
+            print("planner bench lorr2026 needs an instance JSON (or --instances DIR) and "
+                  "--kit KIT (../shared/lorr/build-2026.sh)", file=sys.stderr)
+            return 2
+        from .lorr2026 import run
+        return run([x for x in (args.instance, args.instances) if x], args.kit,
+                   args.ticks, out, args.variant)
     if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
         print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
               "directory (give --movingai DIR)", file=sys.stderr)

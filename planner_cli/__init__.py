@@ -1,4 +1,4 @@
-"""The ``planner`` command: ``plan`` and ``warm`` (the library), ``bench``
+"""The ``planner`` command: ``plan``, ``warm`` and ``lorr entry`` (the library), ``bench``
 (``planner_bench``), ``serve`` (the service, ``app``). Each imports what it needs only when it runs, so ``planner plan``
 works with the library alone, and ``planner serve`` says what to install when the web
 stack is missing."""
@@ -87,6 +87,15 @@ def cmd_warm(args) -> int:
     return 0
 
 
+def cmd_lorr_entry(args) -> int:
+    from planner_core.lorr_kit import write_entry
+    for path in write_entry(args.dir):
+        print(path)
+    print(f"run the kit from {args.dir} with --plannerPython true --schedulerPython true "
+          "--executorPython true, PYTHONPATH naming this installation's site-packages")
+    return 0
+
+
 def _extra(module: str, name: str, extra: str, command: str):
     """``module.name``, or None after saying which extra to install when it is missing."""
     try:
@@ -143,7 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
     b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet", "maps",
-                                     "budgets", "startup", "cache", "lifelong"],
+                                     "budgets", "startup", "cache", "lifelong",
+                                     "lorr2026"],
                    help="fleet: multi-robot solvers (LACAM3_BIN: a LaCAM3 binary to run "
                         "beside them)")
     b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
@@ -156,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--figures", default=None,
                    help="paper: directory for the figures (default OUT/figures)")
     b.add_argument("instance", nargs="?", default=None,
-                   help="lifelong: a League of Robot Runners instance JSON")
+                   help="lifelong, lorr2026: a League of Robot Runners instance JSON")
     b.add_argument("--steps", type=int, default=None,
                    help="lifelong: time steps (default the instance's simulation time)")
     b.add_argument("--step-ms", type=float, default=1000.0,
@@ -192,8 +202,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--referee", default=None,
                    help="lifelong: the start-kit referee binary (../shared/lorr/build-referee.sh)")
     b.add_argument("--instances", default=None,
-                   help="lifelong: run every instance JSON in this folder and write one "
-                        "table (OUT/table.md)")
+                   help="lifelong, lorr2026: run every instance JSON in this folder (for "
+                        "lorr2026: and below it) and write one table (OUT/table.md)")
+    b.add_argument("--kit", default=None,
+                   help="lorr2026: the 2026 start-kit built by ../shared/lorr/build-2026.sh")
+    b.add_argument("--ticks", type=int, default=600,
+                   help="lorr2026: simulated ticks per run (100 ms each)")
+    b.add_argument("--variant", type=int, default=None,
+                   help="lorr2026: also run a variant of each instance with this seed "
+                        "(other robots and tasks, heavier delays)")
     b.add_argument("--planner", choices=["operations", "cells"], default="operations",
                    help="lifelong: multi-action operations with LNS (default) or PIBT over "
                         "the cells with rollouts")
@@ -208,6 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong, operations: the share of robots farthest from their goals "
                         "held back each step (default 0)")
     b.set_defaults(func=cmd_bench)
+
+    lo = sub_parser("lorr", help="the League of Robot Runners 2026 start-kit")
+    lo_sub = lo.add_subparsers(dest="lorr_command", required=True)
+    le = lo_sub.add_parser("entry", help="write the kit's three Python entry files "
+                           "(planner, scheduler, executor) under DIR/python/, over this "
+                           "installation's; run the kit from DIR")
+    le.add_argument("dir", help="the folder the kit runs from")
+    le.set_defaults(func=cmd_lorr_entry)
 
     w = sub_parser("warm", help="compile every kernel into numba's cache ahead of time")
     w.add_argument("groups", nargs="*",

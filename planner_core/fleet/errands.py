@@ -79,14 +79,15 @@ def open_errands(errands: np.ndarray, busy: np.ndarray | None = None) -> np.ndar
 
 def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
                    waited: np.ndarray | None = None, max_wait: int = MAX_WAIT,
-                   deadline: float = 0.0, busy: np.ndarray | None = None
-                   ) -> list[tuple[int, int]]:
+                   deadline: float = 0.0, busy: np.ndarray | None = None,
+                   extra: np.ndarray | None = None) -> list[tuple[int, int]]:
     """``(robot index, errand index)`` pairs for robots at vertices ``robots`` and errands
     at vertices ``errands``: each robot at most one errand, as many pairs as the smaller
     side, least total distance, with the errands that ``waited`` (steps, per errand)
     ``max_wait`` or more first, the oldest first; pairs that cannot reach each other are
     left out. One robot at a time is bound for a cell (:func:`open_errands`: robots that
-    may not follow one another jam around a cell several go to)."""
+    may not follow one another jam around a cell several go to). ``extra``: per errand, a
+    cost added to every robot's distance to it (the rest of a task of several errands)."""
     if len(robots) == 0 or len(errands) == 0:
         return []
     errands = np.asarray(errands, np.int64)
@@ -99,6 +100,8 @@ def assign_nearest(tables: GoalTables, robots: np.ndarray, errands: np.ndarray,
         return []
     d = tables.distances(slots[slots >= 0], np.asarray(robots, np.int64)).T.astype(np.float64)
     far = d == tables.unreachable
+    if extra is not None:
+        d += np.asarray(extra, np.float64)[known][None, :]
     if waited is not None:
         w = np.asarray(waited, np.float64)[known]
         d -= URGENT * np.where(w >= max_wait, w, 0.0)[None, :]

@@ -1,0 +1,156 @@
+"""``planner bench lorr2026``: the League of Robot Runners 2026 start-kit's default entry and
+ours on the same instances, one after the other, in the official simulator.
+
+The kit (``../shared/lorr/build-2026.sh MIRROR KIT``) is the referee: it runs the ticks,
+draws the delays, judges collisions and task rules, and writes the counts. Ours runs as
+Python entries (``planner lorr entry``); the default as the kit's C++ (traffic-flow guided
+PIBT, a greedy scheduler, the dependency executor). Per instance and entry the table has
+tasks finished, the kit's planner and schedule errors and entry timeouts, the plans the
+kit found late (its log's "planner timeout"), our plan times, and the wall time.
+
+``--variant SEED`` writes, beside each instance, one with other robots (as many, at
+other free cells), other tasks (2 or 3 errands each) and delays five times as frequent
+and twice as long, and runs that too.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+import time
+from pathlib import Path
+
+import numpy as np
+
+from planner_core.lorr_kit import PLAN_TIMES_ENV, write_entry
+
+#: the kit's counts, by our names
+COUNTS = {"tasks": "numTaskFinished", "planner_errors": "numPlannerErrors",
+          "schedule_errors": "numScheduleErrors", "entry_timeouts": "numEntryTimeouts"}
+
+
+def _binary(kit: Path) -> Path:
+    b = kit / "build" / "lifelong"
+    if not b.is_file():
+        raise SystemExit(f"no kit binary at {b}: build it with ../shared/lorr/build-2026.sh")
+    return b
+
+
+def run_entry(binary: Path, instance: Path, ticks: int, out: Path, ours: bool) -> dict:
+    """One run of the kit on ``instance``; its counts, late plans and wall time."""
+    name = "ours" if ours else "default"
+    work = out / name
+    work.mkdir(parents=True, exist_ok=True)
+    result = work / f"{instance.stem}.json"
+    cmd = [str(binary), "-i", str(instance.resolve()), "-s", str(ticks), "-o",
+           str(result.resolve()), "-c", "3"]
+    env = dict(os.environ)
+    times = work / f"{instance.stem}.plan_ms"
+    if ours:
+        write_entry(work)
+        cmd += ["--plannerPython", "true", "--schedulerPython", "true",
+                "--executorPython", "true"]
+        env["PYTHONPATH"] = sysconfig.get_paths()["purelib"]
+        env[PLAN_TIMES_ENV] = str(times.resolve())
+        times.unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    (work / f"{instance.stem}.log").write_text(proc.stdout + proc.stderr)
+    row = {"entry": name, "instance": instance.stem, "ticks": ticks, "wall_s": round(wall, 1),
+           "exit": proc.returncode,
+           "late_plans": proc.stdout.count("planner timeout")}
+    if proc.returncode == 0 and result.is_file():
+        summary = json.loads(result.read_text())
+        row.update({k: summary.get(v) for k, v in COUNTS.items()})
+    if ours and times.is_file():
+        ms = np.loadtxt(times, ndmin=1)
+        if len(ms):
+            row.update(plan_ms_p50=round(float(np.median(ms)), 1),
+                       plan_ms_max=round(float(ms.max()), 1), plans=int(len(ms)))
+    return row
+
+
+def _free_cells(map_path: Path) -> np.ndarray:
+    from .lorr import read_map
+    blocked = read_map(map_path)
+    return np.flatnonzero(~blocked.ravel())
+
+
+def write_variant(instance: Path, seed: int, out: Path) -> Path:
+    """An instance on the same map with other robots, tasks and heavier delays."""
+    spec = json.loads(instance.read_text())
+    base = instance.parent
+    free = _free_cells(base / spec["mapFile"])
+    rng = np.random.default_rng(seed)
+    n = int(spec["teamSize"])
+    folder = out / "variants"
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{instance.stem}-v{seed}"
+    agents = folder / f"{stem}.agents"
+    agents.write_text(f"# a variant of {instance.name}, seed {seed}\n{n}\n" + "\n".join(
+        map(str, rng.choice(free, n, replace=False))) + "\n")
+    count = 10 * n
+    tasks = folder / f"{stem}.tasks"
+    lines = [",".join(map(str, rng.choice(free, rng.integers(2, 4), replace=False)))
+             for _ in range(count)]
+    tasks.write_text(f"# a variant of {instance.name}, seed {seed}\n{count}\n"
+                     + "\n".join(lines) + "\n")
+    delay = dict(spec["delayConfig"])
+    delay.update(seed=seed, pDelay=min(1.0, 5 * float(delay["pDelay"])),
+                 maxDelay=2 * int(delay["maxDelay"]))
+    map_link = folder / Path(spec["mapFile"]).name       # the kit reads files beside it
+    if not map_link.exists():
+        map_link.symlink_to((base / spec["mapFile"]).resolve())
+    spec.update(mapFile=map_link.name, agentFile=agents.name, taskFile=tasks.name,
+                delayConfig=delay)
+    path = folder / f"{stem}.json"
+    path.write_text(json.dumps(spec, indent=2))
+    return path
+
+
+def _table(rows: list[dict]) -> str:
+    head = ("| instance | entry | tasks | ratio | planner errors | schedule errors | "
+            "entry timeouts | late plans | plan ms p50 / max | wall s |\n"
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n")
+    base = {r["instance"]: r.get("tasks") for r in rows if r["entry"] == "default"}
+    out = []
+    for r in rows:
+        ref = base.get(r["instance"])
+        ratio = f"{r['tasks'] / ref:.2f}" if r.get("tasks") is not None and ref else "-"
+        plan = f"{r['plan_ms_p50']} / {r['plan_ms_max']}" if "plan_ms_p50" in r else "-"
+        out.append(f"| {r['instance']} | {r['entry']} | {r.get('tasks', 'exit ' + str(r['exit']))}"
+                   f" | {ratio} | {r.get('planner_errors', '-')} | "
+                   f"{r.get('schedule_errors', '-')} | {r.get('entry_timeouts', '-')} | "
+                   f"{r['late_plans']} | {plan} | {r['wall_s']} |")
+    return head + "\n".join(out) + "\n"
+
+
+def run(instances: list[str], kit: str, ticks: int, out: Path,
+        variant: int | None = None) -> int:
+    """Run the kit's default entry and ours on every instance (and its variant); write
+    ``out/results.json`` and ``out/table.md``. Exit 1 when a run failed or erred."""
+    binary = _binary(Path(kit))
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name in instances:
+        p = Path(name)
+        paths += sorted(p.rglob("*.json")) if p.is_dir() else [p]
+    if variant is not None:
+        paths += [write_variant(p, variant, out) for p in list(paths)]
+    rows = []
+    for p in paths:
+        for ours in (False, True):
+            row = run_entry(binary, p, ticks, out, ours)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+            (out / "results.json").write_text(json.dumps(rows, indent=1))
+            (out / "table.md").write_text(_table(rows))
+    bad = [r for r in rows if r["exit"] != 0 or r.get("planner_errors")
+           or r.get("schedule_errors")]
+    print(_table(rows))
+    if bad:
+        print(f"{len(bad)} runs failed or erred", file=sys.stderr)
+    return 1 if bad else 0
