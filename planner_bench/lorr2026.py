@@ -111,6 +111,41 @@ def write_variant(instance: Path, seed: int, out: Path) -> Path:
     return path
 
 
+def executor_ms(robots: int = 10_000, side: int = 300, seed: int = 0) -> dict:
+    """The dependency executor's cost for ``robots`` on a ``side`` × ``side`` map with 10%
+    obstacles: median ms of staging a 4-action window (legal joint actions) and of a tick
+    with a tenth of the robots finishing an action."""
+    from planner_core import Grid
+    from planner_core.fleet.execution import DependencyExecutor
+    from planner_core.fleet.graph import fleet_grid
+    from planner_core.fleet.models import ROTATION, apply, legalise
+    rng = np.random.default_rng(seed)
+    fg = fleet_grid(Grid(rng.random((side, side)) < 0.1))
+    pos = rng.choice(fg.size, robots, replace=False)
+    head = rng.integers(0, 4, robots)
+    ex = DependencyExecutor(fg.nbrs, pos, head, window=4)
+    adopt, tick = [], []
+    for _ in range(20):
+        p, h = ex.predicted
+        plan = []
+        for _ in range(4):
+            a = rng.choice(4, robots, p=[0.7, 0.1, 0.1, 0.1]).astype(np.int64)
+            legalise(ROTATION, fg.nbrs, p, h, a, False)
+            plan.append(a)
+            p, h = apply(ROTATION, fg.nbrs, p, h, a)
+        t0 = time.perf_counter()
+        ex.adopt(np.array(plan))
+        adopt.append(time.perf_counter() - t0)
+        go = ex.tick()
+        for _ in range(10):
+            done = (go & (rng.random(robots) < 0.1)).astype(np.int64)
+            t0 = time.perf_counter()
+            go = ex.tick(done)
+            tick.append(time.perf_counter() - t0)
+    return {"robots": robots, "adopt_ms_p50": round(1000 * float(np.median(adopt)), 2),
+            "tick_ms_p50": round(1000 * float(np.median(tick)), 3)}
+
+
 def _table(rows: list[dict]) -> str:
     head = ("| instance | entry | tasks | ratio | planner errors | schedule errors | "
             "entry timeouts | late plans | plan ms p50 / max | wall s |\n"
@@ -150,7 +185,11 @@ def run(instances: list[str], kit: str, ticks: int, out: Path,
             (out / "table.md").write_text(_table(rows))
     bad = [r for r in rows if r["exit"] != 0 or r.get("planner_errors")
            or r.get("schedule_errors")]
+    cost = executor_ms()
+    (out / "executor.json").write_text(json.dumps(cost))
     print(_table(rows))
+    print(f"dependency executor, {cost['robots']} robots: staging a window "
+          f"{cost['adopt_ms_p50']} ms, a tick {cost['tick_ms_p50']} ms (medians)")
     if bad:
         print(f"{len(bad)} runs failed or erred", file=sys.stderr)
     return 1 if bad else 0

@@ -37,7 +37,7 @@ import numpy as np
 
 from .fleet.errands import assign_nearest
 from .fleet.execution import DependencyExecutor
-from .fleet.goal_tables import DEFAULT_BYTES, bytes_needed
+from .fleet.goal_tables import bytes_needed
 from .fleet.graph import fleet_grid
 from .fleet.guidance import build as build_guidance
 from .fleet.lifelong import LifelongPlanner
@@ -52,6 +52,11 @@ WAIT_SHARE = 0.4
 #: the most robots whose tasks the scheduler matches at once (free ones and those whose
 #: task is not yet opened; beyond, the free ones alone): scipy's assignment grows as n³
 REASSIGN_MOST = 1000
+#: the bound of the distance tables (bytes): the kit's machine runs the entry alone
+TABLE_BYTES = 4 << 30
+#: the most robot-task pairs the scheduler weighs by the tables and matches at least total
+#: cost (scipy's assignment); past it, by Manhattan distance, nearest first
+MATCH_MOST = 1_000_000
 #: actions per operation of the planner
 DEPTH = 6
 #: the variable naming a file to which each entry call's time (ms, from the scheduler's
@@ -74,19 +79,26 @@ class Site:
         self.window = int(float(env.min_planner_communication_time)
                           // (tick_ms * float(env.max_counter))) + 1
         costs = build_guidance(guidance, self.fg.cells, self.fg.width)
-        self.operations = bytes_needed(self.fg.size, self.n, costs) <= DEFAULT_BYTES
+        # the tables of twice the robots (the scheduler's tasks too) for operations, else
+        # over the cells (the kit's machine is the planner's alone)
+        self.operations = bytes_needed(self.fg.size, 2 * self.n, costs) <= TABLE_BYTES
         window = min(self.window, DEPTH)
+        # robots plan not to follow one another in a step: the executor lets a robot into
+        # a cell only once the one before has left it, so following runs no faster, and a
+        # rotating cycle (legal when robots follow) would never start (docs/BENCHMARKS.md)
         self.planner = LifelongPlanner(
             self.fg, self.n, "rotation", operations=self.operations, guidance=guidance,
-            window=window, replan=True, depth=DEPTH, follow=False) if self.operations else \
+            window=window, replan=True, depth=DEPTH, follow=False,
+            table_bytes=TABLE_BYTES) if self.operations else \
             LifelongPlanner(self.fg, self.n, "rotation", horizon=window, window=window,
-                            rollouts=1, replan=True, follow=False)
+                            replan=True, follow=False, table_bytes=TABLE_BYTES)
         self.executor: DependencyExecutor | None = None
         #: per robot: its task (-1: none) and that task's errands still to do (locations)
         self.task = np.full(self.n, -1, np.int64)
         self.errands: list[list[int]] = [[] for _ in range(self.n)]
         self._pending: tuple[np.ndarray, list[list[int]]] | None = None
         self.finished: set[int] = set()          # tasks finished since the last schedule
+        self.adopted = self.task.copy()          # the tasks as the last plan was staged
         self.tick_ms = tick_ms
         self.comm_ms = float(env.min_planner_communication_time)
         self.staged_plans = 0
@@ -127,6 +139,7 @@ class Site:
         if self._pending is not None:
             self.task, self.errands = self._pending
             self._pending = None
+        self.adopted = self.task.copy()
         self._remain, self._last_tick = self.comm_ms, None
         self.ticks_over.clear()
         self.staged_plans += 1
@@ -154,6 +167,17 @@ class Site:
                 out[i] = self.fg.cells[self.fg.nbrs[ex.pos[i], ex.head[i]]] == \
                     self.errands[i][0]
         return out
+
+    def correct(self, schedule, pool) -> None:
+        """Take the kit's ``schedule`` as the plan was staged where it differs from the
+        one answered (the kit corrected it: it counts an error), with the errands its
+        ``pool`` says are left."""
+        kit = np.asarray(list(schedule), np.int64)
+        for i in np.flatnonzero(kit != self.adopted).tolist():
+            t = int(kit[i])
+            self.task[i] = t
+            self.errands[i] = [] if t < 0 else \
+                [int(x) for x in pool[t].locations][int(pool[t].idx_next_loc):]
 
     def goals(self, locations: np.ndarray) -> np.ndarray:
         """Each robot's goal location (-1: none) from its ``locations`` (the predicted
@@ -189,6 +213,26 @@ def _states(states) -> tuple[np.ndarray, np.ndarray]:
     return pairs[:, 0], pairs[:, 1]
 
 
+def nearest_first(robots: np.ndarray, tasks: np.ndarray, extra: np.ndarray,
+                  cols: int) -> list[tuple[int, int]]:
+    """``(robot index, task index)`` pairs, each robot in turn taking the task whose first
+    location (``tasks``) is nearest it (Manhattan, plus the task's ``extra``): for
+    fleets too large for scipy's assignment."""
+    rx, ry = robots % cols, robots // cols
+    tx, ty = tasks % cols, tasks // cols
+    taken = np.zeros(len(tasks), bool)
+    pairs = []
+    for r in range(len(robots)):
+        if taken.all():
+            break
+        d = np.abs(tx - rx[r]) + np.abs(ty - ry[r]) + extra
+        d[taken] = np.inf
+        k = int(np.argmin(d))
+        taken[k] = True
+        pairs.append((r, k))
+    return pairs
+
+
 class KitScheduler:
     """The kit's ``pyTaskScheduler``: ``plan`` answers a task id (or -1) per robot."""
 
@@ -204,8 +248,9 @@ class KitScheduler:
         s.launched = t0 = time.perf_counter()
         if s.executor is not None and s.staged_plans:
             s.ticks_over.wait(WAIT_SHARE * time_limit / 1000.0)
-        task, errands = s.task.copy(), [list(e) for e in s.errands]
         pool = self.env.task_pool
+        s.correct(self.env.curr_task_schedule, pool)
+        task, errands = s.task.copy(), [list(e) for e in s.errands]
         free_tasks = []
         for tid in pool:
             t = pool[tid]
@@ -226,10 +271,13 @@ class KitScheduler:
             free = np.concatenate([free, np.array(unopened, np.int64)])
         if len(free) and free_tasks:
             where, _ = _states(self.env.curr_states)
-            firsts = s.vertices([self._locs[t][0] for t in free_tasks])
-            pairs = assign_nearest(s.planner.tables, s.vertices(where[free]), firsts,
-                                   deadline=t0 + 0.3 * time_limit / 1000.0,
-                                   extra=[self._length(t, s.cols) for t in free_tasks])
+            firsts = np.array([self._locs[t][0] for t in free_tasks], np.int64)
+            extra = np.array([self._length(t, s.cols) for t in free_tasks])
+            pairs = assign_nearest(s.planner.tables, s.vertices(where[free]),
+                                   s.vertices(firsts), extra=extra,
+                                   deadline=t0 + 0.3 * time_limit / 1000.0) \
+                if len(free) * len(firsts) <= MATCH_MOST else \
+                nearest_first(where[free], firsts, extra, s.cols)
             for r, k in pairs:
                 i, tid = int(free[r]), free_tasks[k]
                 task[i], errands[i] = tid, list(self._locs[tid])
