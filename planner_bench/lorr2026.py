@@ -9,8 +9,8 @@ tasks finished, the kit's planner and schedule errors and entry timeouts, the pl
 kit found late (its log's "planner timeout"), our plan times, and the wall time.
 
 ``--variant SEED`` writes, beside each instance, one with other robots (as many, at
-other free cells), other tasks (2 or 3 errands each) and delays five times as frequent
-and twice as long, and runs that too.
+other free cells), other tasks (2 or 3 errands each) and delays twice as frequent and up
+to twice as long, and runs that too.
 """
 from __future__ import annotations
 
@@ -73,17 +73,26 @@ def run_entry(binary: Path, instance: Path, ticks: int, out: Path, ours: bool) -
     return row
 
 
-def _free_cells(map_path: Path) -> np.ndarray:
+def _connected(map_path: Path) -> np.ndarray:
+    """The free cells (bool ``[row, col]``) of the map's largest 4-connected part."""
+    from scipy import ndimage
+
     from .lorr import read_map
-    blocked = read_map(map_path)
-    return np.flatnonzero(~blocked.ravel())
+    labels, count = ndimage.label(~read_map(map_path))
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    sizes[0] = 0
+    return labels == int(np.argmax(sizes))
 
 
 def write_variant(instance: Path, seed: int, out: Path) -> Path:
-    """An instance on the same map with other robots, tasks and heavier delays."""
+    """An instance on the same map with other robots (at other cells), other tasks (each
+    of the instance's tasks at random, every errand moved to a cell at most 4 away) and
+    delays twice as frequent and up to twice as long."""
     spec = json.loads(instance.read_text())
     base = instance.parent
-    free = _free_cells(base / spec["mapFile"])
+    free = _connected(base / spec["mapFile"])
+    rows, cols = free.shape
+    cells = np.flatnonzero(free.ravel())
     rng = np.random.default_rng(seed)
     n = int(spec["teamSize"])
     folder = out / "variants"
@@ -91,15 +100,27 @@ def write_variant(instance: Path, seed: int, out: Path) -> Path:
     stem = f"{instance.stem}-v{seed}"
     agents = folder / f"{stem}.agents"
     agents.write_text(f"# a variant of {instance.name}, seed {seed}\n{n}\n" + "\n".join(
-        map(str, rng.choice(free, n, replace=False))) + "\n")
-    count = 10 * n
+        map(str, rng.choice(cells, n, replace=False))) + "\n")
+    lines = [ln for ln in (base / spec["taskFile"]).read_text().splitlines()
+             if ln.strip() and not ln.startswith("#")][1:]          # after the count
+    original = [[int(x) for x in ln.split(",")] for ln in lines]
+
+    def near(loc: int) -> int:
+        y, x = divmod(loc, cols)
+        y0, x0 = max(0, y - 4), max(0, x - 4)
+        ys, xs = np.nonzero(free[y0:y + 5, x0:x + 5])
+        if len(ys) == 0:
+            return int(rng.choice(cells))
+        k = rng.integers(len(ys))
+        return int((y0 + ys[k]) * cols + x0 + xs[k])
+
     tasks = folder / f"{stem}.tasks"
-    lines = [",".join(map(str, rng.choice(free, rng.integers(2, 4), replace=False)))
-             for _ in range(count)]
-    tasks.write_text(f"# a variant of {instance.name}, seed {seed}\n{count}\n"
+    lines = [",".join(str(near(loc)) for loc in original[rng.integers(len(original))])
+             for _ in range(len(original))]
+    tasks.write_text(f"# a variant of {instance.name}, seed {seed}\n{len(lines)}\n"
                      + "\n".join(lines) + "\n")
     delay = dict(spec["delayConfig"])
-    delay.update(seed=seed, pDelay=min(1.0, 5 * float(delay["pDelay"])),
+    delay.update(seed=seed, pDelay=min(1.0, 2 * float(delay["pDelay"])),
                  maxDelay=2 * int(delay["maxDelay"]))
     map_link = folder / Path(spec["mapFile"]).name       # the kit reads files beside it
     if not map_link.exists():

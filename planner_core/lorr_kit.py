@@ -55,7 +55,8 @@ REASSIGN_MOST = 1000
 #: the bound of the distance tables (bytes): the kit's machine runs the entry alone
 TABLE_BYTES = 4 << 30
 #: the most robot-task pairs the scheduler weighs by the tables and matches at least total
-#: cost (scipy's assignment); past it, by Manhattan distance, nearest first
+#: cost (scipy's assignment); past it (or past the tables' room), by Manhattan distance,
+#: nearest first
 MATCH_MOST = 1_000_000
 #: actions per operation of the planner
 DEPTH = 6
@@ -80,8 +81,11 @@ class Site:
                           // (tick_ms * float(env.max_counter))) + 1
         costs = build_guidance(guidance, self.fg.cells, self.fg.width)
         # the tables of twice the robots (the scheduler's tasks too) for operations, else
-        # over the cells (the kit's machine is the planner's alone)
+        # over the cells (the kit's machine is the planner's alone); where even those do
+        # not fit, as many robots have tasks at once as tables fit
         self.operations = bytes_needed(self.fg.size, 2 * self.n, costs) <= TABLE_BYTES
+        #: the most robots with tasks at once
+        self.active = min(self.n, TABLE_BYTES // bytes_needed(self.fg.size, 1))
         window = min(self.window, DEPTH)
         # robots plan not to follow one another in a step: the executor lets a robot into
         # a cell only once the one before has left it, so following runs no faster, and a
@@ -91,7 +95,8 @@ class Site:
             window=window, replan=True, depth=DEPTH, follow=False,
             table_bytes=TABLE_BYTES) if self.operations else \
             LifelongPlanner(self.fg, self.n, "rotation", horizon=window, window=window,
-                            replan=True, follow=False, table_bytes=TABLE_BYTES)
+                            replan=True, follow=False, table_bytes=TABLE_BYTES,
+                            goals=self.active)
         self.executor: DependencyExecutor | None = None
         #: per robot: its task (-1: none) and that task's errands still to do (locations)
         self.task = np.full(self.n, -1, np.int64)
@@ -262,7 +267,7 @@ class KitScheduler:
         for tid in list(self._locs):
             if tid not in pool:
                 del self._locs[tid]
-        free = np.flatnonzero(task < 0)
+        free = np.flatnonzero(task < 0)[:max(0, s.active - int((task >= 0).sum()))]
         unopened = [i for i in np.flatnonzero(task >= 0).tolist()
                     if len(errands[i]) == len(self._locs.get(int(task[i]), ()))]
         if len(free) + len(unopened) <= REASSIGN_MOST:     # their tasks may change hands
@@ -276,7 +281,8 @@ class KitScheduler:
             pairs = assign_nearest(s.planner.tables, s.vertices(where[free]),
                                    s.vertices(firsts), extra=extra,
                                    deadline=t0 + 0.3 * time_limit / 1000.0) \
-                if len(free) * len(firsts) <= MATCH_MOST else \
+                if len(free) * len(firsts) <= MATCH_MOST and \
+                len(firsts) + s.n <= s.planner.tables.capacity else \
                 nearest_first(where[free], firsts, extra, s.cols)
             for r, k in pairs:
                 i, tid = int(free[r]), free_tasks[k]

@@ -105,6 +105,10 @@ class LifelongPlanner:
     the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
     operation; ``throttle``: the share of robots farthest from their goals held back).
     Without it, PIBT over the cells as above.
+
+    ``goals``: the most distinct goals a step plans for (default one per robot; the
+    tables of that many must fit ``table_bytes``); a robot whose goal gets no table stands
+    as if it had none.
     """
 
     def __init__(self, grid: Grid | FleetGrid, robots: int, model: str = "rotation", *,
@@ -112,7 +116,7 @@ class LifelongPlanner:
                  horizon: int = 0, rollout_share: float = 0.5, rollouts: int = 0,
                  window: int = 1, replan: bool = False, operations: bool = False,
                  guidance: str | np.ndarray = "none", threads: int | None = None, lns: bool = True,
-                 depth: int = 3, throttle: float = 0.0):
+                 depth: int = 3, throttle: float = 0.0, goals: int | None = None):
         compiled.ensure("fleet")
         most = depth if operations else max(1, horizon)
         if not 1 <= window <= most:
@@ -134,7 +138,8 @@ class LifelongPlanner:
         costs = None if not operations else \
             guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
             if isinstance(guidance, str) else guidance_costs.check(guidance, self.fg.size)
-        self.tables = GoalTables(self.fg.nbrs, self.n, table_bytes, costs)
+        self.tables = GoalTables(self.fg.nbrs, self.n if goals is None else int(goals),
+                                 table_bytes, costs)
         self.ops = OperationSteps(self.fg.nbrs, self.tables, self.n, threads, lns, depth,
                                   throttle, follow, carry=window == 1 and not replan) \
             if operations else None

@@ -76,3 +76,20 @@ def test_bench_peers_without_movingai_maps(tmp_path):
     r = planner("bench", "peers", "--quick", "--movingai", str(tmp_path / "none"),
                 "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "MovingAI maps" in r.stderr
+
+
+def test_lorr_entry_writes_the_kits_three_files(tmp_path):
+    r = planner("lorr", "entry", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    for sub, module in (("user_planner", "pyMAPFPlanner"), ("user_scheduler", "pyTaskScheduler"),
+                        ("user_executor", "pyExecutor")):
+        text = (tmp_path / "python" / sub / f"{module}.py").read_text()
+        assert f"as {module}" in text and "planner_core.lorr_kit" in text
+
+
+def test_bench_lorr2026_needs_the_kit(tmp_path):
+    r = planner("bench", "lorr2026", str(tmp_path / "x.json"), "--out", str(tmp_path))
+    assert r.returncode == 2 and "--kit" in r.stderr
+    r = planner("bench", "lorr2026", str(tmp_path / "x.json"), "--kit", str(tmp_path),
+                "--out", str(tmp_path))
+    assert r.returncode != 0 and "build-2026.sh" in r.stderr

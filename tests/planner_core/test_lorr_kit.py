@@ -82,3 +82,23 @@ def test_planner_lorr_entry_writes_files_that_load_our_classes(tmp_path):
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
         assert getattr(mod, module) is getattr(lorr_kit, cls)
+
+
+def test_where_tables_for_every_robot_do_not_fit_only_as_many_have_tasks(monkeypatch):
+    blocked, starts, tasks = instance(3, 20)
+    free = int((~blocked).sum())
+    monkeypatch.setattr(lorr_kit, "TABLE_BYTES", 6 * free * 2)   # 6 cell tables, uint16
+    busy = []
+    original = lorr_kit.Site.propose
+
+    def propose(self, task, errands):
+        busy.append(int((task >= 0).sum()))
+        original(self, task, errands)
+
+    monkeypatch.setattr(lorr_kit.Site, "propose", propose)
+    kit = Kit(blocked, starts, tasks, p_delay=0.02, seed=3).run(
+        lorr_kit.KitPlanner(), lorr_kit.KitScheduler(), lorr_kit.KitExecutor(), 300)
+    assert lorr_kit._site.active == 6 and not lorr_kit._site.operations
+    assert max(busy) == 6
+    assert kit.schedule_errors == [] and kit.prefix_errors == 0 and kit.overlaps == 0
+    assert kit.finished >= 3
