@@ -227,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_bench)
 
     lo = sub_parser("lorr", help="the League of Robot Runners 2026 start-kit")
-    lo_sub = lo.add_subparsers(dest="lorr_command", required=True)
+    lo_sub = lo.add_subparsers(dest="lorr_command", required=True,
+                               help="entry: write the kit's entry files")
     le = lo_sub.add_parser("entry", help="write the kit's three Python entry files "
                            "(planner, scheduler, executor) under DIR/python/, over this "
                            "installation's; run the kit from DIR")

@@ -12,15 +12,19 @@ the kit loads, each naming a class here.
 - The planner is :class:`.fleet.lifelong.LifelongPlanner` (operations with LNS and the
   ``rows`` guidance; PIBT over the cells where heading-aware tables do not fit), asked for
   the window the executor stages, from the predicted states, every step planned afresh.
+  Where even tables over the cells for every robot do not fit, only as many robots have
+  tasks at once as tables fit (:attr:`Site.active`).
 - The executor is :class:`.fleet.execution.DependencyExecutor`: a robot enters a cell
   only after the robots planned there before it have left, so robots follow one another
   and a late one holds up only those behind it.
-- The scheduler gives free robots the nearest revealed tasks (least total distance on the
-  planner's tables, :func:`.fleet.errands.assign_nearest`). A task stays with the robot
-  that opened it (the kit's rule). It waits for the ticks the kit runs while the entry
-  starts (they end before the entry's answer is due) and follows them, and the executor
-  holds for the last of them the robots that would do an errand in it, so the scheduler
-  never names a task that finished meanwhile, nor plans for an errand already done.
+- The scheduler matches free robots, and those whose task is not yet opened, to the
+  revealed tasks at least total cost: the way to a task's first errand on the planner's
+  tables plus the task's own length (:func:`.fleet.errands.assign_nearest`; large
+  fleets nearest first, :func:`nearest_first`). A task stays with the robot that opened
+  it (the kit's rule). It waits for the ticks the kit runs while the entry starts (they
+  end before the entry's answer is due) and follows them, and the executor holds for the
+  last of them the robots that would do an errand in it, so the scheduler never names a
+  task that finished meanwhile, nor plans for an errand already done.
 
 One :class:`Site` per process holds what the three share: the map's graph, the planner,
 the executor and each robot's errands as the ticks show them.
@@ -115,9 +119,11 @@ class Site:
         self.ticks_over = threading.Event()
 
     def vertices(self, locations: np.ndarray) -> np.ndarray:
+        """The graph's vertices of the kit's locations (``row * cols + col``)."""
         return self.fg.vertex[np.asarray(locations, np.int64)]
 
     def locations(self, vertices: np.ndarray) -> np.ndarray:
+        """The kit's locations of the graph's vertices."""
         return self.fg.cells[np.asarray(vertices, np.int64)]
 
     def follow_tasks(self, locations: np.ndarray, timestep: int) -> None:

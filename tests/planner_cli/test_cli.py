@@ -58,7 +58,7 @@ def test_help_says_what_each_option_does_and_an_unknown_planner_lists_the_choice
     from planner_cli import build_parser
     commands = next(a for a in build_parser()._actions
                     if isinstance(a, argparse._SubParsersAction)).choices
-    assert set(commands) == {"plan", "bench", "warm", "serve"}
+    assert set(commands) == {"plan", "bench", "warm", "serve", "lorr"}
     for name, sub in commands.items():
         assert planner(name, "--help").returncode == 0
         for action in sub._actions:
