@@ -22,6 +22,8 @@ from .cost_matrix import cost_matrix
 from .errors import InvalidRequest, PlanningError
 from .fleet import FLEET_ALGORITHMS, plan_fleet
 from .fleet.assign import assign_tasks
+from .fleet.execution import DependencyExecutor
+from .fleet.graph import fleet_grid
 from .fleet.lifelong import LifelongPlanner
 from .grid import Grid
 from .planning import plan
@@ -71,8 +73,9 @@ def _grid() -> None:
 def _fleet() -> None:
     """Every fleet solver in both robot models, the refinement and the execution graph
     once, the lifelong planner's PIBT and operations (with LNS), on robots that must give
-    way to each other, and a task assignment (the grid group's cost matrix plus scipy,
-    which compiles nothing but takes 150 ms to import: not in a request's budget)."""
+    way to each other, the dependency executor, and a task assignment (the grid group's
+    cost matrix plus scipy, which compiles nothing but takes 150 ms to import: not in a
+    request's budget)."""
     blocked = np.zeros((6, 12), bool)
     blocked[1:5, 3:9] = True
     robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
@@ -96,6 +99,11 @@ def _fleet() -> None:
     # kernels must be compiled here, not first when a later step has time for them
     LifelongPlanner(grid, len(robots), operations=True, guidance="rows", rollouts=2).step(
         cells, np.zeros(len(robots)), goals, 600_000.0)
+    fg = fleet_grid(grid)
+    ex = DependencyExecutor(fg.nbrs, [fg.vertex_of(x, y) for x, y in cells],
+                            np.zeros(len(robots), np.int64), window=2)
+    ex.adopt(np.zeros((2, len(robots)), np.int64))          # all forward
+    ex.tick(np.zeros(len(robots), np.int64))
 
 
 for _kind in ("jump", "any_angle", "two_sided", "jump_table"):
