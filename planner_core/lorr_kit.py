@@ -115,8 +115,21 @@ class Site:
         self._remain = self.comm_ms              # the kit's count down to the next plan
         self._last_tick: float | None = None
         self._followed = -1                      # the last timestep whose states were seen
+        self._read: tuple[np.ndarray, np.ndarray] | None = None
         #: set when the last tick before the next plan is staged has started
         self.ticks_over = threading.Event()
+
+    def read_states(self, states) -> tuple[np.ndarray, np.ndarray]:
+        """Locations and orientations of the kit's ``states`` (the planner's: the
+        predicted ones), read once per call of the entry: the scheduler reads them, the
+        planner takes them (it reads them itself behind the kit's own scheduler)."""
+        self._read = _states(states)
+        return self._read
+
+    def take_states(self, states) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`read_states` read this call, or ``states`` read now."""
+        read, self._read = self._read, None
+        return read if read is not None else _states(states)
 
     def vertices(self, locations: np.ndarray) -> np.ndarray:
         """The graph's vertices of the kit's locations (``row * cols + col``)."""
@@ -249,7 +262,9 @@ class KitScheduler:
 
     def __init__(self):
         self.env = None
-        self._locs: dict[int, list[int]] = {}
+        #: per revealed task: its errands (locations) and its length from the first to
+        #: the last (Manhattan, in moves)
+        self._tasks: dict[int, tuple[list[int], float]] = {}
 
     def initialize(self, preprocess_time_limit: int) -> None:
         site(self.env)
@@ -262,44 +277,56 @@ class KitScheduler:
         pool = self.env.task_pool
         s.correct(self.env.curr_task_schedule, pool)
         task, errands = s.task.copy(), [list(e) for e in s.errands]
-        free_tasks = []
-        for tid in pool:
-            t = pool[tid]
-            if tid not in self._locs:
-                self._locs[tid] = [int(x) for x in t.locations]
-            if t.agent_assigned == -1 and t.idx_next_loc == 0 and tid not in s.finished:
-                free_tasks.append(int(tid))
+        free_tasks = self._free_tasks(pool, s.finished)
         s.finished.clear()
-        for tid in list(self._locs):
-            if tid not in pool:
-                del self._locs[tid]
         free = np.flatnonzero(task < 0)[:max(0, s.active - int((task >= 0).sum()))]
         unopened = [i for i in np.flatnonzero(task >= 0).tolist()
-                    if len(errands[i]) == len(self._locs.get(int(task[i]), ()))]
+                    if len(errands[i]) == len(self._tasks[int(task[i])][0])]
         if len(free) + len(unopened) <= REASSIGN_MOST:     # their tasks may change hands
             free_tasks += [int(task[i]) for i in unopened]
             task[unopened] = -1
             free = np.concatenate([free, np.array(unopened, np.int64)])
+        where, _ = s.read_states(self.env.curr_states)
         if len(free) and free_tasks:
-            where, _ = _states(self.env.curr_states)
-            firsts = np.array([self._locs[t][0] for t in free_tasks], np.int64)
-            extra = np.array([self._length(t, s.cols) for t in free_tasks])
-            pairs = assign_nearest(s.planner.tables, s.vertices(where[free]),
-                                   s.vertices(firsts), extra=extra,
-                                   deadline=t0 + 0.3 * time_limit / 1000.0) \
-                if len(free) * len(firsts) <= MATCH_MOST and \
-                len(firsts) + s.n <= s.planner.tables.capacity else \
-                nearest_first(where[free], firsts, extra, s.cols)
-            for r, k in pairs:
+            for r, k in self._match(s, where[free], free_tasks,
+                                    t0 + 0.3 * time_limit / 1000.0):
                 i, tid = int(free[r]), free_tasks[k]
-                task[i], errands[i] = tid, list(self._locs[tid])
+                task[i], errands[i] = tid, list(self._tasks[tid][0])
         s.propose(task, errands)
         return task.tolist()
 
-    def _length(self, tid: int, cols: int) -> float:
-        """A task's length from its first errand to its last (Manhattan, in moves)."""
-        loc = np.asarray(self._locs[tid], np.int64)
-        return float((np.abs(np.diff(loc % cols)) + np.abs(np.diff(loc // cols))).sum())
+    def _free_tasks(self, pool, finished: set[int]) -> list[int]:
+        """The revealed tasks no robot holds (nor finished since the kit's look); the
+        errands of new tasks noted, of gone ones forgotten."""
+        out = []
+        for tid in pool:
+            t = pool[tid]
+            if tid not in self._tasks:
+                loc = [int(x) for x in t.locations]
+                self._tasks[tid] = (loc, _length(loc, int(self.env.cols)))
+            if t.agent_assigned == -1 and t.idx_next_loc == 0 and tid not in finished:
+                out.append(int(tid))
+        for tid in [t for t in self._tasks if t not in pool]:
+            del self._tasks[tid]
+        return out
+
+    def _match(self, s: Site, where: np.ndarray, tasks: list[int],
+               deadline: float) -> list[tuple[int, int]]:
+        """``(robot index, task index)`` pairs for robots at ``where`` (locations): least
+        total cost on the planner's tables, or nearest first past their room."""
+        firsts = np.array([self._tasks[t][0][0] for t in tasks], np.int64)
+        extra = np.array([self._tasks[t][1] for t in tasks])
+        if len(where) * len(firsts) <= MATCH_MOST and \
+                len(firsts) + s.n <= s.planner.tables.capacity:
+            return assign_nearest(s.planner.tables, s.vertices(where), s.vertices(firsts),
+                                  extra=extra, deadline=deadline)
+        return nearest_first(where, firsts, extra, s.cols)
+
+
+def _length(locations: list[int], cols: int) -> float:
+    """A task's length from its first errand to its last (Manhattan, in moves)."""
+    loc = np.asarray(locations, np.int64)
+    return float((np.abs(np.diff(loc % cols)) + np.abs(np.diff(loc // cols))).sum())
 
 
 class KitPlanner:
@@ -314,7 +341,7 @@ class KitPlanner:
 
     def plan(self, time_limit: int) -> list[list[int]]:
         s = site(self.env)
-        loc, ori = _states(self.env.curr_states)
+        loc, ori = s.take_states(self.env.curr_states)
         goals = s.goals(loc)
         spent = time.perf_counter() - s.launched
         budget = max(1.0, PLANNER_SHARE * time_limit - 1000.0 * spent)

@@ -14,8 +14,10 @@ validation), and overlaps.
 from __future__ import annotations
 
 import enum
+import math
 import sys
 import threading
+import time
 import types
 
 import numpy as np
@@ -262,10 +264,14 @@ class Kit:
             self._sync(env, True)
             worker = threading.Thread(target=self._entry, args=(planner, scheduler, env))
             worker.start()
-            for _ in range(self.comm_ms // self.tick_ms):
+            remain = self.comm_ms          # the kit's count: a move's whole ticks of wall time
+            while remain > 0 and self.timestep < ticks:
+                t0 = time.perf_counter()
                 self._sync(exec_env, False)
                 commands = executor.next_command(self.tick_ms)
                 self._move([ExecutionCommand(c) for c in commands])
+                took = 1000.0 * (time.perf_counter() - t0)
+                remain -= max(1, math.ceil(took / self.tick_ms)) * self.tick_ms
                 self._update_tasks()
             worker.join()
         return self

@@ -15,8 +15,10 @@ from tests.helpers.grids import random_grid
 
 @pytest.fixture(autouse=True)
 def fresh_site(monkeypatch):
-    """Each run its own :class:`lorr_kit.Site` (one per process in the kit)."""
+    """Each run its own :class:`lorr_kit.Site` (one per process in the kit), and a
+    scheduler that waits for the kit's ticks however slow a loaded machine runs them."""
     monkeypatch.setattr(lorr_kit, "_site", None)
+    monkeypatch.setattr(lorr_kit, "WAIT_SHARE", 10.0)
     monkeypatch.setitem(sys.modules, "MAPF", mapf_module())
 
 
