@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 from .types import (Assignment, CostMatrix, ErrandList, ErrandsAnswer, FleetInfo, FleetList,
-                    FleetPlan, Job, MapInfo, MapList, PlanResponse, Results, StepAnswer)
+                    FleetPlan, Job, MapInfo, MapList, PlanResponse, ProgressAnswer, Results,
+                    StepAnswer)
 
 PointLike = tuple[float, float] | tuple[float, float, float] | dict[str, float]
 FileLike = bytes | str | Path
@@ -270,15 +271,17 @@ class Endpoints:
     def create_fleet(self, map_id: str, robots: list[dict], *, model: str = "rotation",
                      step_ms: float = 1000.0, window: int = 3,
                      assigner: str = "nearest", vda5050: dict | None = None,
-                     rollouts: int = 0) -> FleetInfo:
+                     rollouts: int = 0, follow: bool = False) -> FleetInfo:
         """POST /v1/fleets: ``robots`` ``{"id", "cell": {"x", "y"} | "pose": {"x", "y",
         "theta"}, "heading"}``; the answer's ``fleet_id`` names the session. ``vda5050``
         (``{"manufacturer", "version"?, "mapId"?}``): every step answers each robot's VDA
         5050 order update too. ``rollouts`` > 0: the planner compares exactly that many
-        per step (answers that depend only on the session's state)."""
+        per step (answers that depend only on the session's state). ``follow``: robots
+        follow one another, and start each staged action on :meth:`fleet_progress`'s
+        GO."""
         body: dict[str, Any] = {"map_id": map_id, "robots": robots, "model": model,
                                 "step_ms": step_ms, "window": window, "assigner": assigner,
-                                "rollouts": rollouts}
+                                "rollouts": rollouts, "follow": follow}
         if vda5050 is not None:
             body["vda5050"] = vda5050
         return self._send(Call("POST", "/v1/fleets", json=body))
@@ -321,6 +324,14 @@ class Endpoints:
         if budget_ms is not None:
             body["budget_ms"] = budget_ms
         return self._send(Call("POST", f"/v1/fleets/{fleet_id}/step", json=body))
+
+    @operation("fleet_progress")
+    def fleet_progress(self, fleet_id: str, done: dict[str, int]) -> ProgressAnswer:
+        """A following session: each robot's actions finished since the session began
+        (``done``, robot id -> count; robots left out finished nothing new) in, GO or STOP
+        per robot out."""
+        return self._send(Call("POST", f"/v1/fleets/{fleet_id}/progress", json={
+            "robots": [{"id": rid, "done": int(d)} for rid, d in done.items()]}))
 
     @operation("fleet_events")
     def fleet_events(self, fleet_id: str, *, limit: int) -> list[dict[str, Any]]:

@@ -91,8 +91,9 @@ FleetGridInfo = TypedDict('FleetGridInfo', {
 FleetInfo = TypedDict('FleetInfo', {
     'fleet_id': 'str', 'step': 'int', 'map_id': 'str', 'map_version': 'str', 'model': 'str',
     'window': 'int', 'step_ms': 'float', 'assigner': 'str', 'rollouts': 'int',
-    'counts': 'FleetCounts', 'robots': 'NotRequired[list[SessionRobot] | None]',
-    'created_at': 'float', 'idle_expiry_s': 'float', 'state_bytes': 'int',
+    'follow': 'bool', 'counts': 'FleetCounts',
+    'robots': 'NotRequired[list[SessionRobot] | None]', 'created_at': 'float',
+    'idle_expiry_s': 'float', 'state_bytes': 'int',
     'vda5050': 'NotRequired[FleetVda | None]'})
 
 FleetList = TypedDict('FleetList', {'fleets': 'list[FleetSummary]'})
@@ -186,13 +187,19 @@ PointIn = TypedDict('PointIn', {'x': 'float', 'y': 'float', 'theta': 'NotRequire
 
 Pose = TypedDict('Pose', {'x': 'float', 'y': 'float', 'theta': 'float'})
 
+ProgressAnswer = TypedDict('ProgressAnswer', {'step': 'int', 'robots': 'list[RobotGo]'})
+
 Refused = TypedDict('Refused', {'id': 'str', 'error': 'dict[str, Any]'})
 
 ResultsResponse = TypedDict('ResultsResponse', {
     'results': 'list[PlanAnswer | ErrorRow]', 'overlay_png': 'NotRequired[str | None]',
     'map_version': 'NotRequired[str | None]'})
 
-RobotActions = TypedDict('RobotActions', {'id': 'str', 'actions': 'list[str]'})
+RobotActions = TypedDict('RobotActions', {
+    'id': 'str', 'actions': 'list[str]', 'first': 'NotRequired[int]'})
+
+RobotGo = TypedDict('RobotGo', {
+    'id': 'str', 'go': 'bool', 'done': 'int', 'action': 'str | None'})
 
 RobotOrder = TypedDict('RobotOrder', {'robot': 'str', 'order': 'dict[str, Any]'})
 

@@ -7,6 +7,13 @@ A session is stored as named parts (bytes), so that a cheap question reads a sma
 ``event`` (its last step's event, which every event stream sends without decoding the
 state); the store also keeps each session's owner (the API key) and revision.
 
+A following session (:mod:`planner_core.fleet.session_execution`) has one more part,
+``exec``, with its own revision: a progress call reads and writes only it (by
+compare-and-set, without the lease), so it goes on while a step plans; the step then
+writes its parts and ``exec`` at once, checking both revisions (:class:`ExecChanged` when a
+progress call came between: the step stages its window on the newer ``exec`` and writes
+again).
+
 A change to a session (a step, errands added) holds the session's lease while it works:
 one change at a time, whichever replica makes it. A step that finds the lease taken is
 refused (STEP_CONFLICT, 409); errands wait for it, up to a few seconds. A change is
@@ -41,6 +48,11 @@ class UnknownFleet(ApiError):
 
 class LeaseLost(Exception):
     """The session changed under a change that held an expired lease: nothing written."""
+
+
+class ExecChanged(Exception):
+    """A progress call changed the session's ``exec`` part since it was read: nothing
+    written."""
 
 
 def unknown_fleet(fid: str) -> UnknownFleet:
@@ -130,23 +142,56 @@ class LocalSessions:
         finally:
             lock.release()
 
-    def write(self, fid: str, parts: Parts, rev: int) -> int:
+    def write(self, fid: str, parts: Parts, rev: int, xrev: int | None = None) -> int:
+        """Write ``parts`` if the session is at revision ``rev`` (else LeaseLost) and,
+        with ``xrev``, its ``exec`` at that revision (else ExecChanged)."""
         with self._lock:
             item = self._items.get(fid)
             if item is None:
                 raise unknown_fleet(fid)
             if item.rev != rev:
                 raise LeaseLost()
+            if xrev is not None:
+                if int(item.parts.get("xrev", b"0")) != xrev:
+                    raise ExecChanged()
+                parts = {**parts, "xrev": b"%d" % (xrev + 1)}
             item.rev, item.at = rev + 1, time.monotonic()
             item.parts.update(parts)
         return rev + 1
+
+    def write_exec(self, fid: str, value: bytes, xrev: int) -> int:
+        """Write the ``exec`` part if it is at revision ``xrev`` (else ExecChanged)."""
+        with self._lock:
+            item = self._items.get(fid)
+            if item is None:
+                raise unknown_fleet(fid)
+            if int(item.parts.get("xrev", b"0")) != xrev:
+                raise ExecChanged()
+            item.parts.update({"exec": value, "xrev": b"%d" % (xrev + 1)})
+            item.at = time.monotonic()
+        return xrev + 1
 
 
 _WRITE = """
 local rev = redis.call('HGET', KEYS[1], 'rev')
 if not rev then return -1 end
 if tonumber(rev) ~= tonumber(ARGV[1]) then return 0 end
-redis.call('HSET', KEYS[1], 'rev', ARGV[1] + 1, unpack(ARGV, 3))
+if ARGV[3] ~= '' then
+  if tonumber(redis.call('HGET', KEYS[1], 'xrev') or '0') ~= tonumber(ARGV[3]) then
+    return -2
+  end
+  redis.call('HSET', KEYS[1], 'xrev', ARGV[3] + 1)
+end
+redis.call('HSET', KEYS[1], 'rev', ARGV[1] + 1, unpack(ARGV, 4))
+redis.call('PEXPIRE', KEYS[1], ARGV[2])
+return 1
+"""
+_WRITE_EXEC = """
+if redis.call('EXISTS', KEYS[1]) == 0 then return -1 end
+if tonumber(redis.call('HGET', KEYS[1], 'xrev') or '0') ~= tonumber(ARGV[1]) then
+  return 0
+end
+redis.call('HSET', KEYS[1], 'xrev', ARGV[1] + 1, 'exec', ARGV[3])
 redis.call('PEXPIRE', KEYS[1], ARGV[2])
 return 1
 """
@@ -165,6 +210,7 @@ class RedisSessions:
                  share: float = 1.0):
         self.r, self.max_sessions, self.idle_s, self.share = r, max_sessions, idle_s, share
         self._write = r.register_script(_WRITE)
+        self._write_exec = r.register_script(_WRITE_EXEC)
         self._release = r.register_script(_RELEASE)
 
     @staticmethod
@@ -236,15 +282,29 @@ class RedisSessions:
         finally:
             self._call(self._release, keys=[key], args=[token])
 
-    def write(self, fid: str, parts: Parts, rev: int) -> int:
+    def write(self, fid: str, parts: Parts, rev: int, xrev: int | None = None) -> int:
+        """As :meth:`LocalSessions.write`, in one script."""
         pairs = [x for name, value in parts.items() for x in (name, value)]
         done = self._call(self._write, keys=[self._key(fid)],
-                          args=[rev, int(self.idle_s * 1000), *pairs])
+                          args=[rev, int(self.idle_s * 1000),
+                                "" if xrev is None else xrev, *pairs])
         if done == -1:
             raise unknown_fleet(fid)
         if done == 0:
             raise LeaseLost()
+        if done == -2:
+            raise ExecChanged()
         return rev + 1
+
+    def write_exec(self, fid: str, value: bytes, xrev: int) -> int:
+        """As :meth:`LocalSessions.write_exec`, in one script."""
+        done = self._call(self._write_exec, keys=[self._key(fid)],
+                          args=[xrev, int(self.idle_s * 1000), value])
+        if done == -1:
+            raise unknown_fleet(fid)
+        if done == 0:
+            raise ExecChanged()
+        return xrev + 1
 
 
 def session_store(backend, max_sessions: int, idle_s: float, share: float = 1.0):

@@ -32,6 +32,7 @@ _OPERATIONS = [
     Operation("step_fleet", fleets.step_fleet, admit="bulk", runs="bulk",
               budget="budget_ms"),
     Operation("fleet_events", fleets.fleet_events, admit=None),
+    Operation("fleet_progress", fleets.progress_fleet, admit=None),
     # maps: writes take a planner slot (they decode and edit), reads do not
     Operation("store_map", maps.store_map),
     Operation("store_map_upload", maps.store_map_upload, prepare=maps.read_map_upload),

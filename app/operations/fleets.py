@@ -18,16 +18,18 @@ from fastapi.responses import Response, StreamingResponse
 
 from starlette.requests import Request
 
+from planner_core.errors import InvalidRequest
 from planner_core.fleet import session_orders as orders
 from planner_core.fleet.session import FleetSession, out_of_turn
+from planner_core.fleet.session_execution import SessionExecution
 from planner_core.numbers import number_text
 
 from ..errors import PayloadTooLarge, StoreUnavailable
 from ..fleet_sessions import EVENTS_POLL_S, Fleets
-from ..fleet_sessions.store import (LeaseLost, Parts, StepConflict, UnknownFleet, in_flight,
-                                    unknown_fleet)
+from ..fleet_sessions.store import (ExecChanged, LeaseLost, Parts, StepConflict, UnknownFleet,
+                                    in_flight, unknown_fleet)
 from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, FleetCreate, FleetInfo, FleetList,
-                       FleetSummary, StepIn)
+                       FleetSummary, ProgressIn, StepIn)
 from ..vda import header_blocks, metric_map
 from .base import Context, Created
 
@@ -44,6 +46,8 @@ EVENTS_KEEPALIVE_S = 15.0
 STEP_BYTES = 64 * 1024
 STEP_BYTES_PER_ROBOT = 1024
 STEP_BYTES_PER_STATE = 16 * 1024
+#: a progress call's budget, ms: its compare-and-set tries end past it
+PROGRESS_MS = 1000.0
 
 
 @dataclass
@@ -72,10 +76,17 @@ class StepRef:
     body: StepIn
 
 
+@dataclass
+class ProgressRef:
+    fleet_id: str
+    body: ProgressIn
+
+
 def _info(s: FleetSession, ctx: Context, robots: bool = True) -> FleetInfo:
     body = {"fleet_id": s.id, "step": s.next_step, "map_id": s.map_ref, "map_version":
             s.map_version, "model": s.model, "window": s.window, "step_ms": s.step_ms,
-            "assigner": s.assigner, "rollouts": s.rollouts, "counts": s.counts(),
+            "assigner": s.assigner, "rollouts": s.rollouts, "follow": s.follow,
+            "counts": s.counts(),
             "created_at": s.created_at, "idle_expiry_s": ctx.app.settings.fleet_idle_s,
             "state_bytes": s.stored_bytes or len(s.dumps()), "vda5050": s.vda}
     if robots:
@@ -87,6 +98,8 @@ def _parts(s: FleetSession, answer: bytes | None = None) -> Parts:
     """What the store keeps of a session (:mod:`app.fleet_sessions.store`); with a
     step's ``answer``, the event that streams send of it."""
     parts = {"state": s.dumps(), "head": orjson.dumps(s.head())}
+    if s.execution is not None:
+        parts["exec"] = s.execution.dumps()
     if answer is not None:
         parts["event"] = _event(s, answer)
     return parts
@@ -129,14 +142,21 @@ def _head(fleets: Fleets, fid: str, caller: str | None) -> dict:
 def _read(ctx: Context, fid: str) -> tuple[int, FleetSession]:
     """The session ``fid`` of this caller (another's is not found) and its revision; a
     session found gone (expired) has its planners freed here."""
+    rev, s, _ = _read_all(ctx, fid)
+    return rev, s
+
+
+def _read_all(ctx: Context, fid: str) -> tuple[int, FleetSession, int]:
+    """:func:`_read`, with a following session's executor and its revision (else 0)."""
     fleets = ctx.app.fleets
     try:
-        rev, (owner, state) = fleets.sessions.get(fid, "owner", "state")
+        rev, (owner, state, execution, xrev) = fleets.sessions.get(fid, "owner", "state",
+                                                                   "exec", "xrev")
     except UnknownFleet:
         fleets.planners.drop(fid)
         raise
     _owned(fid, owner, ctx.caller)
-    return rev, FleetSession.loads(state)
+    return rev, FleetSession.loads(state, execution), int(xrev or 0)
 
 
 def create_fleet(req: FleetCreate, ctx: Context) -> Created:
@@ -148,9 +168,13 @@ def create_fleet(req: FleetCreate, ctx: Context) -> Created:
     s = FleetSession.create(ctx.app.store, req.map_id, req.robots, model=req.model,
                             window=req.window, step_ms=req.step_ms, assigner=req.assigner,
                             rollouts=req.rollouts, vda=vda,
-                            table_bytes=ctx.app.settings.fleet_table_bytes, owner=ctx.caller)
+                            table_bytes=ctx.app.settings.fleet_table_bytes, owner=ctx.caller,
+                            follow=req.follow)
     _headers(s, 0, ctx)
-    ctx.app.fleets.sessions.create(s.id, _parts(s), ctx.caller)
+    parts = _parts(s)
+    if s.follow:
+        parts["xrev"] = b"0"
+    ctx.app.fleets.sessions.create(s.id, parts, ctx.caller)
     return Created(_info(s, ctx), f"/v1/fleets/{s.id}")
 
 
@@ -230,18 +254,48 @@ def step_fleet(req: StepRef, ctx: Context) -> Response:
         if again is not None:
             return Response(again, media_type="application/json")
     with store.lease(fid, budget_ms / 1000.0 + LEASE_SLACK_S, 0.0):
-        rev, s = _read(ctx, fid)
+        rev, s, xrev = _read_all(ctx, fid)
         if body.step == s.next_step:
             _headers(s, body.step, ctx)
         answer = s.step(body.step, body.robots, ctx.time.deadline(budget_ms),
                         ctx.app.store, ctx.app.fleets.planners, states=body.states)
-        try:
-            store.write(s.id, _parts(s, answer), rev)
-        except LeaseLost:
-            raise StepConflict("the session changed while this step planned (its lease "
-                               "ran out): nothing was applied; retry the step",
-                               {"step": body.step, "reason": "lease_lost"}) from None
+        while True:
+            try:
+                store.write(s.id, _parts(s, answer), rev, xrev if s.follow else None)
+                break
+            except LeaseLost:
+                raise StepConflict("the session changed while this step planned (its "
+                                   "lease ran out): nothing was applied; retry the step",
+                                   {"step": body.step, "reason": "lease_lost"}) from None
+            except ExecChanged:           # progress came while it planned: stage it anew
+                _, (raw, x) = store.get(fid, "exec", "xrev")
+                xrev, answer = int(x), s.stage(SessionExecution.loads(raw))
     return Response(answer, media_type="application/json")
+
+
+def progress_fleet(req: ProgressRef, ctx: Context) -> Response:
+    """A following session's progress call (:meth:`SessionExecution.progress`): it reads
+    and writes the session's ``exec`` part alone, by compare-and-set, so it runs while a
+    step plans; tried again while other calls change it, up to :data:`PROGRESS_MS`."""
+    fid, fleets = req.fleet_id, ctx.app.fleets
+    done = {r["id"]: r["done"] for r in req.body.robots}
+    deadline = ctx.time.deadline(PROGRESS_MS)
+    while True:
+        _, (owner, raw, xrev) = fleets.sessions.get(fid, "owner", "exec", "xrev")
+        _owned(fid, owner, ctx.caller)
+        if raw is None:
+            raise InvalidRequest("progress is for sessions made with follow",
+                                 {"follow": False})
+        x = SessionExecution.loads(raw)
+        answer = x.progress_on(fid, done, ctx.app.store, fleets.planners)
+        try:
+            fleets.sessions.write_exec(fid, x.dumps(), int(xrev))
+        except ExecChanged:
+            if deadline.expired():
+                raise StepConflict("other calls kept changing the session's progress",
+                                   {"fleet_id": fid, "reason": "busy"}) from None
+            continue
+        return Response(orjson.dumps(answer), media_type="application/json")
 
 
 def fleet_events(req: EventsRef, ctx: Context) -> StreamingResponse:

@@ -7,9 +7,10 @@ from fastapi.responses import Response, StreamingResponse
 
 from ..bodies import BodyRoute, check_first
 from ..dependencies import KEYED, RunnerDep
-from ..operations.fleets import ErrandsRef, EventsRef, FleetRef, StepRef, check_step
+from ..operations.fleets import (ErrandsRef, EventsRef, FleetRef, ProgressRef, StepRef,
+                                 check_step)
 from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, ErrorBody, FleetCreate, FleetInfo,
-                       FleetList, StepAnswer, StepIn)
+                       FleetList, ProgressAnswer, ProgressIn, StepAnswer, StepIn)
 
 router = APIRouter(prefix="/v1/fleets", tags=["fleet sessions"], route_class=BodyRoute,
                    dependencies=KEYED)
@@ -80,13 +81,33 @@ async def step_fleet(fleet_id: str, req: StepIn, run: RunnerDep):
     """Step `t`: the robots' observed states in, each robot's actions out (`actions[0]`
     now, then its committed window), with the errands finished and assigned. A step is
     safe under delays: any robot may wait instead of doing its first action and the
-    others still never collide. A retry of the last step answers the same; another step
+    others still never collide. In a session made with `follow`, robots follow one
+    another: the step plans from where each robot's staged actions end, and answers each
+    robot's staged actions, `actions[0]` numbered `first`; a robot starts one only when
+    `POST /v1/fleets/{id}/progress` says GO (observations may be left out; given, a robot
+    off its staged actions is OBSERVATION_CONFLICT `off_plan`). A retry of the last step answers the same; another step
     number, or a change of the session in flight, is STEP_CONFLICT (409). Observations
     that cannot all be true (a robot on a blocked cell, two on one cell, a jump, a robot
     missing) are OBSERVATION_CONFLICT (422) naming the robots, and the session is left
     as it was. A map edit of the session's map is taken in at the next step; errands it
     cut off fail (`failed`)."""
     return await run("step_fleet", StepRef(fleet_id, req))
+
+
+@router.post("/{fleet_id}/progress", response_model=ProgressAnswer, responses={
+    **ERRORS, 409: {"model": ErrorBody}},
+             summary="GO or STOP for every robot of a following session",
+             operation_id="fleet_progress")
+async def fleet_progress(fleet_id: str, req: ProgressIn, run: RunnerDep):
+    """A session made with `follow`, at the dispatcher's tick rate (10 Hz): each robot's
+    actions finished since the session began in (`done`; robots left out finished
+    nothing new, and a count below the known one changes nothing: a retry is harmless),
+    and per robot GO or STOP out, with the action it would start (numbered `done`). A
+    robot goes into a cell only once the robots the plan sends there before it have left.
+    It plans nothing, runs while a step plans, and any replica answers it alike. A robot
+    that reports more than it was given, or an unknown robot, is OBSERVATION_CONFLICT
+    (422); a session without follow is INVALID_REQUEST."""
+    return await run("fleet_progress", ProgressRef(fleet_id, req))
 
 
 @router.get("/{fleet_id}/events", response_class=StreamingResponse, responses={

@@ -1,9 +1,9 @@
 """Fleet sessions: a live fleet that a dispatcher steps (``/v1/fleets``)."""
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator, with_config
 from typing_extensions import NotRequired, TypedDict
 
 from planner_core.errors import TooManyRobots
@@ -72,6 +72,11 @@ class FleetCreate(Strict):
                           "0, as many as half the step's budget allows; n, exactly n within "
                           "the budget (a step's answer then depends only on the session's "
                           "state, not on the machine's speed: reproducible runs)")
+    follow: bool = Field(False, description="robots follow one another, safe under delays "
+                         "by execution: a step stages each robot's actions, and the "
+                         "dispatcher starts an action only when POST "
+                         "/v1/fleets/{id}/progress says GO (false: lockstep, robots never "
+                         "follow, any robot may skip its first action)")
 
     @model_validator(mode="after")
     def _count(self, info: ValidationInfo):
@@ -108,6 +113,8 @@ class FleetInfo(BaseModel):
     assigner: str
     rollouts: int = Field(..., description="rollouts per step (0: as many as the budget "
                           "allows)")
+    follow: bool = Field(..., description="robots follow one another, safe by execution "
+                         "(progress calls)")
     counts: FleetCounts
     robots: list[SessionRobot] | None = optional("each robot's last observed state and "
                                                  "errand")
@@ -183,7 +190,10 @@ class StepIn(Strict):
                    {"id": "r2", "cell": {"x": 12, "y": 10}, "heading": 2}]}]})
     step: int = Field(..., ge=0, description="the step being planned (0 first)")
     robots: list[SessionRobotIn] | None = Field(None, min_length=1, description="every "
-                                                "robot's observed state (or states)")
+                                                "robot's observed state (or states); a "
+                                                "following session may leave them out (it "
+                                                "plans from its executor) or give them to "
+                                                "be checked against it")
     states: list[VdaState] | None = Field(None, min_length=1, description="every robot's "
                                           "VDA 5050 state message (its serialNumber its "
                                           "id), instead of robots")
@@ -192,16 +202,54 @@ class StepIn(Strict):
 
     @model_validator(mode="after")
     def _count(self, info: ValidationInfo):
-        if (self.robots is None) == (self.states is None):
+        if self.robots is not None and self.states is not None:
             raise ValueError("give the robots' states as robots or as VDA 5050 states, "
-                             "one of them")
-        _robot_limit(info, len(self.robots or self.states))
+                             "not both")
+        _robot_limit(info, len(self.robots or self.states or ()))
         return self
 
 
 class RobotActions(TypedDict):
     id: str
     actions: list[str]
+    #: a following session: the number of ``actions[0]`` (the actions the robot had
+    #: finished when they were staged)
+    first: NotRequired[int]
+
+
+@with_config(ConfigDict(extra="forbid", strict=True))
+class RobotProgress(TypedDict):
+    """A robot's progress: ``done``, the actions it has finished since the session
+    began."""
+    id: RobotId
+    done: Annotated[int, Field(ge=0, le=2 ** 53)]
+
+
+class ProgressIn(Strict):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "robots": [{"id": "r1", "done": 12}, {"id": "r2", "done": 9}]}]})
+    robots: list[RobotProgress] = Field(default_factory=list, description="robots whose "
+                                        "progress changed (those left out, and counts "
+                                        "below the known one, finished nothing new)")
+
+    @model_validator(mode="after")
+    def _count(self, info: ValidationInfo):
+        _robot_limit(info, len(self.robots))
+        return self
+
+
+class RobotGo(TypedDict):
+    id: str
+    go: bool
+    done: int
+    action: str | None
+
+
+class ProgressAnswer(BaseModel):
+    step: int = Field(..., description="the last step staged (-1: none yet)")
+    robots: list[RobotGo] = Field(..., description="per robot: go (start, or go on with, "
+                                  "the action numbered done) or stop, and that action "
+                                  "(null: none staged)")
 
 
 class Finished(TypedDict):
@@ -246,4 +294,4 @@ class StepAnswer(BaseModel):
 
 
 __all__ = ["ErrandList", "ErrandsAnswer", "ErrandsIn", "FleetCreate", "FleetInfo", "FleetList",
-           "FleetSummary", "StepAnswer", "StepIn"]
+           "FleetSummary", "ProgressAnswer", "ProgressIn", "StepAnswer", "StepIn"]

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .models import C, F, R, W
+from .models import OMNI_WAIT, ROTATION, W, successor
 
 
 @njit(cache=True, nogil=True)
@@ -56,17 +56,20 @@ def _front(first, who, cell):
     return who[k] if k >= 0 else -1
 
 
-@njit(cache=True, nogil=True)
-def _turn(h, a):
-    if a == R:
-        return (h + 1) % 4
-    if a == C:
-        return (h + 3) % 4
-    return h
+@njit(cache=True, nogil=True, inline="always")
+def _moves(model, a):
+    """Action ``a`` enters another vertex (``F``; in omni a move east, south, west or
+    north)."""
+    return a == 0 if model == ROTATION else a < 4
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _waits(model, a):
+    return a == (W if model == ROTATION else OMNI_WAIT)
 
 
 @njit(cache=True, nogil=True)
-def _adopt(nbrs, pos, head, pred_pos, pred_head, staged, count, plan, window,
+def _adopt(model, nbrs, pos, head, pred_pos, pred_head, staged, count, plan, window,
            first, last, nxt, who, used, out_staged, out_count):
     """Append ``plan``'s first ``window`` joint actions to the staged actions (from the
     predicted states) and to the cells' orders, then simulate ``window`` rounds without
@@ -81,17 +84,15 @@ def _adopt(nbrs, pos, head, pred_pos, pred_head, staged, count, plan, window,
     for t in range(steps):                   # 1. stage the window, in the plan's order
         for i in range(n):
             a = plan[t, i]
-            if a == W or dropped[i] or count[i] >= cap:
+            if _waits(model, a) or dropped[i] or count[i] >= cap:
                 continue
-            if a == F:
-                u = nbrs[v[i], h[i]]
-                if u < 0:                    # an illegal move: the rest is dropped
-                    dropped[i] = True
-                    continue
+            u, hh = successor(model, nbrs, v[i], h[i], a)
+            if u < 0:                        # an illegal move: the rest is dropped
+                dropped[i] = True
+                continue
+            if _moves(model, a):
                 _push(first, last, nxt, who, used, u, i)
-                v[i] = u
-            else:
-                h[i] = _turn(h[i], a)
+            v[i], h[i] = u, hh
             staged[i, count[i]] = a
             count[i] += 1
     nv = nbrs.shape[0]
@@ -112,14 +113,13 @@ def _adopt(nbrs, pos, head, pred_pos, pred_head, staged, count, plan, window,
             if done[i] >= count[i]:
                 continue
             a = staged[i, done[i]]
-            if a == F:
-                u = nbrs[cur_v[i], cur_h[i]]
-                if _front(first, who, u) == i:
-                    moved[i] = cur_v[i]
-                    cur_v[i] = u
-                    done[i] += 1
-            else:
-                cur_h[i] = _turn(cur_h[i], a)
+            u, hh = successor(model, nbrs, cur_v[i], cur_h[i], a)
+            if not _moves(model, a):
+                cur_h[i] = hh
+                done[i] += 1
+            elif _front(first, who, u) == i:
+                moved[i] = cur_v[i]
+                cur_v[i] = u
                 done[i] += 1
         for i in range(n):
             if moved[i] >= 0:
@@ -135,10 +135,10 @@ def _adopt(nbrs, pos, head, pred_pos, pred_head, staged, count, plan, window,
 
 
 @njit(cache=True, nogil=True)
-def _tick(nbrs, pos, head, staged, count, finished, first, last, nxt, who, go):
+def _tick(model, nbrs, pos, head, staged, count, finished, first, last, nxt, who, go):
     """Apply the actions each robot ``finished`` (counts, at most its staged) in order,
     then write ``go``: a robot with a staged action may start it when it is a turn, or a
-    forward move into a cell whose order has it first (or nobody)."""
+    move into a cell whose order has it first (or nobody)."""
     n = pos.shape[0]
     for i in range(n):
         k = finished[i]
@@ -146,22 +146,62 @@ def _tick(nbrs, pos, head, staged, count, finished, first, last, nxt, who, go):
             continue
         for j in range(k):
             a = staged[i, j]
-            if a == F:
+            u, hh = successor(model, nbrs, pos[i], head[i], a)
+            if _moves(model, a):
                 _pop(first, last, nxt, pos[i])
-                pos[i] = nbrs[pos[i], head[i]]
-            else:
-                head[i] = _turn(head[i], a)
+            pos[i], head[i] = u, hh
         for j in range(count[i] - k):
             staged[i, j] = staged[i, j + k]
         count[i] -= k
     for i in range(n):
         if count[i] == 0:
             go[i] = False
-        elif staged[i, 0] != F:
+        elif not _moves(model, staged[i, 0]):
             go[i] = True
         else:
-            f = _front(first, who, nbrs[pos[i], head[i]])
+            u, _ = successor(model, nbrs, pos[i], head[i], staged[i, 0])
+            f = _front(first, who, u)
             go[i] = f < 0 or f == i
+
+
+@njit(cache=True, nogil=True)
+def _export(model, nbrs, pos, head, staged, count, first, nxt, who, mark):
+    """The cells' visiting orders that the robots' staged moves touch, as ``(cells,
+    lengths, robots)``: each such cell, its order's length, and its robots in order."""
+    n = pos.shape[0]
+    cells, lens, robots = [0], [0], [0]
+    cells.pop(), lens.pop(), robots.pop()
+    for i in range(n):
+        v, h = pos[i], head[i]
+        for j in range(-1, count[i]):
+            if j >= 0:
+                a = staged[i, j]
+                v, h = successor(model, nbrs, v, h, a)
+                if not _moves(model, a):
+                    continue
+            if mark[v]:
+                continue
+            mark[v] = True
+            k, m = first[v], 0
+            while k >= 0:
+                robots.append(who[k])
+                m += 1
+                k = nxt[k]
+            cells.append(v)
+            lens.append(m)
+    for v in cells:
+        mark[v] = False
+    return np.array(cells, np.int64), np.array(lens, np.int64), np.array(robots, np.int64)
+
+
+@njit(cache=True, nogil=True)
+def _import(cells, lens, robots, first, last, nxt, who, used):
+    """Rebuild the visiting orders that :func:`_export` wrote."""
+    k = 0
+    for c in range(cells.shape[0]):
+        for _ in range(lens[c]):
+            _push(first, last, nxt, who, used, cells[c], robots[k])
+            k += 1
 
 
 class DependencyExecutor:
@@ -169,14 +209,17 @@ class DependencyExecutor:
 
     ``nbrs``: ``(V, 4)`` neighbour vertices (-1 where none; :class:`.graph.FleetGrid`);
     ``pos``, ``head``: the robots' vertices and headings now (0 east, 1 south, 2 west,
-    3 north); ``window``: the joint actions of a plan that are staged (the rest is
-    planned again); ``capacity``: staged actions a robot may hold.
+    3 north; ignored in omni); ``window``: the joint actions of a plan that are staged
+    (the rest is planned again); ``capacity``: staged actions a robot may hold;
+    ``model``: :data:`.models.ROTATION` or :data:`.models.OMNI`. :attr:`done` counts each
+    robot's finished actions since the start.
     """
 
     def __init__(self, nbrs: np.ndarray, pos: np.ndarray, head: np.ndarray, window: int,
-                 capacity: int = 16):
+                 capacity: int = 16, model: int = ROTATION):
         if window < 1 or capacity < window:
             raise ValueError(f"window {window} must be from 1 to the capacity {capacity}")
+        self.model = int(model)
         self.nbrs = np.ascontiguousarray(nbrs, np.int64)
         self.pos = np.array(pos, np.int64)
         self.head = np.array(head, np.int64) % 4
@@ -185,26 +228,43 @@ class DependencyExecutor:
         self.predicted = (self.pos.copy(), self.head.copy())
         self.staged = np.zeros((self.n, capacity), np.int64)
         self.count = np.zeros(self.n, np.int64)
+        self.done = np.zeros(self.n, np.int64)
+        self._orders(np.array(self.pos), np.ones(self.n, np.int64), np.arange(self.n))
+        self._go = np.zeros(self.n, np.bool_)
+
+    def _orders(self, cells: np.ndarray, lens: np.ndarray, robots: np.ndarray) -> None:
+        """Set the cells' visiting orders (as :meth:`export` gives them)."""
         nv = len(self.nbrs)
         self._first = np.full(nv, -1, np.int64)
         self._last = np.full(nv, -1, np.int64)
-        self._nxt = np.empty(self.n, np.int64)
-        self._who = np.empty(self.n, np.int64)
+        self._nxt = np.empty(max(self.n, len(robots)), np.int64)
+        self._who = np.empty_like(self._nxt)
         self._used = np.zeros(1, np.int64)
-        for i, v in enumerate(self.pos):
-            _push(self._first, self._last, self._nxt, self._who, self._used, v, i)
-        self._go = np.zeros(self.n, np.bool_)
+        _import(np.asarray(cells, np.int64), np.asarray(lens, np.int64),
+                np.asarray(robots, np.int64), self._first, self._last, self._nxt,
+                self._who, self._used)
 
     def actions(self, i: int) -> np.ndarray:
         """Robot ``i``'s staged actions, the one under way (or next) first."""
         return self.staged[i, :self.count[i]].copy()
+
+    def path(self, i: int, k: int | None = None) -> list[tuple[int, int]]:
+        """Robot ``i``'s ``(vertex, heading)`` now and after each of its first ``k``
+        staged actions (default all)."""
+        v, h = int(self.pos[i]), int(self.head[i])
+        out = [(v, h)]
+        for a in self.staged[i, :self.count[i] if k is None else k].tolist():
+            v, h = successor(self.model, self.nbrs, v, h, a)
+            out.append((int(v), int(h)))
+        return out
 
     def adopt(self, plan: np.ndarray) -> np.ndarray:
         """Stage ``plan`` (``(k, robots)`` action ids, planned from :attr:`predicted`) and
         keep what the robots reach in :attr:`window` rounds without delays; returns each
         robot's staged count (the staged actions before it stay a prefix)."""
         plan = np.ascontiguousarray(plan, np.int64).reshape(-1, self.n)
-        grow = int((plan[:self.window] == F).sum())
+        head = plan[:self.window]
+        grow = int((head == 0).sum() if self.model == ROTATION else (head < 4).sum())
         if self._used[0] + grow > len(self._who):
             size = self._used[0] + grow + self.n
             self._nxt = np.resize(self._nxt, size)
@@ -213,8 +273,8 @@ class DependencyExecutor:
         out_count = np.zeros_like(self.count)
         pp, ph = self.predicted
         self._first, self._last, self._nxt, self._who, self._used = _adopt(
-            self.nbrs, self.pos, self.head, pp, ph, self.staged, self.count, plan,
-            self.window, self._first, self._last, self._nxt, self._who, self._used,
+            self.model, self.nbrs, self.pos, self.head, pp, ph, self.staged, self.count,
+            plan, self.window, self._first, self._last, self._nxt, self._who, self._used,
             out_staged, out_count)
         self.staged, self.count = out_staged, out_count
         return self.count.copy()
@@ -231,6 +291,71 @@ class DependencyExecutor:
             raise ValueError(f"{len(f)} finished counts for {self.n} robots" if i < 0 else
                              f"robot {i} finished {int(f[i])} actions of "
                              f"{int(self.count[i])} staged")
-        _tick(self.nbrs, self.pos, self.head, self.staged, self.count, f,
+        _tick(self.model, self.nbrs, self.pos, self.head, self.staged, self.count, f,
               self._first, self._last, self._nxt, self._who, self._go)
+        self.done += f
         return self._go.copy()
+
+    def truncate(self, keep: np.ndarray) -> None:
+        """Keep of each robot's staged actions only its first ``keep[i]`` (the others
+        leave the cells' orders: the robots behind go sooner); :attr:`predicted` becomes
+        where what is kept ends."""
+        keep = np.minimum(np.asarray(keep, np.int64), self.count)
+        state = self.export()
+        cut = [self.path(i, int(keep[i])) for i in range(self.n)]
+        visits: dict[tuple[int, int], int] = {}      # (cell, robot) -> kept visits
+        for i, p in enumerate(cut):
+            v0 = p[0][0]
+            visits[v0, i] = visits.get((v0, i), 0) + 1
+            for (v, _), a in zip(p[1:], self.staged[i, :keep[i]].tolist()):
+                if _moves(self.model, a):
+                    visits[v, i] = visits.get((v, i), 0) + 1
+        cells, lens, robots = [], [], []
+        k = 0
+        for v, m in zip(state["cells"].tolist(), state["lens"].tolist()):
+            seen: dict[int, int] = {}
+            row = []
+            for r in state["robots"][k:k + m].tolist():
+                seen[r] = seen.get(r, 0) + 1
+                if seen[r] <= visits.get((v, r), 0):
+                    row.append(r)
+            k += m
+            if row:
+                cells.append(v)
+                lens.append(len(row))
+                robots += row
+        self.count = keep.copy()
+        self._orders(np.array(cells, np.int64), np.array(lens, np.int64),
+                     np.array(robots, np.int64))
+        ends = [p[-1] for p in cut]
+        self.predicted = (np.array([v for v, _ in ends], np.int64),
+                          np.array([h for _, h in ends], np.int64))
+
+    def export(self) -> dict[str, np.ndarray]:
+        """The executor's state as plain arrays (vertices of ``nbrs``): the robots'
+        ``pos``, ``head``, ``done``, the ``predicted`` ``pred_pos`` and ``pred_head``,
+        ``count`` and the ``staged`` actions one robot after another, and the visiting
+        orders of the cells they touch (``cells``, ``lens``, ``robots``)."""
+        mark = np.zeros(len(self.nbrs), np.bool_)
+        cells, lens, robots = _export(self.model, self.nbrs, self.pos, self.head,
+                                      self.staged, self.count, self._first, self._nxt,
+                                      self._who, mark)
+        keep = np.arange(self.staged.shape[1]) < self.count[:, None]
+        return {"pos": self.pos.copy(), "head": self.head.copy(), "done": self.done.copy(),
+                "pred_pos": self.predicted[0].copy(), "pred_head": self.predicted[1].copy(),
+                "count": self.count.copy(), "staged": self.staged[keep],
+                "cells": cells, "lens": lens, "robots": robots}
+
+    @classmethod
+    def restore(cls, nbrs: np.ndarray, state: dict, window: int, capacity: int = 16,
+                model: int = ROTATION) -> "DependencyExecutor":
+        """The executor that :meth:`export` wrote ``state`` of (arrays or lists)."""
+        a = {k: np.asarray(v, np.int64) for k, v in state.items()}
+        ex = cls(nbrs, a["pos"], a["head"], window, capacity, model)
+        ex.done = a["done"].copy()
+        ex.predicted = (a["pred_pos"].copy(), a["pred_head"].copy())
+        ex.count = a["count"].copy()
+        keep = np.arange(capacity) < ex.count[:, None]
+        ex.staged[keep] = a["staged"]
+        ex._orders(a["cells"], a["lens"], a["robots"])
+        return ex

@@ -312,19 +312,21 @@ HORIZON = 5
 class SessionPlanner:
     """The planner of one session on one map version, with the regions of its free
     cells (``regions[y, x]``: 0 blocked, else the connected part's label); ``lock``: one
-    step at a time plans with it. It plans by PIBT over the cells, not by operations:
-    under a session's rules (no following, every step afresh, the pool's nearest errands)
-    operations finished 0.57-0.95x its errands, and their arrays grow as 3^depth per robot
-    (docs/BENCHMARKS.md)."""
+    step at a time plans with it; ``follow``: robots may follow one another (a session
+    that executes by dependencies, :mod:`.session_execution`). It plans by PIBT over the
+    cells, not by operations: under a session's rules (no following, every step afresh,
+    the pool's nearest errands) operations finished 0.57-0.95x its errands, and their
+    arrays grow as 3^depth per robot (docs/BENCHMARKS.md)."""
 
     def __init__(self, grid: Grid, robots: int, model: str, window: int,
-                 kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int):
+                 kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int,
+                 follow: bool = False):
         from scipy import ndimage      # the fleet layer's: the planner alone runs without it
 
         fg = fleet_grid(grid, kept=kept)
         check_tables(fg.size, robots, table_bytes)
         self.regions, _ = ndimage.label(~fg.blocked)
-        self.planner = LifelongPlanner(fg, robots, model, follow=False,
+        self.planner = LifelongPlanner(fg, robots, model, follow=follow,
                                        table_bytes=table_bytes,
                                        horizon=max(HORIZON, window), window=window,
                                        replan=True, rollouts=rollouts)
@@ -357,11 +359,12 @@ class SessionPlanners:
                  idle_s: float = math.inf):
         self.size, self.table_bytes, self.idle_s = size, table_bytes, idle_s
         self._items: OrderedDict[tuple, tuple[SessionPlanner, float]] = OrderedDict()
+        self._graphs: OrderedDict[tuple, tuple[FleetGrid, float]] = OrderedDict()
         self._lock = threading.Lock()
 
     def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
             robots: int, kept: tuple[tuple[int, int], ...] = (),
-            rollouts: int = 0) -> SessionPlanner:
+            rollouts: int = 0, follow: bool = False) -> SessionPlanner:
         key = (fid, version, kept)
         with self._lock:
             self._sweep()
@@ -370,7 +373,8 @@ class SessionPlanners:
                 self._items[key] = (item[0], time.monotonic())
                 self._items.move_to_end(key)
                 return item[0]
-        sp = SessionPlanner(grid, robots, model, window, kept, rollouts, self.table_bytes)
+        sp = SessionPlanner(grid, robots, model, window, kept, rollouts, self.table_bytes,
+                            follow)
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:
                 del self._items[k]                     # the session's older versions
@@ -379,11 +383,35 @@ class SessionPlanners:
                 self._items.popitem(last=False)
         return sp
 
+    def graph(self, fid: str, version: str, grid: Grid,
+              kept: tuple[tuple[int, int], ...] = ()) -> FleetGrid:
+        """The fleet graph of session ``fid`` on ``version`` with ``kept`` cells: its
+        planner's when one is held, else one made for it (a progress call needs no
+        planner), kept as planners are."""
+        key = (fid, version, kept)
+        with self._lock:
+            self._sweep()
+            held = self._items.get(key)
+            if held is not None:
+                return held[0].planner.fg
+            made = self._graphs.get(key)
+            if made is not None:
+                self._graphs[key] = (made[0], time.monotonic())
+                self._graphs.move_to_end(key)
+                return made[0]
+        fg = fleet_grid(grid, kept=kept)
+        with self._lock:
+            self._graphs[key] = (fg, time.monotonic())
+            while len(self._graphs) > self.size:
+                self._graphs.popitem(last=False)
+        return fg
+
     def drop(self, fid: str) -> None:
         """Free session ``fid``'s planners (it ended, or expired)."""
         with self._lock:
-            for k in [k for k in self._items if k[0] == fid]:
-                del self._items[k]
+            for items in (self._items, self._graphs):
+                for k in [k for k in items if k[0] == fid]:
+                    del items[k]
 
     def held(self) -> int:
         """How many planners are kept."""
@@ -391,8 +419,9 @@ class SessionPlanners:
 
     def _sweep(self) -> None:
         until = time.monotonic() - self.idle_s
-        while self._items and next(iter(self._items.values()))[1] < until:
-            self._items.popitem(last=False)            # the least recently used first
+        for items in (self._items, self._graphs):
+            while items and next(iter(items.values()))[1] < until:
+                items.popitem(last=False)              # the least recently used first
 
 
 def check_tables(vertices: int, robots: int, table_bytes: int) -> None:

@@ -11,11 +11,22 @@ A step (:meth:`FleetSession.step`) is the session's next, or a retry of the last
 same observations, which answers what it answered; any other is STEP_CONFLICT. Observed
 states that cannot all be true are OBSERVATION_CONFLICT, the session unchanged. Errands
 progress and end, free robots take errands (:func:`.errands.take_errands`), and the
-lifelong planner gives each robot its actions: ``actions[0]`` now, then the committed
-window. Robots never follow one another (``follow=False``), so whichever fail to do their
-first action, the others never share a cell or swap with them. Every step plans afresh,
-its random draws from the step's number: any process plans a step as another would
-(exactly so with a fixed number of rollouts).
+lifelong planner gives each robot its actions. Every step plans afresh, its random draws
+from the step's number: any process plans a step as another would (exactly so with a
+fixed number of rollouts).
+
+Two ways to stay safe when robots run late:
+
+- ``follow`` False (lockstep): a step answers ``actions[0]`` now, then the committed
+  window, and robots never follow one another, so whichever fail to do their first
+  action, the others never share a cell or swap with them.
+- ``follow`` True (by dependencies, :mod:`.session_execution`): robots may follow one
+  another. A step plans from where each robot's staged actions end and stages its window
+  in the session's executor; the answer gives each robot its staged actions, with the number
+  of ``actions[0]`` (``first``: the actions it had finished when they were staged). The dispatcher reports
+  progress (:meth:`FleetSession.progress`: actions finished since the session began) at
+  its tick rate and starts a robot's next action only on GO. Errands progress by the cells
+  the robots' finished actions took them through.
 """
 from __future__ import annotations
 
@@ -39,6 +50,7 @@ from . import session_orders as orders
 from .errands import ASSIGN_SHARE, Errand, ErrandStatus, errand_of, take_errands
 from .lifelong import TIMED_OUT, SessionPlanner, SessionPlanners, check_tables
 from .models import ACTIONS, MODELS
+from .session_execution import SessionExecution, walk
 
 #: ended (done or failed) errands a session keeps for its listing: as many as its robots,
 #: and at least this many
@@ -103,23 +115,39 @@ class FleetSession:
     #: a digest of what the last step was told (its observations), to tell a retry from a
     #: different step under the same number
     last_seen: str | None = None
+    #: robots follow one another, safe by execution (:mod:`.session_execution`)
+    follow: bool = False
+    #: following: per robot, its finished actions, its flat cell and heading, and its
+    #: actions from there (done and staged) as the last step saw them: the next step
+    #: follows errands along the actions finished since
+    ran: list[list[int]] | None = None
+    ran_actions: list[list[int]] | None = None
     #: bytes of the stored document this state was read from (0: not read)
     stored_bytes: int = field(default=0, compare=False)
+    #: following: the executor's state (stored apart: :meth:`dumps` leaves it out)
+    execution: SessionExecution | None = field(default=None, compare=False, repr=False)
+    #: following: the window the last step planned and its answer, until it is staged
+    _pending: tuple | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def create(cls, maps: MapSource, map_ref: str, robots: Sequence[Observation], *,
                model: str = "rotation", window: int = 3, step_ms: float = 1000.0,
                assigner: str = "nearest", rollouts: int = 0,
                vda: dict[str, Any] | None = None, table_bytes: int | None = None,
-               owner: str | None = None) -> "FleetSession":
+               owner: str | None = None, follow: bool = False) -> "FleetSession":
         """A session on map ``map_ref`` with ``robots`` (free cells, one per cell; a
-        heading left out is east); ``table_bytes`` bounds its distance tables."""
+        heading left out is east); ``table_bytes`` bounds its distance tables;
+        ``follow``: robots follow one another, safe by execution."""
         grid, label = maps.resolve(map_ref)
         cells, heads = observed_states(grid, robots)
         heads[heads < 0] = 0
         ids = [r.id for r in robots]
         if len(set(ids)) != len(ids):
             raise InvalidRequest("robot ids must be unique", {"robots": len(ids)})
+        if follow and vda is not None:
+            raise InvalidRequest("VDA 5050 orders are answered by sessions without follow "
+                                 "only (their base releases a step's first action)",
+                                 {"follow": True, "vda5050": True})
         blocked = grid.impassable(False)
         if table_bytes is not None:
             check_tables(int(blocked.size - blocked.sum()), len(ids), table_bytes)
@@ -127,26 +155,34 @@ class FleetSession:
         s = cls(id=uuid.uuid4().hex[:16], map_ref=map_ref, map_version=label, model=model,
                 window=window, step_ms=step_ms, assigner=assigner, rollouts=rollouts,
                 ids=ids, cells=cells.tolist(), heads=[int(h) for h in heads],
-                errand=[None] * len(ids), owner=owner, vda=vda)
+                errand=[None] * len(ids), owner=owner, vda=vda, follow=follow)
         if vda is not None:
             orders.start(s)
+        if follow:
+            s.execution = SessionExecution.start(ids, MODELS[model], window, grid.width,
+                                                 label, s.cells, s.heads)
+            s.ran = [[0, y * grid.width + x, h] for (x, y), h in zip(s.cells, s.heads)]
+            s.ran_actions = [[] for _ in ids]
         return s
 
     # -- storage ------------------------------------------------------------------------
     def dumps(self) -> bytes:
         d = {k: v for k, v in self.__dict__.items()
-             if k not in ("last", "stored_bytes", "errands")}
+             if k not in ("last", "stored_bytes", "errands", "execution", "_pending")}
         d["errands"] = {k: e.__dict__ for k, e in self.errands.items()}
         d["last"] = None if self.last is None else self.last.decode()
         return zlib.compress(orjson.dumps(d), 1)
 
     @classmethod
-    def loads(cls, raw: bytes) -> "FleetSession":
+    def loads(cls, raw: bytes, execution: bytes | None = None) -> "FleetSession":
+        """The session :meth:`dumps` wrote, with a following session's ``execution``
+        (:meth:`.session_execution.SessionExecution.dumps`)."""
         d = orjson.loads(zlib.decompress(raw))
         last = d.pop("last")
         errands = {k: Errand(**e) for k, e in d.pop("errands").items()}
         return cls(**d, errands=errands, last=None if last is None else last.encode(),
-                   stored_bytes=len(raw))
+                   stored_bytes=len(raw), execution=None if execution is None else
+                   SessionExecution.loads(execution))
 
     def head(self) -> dict[str, Any]:
         """What a step is checked against before its body is read whole or this state
@@ -177,7 +213,8 @@ class FleetSession:
     def planner(self, grid: Grid, planners: SessionPlanners) -> SessionPlanner:
         """This session's planner on its map version ``grid`` (made on first use)."""
         return planners.get(self.id, self.map_version, grid, self.model, self.window,
-                            len(self.ids), tuple(map(tuple, self.kept)), self.rollouts)
+                            len(self.ids), tuple(map(tuple, self.kept)), self.rollouts,
+                            self.follow)
 
     # -- changes ------------------------------------------------------------------------
     def add_errands(self, errands: Sequence[Any], maps: MapSource,
@@ -251,8 +288,13 @@ class FleetSession:
             return again
         if t != self.next_step:
             raise out_of_turn(t, self.next_step)
+        if self.follow:
+            return self._step_following(t, robots, deadline, maps, planners)
         grid, label = maps.resolve(self.map_ref)
         index = {rid: i for i, rid in enumerate(self.ids)}
+        if robots is None and states is None:
+            raise InvalidRequest("a step of a session without follow reports every "
+                                 "robot's state (robots or states)", {"follow": False})
         if states is not None:
             robots = [Observation(**o) for o in orders.observations(self, index, states)]
         at, hd = self._observed(grid, index, robots)
@@ -272,6 +314,125 @@ class FleetSession:
         self.touched_at = time.time()
         self.last, self.last_seen = orjson.dumps(answer), _seen(robots, states)
         return self.last
+
+    # -- following: progress, and steps that stage their window -------------------------
+    def progress(self, done: dict[str, int], maps: MapSource,
+                 planners: SessionPlanners) -> dict:
+        """A following session's progress call (:meth:`.session_execution.SessionExecution.progress`):
+        each robot's actions finished since the session began in, GO or STOP out."""
+        return self._following().progress_on(self.id, done, maps, planners)
+
+    def _following(self) -> SessionExecution:
+        if not self.follow or self.execution is None:
+            raise InvalidRequest("progress is for sessions made with follow",
+                                 {"follow": self.follow})
+        return self.execution
+
+    def _step_following(self, t: int, robots: Sequence[Observation] | None,
+                        deadline: Deadline, maps: MapSource,
+                        planners: SessionPlanners) -> bytes:
+        """Step ``t`` of a following session: errands along the actions finished since the
+        last step, free robots take errands, and the planner plans from where the staged
+        actions end; the window is staged on :attr:`execution` (:meth:`stage`)."""
+        x = self._following()
+        grid, label = maps.resolve(self.map_ref)
+        if robots is not None:
+            at, hd = self._observed(grid, x.index(), robots)
+            bad = [self.ids[i] for i in x.off_plan(at, hd)[:20]]
+            if bad:
+                raise ObservationConflict(
+                    f"robot(s) {', '.join(bad)} observed off their staged actions (neither "
+                    "where their finished actions left them nor where the next one ends)",
+                    {"robots": bad, "reason": "off_plan"})
+        now, _ = x.now
+        kept = self._kept(maps, grid, label, np.concatenate([now, x.first_moves()]))
+        changed = label != self.map_version or kept != self.kept
+        if changed:
+            x.cut(grid, kept)
+        self.map_version, self.kept = label, kept
+        x.map_version, x.kept = label, kept
+        sp = self.planner(grid, planners)
+        pred, pred_h = x.predicted
+        failed = self._fail_unreachable(sp, pred) if changed else []
+        budget = deadline.less(ANSWER_S + ANSWER_S_PER_ROBOT * len(self.ids)
+                               + ANSWER_S_PER_ERRAND * len(self.errands))
+        finished = self._errands_along(x, t)
+        planner = sp.planner
+        assigned: list[dict] = []
+        for i, eid in take_errands(self.errand, self.errands, self.ids, planner,
+                                   planner.vertices(pred), t, budget.share(ASSIGN_SHARE)):
+            self._give(i, eid, t, assigned)
+        goals = np.full((len(self.ids), 2), -1, np.int64)
+        ages = np.zeros(len(self.ids), np.float64)
+        for i, eid in enumerate(self.errand):
+            if eid is not None:
+                e = self.errands[eid]
+                k = e.next + (e.next + 1 < len(e.cells) and e.goal == pred[i].tolist())
+                goals[i] = e.cells[k]
+                ages[i] = t - e.assigned_step
+        with sp.lock:
+            first, report = planner.step(pred, pred_h, goals,
+                                         max(0.0, budget.remaining_ms()), None, ages, seed=t)
+            window = first[None] if report.status == TIMED_OUT else np.concatenate(
+                [first[None], planner.committed], axis=0)
+        answer = {"step": t, "finished": finished, "assigned": assigned,
+                  "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3),
+                  "failed": failed, "map_version": label}
+        self._pending = (t, window, answer, x.arrays["done"].copy(), x.arrays["pos"].copy(),
+                         x.arrays["head"].copy(), x.staged_lists(), _seen(robots, None),
+                         planner.fg)
+        self.next_step = t + 1
+        self.touched_at = time.time()
+        return self.stage(x)
+
+    def stage(self, x: SessionExecution) -> bytes:
+        """Stage the window the last step planned on executor state ``x`` (the newest: a
+        store's progress calls may have changed it while the step planned), and answer
+        the step: each robot's staged actions, ``actions[0]`` numbered ``first``."""
+        t, window, answer, done0, pos0, head0, staged0, seen, fg = self._pending
+        ex = x.executor(fg)
+        ex.adopt(window)
+        x.keep(ex, fg)
+        x.step = t
+        names = ACTIONS[MODELS[self.model]]
+        ran, ran_actions, robots = [], [], []
+        for i, rid in enumerate(self.ids):
+            acts = ex.actions(i).tolist()
+            d = int(ex.done[i] - done0[i])
+            ran.append([int(done0[i]), int(pos0[i]), int(head0[i])])
+            ran_actions.append(staged0[i][:d] + acts)
+            robots.append({"id": rid, "actions": [names[a] for a in acts],
+                           "first": int(ex.done[i])})
+        self.ran, self.ran_actions = ran, ran_actions
+        self.execution = x
+        now, now_h = x.now
+        self.cells, self.heads = now.tolist(), [int(h) for h in now_h]
+        out = {"step": t, "robots": robots, **{k: v for k, v in answer.items()
+                                               if k != "step"}}
+        self.last, self.last_seen = orjson.dumps(out), seen
+        return self.last
+
+    def _errands_along(self, x: SessionExecution, t: int) -> list[dict]:
+        """Errands progress by the cells each robot's finished actions took it through
+        since the last step (its cell then first; a robot that stands still, its cell),
+        one cell of its errand at a time; the finished ones."""
+        done = x.arrays["done"].tolist()
+        finished = []
+        model = MODELS[self.model]
+        for i, eid in enumerate(self.errand):
+            if eid is None:
+                continue
+            d0, cell, head = self.ran[i]
+            path = walk(model, x.width, cell, head, self.ran_actions[i][:done[i] - d0])
+            e = self.errands[eid]
+            for c in path:
+                if c == e.goal[1] * x.width + e.goal[0]:
+                    e.next += 1
+                    if e.next == len(e.cells):
+                        self.end(eid, "done")
+                        finished.append({"errand": eid, "robot": self.ids[i], "step": t})
+                        break
+        return finished
 
     # -- a step's parts -----------------------------------------------------------------
     def _observed(self, grid: Grid, index: dict[str, int],

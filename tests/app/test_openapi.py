@@ -123,6 +123,8 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
         vda = c.post("/v1/fleets", json={"map_id": "fleet-bay", "robots": robots,
                                          "step_ms": 20, "vda5050": {"manufacturer": "acme"}})
         vda_fleet = vda.headers["location"]
+        follow = c.post("/v1/fleets", json={"map_id": "fleet-bay", "robots": robots,
+                                            "step_ms": 20, "follow": True}).headers["location"]
         state = {"headerId": 0, "timestamp": "2026-12-18T10:00:00Z", "version": "2.0.0",
                  "manufacturer": "acme", "orderId": "", "orderUpdateId": 0,
                  "lastNodeId": "", "lastNodeSequenceId": 0, "nodeStates": [],
@@ -148,6 +150,12 @@ def test_real_answers_of_every_operation_match_the_document(tmp_path):
                  ("get_fleet", "get", vda_fleet, {}),
                  ("step_fleet", "post", vda_fleet + "/step", {"json": {"step": 0,
                                                                        "states": states}}),
+                 ("step_fleet", "post", follow + "/step", {"json": {"step": 0}}),
+                 ("fleet_progress", "post", follow + "/progress", {"json": {"robots": [
+                     {"id": "a", "done": 0}]}}),
+                 ("fleet_progress", "post", follow + "/progress", {"json": {"robots": [
+                     {"id": "a", "done": 99}]}}),                                       # 422
+                 ("fleet_progress", "post", fleet + "/progress", {"json": {}}),          # 422
                  ("fleet_events", "get", fleet + "/events?limit=1", {}),
                  ("fleet_events", "get", "/v1/fleets/none/events", {}),                 # 404
                  ("step_fleet", "post", fleet + "/step", {"json": {"step": 5,
