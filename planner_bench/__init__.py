@@ -1,4 +1,4 @@
-"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup|cache|lifelong|lorr2026``.
+"""Benchmark runners behind ``planner bench paper|peers|service|load|fleet|maps|budgets|startup|cache|lifelong|lorr2026|delays``.
 
 They need the ``bench`` extra (scipy for the oracle, tcod / pyastar2d / pathfinding as
 peers, tqdm for progress bars): ``pip install -e '.[bench]'``.
@@ -47,6 +47,16 @@ def run_bench(args) -> int:
         from .lorr2026 import run
         return run([x for x in (args.instance, args.instances) if x], args.kit,
                    args.ticks, out, args.variant)
+    if args.suite == "delays":
+        if not args.instance:
+            print("planner bench delays needs an instance JSON", file=sys.stderr)
+            return 2
+        from .delays import run
+        return run(args.instance, args.ticks, out, rate=args.delay_rate, most=args.delay_max,
+                   rollouts=args.rollouts or 8, window=max(args.window, args.step_every),
+                   step_every=args.step_every, progress_robots=args.progress_robots,
+                   movingai=movingai,
+                   errands="instance" if args.assigner == "instance" else "pool")
     if args.suite in NEEDS_MOVINGAI and not movingai.is_dir():
         print(f"planner bench {args.suite} needs the MovingAI maps: {movingai} is not a "
               "directory (give --movingai DIR)", file=sys.stderr)

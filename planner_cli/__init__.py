@@ -153,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub_parser("bench", help="benchmarks: paper tables, peer comparison, service load")
     b.add_argument("suite", choices=["paper", "peers", "service", "load", "fleet", "maps",
                                      "budgets", "startup", "cache", "lifelong",
-                                     "lorr2026"],
+                                     "lorr2026", "delays"],
                    help="fleet: multi-robot solvers (LACAM3_BIN: a LaCAM3 binary to run "
                         "beside them)")
     b.add_argument("--out", default="bench-out", help="directory for results.json and figures")
@@ -166,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--figures", default=None,
                    help="paper: directory for the figures (default OUT/figures)")
     b.add_argument("instance", nargs="?", default=None,
-                   help="lifelong, lorr2026: a League of Robot Runners instance JSON")
+                   help="lifelong, lorr2026, delays: a League of Robot Runners instance JSON")
     b.add_argument("--steps", type=int, default=None,
                    help="lifelong: time steps (default the instance's simulation time)")
     b.add_argument("--step-ms", type=float, default=1000.0,
@@ -188,7 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(it starts again at once)")
     b.add_argument("--window", type=int, default=1,
                    help="lifelong: joint actions the planner commits to per plan (robots "
-                        "then never follow one another, so any may run late; default 1)")
+                        "then never follow one another, so any may run late; default 1); "
+                        "delays: the sessions' window (at least --step-every)")
     b.add_argument("--replan", action="store_true",
                    help="lifelong, in process: plan afresh every step, the window answered "
                         "but not followed (a fleet session's rule, to compare with --service)")
@@ -207,7 +208,17 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--kit", default=None,
                    help="lorr2026: the 2026 start-kit built by ../shared/lorr/build-2026.sh")
     b.add_argument("--ticks", type=int, default=600,
-                   help="lorr2026: simulated ticks per run (100 ms each)")
+                   help="lorr2026: simulated ticks per run (100 ms each); delays: ticks per "
+                        "session (an action each)")
+    b.add_argument("--step-every", type=int, default=1,
+                   help="delays: ticks between steps (progress calls every tick)")
+    b.add_argument("--delay-rate", type=float, default=0.05,
+                   help="delays: the chance a tick that a robot not held is held")
+    b.add_argument("--delay-max", type=int, default=10,
+                   help="delays: a hold lasts 1 to this many ticks")
+    b.add_argument("--progress-robots", type=int, default=0,
+                   help="delays: also time progress calls of a following session this "
+                        "large, in process and over HTTP (a server over Redis)")
     b.add_argument("--variant", type=int, default=None,
                    help="lorr2026: also run a variant of each instance with this seed "
                         "(other robots and tasks, heavier delays)")

@@ -122,6 +122,9 @@ class FleetSession:
     #: follows errands along the actions finished since
     ran: list[list[int]] | None = None
     ran_actions: list[list[int]] | None = None
+    #: following: per robot, the errand whose last cell its staged actions reach (done
+    #: when it gets there; the robot takes its next errand from there meanwhile)
+    closing: list[str | None] | None = None
     #: bytes of the stored document this state was read from (0: not read)
     stored_bytes: int = field(default=0, compare=False)
     #: following: the executor's state (stored apart: :meth:`dumps` leaves it out)
@@ -163,6 +166,7 @@ class FleetSession:
                                                  label, s.cells, s.heads)
             s.ran = [[0, y * grid.width + x, h] for (x, y), h in zip(s.cells, s.heads)]
             s.ran_actions = [[] for _ in ids]
+            s.closing = [None] * len(ids)
         return s
 
     # -- storage ------------------------------------------------------------------------
@@ -249,6 +253,8 @@ class FleetSession:
         e = self.errands[eid]
         if e.status == "assigned" and eid in self.errand:
             self.errand[self.errand.index(eid)] = None
+        if self.closing is not None and eid in self.closing:
+            self.closing[self.closing.index(eid)] = None
         e.status, e.step, e.reason = status, self.next_step, reason or e.reason
         if status == "done":
             self.finished += 1
@@ -349,6 +355,7 @@ class FleetSession:
         changed = label != self.map_version or kept != self.kept
         if changed:
             x.cut(grid, kept)
+            self._reopen(x)
         self.map_version, self.kept = label, kept
         x.map_version, x.kept = label, kept
         sp = self.planner(grid, planners)
@@ -357,6 +364,7 @@ class FleetSession:
         budget = deadline.less(ANSWER_S + ANSWER_S_PER_ROBOT * len(self.ids)
                                + ANSWER_S_PER_ERRAND * len(self.errands))
         finished = self._errands_along(x, t)
+        self._close(pred)
         planner = sp.planner
         assigned: list[dict] = []
         for i, eid in take_errands(self.errand, self.errands, self.ids, planner,
@@ -419,20 +427,54 @@ class FleetSession:
         done = x.arrays["done"].tolist()
         finished = []
         model = MODELS[self.model]
-        for i, eid in enumerate(self.errand):
-            if eid is None:
+        for i in range(len(self.ids)):
+            if self.errand[i] is None and self.closing[i] is None:
                 continue
             d0, cell, head = self.ran[i]
             path = walk(model, x.width, cell, head, self.ran_actions[i][:done[i] - d0])
-            e = self.errands[eid]
-            for c in path:
-                if c == e.goal[1] * x.width + e.goal[0]:
-                    e.next += 1
-                    if e.next == len(e.cells):
-                        self.end(eid, "done")
-                        finished.append({"errand": eid, "robot": self.ids[i], "step": t})
-                        break
+            for eid in (self.closing[i], self.errand[i]):
+                if eid is None:
+                    continue
+                e = self.errands[eid]
+                while path and e.status == "assigned":
+                    c = path.pop(0)
+                    if c == e.goal[1] * x.width + e.goal[0]:
+                        e.next += 1
+                        if e.next == len(e.cells):
+                            self.end(eid, "done")
+                            finished.append({"errand": eid, "robot": self.ids[i],
+                                             "step": t})
+                if e.status == "assigned":
+                    break                    # the closing errand is not done yet
         return finished
+
+    def _reopen(self, x: SessionExecution) -> None:
+        """After a map edit cut the staged actions: an errand whose last cell its robot's
+        staged actions no longer reach goes back to its robot, or to the pool when the
+        robot has the next one already."""
+        model, staged = MODELS[self.model], x.staged_lists()
+        pos, head = x.arrays["pos"].tolist(), x.arrays["head"].tolist()
+        for i, eid in enumerate(self.closing):
+            if eid is None:
+                continue
+            gx, gy = self.errands[eid].goal
+            if gy * x.width + gx in walk(model, x.width, pos[i], head[i], staged[i]):
+                continue
+            self.closing[i] = None
+            if self.errand[i] is None:
+                self.errand[i] = eid
+            else:
+                self.errands[eid].status = "waiting"
+
+    def _close(self, pred: np.ndarray) -> None:
+        """Robots whose staged actions reach their errand's last cell are free to take
+        the next errand from there; the errand is done when they get there."""
+        for i, eid in enumerate(self.errand):
+            if eid is None or self.closing[i] is not None:
+                continue
+            e = self.errands[eid]
+            if e.next == len(e.cells) - 1 and e.goal == pred[i].tolist():
+                self.closing[i], self.errand[i] = eid, None
 
     # -- a step's parts -----------------------------------------------------------------
     def _observed(self, grid: Grid, index: dict[str, int],
