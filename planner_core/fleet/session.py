@@ -364,7 +364,7 @@ class FleetSession:
         budget = deadline.less(ANSWER_S + ANSWER_S_PER_ROBOT * len(self.ids)
                                + ANSWER_S_PER_ERRAND * len(self.errands))
         finished = self._errands_along(x, t)
-        self._close(pred)
+        ahead = self._ahead(x)
         planner = sp.planner
         assigned: list[dict] = []
         for i, eid in take_errands(self.errand, self.errands, self.ids, planner,
@@ -375,8 +375,7 @@ class FleetSession:
         for i, eid in enumerate(self.errand):
             if eid is not None:
                 e = self.errands[eid]
-                k = e.next + (e.next + 1 < len(e.cells) and e.goal == pred[i].tolist())
-                goals[i] = e.cells[k]
+                goals[i] = e.cells[ahead[i] if e.assigned_step < t else e.next]
                 ages[i] = t - e.assigned_step
         with sp.lock:
             first, report = planner.step(pred, pred_h, goals,
@@ -466,15 +465,26 @@ class FleetSession:
             else:
                 self.errands[eid].status = "waiting"
 
-    def _close(self, pred: np.ndarray) -> None:
-        """Robots whose staged actions reach their errand's last cell are free to take
-        the next errand from there; the errand is done when they get there."""
+    def _ahead(self, x: SessionExecution) -> list[int]:
+        """Per robot with an errand, the index of the first errand cell its staged actions
+        do not reach (its cell now, then each cell they enter); a robot whose staged
+        actions reach its errand's last cell is free to take the next errand from there
+        (the errand is done when it gets there)."""
+        model, staged, w = MODELS[self.model], x.staged_lists(), x.width
+        pos, head = x.arrays["pos"].tolist(), x.arrays["head"].tolist()
+        out = [0] * len(self.ids)
         for i, eid in enumerate(self.errand):
-            if eid is None or self.closing[i] is not None:
+            if eid is None:
                 continue
             e = self.errands[eid]
-            if e.next == len(e.cells) - 1 and e.goal == pred[i].tolist():
+            j = e.next
+            for c in walk(model, w, pos[i], head[i], staged[i]):
+                if j < len(e.cells) and c == e.cells[j][1] * w + e.cells[j][0]:
+                    j += 1
+            if j == len(e.cells) and self.closing[i] is None:
                 self.closing[i], self.errand[i] = eid, None
+            out[i] = min(j, len(e.cells) - 1)
+        return out
 
     # -- a step's parts -----------------------------------------------------------------
     def _observed(self, grid: Grid, index: dict[str, int],
