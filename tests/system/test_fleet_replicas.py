@@ -141,3 +141,40 @@ def test_a_replica_killed_mid_step_loses_nothing(tmp_path):
                 time.sleep(0.25)
             assert r.status_code == 200, r.text
             assert httpx.get(f"{b}/v1/fleets/{fid}", timeout=30).json()["step"] == t + 1
+
+
+def _following(base, fid, steps, other=None):
+    """A following session driven for ``steps`` steps, a progress call before and after
+    each (every robot that may go does its action), the calls going round ``base`` and
+    ``other``; every answer but its planning time and map version (each session's map
+    is put anew), and the actions the robots did."""
+    done = {r["id"]: 0 for r in ROBOTS}
+    seen, k = [], 0
+
+    def url():
+        nonlocal k
+        k += 1
+        return base if other is None or k % 2 else other
+
+    for t in range(steps):
+        httpx.post(f"{url()}/v1/fleets/{fid}/progress", json={"robots": [
+            {"id": rid, "done": d} for rid, d in done.items()]}, timeout=30).raise_for_status()
+        r = httpx.post(f"{url()}/v1/fleets/{fid}/step", json={"step": t}, timeout=60)
+        assert r.status_code == 200, r.text
+        answer = r.json()
+        answer.pop("planning_ms"), answer.pop("map_version")
+        go = httpx.post(f"{url()}/v1/fleets/{fid}/progress", json={}, timeout=30)
+        go.raise_for_status()
+        seen += [answer, go.json()]
+        for row in go.json()["robots"]:
+            if row["go"]:
+                done[row["id"]] += 1
+    return seen, sum(done.values())
+
+
+def test_two_replicas_answer_a_following_session_as_one(cluster):
+    _, (a, _), (b, _) = cluster
+    alone, moved = _following(a, _session(a, 5000, rollouts=2, follow=True), 10)
+    shared, _ = _following(a, _session(a, 5000, rollouts=2, follow=True), 10, other=b)
+    assert alone == shared
+    assert moved >= 10
