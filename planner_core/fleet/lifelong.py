@@ -312,21 +312,23 @@ HORIZON = 5
 class SessionPlanner:
     """The planner of one session on one map version, with the regions of its free
     cells (``regions[y, x]``: 0 blocked, else the connected part's label); ``lock``: one
-    step at a time plans with it; ``follow``: robots may follow one another (a session
-    that executes by dependencies, :mod:`.session_execution`). It plans by PIBT over the
+    step at a time plans with it. Robots never follow one another in a step, in either
+    kind of session: one that executes by dependencies (:mod:`.session_execution`) lets a
+    robot into a cell only once the one before has left it, so following in a step runs
+    no faster there, and a rotating cycle (legal when robots follow) would never start:
+    its robots would stand for good (docs/BENCHMARKS.md). It plans by PIBT over the
     cells, not by operations: under a session's rules (no following, every step afresh,
     the pool's nearest errands) operations finished 0.57-0.95x its errands, and their
     arrays grow as 3^depth per robot (docs/BENCHMARKS.md)."""
 
     def __init__(self, grid: Grid, robots: int, model: str, window: int,
-                 kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int,
-                 follow: bool = False):
+                 kept: tuple[tuple[int, int], ...], rollouts: int, table_bytes: int):
         from scipy import ndimage      # the fleet layer's: the planner alone runs without it
 
         fg = fleet_grid(grid, kept=kept)
         check_tables(fg.size, robots, table_bytes)
         self.regions, _ = ndimage.label(~fg.blocked)
-        self.planner = LifelongPlanner(fg, robots, model, follow=follow,
+        self.planner = LifelongPlanner(fg, robots, model, follow=False,
                                        table_bytes=table_bytes,
                                        horizon=max(HORIZON, window), window=window,
                                        replan=True, rollouts=rollouts)
@@ -364,7 +366,7 @@ class SessionPlanners:
 
     def get(self, fid: str, version: str, grid: Grid, model: str, window: int,
             robots: int, kept: tuple[tuple[int, int], ...] = (),
-            rollouts: int = 0, follow: bool = False) -> SessionPlanner:
+            rollouts: int = 0) -> SessionPlanner:
         key = (fid, version, kept)
         with self._lock:
             self._sweep()
@@ -373,8 +375,7 @@ class SessionPlanners:
                 self._items[key] = (item[0], time.monotonic())
                 self._items.move_to_end(key)
                 return item[0]
-        sp = SessionPlanner(grid, robots, model, window, kept, rollouts, self.table_bytes,
-                            follow)
+        sp = SessionPlanner(grid, robots, model, window, kept, rollouts, self.table_bytes)
         with self._lock:
             for k in [k for k in self._items if k[0] == fid]:
                 del self._items[k]                     # the session's older versions

@@ -217,8 +217,7 @@ class FleetSession:
     def planner(self, grid: Grid, planners: SessionPlanners) -> SessionPlanner:
         """This session's planner on its map version ``grid`` (made on first use)."""
         return planners.get(self.id, self.map_version, grid, self.model, self.window,
-                            len(self.ids), tuple(map(tuple, self.kept)), self.rollouts,
-                            self.follow)
+                            len(self.ids), tuple(map(tuple, self.kept)), self.rollouts)
 
     # -- changes ------------------------------------------------------------------------
     def add_errands(self, errands: Sequence[Any], maps: MapSource,
