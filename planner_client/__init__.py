@@ -9,9 +9,11 @@
 Every endpoint has a method; answers are the service's JSON (typed as :mod:`.types`), PNG
 endpoints return bytes. A non-2xx answer raises :class:`PlannerError` with the error's
 ``code``, ``details`` and the request id; ``503 OVERLOADED`` is retried after the server's
-``Retry-After`` (up to ``retries`` times). Points are ``(x, y)`` tuples or ``{"x", "y"}``
+``Retry-After`` (up to ``retries`` times). A following session's dispatcher may run its
+executor itself between steps (:class:`FollowExecutor`). Points are ``(x, y)`` tuples or ``{"x", "y"}``
 dicts (``theta`` too, for a goal's heading); with ``frame="map"`` they are metres.
 """
 from .client import AsyncPlannerClient, PlannerClient, PlannerError
+from .execution import FollowExecutor
 
-__all__ = ["AsyncPlannerClient", "PlannerClient", "PlannerError"]
+__all__ = ["AsyncPlannerClient", "FollowExecutor", "PlannerClient", "PlannerError"]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any, Literal, NotRequired, TypedDict
 
+After = TypedDict('After', {'action': 'int', 'robot': 'str', 'done': 'int | None'})
+
 AlgorithmInfo = TypedDict('AlgorithmInfo', {
     'id': 'str', 'name': 'str', 'description': 'str', 'optimal': 'bool',
     'any_angle': 'bool', 'suboptimality_bound': 'float | None', 'reference': 'str',
@@ -196,7 +198,8 @@ ResultsResponse = TypedDict('ResultsResponse', {
     'map_version': 'NotRequired[str | None]'})
 
 RobotActions = TypedDict('RobotActions', {
-    'id': 'str', 'actions': 'list[str]', 'first': 'NotRequired[int]'})
+    'id': 'str', 'actions': 'list[str]', 'first': 'NotRequired[int]',
+    'after': 'NotRequired[list[After]]'})
 
 RobotGo = TypedDict('RobotGo', {
     'id': 'str', 'go': 'bool', 'done': 'int', 'action': 'str | None'})

@@ -209,12 +209,24 @@ class StepIn(Strict):
         return self
 
 
+class After(TypedDict):
+    """A following session: the robot's action numbered ``action`` may start once robot
+    ``robot`` has finished ``done`` actions (it has left the cell; null: its way out is
+    not staged yet, so not before a later step)."""
+    action: int
+    robot: str
+    done: int | None
+
+
 class RobotActions(TypedDict):
     id: str
     actions: list[str]
     #: a following session: the number of ``actions[0]`` (the actions the robot had
     #: finished when they were staged)
     first: NotRequired[int]
+    #: a following session: what its moves wait for (the executor's rule, for a
+    #: dispatcher that runs it itself between steps)
+    after: NotRequired[list[After]]
 
 
 @with_config(ConfigDict(extra="forbid", strict=True))

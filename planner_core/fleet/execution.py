@@ -331,6 +331,40 @@ class DependencyExecutor:
         self.predicted = (np.array([v for v, _ in ends], np.int64),
                           np.array([h for _, h in ends], np.int64))
 
+    def dependencies(self) -> list[list[tuple[int, int, int | None]]]:
+        """Per robot, what each staged move into an occupied or awaited cell waits for:
+        ``(k, p, n)``, its ``k``-th staged action may start once robot ``p`` has finished
+        ``n`` more actions (the one that takes it out of the cell; None: not staged yet).
+        The robot just before it in the cell's order is the one: it leaves only after
+        those before it have. Turns, and moves into cells nobody is before them in, wait
+        for nobody."""
+        visits: dict[tuple[int, int], list[tuple[int | None, int | None]]] = {}
+        for i in range(self.n):                  # (cell, robot) -> (enter, leave) per visit
+            v, h = int(self.pos[i]), int(self.head[i])
+            here, enter = v, None
+            for j, a in enumerate(self.staged[i, :self.count[i]].tolist()):
+                v, h = successor(self.model, self.nbrs, v, h, a)
+                if _moves(self.model, a):
+                    visits.setdefault((here, i), []).append((enter, j))
+                    here, enter = int(v), j
+            visits.setdefault((here, i), []).append((enter, None))
+        state = self.export()
+        out: list[list[tuple[int, int, int | None]]] = [[] for _ in range(self.n)]
+        k = 0
+        for v, m in zip(state["cells"].tolist(), state["lens"].tolist()):
+            seen: dict[int, int] = {}
+            before = None
+            for r in state["robots"][k:k + m].tolist():
+                visit = visits[v, r][seen.get(r, 0)]
+                seen[r] = seen.get(r, 0) + 1
+                if before is not None and visit[0] is not None:
+                    out[r].append((visit[0], before[0], before[1]))
+                before = (r, visit[1])
+            k += m
+        for deps in out:
+            deps.sort()
+        return out
+
     def export(self) -> dict[str, np.ndarray]:
         """The executor's state as plain arrays (vertices of ``nbrs``): the robots'
         ``pos``, ``head``, ``done``, the ``predicted`` ``pred_pos`` and ``pred_head``,

@@ -23,7 +23,8 @@ Two ways to stay safe when robots run late:
 - ``follow`` True (by dependencies, :mod:`.session_execution`): robots may follow one
   another. A step plans from where each robot's staged actions end and stages its window
   in the session's executor; the answer gives each robot its staged actions, with the number
-  of ``actions[0]`` (``first``: the actions it had finished when they were staged). The dispatcher reports
+  of ``actions[0]`` (``first``: the actions it had finished when they were staged) and what
+  each of its moves waits for (``after``). The dispatcher reports
   progress (:meth:`FleetSession.progress`: actions finished since the session began) at
   its tick rate and starts a robot's next action only on GO. Errands progress by the cells
   the robots' finished actions took them through.
@@ -402,13 +403,16 @@ class FleetSession:
         x.step = t
         names = ACTIONS[MODELS[self.model]]
         ran, ran_actions, robots = [], [], []
-        for i, rid in enumerate(self.ids):
+        done = ex.done.tolist()
+        for i, (rid, deps) in enumerate(zip(self.ids, ex.dependencies())):
             acts = ex.actions(i).tolist()
-            d = int(ex.done[i] - done0[i])
+            d = int(done[i] - done0[i])
             ran.append([int(done0[i]), int(pos0[i]), int(head0[i])])
             ran_actions.append(staged0[i][:d] + acts)
-            robots.append({"id": rid, "actions": [names[a] for a in acts],
-                           "first": int(ex.done[i])})
+            robots.append({"id": rid, "actions": [names[a] for a in acts], "first": done[i],
+                           "after": [{"action": done[i] + k, "robot": self.ids[p],
+                                      "done": None if n is None else done[p] + n + 1}
+                                     for k, p, n in deps]})
         self.ran, self.ran_actions = ran, ran_actions
         self.execution = x
         now, now_h = x.now

@@ -15,6 +15,7 @@ from planner_core.budget import Deadline
 from planner_core.errors import InvalidRequest, ObservationConflict
 from planner_core.fleet.lifelong import SessionPlanners
 from planner_core.fleet.session import FleetSession, Observation
+from planner_client import FollowExecutor
 from tests.helpers.grids import random_grid
 
 AHEAD = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
@@ -68,7 +69,8 @@ def simulate(seed, *, model="rotation", robots=16, ticks=240, step_every=2, p_ho
     """Robots on a random map with two-cell errands: a step every ``step_every`` ticks
     (the window as long), a progress call every tick, an action a tick, each robot held
     for 1 to ``most`` ticks with chance ``p_hold`` a tick. Returns (overlaps, errands
-    finished, a digest of every answer but its planning time)."""
+    finished, a digest of every answer but its planning time). The client's executor, fed
+    the step answers and the same counts, answers every tick as the progress call does."""
     rng = np.random.default_rng(seed)
     blocked = random_grid(rng, 12, 12, 0.15)
     maps = Maps(blocked)
@@ -88,6 +90,7 @@ def simulate(seed, *, model="rotation", robots=16, ticks=240, step_every=2, p_ho
     digest = hashlib.sha256()
     overlaps = finished = 0
     staged = {i: (0, []) for i in ids}
+    local = FollowExecutor()
     for t in range(ticks):
         if t % step_every == 0:
             store.call(lambda s, p: s.progress(done, maps, p))
@@ -97,7 +100,10 @@ def simulate(seed, *, model="rotation", robots=16, ticks=240, step_every=2, p_ho
             digest.update(orjson.dumps([a["robots"], a["finished"], a["assigned"]]))
             finished += len(a["finished"])
             staged = {r["id"]: (r["first"], r["actions"]) for r in a["robots"]}
+            local.take(a)
         go = store.call(lambda s, p: s.progress(done, maps, p))
+        local.report(done)
+        assert local.go() == {r["id"]: r["go"] for r in go["robots"]}
         digest.update(orjson.dumps(go))
         held = np.maximum(held - 1, 0)
         new = (held == 0) & (rng.random(robots) < p_hold)
