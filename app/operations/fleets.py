@@ -48,6 +48,9 @@ STEP_BYTES_PER_ROBOT = 1024
 STEP_BYTES_PER_STATE = 16 * 1024
 #: a progress call's budget, ms: its compare-and-set tries end past it
 PROGRESS_MS = 1000.0
+#: a progress call's body: at most this many bytes, and as many again per robot
+PROGRESS_BYTES = 4 * 1024
+PROGRESS_BYTES_PER_ROBOT = 128
 
 
 @dataclass
@@ -237,6 +240,18 @@ def check_step(request: Request, body: bytes) -> None:
                                        "robots": head["robots"]})
     if fleets.sessions.leased(fid):
         raise in_flight(fid)
+
+
+def check_progress(request: Request, body: bytes) -> None:
+    """Before a progress call's body is parsed: the session is the caller's, and the body
+    is no larger than its robots' counts take (PAYLOAD_TOO_LARGE)."""
+    fid, fleets = request.path_params["fleet_id"], request.app.state.svc.resources.fleets
+    head = _head(fleets, fid, request.scope["state"].get("caller"))
+    most = PROGRESS_BYTES + PROGRESS_BYTES_PER_ROBOT * head["robots"]
+    if len(body) > most:
+        raise PayloadTooLarge("the progress call's body is larger than this session's "
+                              "robots need", {"bytes": len(body), "max_bytes": most,
+                                              "robots": head["robots"]})
 
 
 def step_fleet(req: StepRef, ctx: Context) -> Response:

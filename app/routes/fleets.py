@@ -8,7 +8,7 @@ from fastapi.responses import Response, StreamingResponse
 from ..bodies import BodyRoute, check_first
 from ..dependencies import KEYED, RunnerDep
 from ..operations.fleets import (ErrandsRef, EventsRef, FleetRef, ProgressRef, StepRef,
-                                 check_step)
+                                 check_progress, check_step)
 from ..schemas import (ErrandList, ErrandsAnswer, ErrandsIn, ErrorBody, FleetCreate, FleetInfo,
                        FleetList, ProgressAnswer, ProgressIn, StepAnswer, StepIn)
 
@@ -98,6 +98,7 @@ async def step_fleet(fleet_id: str, req: StepIn, run: RunnerDep):
     **ERRORS, 409: {"model": ErrorBody}},
              summary="GO or STOP for every robot of a following session",
              operation_id="fleet_progress")
+@check_first(check_progress)
 async def fleet_progress(fleet_id: str, req: ProgressIn, run: RunnerDep):
     """A session made with `follow`, at the dispatcher's tick rate (10 Hz): each robot's
     actions finished since the session began in (`done`; robots left out finished
@@ -106,7 +107,8 @@ async def fleet_progress(fleet_id: str, req: ProgressIn, run: RunnerDep):
     robot goes into a cell only once the robots the plan sends there before it have left.
     It plans nothing, runs while a step plans, and any replica answers it alike. A robot
     that reports more than it was given, or an unknown robot, is OBSERVATION_CONFLICT
-    (422); a session without follow is INVALID_REQUEST."""
+    (422); a session without follow is INVALID_REQUEST; a body larger than 4 KiB + 128
+    bytes per robot, PAYLOAD_TOO_LARGE (413), before it is parsed."""
     return await run("fleet_progress", ProgressRef(fleet_id, req))
 
 

@@ -28,9 +28,9 @@ def counted(monkeypatch):
         seen["parse"] += 1
         return parse(*a, **kw)
 
-    def counting_loads(cls, raw):
+    def counting_loads(cls, raw, execution=None):
         seen["decode"] += 1
-        return loads(cls, raw)
+        return loads(cls, raw, execution)
 
     monkeypatch.setattr(bodies, "parse_json", counting_parse)
     monkeypatch.setattr(session_module.FleetSession, "loads", classmethod(counting_loads))
@@ -59,6 +59,17 @@ def test_a_step_is_refused_before_its_parse_when_another_is_in_flight(tmp_path, 
         assert e["details"]["reason"] == "in_flight"
         assert counted == before, "a refused step was parsed or decoded the session"
         assert _step(c, fid, 0).status_code == 200          # and then it goes
+
+
+def test_a_progress_call_larger_than_its_robots_need_is_refused_before_its_parse(
+        tmp_path, counted):
+    with client(tmp_path) as c:
+        fid = _session(c)
+        before = dict(counted)
+        e = assert_error(c.post(f"/v1/fleets/{fid}/progress", json={
+            "robots": [{"id": "a", "done": 0}] * 1000}), 413, "PAYLOAD_TOO_LARGE")
+        assert e["details"]["robots"] == 3
+        assert counted == before
 
 
 def test_a_step_larger_than_its_robots_need_is_refused_before_its_parse(tmp_path, counted):

@@ -56,6 +56,8 @@ def test_progress_refuses_what_cannot_be(c):
     assert_error(c.post(fleet + "/progress", json={"robots": [{"id": "b", "done": "1"}]}),
                  422, "INVALID_REQUEST")
     assert_error(c.post("/v1/fleets/nope/progress", json={}), 404, "UNKNOWN_FLEET")
+    big = {"robots": [{"id": "b", "done": 0}] * 300}       # 2 robots: 4 KiB + 256 bytes
+    assert_error(c.post(fleet + "/progress", json=big), 413, "PAYLOAD_TOO_LARGE")
     lockstep = c.post("/v1/fleets", json={"map_id": "lane", "robots": ROBOTS}
                       ).headers["location"]
     assert_error(c.post(lockstep + "/progress", json={}), 422, "INVALID_REQUEST")
