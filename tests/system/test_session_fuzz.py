@@ -3,7 +3,9 @@ updates, on a real server over a real Redis (issue 35): hypothesis drives sequen
 sessions made, stepped (the robots waiting or driving their plan, a step retried, stale,
 ahead, retried with other observations, robots that jump, share a cell or go missing,
 malformed bodies), errands added, orders updated from a step's answer (as sent, and
-mutated), sessions read, streamed and deleted. Throughout: never a 5xx, every error in the
+mutated), following sessions' progress calls (the robots told GO doing their action,
+retried, over-reported, unknown robots, malformed bodies), sessions read, streamed and
+deleted. Throughout: never a 5xx, every error in the
 design's body, each protocol answer the one the API documents, and the step counter of
 every session the one its accepted steps made; meanwhile no callback of the server's
 event loop computes for more than ``LOOP_CPU_MS`` and ``/healthz`` always answers."""
@@ -95,21 +97,26 @@ class Sessions(RuleBasedStateMachine):
 
     @precondition(lambda self: len(self.fleets) < 6)
     @rule(n=st.integers(1, 8), model=st.sampled_from(["omni", "rotation"]),
-          vda=st.booleans(), seed=st.integers(0, 1 << 16))
-    def create(self, n, model, vda, seed):
+          kind=st.sampled_from(["lockstep", "vda", "follow", "follow"]),
+          seed=st.integers(0, 1 << 16))
+    def create(self, n, model, kind, seed):
         rng = random.Random(seed)
         cells = rng.sample(FREE, n)
         ids = [f"r{seed}-{i}" for i in range(n)]
         body = {"map_id": "yard", "model": model, "step_ms": 200, "robots": [
             {"id": i, "cell": {"x": x, "y": y}, "heading": rng.randrange(4)}
             for i, (x, y) in zip(ids, cells)]}
-        if vda:
+        if kind == "vda":
             body["vda5050"] = {"manufacturer": "acme"}
+        if kind == "follow":
+            body["follow"] = True
         r = self.send("post", "/v1/fleets", body, expect={201, "OVERLOADED"})
         if r.status_code == 201:
             states = [(b["cell"]["x"], b["cell"]["y"], b["heading"]) for b in body["robots"]]
-            self.fleets[r.json()["fleet_id"]] = {"ids": ids, "states": states, "model": model,
-                                                 "vda": vda, "next": 0, "last": None}
+            self.fleets[r.json()["fleet_id"]] = {
+                "ids": ids, "states": states, "model": model, "vda": kind == "vda",
+                "follow": kind == "follow", "next": 0, "last": None,
+                "done": {i: 0 for i in ids}, "go": None}
 
     @precondition(lambda self: self.fleets)
     @rule(k=st.integers(0, 99), kind=st.sampled_from(
@@ -124,6 +131,8 @@ class Sessions(RuleBasedStateMachine):
 
     def step(self, k, kind, seed):
         fid, f = self.pick(k)
+        if f["follow"]:
+            return self.step_following(fid, f, kind, random.Random(seed))
         rng, url, t = random.Random(seed), f"/v1/fleets/{fid}/step", f["next"]
         ids, states = f["ids"], list(f["states"])
         if kind == "drive" and f["last"] is not None:
@@ -183,6 +192,82 @@ class Sessions(RuleBasedStateMachine):
             return
         r = self.send("post", url, body, expect={200})
         self.stepped(fid, body, r.json(), states)
+
+    def step_following(self, fid, f, kind, rng):
+        """A step of a following session: its robots are not observed (the executor knows
+        where they are), or observed far from their staged actions (``jump``)."""
+        url, t = f"/v1/fleets/{fid}/step", f["next"]
+        body = {"step": t, "budget_ms": 150}
+        if kind in ("retry", "changed"):
+            if f["last"] is None:
+                return
+            r = self.send("post", url, f["last"][0], expect={200})
+            assert r.json() == f["last"][1], r.text[:300]
+            return
+        if kind in ("stale", "ahead"):
+            body["step"] = t - 2 if kind == "stale" else t + 3
+            if body["step"] >= 0:
+                self.send("post", url, body, expect={"STEP_CONFLICT"})
+            return
+        if kind in ("jump", "share", "missing"):
+            x, y, _ = f["states"][0]
+            far = max(FREE, key=lambda c: abs(c[0] - x) + abs(c[1] - y))
+            seen = observations(f["ids"], f["states"])
+            seen[0]["cell"] = {"x": far[0], "y": far[1]}
+            self.send("post", url, {**body, "robots": seen}, expect={"OBSERVATION_CONFLICT"})
+            return
+        if kind == "malformed":
+            body = mutated({**body, "robots": observations(f["ids"], f["states"])}, rng)
+            r = self.send("post", url, body, expect={200, "INVALID_REQUEST",
+                                                     "OBSERVATION_CONFLICT", "STEP_CONFLICT"})
+            if r.status_code == 200:
+                self.stepped(fid, body, r.json(), f["states"])
+            return
+        if kind in ("states", "drive"):     # the robots told GO did their action first
+            self.progress_call(fid, f, "report", rng)
+        r = self.send("post", url, body, expect={200})
+        answer = r.json()
+        assert all(a["first"] <= f["done"][a["id"]] for a in answer["robots"]), answer
+        self.stepped(fid, body, answer, f["states"])
+
+    @precondition(lambda self: self.fleets)
+    @rule(k=st.integers(0, 99), kind=st.sampled_from(
+        ["report", "report", "report", "again", "over", "unknown", "malformed"]),
+          seed=st.integers(0, 1 << 16))
+    def progress(self, k, kind, seed):
+        fid, f = self.pick(k)
+        self.progress_call(fid, f, kind, random.Random(seed))
+
+    def progress_call(self, fid, f, kind, rng):
+        """A progress call of some kind; a session without follow refuses every one."""
+        url = f"/v1/fleets/{fid}/progress"
+        if not f["follow"]:
+            self.send("post", url, {}, expect={"INVALID_REQUEST"})
+            return
+        if kind == "report" and f["go"] is not None:
+            for row in f["go"]["robots"]:
+                if row["go"] and rng.random() < 0.8:
+                    f["done"][row["id"]] = row["done"] + 1
+        body = {"robots": [{"id": i, "done": d} for i, d in f["done"].items()]}
+        if kind == "over":
+            body["robots"][0]["done"] += 10 ** 6
+            self.send("post", url, body, expect={"OBSERVATION_CONFLICT"})
+            return
+        if kind == "unknown":
+            body["robots"].append({"id": "nobody", "done": 0})
+            self.send("post", url, body, expect={"OBSERVATION_CONFLICT"})
+            return
+        if kind == "malformed":
+            self.send("post", url, mutated(body, rng),
+                      expect={200, "INVALID_REQUEST", "OBSERVATION_CONFLICT"})
+            f["go"] = None                  # what it did is not known here: ask again
+            return
+        r = self.send("post", url, body, expect={200})
+        go = r.json()
+        assert {row["id"]: row["done"] for row in go["robots"]} == f["done"], go
+        if kind == "again" and f["go"] is not None and f["go"]["step"] == go["step"]:
+            assert go == f["go"], (go, f["go"])  # nothing happened since: the same answer
+        f["go"] = go
 
     def state(self, f, i, rng) -> dict:
         """Robot ``i``'s VDA 5050 state: still at the first node of its last order, and at
@@ -285,6 +370,8 @@ def test_session_sequences_hold_the_protocol(served):
     assert steps >= 50 and {409, 422} <= refused, SENT
     assert any(route == "/v1/fleet/order-update" and status == 200
                for (m, route, status) in SENT), SENT
+    assert {200, 422} <= {status for (m, route, status) in SENT
+                          if route.endswith("/progress")}, SENT
     live.collect()
     assert live.failures == 0 and len(live.times) > 20, (live.failures, len(live.times))
     top = slowest(watch)
