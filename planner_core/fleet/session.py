@@ -126,6 +126,8 @@ class FleetSession:
     #: following: per robot, the errand whose last cell its staged actions reach (done
     #: when it gets there; the robot takes its next errand from there meanwhile)
     closing: list[str | None] | None = None
+    #: following with VDA 5050: per robot, its finished actions at its order's node 0
+    done0: list[int] | None = None
     #: bytes of the stored document this state was read from (0: not read)
     stored_bytes: int = field(default=0, compare=False)
     #: following: the executor's state (stored apart: :meth:`dumps` leaves it out)
@@ -148,10 +150,6 @@ class FleetSession:
         ids = [r.id for r in robots]
         if len(set(ids)) != len(ids):
             raise InvalidRequest("robot ids must be unique", {"robots": len(ids)})
-        if follow and vda is not None:
-            raise InvalidRequest("VDA 5050 orders are answered by sessions without follow "
-                                 "only (their base releases a step's first action)",
-                                 {"follow": True, "vda5050": True})
         blocked = grid.impassable(False)
         if table_bytes is not None:
             check_tables(int(blocked.size - blocked.sum()), len(ids), table_bytes)
@@ -295,7 +293,7 @@ class FleetSession:
         if t != self.next_step:
             raise out_of_turn(t, self.next_step)
         if self.follow:
-            return self._step_following(t, robots, deadline, maps, planners)
+            return self._step_following(t, robots, deadline, maps, planners, states)
         grid, label = maps.resolve(self.map_ref)
         index = {rid: i for i, rid in enumerate(self.ids)}
         if robots is None and states is None:
@@ -335,13 +333,18 @@ class FleetSession:
         return self.execution
 
     def _step_following(self, t: int, robots: Sequence[Observation] | None,
-                        deadline: Deadline, maps: MapSource,
-                        planners: SessionPlanners) -> bytes:
+                        deadline: Deadline, maps: MapSource, planners: SessionPlanners,
+                        states: Sequence[dict] | None = None) -> bytes:
         """Step ``t`` of a following session: errands along the actions finished since the
         last step, free robots take errands, and the planner plans from where the staged
-        actions end; the window is staged on :attr:`execution` (:meth:`stage`)."""
+        actions end; the window is staged on :attr:`execution` (:meth:`stage`). VDA 5050
+        ``states`` report each robot's progress (the nodes of its order it passed)."""
         x = self._following()
         grid, label = maps.resolve(self.map_ref)
+        seen = _seen(robots, states)
+        if states is not None:
+            self._every_robot(x.index(), [st["serialNumber"] for st in states])
+            x.progress_on(self.id, orders.following_done(self, states), maps, planners)
         if robots is not None:
             at, hd = self._observed(grid, x.index(), robots)
             bad = [self.ids[i] for i in x.off_plan(at, hd)[:20]]
@@ -350,11 +353,17 @@ class FleetSession:
                     f"robot(s) {', '.join(bad)} observed off their staged actions (neither "
                     "where their finished actions left them nor where the next one ends)",
                     {"robots": bad, "reason": "off_plan"})
-        now, _ = x.now
-        kept = self._kept(maps, grid, label, np.concatenate([now, x.first_moves()]))
+        ahead = np.ones(len(self.ids), np.int64) if self.vda is None else \
+            np.maximum(orders.released_ahead(self, x.arrays["done"]), 1)
+        kept = self._kept(maps, grid, label, x.cells_ahead(ahead))
         changed = label != self.map_version or kept != self.kept
         if changed:
-            x.cut(grid, kept)
+            x.cut(grid, kept, ahead)
+            # what the cut kept (a move that may be under way) stays free, whatever the
+            # versions before said
+            kept = sorted(set(map(tuple, kept)) | set(map(tuple, x.blocked_cells(
+                grid.impassable(False)))))
+            kept = [list(c) for c in kept]
             self._reopen(x)
         self.map_version, self.kept = label, kept
         x.map_version, x.kept = label, kept
@@ -386,8 +395,8 @@ class FleetSession:
                   "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3),
                   "failed": failed, "map_version": label}
         self._pending = (t, window, answer, x.arrays["done"].copy(), x.arrays["pos"].copy(),
-                         x.arrays["head"].copy(), x.staged_lists(), _seen(robots, None),
-                         planner.fg)
+                         x.arrays["head"].copy(), x.staged_lists(), seen, planner.fg,
+                         None if self.base is None else [list(b) for b in self.base], grid)
         self.next_step = t + 1
         self.touched_at = time.time()
         return self.stage(x)
@@ -396,7 +405,7 @@ class FleetSession:
         """Stage the window the last step planned on executor state ``x`` (the newest: a
         store's progress calls may have changed it while the step planned), and answer
         the step: each robot's staged actions, ``actions[0]`` numbered ``first``."""
-        t, window, answer, done0, pos0, head0, staged0, seen, fg = self._pending
+        t, window, answer, done0, pos0, head0, staged0, seen, fg, base, grid = self._pending
         ex = x.executor(fg)
         ex.adopt(window)
         x.keep(ex, fg)
@@ -404,7 +413,8 @@ class FleetSession:
         names = ACTIONS[MODELS[self.model]]
         ran, ran_actions, robots = [], [], []
         done = ex.done.tolist()
-        for i, (rid, deps) in enumerate(zip(self.ids, ex.dependencies())):
+        waits = ex.dependencies()
+        for i, (rid, deps) in enumerate(zip(self.ids, waits)):
             acts = ex.actions(i).tolist()
             d = int(done[i] - done0[i])
             ran.append([int(done0[i]), int(pos0[i]), int(head0[i])])
@@ -414,6 +424,9 @@ class FleetSession:
                                       "done": None if n is None else done[p] + n + 1}
                                      for k, p, n in deps]})
         self.ran, self.ran_actions = ran, ran_actions
+        if self.vda is not None:
+            self.base = [list(b) for b in base]
+            answer = {**answer, "orders": orders.following_orders(self, grid, fg, ex, waits, t)}
         self.execution = x
         now, now_h = x.now
         self.cells, self.heads = now.tolist(), [int(h) for h in now_h]
@@ -494,12 +507,7 @@ class FleetSession:
                   robots: Sequence[Observation]) -> tuple[np.ndarray, np.ndarray]:
         """The observed cells ``(n, 2)`` and headings in the session's robot order."""
         given = [r.id for r in robots]
-        unknown = [rid for rid in given if rid not in index][:20]
-        missing = sorted(set(self.ids) - set(given))[:20]
-        if unknown or missing or len(given) != len(self.ids):
-            raise ObservationConflict("a step reports every robot of the session once",
-                                      {"unknown": unknown, "missing": missing,
-                                       "reason": "robots"})
+        self._every_robot(index, given)
         order = np.array([index[rid] for rid in given], np.int64)
         cells, heads = observed_states(grid, robots)
         at = np.empty_like(cells)
@@ -509,6 +517,15 @@ class FleetSession:
         keep = hd < 0                        # left out: the robot kept its heading
         hd[keep] = np.asarray(self.heads, np.int64)[keep]
         return at, hd
+
+    def _every_robot(self, index: dict[str, int], given: list[str]) -> None:
+        """OBSERVATION_CONFLICT unless ``given`` names every robot of the session once."""
+        unknown = [rid for rid in given if rid not in index][:20]
+        missing = sorted(set(self.ids) - set(given))[:20]
+        if unknown or missing or len(given) != len(self.ids):
+            raise ObservationConflict("a step reports every robot of the session once",
+                                      {"unknown": unknown, "missing": missing,
+                                       "reason": "robots"})
 
     def _kept(self, maps: MapSource, grid: Grid, label: str,
               at: np.ndarray) -> list[list[int]]:

@@ -116,10 +116,13 @@ class SessionExecution:
 
     # -- the executor -------------------------------------------------------------------
     def executor(self, fg: FleetGrid) -> DependencyExecutor:
-        """The executor on ``fg``'s vertices (every cell it holds free there)."""
+        """The executor on ``fg``'s vertices (every cell it holds free there: ValueError
+        otherwise)."""
         state = dict(self.arrays)
         for k in CELLS:
             state[k] = fg.vertex[state[k]]
+            if (state[k] < 0).any():
+                raise ValueError("the executor holds cells this graph blocks")
         return DependencyExecutor.restore(fg.nbrs, state, self.window, CAPACITY, self.model)
 
     def keep(self, ex: DependencyExecutor, fg: FleetGrid) -> None:
@@ -162,6 +165,16 @@ class SessionExecution:
         c = pos + step
         return np.stack([c % self.width, c // self.width], 1)
 
+    def cells_ahead(self, counts: np.ndarray) -> np.ndarray:
+        """The cells ``(x, y)`` the robots stand on and each enters by its first
+        ``counts[i]`` staged actions."""
+        staged, pos, head = self.staged_lists(), self.arrays["pos"], self.arrays["head"]
+        flat = [c for i in range(len(self.ids)) for c in
+                walk(self.model, self.width, int(pos[i]), int(head[i]),
+                     staged[i][:int(counts[i])])]
+        c = np.asarray(flat, np.int64)
+        return np.stack([c % self.width, c // self.width], 1)
+
     def off_plan(self, cells: np.ndarray, heads: np.ndarray) -> np.ndarray:
         """The robots observed at ``cells`` ``(n, 2)`` with ``heads`` neither where their
         finished actions left them nor where the first staged one ends."""
@@ -179,10 +192,10 @@ class SessionExecution:
             at_next &= heads == turned
         return np.flatnonzero(~(at_now | at_next))
 
-    def cut(self, grid: Grid, kept: list[list[int]]) -> None:
+    def cut(self, grid: Grid, kept: list[list[int]], least: np.ndarray) -> None:
         """After a map edit (``grid`` the new version, ``kept`` the cells it blocks that
         stay free): each robot's staged actions end before its first move into a cell the
-        version blocks, but the first (it may be under way)."""
+        version blocks, but its first ``least[i]`` (they may be under way)."""
         blocked = grid.impassable(False)
         h, w = blocked.shape
         if w != self.width or (np.concatenate([self.arrays[k] for k in CELLS]) >= h * w).any():
@@ -192,18 +205,24 @@ class SessionExecution:
         blocked = blocked.copy()
         for x, y in kept:
             blocked[y, x] = False
-        touched = np.unique(np.concatenate([self.arrays[k] for k in CELLS]))
-        extra = [(int(c % w), int(c // w)) for c in touched if blocked.flat[c]]
-        union = fleet_grid(grid, kept=tuple(map(tuple, kept)) + tuple(extra))
+        extra = self.blocked_cells(blocked)
+        union = fleet_grid(grid, kept=tuple(map(tuple, kept)) + tuple(map(tuple, extra)))
         ex = self.executor(union)
         keep = ex.count.copy()
-        for i in np.flatnonzero(keep > 1).tolist():
-            for j, (v, _) in enumerate(ex.path(i)[2:], start=1):
-                if blocked.flat[union.cells[v]]:
+        for i in np.flatnonzero(keep > least).tolist():
+            for j, (v, _) in enumerate(ex.path(i)[1:]):
+                if j >= least[i] and blocked.flat[union.cells[v]]:
                     keep[i] = j
                     break
         ex.truncate(keep)
         self.keep(ex, union)
+
+    def blocked_cells(self, blocked: np.ndarray) -> list[list[int]]:
+        """The cells ``[x, y]`` the executor holds (robots on them, staged moves into them)
+        that ``blocked`` (``[y, x]``) blocks."""
+        touched = np.unique(np.concatenate([self.arrays[k] for k in CELLS]))
+        w = self.width
+        return [[int(c % w), int(c // w)] for c in touched if blocked.flat[c]]
 
     def index(self) -> dict[str, int]:
         if self._index is None:

@@ -19,6 +19,14 @@ A session made with ``vda5050`` answers every step with one order message per ro
   taken by another robot) gets a new order from where it stands (the order's number + 1,
   ``orderUpdateId`` 0); the dispatcher cancels the running one first (``cancelOrder``).
 
+A following session (``follow``, :mod:`.session_execution`) releases by dependencies
+instead: each update begins at the base's last node and carries a node per staged action
+after it; the base takes every next staged action whose move no robot is before in its
+cell's order (:meth:`.execution.DependencyExecutor.dependencies`), so a base grows, step
+by step, as the robots ahead report (their state messages' ``lastNodeSequenceId``: node
+k of a robot's order is where it stands after ``done0 + k`` finished actions). A robot
+never gets a node the executor would not let it go to.
+
 Nodes are cell centres in metres (the map frame); in the ``rotation`` model a node's
 ``theta`` is the robot's heading there, a turn in place being a node of its own; in
 ``omni`` the orientation is left free. Orders carry no actions: picks and drops are the
@@ -43,6 +51,64 @@ X, Y, H, NODE, ORDER, SINCE = range(6)
 def start(session) -> None:
     """Every robot's first order begins where it stands, at step 0."""
     session.base = [[c[0], c[1], h, 0, 0, 0] for c, h in zip(session.cells, session.heads)]
+    if session.follow:
+        session.done0 = [0] * len(session.ids)
+
+
+def following_done(session, states) -> dict[str, int]:
+    """A following session: each robot's finished actions by its state message (on its
+    order: ``done0`` and the nodes it passed; on no order of the session's yet: none
+    reported)."""
+    index = {rid: i for i, rid in enumerate(session.ids)}
+    out = {}
+    for st in states:
+        i = index.get(st["serialNumber"])
+        if i is not None and st["orderId"] == order_id(session, i):
+            out[session.ids[i]] = session.done0[i] + int(st["lastNodeSequenceId"]) // 2
+    return out
+
+
+def released_ahead(session, done: np.ndarray) -> np.ndarray:
+    """A following session: per robot, the actions its base releases that it has not
+    finished (they may be under way: no map edit takes them back)."""
+    node = np.asarray([b[NODE] for b in session.base], np.int64)
+    return np.maximum(np.asarray(session.done0, np.int64) + node - done, 0)
+
+
+def following_orders(session, grid: Grid, fg, ex, deps, t: int) -> list[dict]:
+    """Step ``t``'s order update per robot of a following session, from the executor
+    ``ex`` as staged (on ``fg``'s vertices) and the staged moves' ``deps``: the stitching
+    node, then a node per staged action after the base, released while no move waits."""
+    model = MODELS[session.model]
+    vda = session.vda
+    stamp = datetime.now(timezone.utc)
+    deviation = max(vda.get("allowedDeviationXY") or 0.0, grid.resolution / 2)
+    out = []
+    for i, rid in enumerate(session.ids):
+        b = session.base[i]
+        path = ex.path(i)                   # (vertex, heading) now and after each action
+        r = int(session.done0[i] + b[NODE] - ex.done[i])    # released, not yet finished
+        waits = min([k for k, _, _ in deps[i]] + [int(ex.count[i])])
+        states = [(fg.vertex_of(b[X], b[Y]), b[H])] + path[r + 1:]
+        poses = []
+        for v, h in states:
+            xy = fg.xy(np.array([v]))
+            wx, wy = fg.world(xy)[0]
+            poses.append({"x": float(wx), "y": float(wy),
+                          "theta": theta_of(grid, h) if model == ROTATION else None})
+        released = max(0, waits - r)
+        out.append({"robot": rid, "order": order(
+            poses, manufacturer=vda["manufacturer"], serial_number=rid,
+            order_id=order_id(session, i), map_id=vda.get("mapId") or session.map_ref,
+            order_update_id=t - b[SINCE], header_id=_header_id(session, i, t),
+            version=vda["version"], allowed_deviation_xy=deviation, released=released,
+            timestamp=stamp, first_node=b[NODE])})
+        if released:
+            v, h = states[released]
+            (x, y), = fg.xy(np.array([v])).tolist()
+            session.base[i] = [x, y, h if model == ROTATION else b[H], b[NODE] + released,
+                               b[ORDER], b[SINCE]]
+    return out
 
 
 def order_id(session, i: int) -> str:

@@ -62,10 +62,6 @@ def test_progress_refuses_what_cannot_be(c):
                       ).headers["location"]
     assert_error(c.post(lockstep + "/progress", json={}), 422, "INVALID_REQUEST")
     assert_error(c.post(lockstep + "/step", json={"step": 0}), 422, "INVALID_REQUEST")
-    assert_error(c.post("/v1/fleets", json={"map_id": "lane", "robots": ROBOTS,
-                                            "follow": True,
-                                            "vda5050": {"manufacturer": "acme"}}),
-                 422, "INVALID_REQUEST")
 
 
 def test_progress_during_a_step_is_kept_and_the_window_staged_after_it(c, monkeypatch):

@@ -120,7 +120,7 @@ class Agv:
 VALIDATORS = {v: schema("order", v) for v in ("2.0.0", "2.1.0")}
 
 
-def _session(c, model, version, n, rng):
+def _session(c, model, version, n, rng, **options):
     r = c.put("/v1/maps/room", json={"map": {"format": "rows", "rows": ROOM,
                                              "resolution": RES}})
     assert r.status_code in (200, 201), r.text
@@ -133,7 +133,7 @@ def _session(c, model, version, n, rng):
         "map_id": "room", "model": model, "step_ms": 30,
         "vda5050": {"manufacturer": "acme", "version": version},
         "robots": [{"id": a.serial, "cell": {"x": a.cell[0], "y": a.cell[1]},
-                    "heading": a.h} for a in agvs]})
+                    "heading": a.h} for a in agvs], **options})
     assert r.status_code == 201, r.text
     fid = r.json()["fleet_id"]
     spots = free[rng.choice(len(free), 60)]
@@ -184,6 +184,39 @@ def test_robots_driving_released_nodes_late_never_collide(tmp_path, model, versi
                 assert not blocked[y, x]
                 assert start.get(a.cell, a.serial) == a.serial, (t, a.serial, a.cell)
         assert finished >= 5 and held >= 20
+        assert sum(a.renewed for a in agvs) == 0
+
+
+@pytest.mark.parametrize("model,version", [("rotation", "2.0.0"), ("omni", "2.1.0")])
+def test_a_following_session_releases_by_dependencies(tmp_path, model, version):
+    """A following session: a step every 3 ticks, robots that drive a released node a
+    tick, late on a third of the ticks: no two ever share a cell or enter one another
+    stood on, every update is valid and stitched, bases reach several nodes ahead, and
+    errands get done."""
+    rng = np.random.default_rng(3)
+    with client(tmp_path) as c:
+        fid, agvs, blocked = _session(c, model, version, 14, rng, follow=True, window=3)
+        finished = longest = 0
+        for t in range(50):
+            r = c.post(f"/v1/fleets/{fid}/step", json={
+                "step": t, "states": [a.state(t, position=t == 0) for a in agvs]})
+            assert r.status_code == 200, r.text
+            body = r.json()
+            finished += len(body["finished"])
+            for o, a in zip(body["orders"], agvs):
+                a.take(o["order"], version)
+                base = max(n["sequenceId"] for n in a.order["nodes"] if n["released"])
+                longest = max(longest, (base - a.seq) // 2)
+            for _ in range(3):
+                start = {a.cell: a.serial for a in agvs}
+                for a in agvs:
+                    a.drive(late=rng.random() < 0.3)
+                cells = [a.cell for a in agvs]
+                assert len(set(cells)) == len(cells), (t, cells)
+                for a in agvs:
+                    assert not blocked[a.cell[1], a.cell[0]]
+                    assert start.get(a.cell, a.serial) == a.serial, (t, a.serial, a.cell)
+        assert finished >= 5 and longest >= 2
         assert sum(a.renewed for a in agvs) == 0
 
 

@@ -241,6 +241,24 @@ def test_a_map_edit_cuts_staged_moves_into_the_cells_it_blocks():
     assert s.kept == []                # (1, 0) is free, nothing needed keeping
 
 
-def test_vda5050_orders_are_for_lockstep_sessions():
-    with pytest.raises(InvalidRequest):
-        _small(vda={"manufacturer": "acme", "version": "2.0.0"})
+def test_a_map_edit_never_takes_back_a_released_vda5050_node():
+    maps = Maps(np.zeros((1, 10), bool))
+    grid = maps.resolve("m")[0]
+    grid.resolution = 1.0
+    maps.resolve = lambda ref, g=maps: (Grid(g.blocked.copy(), resolution=1.0),
+                                        f"m@{g.version}")
+    s = FleetSession.create(maps, "m", [Observation("a", {"x": 0, "y": 0}, heading=0)],
+                            follow=True, rollouts=1, window=4,
+                            vda={"manufacturer": "acme", "version": "2.0.0"})
+    p = SessionPlanners()
+    s.add_errands([E("e", [{"x": 9, "y": 0}])], maps, p)
+    a = orjson.loads(s.step(0, None, Deadline.after_ms(30_000), maps, p))
+    nodes = a["orders"][0]["order"]["nodes"]
+    released = [n for n in nodes if n["released"]]
+    assert len(released) >= 3                       # nobody ahead: several nodes at once
+    maps.edit(2, 0)                                 # the cell its second move enters
+    a = orjson.loads(s.step(1, None, Deadline.after_ms(30_000), maps, p))
+    order = a["orders"][0]["order"]
+    assert order["nodes"][0]["nodeId"] == released[-1]["nodeId"]    # stitched at the base
+    assert len(a["robots"][0]["actions"]) >= len(released) - 1      # nothing released cut
+    assert [2, 0] in s.kept                         # a released move's cell stays free
