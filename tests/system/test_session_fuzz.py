@@ -97,7 +97,7 @@ class Sessions(RuleBasedStateMachine):
 
     @precondition(lambda self: len(self.fleets) < 6)
     @rule(n=st.integers(1, 8), model=st.sampled_from(["omni", "rotation"]),
-          kind=st.sampled_from(["lockstep", "vda", "follow", "follow"]),
+          kind=st.sampled_from(["lockstep", "vda", "follow", "follow", "follow_vda"]),
           seed=st.integers(0, 1 << 16))
     def create(self, n, model, kind, seed):
         rng = random.Random(seed)
@@ -106,16 +106,17 @@ class Sessions(RuleBasedStateMachine):
         body = {"map_id": "yard", "model": model, "step_ms": 200, "robots": [
             {"id": i, "cell": {"x": x, "y": y}, "heading": rng.randrange(4)}
             for i, (x, y) in zip(ids, cells)]}
-        if kind == "vda":
+        if kind in ("vda", "follow_vda"):
             body["vda5050"] = {"manufacturer": "acme"}
-        if kind == "follow":
+        if kind in ("follow", "follow_vda"):
             body["follow"] = True
         r = self.send("post", "/v1/fleets", body, expect={201, "OVERLOADED"})
         if r.status_code == 201:
             states = [(b["cell"]["x"], b["cell"]["y"], b["heading"]) for b in body["robots"]]
             self.fleets[r.json()["fleet_id"]] = {
-                "ids": ids, "states": states, "model": model, "vda": kind == "vda",
-                "follow": kind == "follow", "next": 0, "last": None,
+                "ids": ids, "states": states, "model": model,
+                "vda": kind in ("vda", "follow_vda"),
+                "follow": kind in ("follow", "follow_vda"), "next": 0, "last": None,
                 "done": {i: 0 for i in ids}, "go": None}
 
     @precondition(lambda self: self.fleets)
@@ -222,6 +223,18 @@ class Sessions(RuleBasedStateMachine):
                                                      "OBSERVATION_CONFLICT", "STEP_CONFLICT"})
             if r.status_code == 200:
                 self.stepped(fid, body, r.json(), f["states"])
+            return
+        if kind == "states" and f["vda"] and f["last"] is not None:
+            # each robot at its base's end (it drove what was released), at random broken
+            body["states"] = [self.state(f, i, rng) for i in range(len(f["ids"]))]
+            r = self.send("post", url, body, expect={200, "INVALID_REQUEST",
+                                                     "OBSERVATION_CONFLICT"})
+            if r.status_code == 200:
+                self.stepped(fid, body, r.json(), f["states"])
+                go = self.send("post", f"/v1/fleets/{fid}/progress", {}, expect={200}).json()
+                f["done"] = {row["id"]: row["done"] for row in go["robots"]}
+                assert all(d >= 0 for d in f["done"].values()), go
+                f["go"] = go                # the states moved its counts
             return
         if kind in ("states", "drive"):     # the robots told GO did their action first
             self.progress_call(fid, f, "report", rng)
