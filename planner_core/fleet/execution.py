@@ -1,7 +1,8 @@
 """Execution by dependencies: robots that run late, without giving up following.
 
-A planner answers a window of joint actions in the rotation model (:mod:`.models`: ``F``,
-``R``, ``C``, ``W``), planned as if every robot kept time. Real robots do not: an action
+A planner answers a window of joint actions (:mod:`.models`: ``F``, ``R``, ``C``, ``W`` in
+the rotation model, moves east, south, west, north and waits in omni), planned as if
+every robot kept time. Real robots do not: an action
 takes several ticks, and a robot may be held for any number of them. The executor keeps,
 for every cell, the order in which the committed actions visit it (a temporal plan graph,
 Hönig et al., RA-L 2019; the League of Robot Runners 2026 start-kit's default executor), and
