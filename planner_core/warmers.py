@@ -104,6 +104,7 @@ def _fleet() -> None:
                             np.zeros(len(robots), np.int64), window=2)
     ex.adopt(np.zeros((2, len(robots)), np.int64))          # all forward
     ex.tick(np.zeros(len(robots), np.int64))
+    ex.dependencies()                                       # a following step's answer
     ex = DependencyExecutor.restore(fg.nbrs, ex.export(), 2)  # a following session's
     ex.truncate(np.zeros(len(robots), np.int64))            # state, and a map edit's cut
 

@@ -205,6 +205,65 @@ def _import(cells, lens, robots, first, last, nxt, who, used):
             k += 1
 
 
+@njit(cache=True, nogil=True)
+def _visits(model, nbrs, pos, head, staged, count):
+    """Each robot's visits of cells in its path's order (the one it holds now first):
+    their cells, the staged action that enters each (-1: held now) and the one that
+    leaves it (-1: none staged), and each robot's number of visits."""
+    n, cap = staged.shape
+    cell = np.empty((n, cap + 1), np.int64)
+    enter = np.empty((n, cap + 1), np.int64)
+    leave = np.empty((n, cap + 1), np.int64)
+    visits = np.zeros(n, np.int64)
+    for i in range(n):
+        v, h = pos[i], head[i]
+        cell[i, 0], enter[i, 0], m = v, -1, 1
+        for j in range(count[i]):
+            a = staged[i, j]
+            v, h = successor(model, nbrs, v, h, a)
+            if _moves(model, a):
+                leave[i, m - 1] = j
+                cell[i, m], enter[i, m] = v, j
+                m += 1
+        leave[i, m - 1] = -1
+        visits[i] = m
+    return cell, enter, leave, visits
+
+
+@njit(cache=True, nogil=True)
+def _before(cell, enter, leave, visits, cells, lens, robots):
+    """For every staged move that another robot is before in its cell's order: the
+    robot, its action, the robot just before it and that one's action out of the cell
+    (-1: not staged). A robot's m-th entry in a cell's order is its m-th visit there."""
+    out_r, out_k, out_p, out_n = [0], [0], [0], [0]
+    out_r.pop(), out_k.pop(), out_p.pop(), out_n.pop()
+    off = 0
+    for c in range(cells.shape[0]):
+        v, prev, prev_leave = cells[c], -1, -1
+        for e in range(lens[c]):
+            r = robots[off + e]
+            m = 0
+            for q in range(e):
+                if robots[off + q] == r:
+                    m += 1
+            at, seen = 0, 0
+            for s in range(visits[r]):
+                if cell[r, s] == v:
+                    if seen == m:
+                        at = s
+                        break
+                    seen += 1
+            if prev >= 0 and enter[r, at] >= 0:
+                out_r.append(r)
+                out_k.append(enter[r, at])
+                out_p.append(prev)
+                out_n.append(prev_leave)
+            prev, prev_leave = r, leave[r, at]
+        off += lens[c]
+    return (np.array(out_r, np.int64), np.array(out_k, np.int64),
+            np.array(out_p, np.int64), np.array(out_n, np.int64))
+
+
 class DependencyExecutor:
     """GO or STOP for every robot at every tick, from the committed plan's visiting order.
 
@@ -339,31 +398,15 @@ class DependencyExecutor:
         The robot just before it in the cell's order is the one: it leaves only after
         those before it have. Turns, and moves into cells nobody is before them in, wait
         for nobody."""
-        visits: dict[tuple[int, int], list[tuple[int | None, int | None]]] = {}
-        for i in range(self.n):                  # (cell, robot) -> (enter, leave) per visit
-            v, h = int(self.pos[i]), int(self.head[i])
-            here, enter = v, None
-            for j, a in enumerate(self.staged[i, :self.count[i]].tolist()):
-                v, h = successor(self.model, self.nbrs, v, h, a)
-                if _moves(self.model, a):
-                    visits.setdefault((here, i), []).append((enter, j))
-                    here, enter = int(v), j
-            visits.setdefault((here, i), []).append((enter, None))
         state = self.export()
+        visits = _visits(self.model, self.nbrs, self.pos, self.head, self.staged,
+                         self.count)
+        r, k, p, m = _before(*visits, state["cells"], state["lens"], state["robots"])
+        order = np.lexsort((k, r))
         out: list[list[tuple[int, int, int | None]]] = [[] for _ in range(self.n)]
-        k = 0
-        for v, m in zip(state["cells"].tolist(), state["lens"].tolist()):
-            seen: dict[int, int] = {}
-            before = None
-            for r in state["robots"][k:k + m].tolist():
-                visit = visits[v, r][seen.get(r, 0)]
-                seen[r] = seen.get(r, 0) + 1
-                if before is not None and visit[0] is not None:
-                    out[r].append((visit[0], before[0], before[1]))
-                before = (r, visit[1])
-            k += m
-        for deps in out:
-            deps.sort()
+        for i, kk, pp, mm in zip(r[order].tolist(), k[order].tolist(), p[order].tolist(),
+                                 m[order].tolist()):
+            out[i].append((kk, pp, None if mm < 0 else mm))
         return out
 
     def export(self) -> dict[str, np.ndarray]:
