@@ -37,7 +37,7 @@ import time
 import uuid
 import zlib
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import orjson
@@ -62,6 +62,25 @@ ANSWER_S = 0.005
 ANSWER_S_PER_ROBOT = 35e-6
 ANSWER_S_PER_ERRAND = 5e-6
 ANSWER_S_PER_ORDER = 10e-6
+
+
+class Planned(NamedTuple):
+    """What a following session's step planned, until it is staged
+    (:meth:`FleetSession.stage`): its number, the window ``(k, n)``, the answer's other
+    fields, the executor's finished counts, cells, headings and staged actions as it
+    was read, the digest of the observations, the graph and map planned on, and the
+    VDA 5050 bases before the step (None: no orders)."""
+    t: int
+    window: np.ndarray
+    answer: dict
+    done: np.ndarray
+    pos: np.ndarray
+    head: np.ndarray
+    staged: list[list[int]]
+    seen: str
+    fg: Any
+    grid: Grid
+    base: list[list[int]] | None
 
 
 @dataclass
@@ -133,7 +152,7 @@ class FleetSession:
     #: following: the executor's state (stored apart: :meth:`dumps` leaves it out)
     execution: SessionExecution | None = field(default=None, compare=False, repr=False)
     #: following: the window the last step planned and its answer, until it is staged
-    _pending: tuple | None = field(default=None, compare=False, repr=False)
+    _pending: "Planned | None" = field(default=None, compare=False, repr=False)
 
     @classmethod
     def create(cls, maps: MapSource, map_ref: str, robots: Sequence[Observation], *,
@@ -394,9 +413,10 @@ class FleetSession:
         answer = {"step": t, "finished": finished, "assigned": assigned,
                   "late": report.status == TIMED_OUT, "planning_ms": round(report.ms, 3),
                   "failed": failed, "map_version": label}
-        self._pending = (t, window, answer, x.arrays["done"].copy(), x.arrays["pos"].copy(),
-                         x.arrays["head"].copy(), x.staged_lists(), seen, planner.fg,
-                         None if self.base is None else [list(b) for b in self.base], grid)
+        self._pending = Planned(t, window, answer, x.arrays["done"].copy(),
+                                x.arrays["pos"].copy(), x.arrays["head"].copy(),
+                                x.staged_lists(), seen, planner.fg, grid,
+                                None if self.base is None else [list(b) for b in self.base])
         self.next_step = t + 1
         self.touched_at = time.time()
         return self.stage(x)
@@ -405,7 +425,7 @@ class FleetSession:
         """Stage the window the last step planned on executor state ``x`` (the newest: a
         store's progress calls may have changed it while the step planned), and answer
         the step: each robot's staged actions, ``actions[0]`` numbered ``first``."""
-        t, window, answer, done0, pos0, head0, staged0, seen, fg, base, grid = self._pending
+        t, window, answer, done0, pos0, head0, staged0, seen, fg, grid, base = self._pending
         ex = x.executor(fg)
         ex.adopt(window)
         x.keep(ex, fg)

@@ -120,6 +120,21 @@ class Agv:
 VALIDATORS = {v: schema("order", v) for v in ("2.0.0", "2.1.0")}
 
 
+def drive_checked(agvs, blocked, rng, t):
+    """Every robot drives its next released node unless late (a third of the time): no
+    two then share a cell, none is on an obstacle, and none entered a cell another stood
+    on."""
+    start = {a.cell: a.serial for a in agvs}
+    for a in agvs:
+        a.drive(late=rng.random() < 0.3)
+    cells = [a.cell for a in agvs]
+    assert len(set(cells)) == len(cells), (t, cells)
+    for a in agvs:
+        x, y = a.cell
+        assert not blocked[y, x]
+        assert start.get(a.cell, a.serial) == a.serial, (t, a.serial, a.cell)
+
+
 def _session(c, model, version, n, rng, **options):
     r = c.put("/v1/maps/room", json={"map": {"format": "rows", "rows": ROOM,
                                              "resolution": RES}})
@@ -174,15 +189,7 @@ def test_robots_driving_released_nodes_late_never_collide(tmp_path, model, versi
                         before["nodeId"], before["sequenceId"])
                     held += 1
                 assert row["actions"][0] not in ("W", "wait") or a.ahead() is None
-            start = {a.cell: a.serial for a in agvs}
-            for a in agvs:
-                a.drive(late=rng.random() < 0.3)
-            cells = [a.cell for a in agvs]
-            assert len(set(cells)) == len(cells), (t, cells)
-            for a in agvs:
-                x, y = a.cell
-                assert not blocked[y, x]
-                assert start.get(a.cell, a.serial) == a.serial, (t, a.serial, a.cell)
+            drive_checked(agvs, blocked, rng, t)
         assert finished >= 5 and held >= 20
         assert sum(a.renewed for a in agvs) == 0
 
@@ -208,14 +215,7 @@ def test_a_following_session_releases_by_dependencies(tmp_path, model, version):
                 base = max(n["sequenceId"] for n in a.order["nodes"] if n["released"])
                 longest = max(longest, (base - a.seq) // 2)
             for _ in range(3):
-                start = {a.cell: a.serial for a in agvs}
-                for a in agvs:
-                    a.drive(late=rng.random() < 0.3)
-                cells = [a.cell for a in agvs]
-                assert len(set(cells)) == len(cells), (t, cells)
-                for a in agvs:
-                    assert not blocked[a.cell[1], a.cell[0]]
-                    assert start.get(a.cell, a.serial) == a.serial, (t, a.serial, a.cell)
+                drive_checked(agvs, blocked, rng, t)
         assert finished >= 5 and longest >= 2
         assert sum(a.renewed for a in agvs) == 0
 
