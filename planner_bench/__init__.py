@@ -33,7 +33,7 @@ def run_bench(args) -> int:
                        replan=args.replan, vda=args.vda5050, rollouts=args.rollouts,
                        session=args.session, planner_kind=args.planner,
                        guidance=args.guidance, depth=args.depth, lns=not args.no_lns,
-                       throttle=args.throttle)
+                       throttle=args.throttle, path_horizon=args.horizon)
         if args.instances:
             return run_folder(args.instances, args.steps, args.step_ms, args.referee, out,
                               **options)

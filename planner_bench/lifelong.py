@@ -33,6 +33,9 @@ PLANNER_SHARE = 0.8
 HORIZON = 5
 #: actions per operation (deeper did better up to 6 on random-32-32-20: docs/BENCHMARKS.md)
 DEPTH = 6
+#: the operations planner's LNS over paths: actions ahead, where the fleet is sparse
+#: (0: none; 15, 20 and 25 finished alike on MR23-I-04: docs/BENCHMARKS.md)
+PATH_HORIZON = 20
 
 
 def simulation_time(path: Path) -> int | None:
@@ -61,8 +64,9 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              progress: bool = False, horizon: int = HORIZON,
              assigner: str = "instance", window: int = 1,
              replan: bool = False, rollouts: int = 0,
-             planner_kind: str = "operations", guidance: str = "rows", depth: int = DEPTH,
-             lns: bool = True, throttle: float = 0.0) -> tuple[Simulation, dict]:
+             planner_kind: str = "operations", guidance: str = "auto", depth: int = DEPTH,
+             lns: bool = True, throttle: float = 0.0,
+             path_horizon: int = PATH_HORIZON) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
     ``instance`` (the instance's 2023 strategy) or ``nearest`` (ours,
     :func:`planner_core.fleet.errands.assign_nearest`, on the planner's tables).
@@ -71,10 +75,11 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     ``replan``: every step plans afresh, the window not followed, its random draws from
     the step's number (a session's rules); ``rollouts`` > 0: exactly that many a step.
     ``planner_kind``: ``operations`` (EPIBT and LNS with ``guidance``, ``depth`` actions
-    per operation, ``lns``, ``throttle``) or ``cells`` (PIBT over the cells, rollouts)."""
+    per operation, ``lns``, ``throttle``, ``path_horizon``: LNS over paths across that
+    many actions, 0 none) or ``cells`` (PIBT over the cells, rollouts)."""
     ops = planner_kind == "operations"
     planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
-                              horizon=0 if ops else max(horizon, window), window=window,
+                              horizon=path_horizon if ops else max(horizon, window), window=window,
                               follow=window == 1, replan=replan, rollouts=rollouts,
                               operations=ops, guidance=guidance, depth=depth, lns=lns,
                               throttle=throttle)
@@ -115,9 +120,10 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     stats = {"steps": steps, "step_ms_budget": step_ms,
              "step_ms_median": float(np.median(a)), "step_ms_p99": float(np.percentile(a, 99)),
              "step_ms_max": float(a.max()), "planner_timed_out_steps": int(timed_out),
-             "planner": planner_kind, "guidance": guidance if ops else None,
+             "planner": planner_kind, "guidance": planner.guidance if ops else None,
              "depth": depth if ops else None, "lns": lns if ops else None,
              "throttle": throttle if ops else None,
+             "path_horizon": planner.ops.horizon if ops else None,
              "rollouts_per_step_median": float(np.median(tried)),
              "moves_cancelled_by_final_check": int(cancelled),
              "distance_tables_built": planner.tables.built,
@@ -194,8 +200,8 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
                  replan: bool = False, vda: bool = False, rollouts: int = 0,
                  session: bool = False, planner_kind: str = "operations",
-                 guidance: str = "rows", depth: int = DEPTH, lns: bool = True,
-                 throttle: float = 0.0) -> int:
+                 guidance: str = "auto", depth: int = DEPTH, lns: bool = True,
+                 throttle: float = 0.0, path_horizon: int = PATH_HORIZON) -> int:
     """Run one instance (see the module); returns the exit code (0: every run valid and,
     with the referee, confirmed)."""
     if planner_kind == "operations" and window > depth:
@@ -232,12 +238,14 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
     sim, stats = simulate(inst, steps, step_ms, progress=True, assigner=assigner,
                           window=window, replan=replan, rollouts=rollouts,
                           planner_kind=planner_kind, guidance=guidance, depth=depth, lns=lns,
-                          throttle=throttle)
+                          throttle=throttle, path_horizon=path_horizon)
     name = inst.name if assigner == "instance" else f"{inst.name}-{assigner}"
     if planner_kind == "operations":
-        if (guidance, depth, lns, throttle) != ("rows", DEPTH, True, 0.0):
-            name += f"-{guidance}-depth{depth}" + ("" if lns else "-nolns") + \
-                (f"-throttle{throttle:g}" if throttle else "")
+        if (guidance, depth, lns, throttle, path_horizon) != \
+                ("auto", DEPTH, True, 0.0, PATH_HORIZON):
+            name += f"-{stats['guidance']}-depth{depth}" + ("" if lns else "-nolns") + \
+                (f"-throttle{throttle:g}" if throttle else "") + \
+                (f"-horizon{path_horizon}" if lns and path_horizon != PATH_HORIZON else "")
     else:
         name += "-cells"
     if window > 1:
@@ -297,7 +305,9 @@ def write_table(out: Path) -> None:
         how = r.get("planner", "cells")
         if how == "operations":
             how += (f" ({r['guidance']}, depth {r['depth']}{'' if r['lns'] else ', no LNS'}"
-                    + (f", throttle {r['throttle']:g}" if r.get("throttle") else "") + ")")
+                    + (f", throttle {r['throttle']:g}" if r.get("throttle") else "")
+                    + (f", horizon {r['path_horizon']}" if r.get("path_horizon") else "")
+                    + ")")
         rows.append(f"| {name} | {r['robots']} | {r['steps']} | {r.get('step_ms', '')} | "
                     f"{how} | {r['errands']} | {r['all_valid']} | "
                     f"{ref.get('numTaskFinished', '–')} ({ref.get('AllValid', '–')}) | "

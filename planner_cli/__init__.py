@@ -225,11 +225,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--planner", choices=["operations", "cells"], default="operations",
                    help="lifelong: multi-action operations with LNS (default) or PIBT over "
                         "the cells with rollouts")
-    b.add_argument("--guidance", choices=["none", "rows"], default="rows",
-                   help="lifelong, operations: the move costs of the distance tables "
-                        "(default rows: alternating one-way rows and columns)")
+    b.add_argument("--guidance", choices=["auto", "none", "rows"], default="auto",
+                   help="lifelong, operations: the move costs of the distance tables (rows: "
+                        "alternating one-way rows and columns; default auto: none where the "
+                        "LNS over paths runs, else rows)")
     b.add_argument("--depth", type=int, default=6,
                    help="lifelong, operations: actions per operation (default 6)")
+    b.add_argument("--horizon", type=int, default=20,
+                   help="lifelong, operations: where robots are at most 30%% of the free "
+                        "cells, LNS over their paths across this many actions (default 20; "
+                        "0: the operations' own LNS)")
     b.add_argument("--no-lns", action="store_true",
                    help="lifelong, operations: EPIBT's pass alone, no LNS after it")
     b.add_argument("--throttle", type=float, default=0.0,

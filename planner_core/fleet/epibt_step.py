@@ -1,7 +1,9 @@
 """One step of the lifelong planner by operations (:mod:`.epibt`): the robots' operations
 carried from the step before, EPIBT's pass, then LNS on every core for the rest of the
 budget, round after round from the best so far; the best joint operations' first actions
-answered (or their first k, a window)."""
+answered (or their first k, a window). With a ``horizon``, the budget after the pass goes
+to LNS over paths across the horizon instead (:mod:`.horizon_lns`), started from the
+better of the pass's operations (then waits) and the last step's paths, shifted."""
 from __future__ import annotations
 
 import os
@@ -13,6 +15,7 @@ from ..clock import clock
 from .epibt import DEPTH, candidates, lns, operation_paths, operation_worth, operations, \
     pibt, start
 from .goal_tables import GoalTables
+from .horizon_lns import improve, occupancy, trace, workspace
 from .models import W
 
 #: LNS tries per run, per robot (EPIBT's: a run is 10 tries per robot)
@@ -20,6 +23,8 @@ TRIES_PER_ROBOT = 10
 #: LNS runs per round, one per core at once: each round's runs start from the best joint
 #: operations so far (whatever the cores, so that a count of runs answers alike)
 RUNS_PER_ROUND = 2
+#: LNS iterations over the horizon per run, per robot
+HORIZON_ITERATIONS_PER_ROBOT = 1
 
 
 class OperationSteps:
@@ -30,13 +35,17 @@ class OperationSteps:
     step and evict no one (they move only where no other robot is in the way);
     ``follow`` False: no robot enters a cell another stands on the action before;
     ``carry``: a step starts from the last one's operations, shifted (only while the
-    robots stand where its first actions led)."""
+    robots stand where its first actions led); ``horizon`` (0: none, else at least
+    ``depth``): the actions ahead that the LNS over paths plans (:mod:`.horizon_lns`)."""
 
     def __init__(self, nbrs: np.ndarray, tables: GoalTables, robots: int,
                  threads: int | None = None, lns: bool = True, depth: int = DEPTH,
-                 throttle: float = 0.0, follow: bool = True, carry: bool = True):
+                 throttle: float = 0.0, follow: bool = True, carry: bool = True,
+                 horizon: int = 0):
         if not 0.0 <= throttle < 1.0:
             raise ValueError(f"throttle is a share from 0 to below 1, not {throttle}")
+        if horizon and horizon < depth:
+            raise ValueError(f"a horizon is at least the depth ({depth}), not {horizon}")
         if tables.costs is None:
             raise ValueError("operations need heading-aware tables (a guidance's costs)")
         self.nbrs, self.tables, self.n = nbrs, tables, int(robots)
@@ -48,6 +57,10 @@ class OperationSteps:
         self._carried = np.zeros(self.n, np.int64)       # operations from the last step
         self._expected: tuple[np.ndarray, np.ndarray] | None = None
         self.lns_runs = 0
+        self.horizon = int(horizon) if lns else 0
+        self._paths = np.full((self.n, self.horizon), W, np.int64)   # carried, shifted
+        self._spaces = [workspace(len(nbrs), self.horizon) for _ in range(RUNS_PER_ROUND)] \
+            if self.horizon else []
 
     def step(self, pos: np.ndarray, head: np.ndarray, goal: np.ndarray, slot: np.ndarray,
              deadline: float, seed: int, runs: int = 0, fixed: np.ndarray | None = None,
@@ -58,8 +71,9 @@ class OperationSteps:
         answer then depends on ``seed`` alone, while they end by the deadline), else as
         many as the deadline allows.
         ``fixed[r]`` >= 0: the first action robot r makes whatever is answered."""
-        t, n = self.tables, self.n
+        n = self.n
         fixed = np.full(n, -1, np.int64) if fixed is None else fixed
+        t = self.tables
         cells, edges, end = operation_paths(self.nbrs, pos, head, self.operations)
         sd = operation_worth(cells, end, goal, slot, t.slab, t.unreachable)
         cand, m = candidates(sd, self.operations, fixed)
@@ -79,6 +93,11 @@ class OperationSteps:
         used_pos, used_edge, score = start(desires, cells, edges, sd, power, len(self.nbrs))
         pibt(order, desires, cells, edges, used_pos, used_edge, sd, cand, m, power, prio,
              score, deadline, rules)
+        if self.horizon:
+            act = self._horizon(pos, head, goal, slot, desires, fixed, rules, here,
+                                deadline, seed, runs)
+            self._paths = np.concatenate([act[:, 1:], np.full((n, 1), W, np.int64)], 1)
+            return act[:, :window].T.copy()
         tries = TRIES_PER_ROBOT * n
         base = (desires, used_pos, used_edge, score)
 
@@ -104,15 +123,65 @@ class OperationSteps:
         self._carried = self.next[best]
         return self.operations[best, :window].T.copy()
 
+    def _horizon(self, pos, head, goal, slot, best, fixed, rules, here, deadline, seed,
+                 runs) -> np.ndarray:
+        """The joint paths over the horizon, ``(robots, horizon)`` actions: the better of
+        the operations ``best`` (then waits) and the carried paths, improved by LNS runs
+        on every core until ``deadline`` (or exactly ``runs`` runs), two at a time from
+        the best so far; ``here``: each robot's table cost now."""
+        t, n, hz = self.tables, self.n, self.horizon
+        costs, slab, far = t.costs, t.slab, t.unreachable
+        act = np.full((n, hz), W, np.int64)
+        act[:, :self.operations.shape[1]] = self.operations[best]
+        cell, edge = np.empty((n, hz), np.int64), np.empty((n, hz), np.int64)
+        cost = trace(self.nbrs, costs, pos, head, act, goal, slot, slab, far, cell, edge)
+        if self._on_carried(pos, head) and (fixed < 0).all():
+            c2, e2 = np.empty_like(cell), np.empty_like(edge)
+            k2 = trace(self.nbrs, costs, pos, head, self._paths, goal, slot, slab, far, c2,
+                       e2)
+            if k2.sum() < cost.sum():
+                act, cell, edge, cost = self._paths.copy(), c2, e2, k2
+        late = cost - here.astype(np.int64)
+        used_pos, used_edge = occupancy(cell, edge, len(self.nbrs))
+        occ_now, _, follow = rules
+        base = (act, cell, edge, cost, used_pos, used_edge)
+        iterations = HORIZON_ITERATIONS_PER_ROBOT * n
+
+        def run(job):
+            run_seed, space = job
+            a, c, e, k, up, ue = (x.copy() for x in base)
+            made = improve(run_seed, iterations, self.nbrs, costs, pos, head, goal, slot,
+                           slab, far, a, c, e, k, up, ue, occ_now, follow, fixed, late,
+                           space, deadline)
+            return (a, c, e, k, up, ue), made == iterations
+
+        done = 0
+        while clock() < deadline and (done < runs or not runs):
+            count = min(RUNS_PER_ROUND, runs - done) if runs else RUNS_PER_ROUND
+            jobs = [(seed * 1000003 + done + j, self._spaces[j]) for j in range(count)]
+            results = list(self._pool.map(run, jobs)) if self._pool and count > 1 else \
+                [run(j) for j in jobs]
+            for result, full in results:               # in seed order: deterministic
+                if full or not runs:                   # a counted run cut short: dropped
+                    done += 1
+                    if result[3].sum() < base[3].sum():
+                        base = result
+        self.lns_runs = done
+        return base[0]
+
+    def _on_carried(self, pos, head) -> bool:
+        """Whether the robots stand where the last step's first actions led."""
+        return self.carry and self._expected is not None and \
+            np.array_equal(self._expected[0], pos) and \
+            np.array_equal(self._expected[1], head)
+
     def _start(self, pos, head, end, fixed) -> np.ndarray:
         """The operations a step starts from, conflict-free: the carried ones while the
         robots are where they led, else all waits; with robots held to an action, those
         start from it then waits, and every other robot from waits (a held move is into
         a cell no robot stands on)."""
         desires = self._carried.copy()
-        if not self.carry or self._expected is None or not (
-                np.array_equal(self._expected[0], pos)
-                and np.array_equal(self._expected[1], head)):
+        if not self._on_carried(pos, head):
             desires[:] = 0
         desires[end[np.arange(self.n), desires] < 0] = 0
         held = fixed >= 0
@@ -128,6 +197,7 @@ class OperationSteps:
     def forget(self) -> None:
         """The answered step was not the planned one: the next starts from all waits."""
         self._carried[:] = 0
+        self._paths[:] = W
 
     def expect(self, pos: np.ndarray, head: np.ndarray) -> None:
         """Where the robots stand after the answered step (the carried operations hold

@@ -56,6 +56,11 @@ NOISE = 8.0
 #: the share of a step's budget the operations' LNS may run to (the rest: the check and
 #: the answer)
 OPERATIONS_SHARE = 0.9
+#: the most robots per free cell for which operations go on to LNS over paths (a
+#: ``horizon``): on random-32-32-20 it finished more errands at 12%, 18% and 24% robots
+#: per cell, and fewer at 37% and 49%, where the operations' own LNS did better
+#: (docs/BENCHMARKS.md)
+SPARSE = 0.3
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
 #: the pusher's cell) and would wait at its mouth for good; the leaving one goes first
@@ -104,7 +109,11 @@ class LifelongPlanner:
     rest of its budget (:mod:`.epibt_step`; ``rollouts`` > 0: exactly that many LNS runs,
     the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
     operation; ``throttle``: the share of robots farthest from their goals held back).
-    Without it, PIBT over the cells as above.
+    With ``horizon`` > 0 and at most :data:`SPARSE` robots per free cell, the budget after
+    the pass goes to LNS over the robots' paths across that many actions instead
+    (:mod:`.horizon_lns`, the paths carried from step to step while they are followed);
+    ``guidance`` ``auto``: ``none`` then, else ``rows``. Without ``operations``, PIBT over
+    the cells as above.
 
     ``goals``: the most distinct goals a step plans for (default one per robot; the
     tables of that many must fit ``table_bytes``); a robot whose goal gets no table stands
@@ -135,13 +144,19 @@ class LifelongPlanner:
         self.committed = np.empty((0, self.n), np.int64)
         self._expected: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._cancelled = self._tried = 0     # the last step's legalised moves, rollouts
+        paths = horizon if operations and lns and self.n <= SPARSE * self.fg.size else 0
+        if isinstance(guidance, str) and guidance == "auto":
+            guidance = "none" if paths else "rows"
+        #: the guidance's kind (``given``: one's own costs)
+        self.guidance = guidance if isinstance(guidance, str) else "given"
         costs = None if not operations else \
             guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
             if isinstance(guidance, str) else guidance_costs.check(guidance, self.fg.size)
         self.tables = GoalTables(self.fg.nbrs, self.n if goals is None else int(goals),
                                  table_bytes, costs)
         self.ops = OperationSteps(self.fg.nbrs, self.tables, self.n, threads, lns, depth,
-                                  throttle, follow, carry=window == 1 and not replan) \
+                                  throttle, follow, carry=window == 1 and not replan,
+                                  horizon=paths) \
             if operations else None
         self._seed, self._steps = int(seed), 0
         self.rng = seed_state(seed)

@@ -201,8 +201,9 @@ def test_a_folder_of_instances_gives_one_table(tmp_path):
                  "--step-ms", "1000", "--depth", "3", "--rollouts", "2",
                  "--out", str(out)]) == 0
     runs = json.loads((out / "summary.json").read_text())
-    assert set(runs) == {"i-rows-depth3-rollouts2", "other-rows-depth3-rollouts2"}
+    # 8 and 4 robots on 85 free cells: sparse, so LNS over paths and no guidance
+    assert set(runs) == {"i-none-depth3-rollouts2", "other-none-depth3-rollouts2"}
     assert [runs[k]["robots"] for k in sorted(runs)] == [8, 4]
     assert all(r["planner"] == "operations" and r["all_valid"] for r in runs.values())
     table = (out / "table.md").read_text().splitlines()
-    assert len(table) == 4 and table[2].startswith("| i-rows-depth3-rollouts2 | 8 | 30 |")
+    assert len(table) == 4 and table[2].startswith("| i-none-depth3-rollouts2 | 8 | 30 |")
