@@ -72,10 +72,10 @@ def _grid() -> None:
 
 def _fleet() -> None:
     """Every fleet solver in both robot models, the refinement and the execution graph
-    once, the lifelong planner's PIBT and operations (with LNS), on robots that must give
-    way to each other, the dependency executor, and a task assignment (the grid group's
-    cost matrix plus scipy, which compiles nothing but takes 150 ms to import: not in a
-    request's budget)."""
+    once, the lifelong planner's PIBT and operations (with LNS, and LNS over paths), on
+    robots that must give way to each other, the dependency executor, and a task
+    assignment (the grid group's cost matrix plus scipy, which compiles nothing but takes
+    150 ms to import: not in a request's budget)."""
     blocked = np.zeros((6, 12), bool)
     blocked[1:5, 3:9] = True
     robots = [(f"r{i}", (i, 0), (11 - i, 5)) for i in range(4)] + \
@@ -98,6 +98,9 @@ def _fleet() -> None:
     # a budget that compiling cannot use up (the two LNS runs bound the work): the LNS
     # kernels must be compiled here, not first when a later step has time for them
     LifelongPlanner(grid, len(robots), operations=True, guidance="rows", rollouts=2).step(
+        cells, np.zeros(len(robots)), goals, 600_000.0)
+    # 8 robots on 48 free cells: sparse, so the LNS over paths runs (and compiles)
+    LifelongPlanner(grid, len(robots), operations=True, rollouts=2, horizon=6).step(
         cells, np.zeros(len(robots)), goals, 600_000.0)
     fg = fleet_grid(grid)
     ex = DependencyExecutor(fg.nbrs, [fg.vertex_of(x, y) for x, y in cells],

@@ -13,8 +13,8 @@ Each LNS iteration takes a neighbourhood of :data:`GROUP` robots, either random 
 standing nearest a robot that runs late (its cost above its table's), with the two
 chosen adaptively by what they gained (Li et al., MAPF-LNS, AAAI 2021), and plans them
 again one after another in a random order by space-time A* over ``(time, vertex,
-heading, reached)`` against the others' paths. The new paths stand only when their total
-cost is lower. Kernels only: numba, the GIL released.
+heading, reached)`` against the others' paths. The new paths stand unless their total
+cost is higher. Kernels only: numba, the GIL released.
 """
 from __future__ import annotations
 
@@ -227,7 +227,7 @@ def improve(seed, iterations, nbrs, costs, pos, head, goal, slot, slab, unreacha
             cell, edge, cost, used_pos, used_edge, occ_now, follow, fixed, late, ws,
             deadline):
     """Up to ``iterations`` LNS iterations on the joint paths ``act`` (and their ``cell``,
-    ``edge``, ``cost``, marks), each kept only when the group's cost falls; ``late``:
+    ``edge``, ``cost``, marks), each kept unless the group's cost rises; ``late``:
     each robot's cost above its table's now (the neighbourhoods around a late robot pick
     it by this). Stops at ``deadline``; returns the iterations made."""
     n, hz = act.shape
@@ -288,7 +288,7 @@ def improve(seed, iterations, nbrs, costs, pos, head, goal, slot, slab, unreacha
             new_cost[i] = c
             after += c
             placed += 1
-            if after >= before:
+            if after > before:                     # ties stand: moves on a plateau
                 ok = False
                 break
         if ok:
