@@ -71,9 +71,8 @@ class OperationSteps:
         answer then depends on ``seed`` alone, while they end by the deadline), else as
         many as the deadline allows.
         ``fixed[r]`` >= 0: the first action robot r makes whatever is answered."""
-        n = self.n
+        t, n = self.tables, self.n
         fixed = np.full(n, -1, np.int64) if fixed is None else fixed
-        t = self.tables
         cells, edges, end = operation_paths(self.nbrs, pos, head, self.operations)
         sd = operation_worth(cells, end, goal, slot, t.slab, t.unreachable)
         cand, m = candidates(sd, self.operations, fixed)

@@ -24,7 +24,7 @@ from numba import njit
 from ..search.heap import heap_pop, heap_push
 from ..search.moves import now
 from .guidance import TURN
-from .models import C, F, R, W
+from .models import F, ROTATION, W, successor
 
 #: robots replanned together per LNS iteration (WPPL's neighbour size)
 GROUP = 8
@@ -33,18 +33,6 @@ FAR = 1 << 20
 #: how much of an iteration's gain moves a neighbourhood kind's weight (ALNS's reaction)
 REACTION = 0.1
 ACCEPTED, FAILED = 0, 1
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _step(nbrs, v, h, a):
-    """The state after action ``a`` from ``(v, h)``; ``v`` -1 when it leaves the cells."""
-    if a == F:
-        return nbrs[v, h], h
-    if a == R:
-        return v, (h + 1) % 4
-    if a == C:
-        return v, (h + 3) % 4
-    return v, h
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -73,7 +61,7 @@ def trace(nbrs, costs, pos, head, act, goal, slot, slab, unreachable, cell, edge
         done = slot[r] < 0 or v == goal[r]
         for t in range(hz):
             a = act[r, t]
-            u, h2 = _step(nbrs, v, h, a)
+            u, h2 = successor(ROTATION, nbrs, v, h, a)
             if u < 0:
                 g, done, u, h2 = FAR * hz, True, v, h
             if not done:
@@ -163,7 +151,7 @@ def astar(r, nbrs, costs, pos, head, goal, slot, slab, unreachable, used_pos, us
             return g if done else g + _left(slab, slot[r], unreachable, v, h)
         lo, hi = (fixed[r], fixed[r] + 1) if (t == 0 and fixed[r] >= 0) else (0, 4)
         for a in range(lo, hi):
-            u, h2 = _step(nbrs, v, h, a)
+            u, h2 = successor(ROTATION, nbrs, v, h, a)
             if u < 0 or not _free(r, v, h, u, t, used_pos, used_edge, occ_now, follow):
                 continue
             c = 0 if done else (np.int64(costs[v, h]) if a == F else (TURN if a != W else 1))
@@ -313,7 +301,7 @@ def _retrace(r, nbrs, pos, head, act, cell, edge):
     """Robot ``r``'s cells and edges again from its actions."""
     v, h = pos[r], head[r]
     for t in range(act.shape[1]):
-        u, h2 = _step(nbrs, v, h, act[r, t])
+        u, h2 = successor(ROTATION, nbrs, v, h, act[r, t])
         edge[r, t] = _edge(v, h, u) if u != v else -1
         cell[r, t] = u
         v, h = u, h2
