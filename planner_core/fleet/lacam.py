@@ -25,7 +25,7 @@ from numba import njit
 from ..search.moves import now
 from . import hashtable as ht
 from .hashtable import EMPTY
-from .pibt import NONE, step, workspace
+from .pibt import NONE, one_table_each, step, workspace
 from .rng import rand, shuffle
 
 FOUND, TIMED_OUT, UNSOLVABLE, OUT_OF_NODES = 0, 1, 2, 3
@@ -126,6 +126,7 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
     stack = np.empty(cap, np.int32)
 
     ws = workspace(n, nv)
+    rank = one_table_each(D, smap)
     Q_con = np.empty(n, np.int32)
     Q_try = np.empty(n, np.int32)
     Q_best = np.empty(n, np.int32)
@@ -210,7 +211,7 @@ def search(nbrs, D, starts, goals, rngs, flg_swap, smap, deadline, max_nodes):
         best_f = -1
         for r in range(rngs.shape[0]):
             Q_try[:] = Q_con
-            if step(cfg[H], Q_try, order, nbrs, D, goals, ws, rngs[r], flg_swap, smap):
+            if step(cfg[H], Q_try, order, nbrs, rank, goals, ws, rngs[r], flg_swap):
                 f = 0
                 for a in range(n):
                     f += D[a, Q_try[a]]

@@ -9,7 +9,8 @@ heading-aware distance tables weighted by a guidance (one-way rows and columns,
 and LNS).
 
 **Over the cells** (``operations`` False: ``omni``, and the fleet sessions): PIBT (priority
-inheritance with backtracking, Okumura et al., AIJ 2022; its kernels in
+inheritance with backtracking, Okumura et al., AIJ 2022; the fleet layer's one PIBT,
+:mod:`.pibt`, as the one-shot solvers use it, turned into actions in
 :mod:`.lifelong_pibt`): a robot's priority grows with the steps since it got its errand,
 and it takes the free neighbour cell nearest its goal (on the goal's shared distance table,
 :mod:`.goal_tables`), pushing the robot there first. In the ``rotation`` model

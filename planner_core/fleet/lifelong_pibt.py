@@ -1,62 +1,26 @@
-"""The lifelong planner's compiled step (:mod:`.lifelong`): PIBT over the cells with each
-robot's candidates ranked on its goal's distance table, the rotation model's turns, the
-dead-end and no-cycle rules, and rollouts of several steps scored by the progress made.
-Kernels only: numba, no Python objects, the GIL released."""
+"""The lifelong planner's compiled step (:mod:`.lifelong`): the fleet layer's PIBT
+(:mod:`.pibt`) over the cells, each robot's candidates ranked on its goal's distance table
+and the rotation model's turns, turned into actions; the dead-end rule; and rollouts of
+several steps scored by the progress made. Kernels only: numba, no Python objects, the GIL
+released."""
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from ..search.moves import now
-from .models import F, ROTATION, apply, legalise, successor, toward, turns, wait_action
-from .rng import rand
+from .conflicts import NONE
+from .models import F, ROTATION, apply, legalise, successor, toward, wait_action
+from .pibt import Ranking, dist, fill, workspace
+from .scatter import none
 
 DONE, TIMED_OUT = 0, 1
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _dist(slab, slot, u, unreachable):
-    """Steps from ``u`` to the goal of table ``slot`` (0 without one, 1e9 unreachable)."""
-    if slot < 0:
-        return 0.0
-    d = slab[slot, u]
-    return 1e9 if d == unreachable else float(d)
-
-
 @njit(cache=True, nogil=True)
-def _candidates(i, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, clen):
-    """Robot ``i``'s next cells, best first, into ``cand[i]`` (``clen[i]`` of them): its
-    neighbours by steps to its goal (plus the turns to face them), staying last among
-    equals, random tie-breaks."""
-    v = pos[i]
-    h = head[i]
-    key = np.empty(5, np.float64)
-    n = 0
-    for d in range(4):
-        u = nbrs[v, d]
-        if u < 0:
-            continue
-        cand[i, n] = u
-        if slot[i] < 0:
-            key[n] = 1.0
-        else:
-            key[n] = _dist(slab, slot[i], u, unreachable)
-            if model == ROTATION:
-                key[n] += turns(h, d)
-        key[n] += 0.5 * rand(rng)
-        n += 1
-    cand[i, n] = v
-    key[n] = (0.0 if slot[i] < 0 else _dist(slab, slot[i], v, unreachable)
-              + (1.0 if model == ROTATION else 0.0)) + 0.5 * rand(rng)
-    n += 1
-    for a in range(1, n):                    # insertion sort by key
-        c, k = cand[i, a], key[a]
-        b = a - 1
-        while b >= 0 and key[b] > k:
-            cand[i, b + 1], key[b + 1] = cand[i, b], key[b]
-            b -= 1
-        cand[i, b + 1], key[b + 1] = c, k
-    clen[i] = n
+def ranking(model, pos, head, slot, slab, unreachable):
+    """The :class:`.pibt.Ranking` of robots at ``pos`` with ``head`` on the tables of
+    ``slab`` (``slot[i]``: robot i's row, -1 none; ``unreachable`` its no-way entry)."""
+    return Ranking(slab, slot, unreachable, model, head, none())
 
 
 @njit(cache=True, nogil=True)
@@ -95,73 +59,6 @@ def way_out(nbrs):
 
 
 @njit(cache=True, nogil=True)
-def _closes_cycle(i, u, pos, nxt, occ_now):
-    """True when robot ``i`` moving into ``u`` closes a cycle of robots each moving into
-    the cell the next one leaves (robots not placed yet stay)."""
-    x = occ_now[u]
-    for _ in range(pos.shape[0]):
-        if x < 0 or x == i or nxt[x] < 0 or nxt[x] == pos[x]:
-            return False
-        if nxt[x] == pos[i]:
-            return True
-        x = occ_now[nxt[x]]
-    return True
-
-
-@njit(cache=True, nogil=True)
-def _pibt(root, model, nbrs, pos, head, slot, slab, unreachable, rng, follow, occ_now,
-          occ_next, nxt, cand, clen, cursor, stack, parent_of):
-    """PIBT from robot ``root`` (Okumura et al.'s recursion, on an explicit stack): each
-    robot takes its best cell not taken and not its pusher's, pushing the robot there,
-    which must find a cell in turn or the cell is given up; a robot with none stays.
-    Without ``follow`` no cell closes a cycle of robots moving into one another's cells:
-    none of them could move (each would follow the next), and the next step would plan
-    the same cycle again."""
-    top = 0
-    stack[0] = root
-    parent_of[root] = -1
-    _candidates(root, model, nbrs, pos, head, slot, slab, unreachable, rng, cand, clen)
-    cursor[root] = 0
-    while top >= 0:                           # robot i tries its next cell
-        i = stack[top]
-        parent = parent_of[i]
-        found = False
-        pushed = False
-        while cursor[i] < clen[i]:
-            u = cand[i, cursor[i]]
-            cursor[i] += 1
-            if occ_next[u] >= 0 or (parent >= 0 and u == pos[parent]) or (
-                    not follow and u != pos[i] and _closes_cycle(i, u, pos, nxt, occ_now)):
-                continue
-            occ_next[u] = i
-            nxt[i] = u
-            k = occ_now[u]
-            if k >= 0 and k != i and nxt[k] < 0:
-                parent_of[k] = i
-                _candidates(k, model, nbrs, pos, head, slot, slab, unreachable, rng, cand,
-                            clen)
-                cursor[k] = 0
-                top += 1
-                stack[top] = k
-                pushed = True
-                break
-            found = True
-            break
-        if pushed:
-            continue
-        if not found:                         # no cell: stay, and the pusher tries on
-            occ_next[pos[i]] = i
-            nxt[i] = pos[i]
-            top -= 1
-            continue
-        top -= 1                              # found: every robot below it is placed
-        while top >= 0:
-            top -= 1
-        return True
-    return False
-
-
-@njit(cache=True, nogil=True)
 def _direction(nbrs, v, u):
     for d in range(4):
         if nbrs[v, d] == u:
@@ -179,30 +76,16 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
     n = pos.shape[0]
     nv = nbrs.shape[0]
     wait = wait_action(model)
-    occ_now = np.full(nv, -1, np.int64)
-    occ_next = np.full(nv, -1, np.int64)
-    nxt = np.full(n, -1, np.int64)
-    for i in range(n):
-        occ_now[pos[i]] = i
+    rank = ranking(model, pos, head, slot, slab, unreachable)
+    nxt = np.full(n, NONE, np.int64)
     for i in range(n):
         if fixed[i] >= 0:
             u, _ = successor(model, nbrs, pos[i], head[i], fixed[i])
             nxt[i] = u
-            occ_next[u] = i
-    cand = np.empty((n, 5), np.int64)
-    clen = np.zeros(n, np.int64)
-    cursor = np.zeros(n, np.int64)
-    stack = np.empty(n, np.int64)
-    parent_of = np.full(n, -1, np.int64)
-    for r in range(n):
-        if deadline > 0.0 and (r & 63) == 0 and now() > deadline:
-            for k in range(n):
-                actions[k] = fixed[k] if fixed[k] >= 0 else wait
-            return TIMED_OUT, 0
-        i = order[r]
-        if nxt[i] < 0:
-            _pibt(i, model, nbrs, pos, head, slot, slab, unreachable, rng, follow, occ_now,
-                  occ_next, nxt, cand, clen, cursor, stack, parent_of)
+    if not fill(pos, nxt, order, nbrs, rank, workspace(n, nv), rng, not follow, deadline):
+        for k in range(n):
+            actions[k] = fixed[k] if fixed[k] >= 0 else wait
+        return TIMED_OUT, 0
     stays = np.empty(n, np.int64)
     top = 0
     into = np.full(nv, -1, np.int64)          # the robot planned to move into a cell
@@ -219,11 +102,11 @@ def step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng, fo
         if u == v:
             actions[i] = wait
             if model == ROTATION and slot[i] >= 0:     # turn toward the best way on
-                best, dv = -1, _dist(slab, slot[i], v, unreachable)
+                best, dv = -1, dist(rank, i, v)
                 for d in range(4):
                     w = nbrs[v, d]
-                    if w >= 0 and _dist(slab, slot[i], w, unreachable) < dv:
-                        dv = _dist(slab, slot[i], w, unreachable)
+                    if w >= 0 and dist(rank, i, w) < dv:
+                        dv = dist(rank, i, w)
                         best = d
                 if best >= 0 and best != head[i]:
                     actions[i] = toward(model, head[i], best)
@@ -264,6 +147,7 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
     head = head0.copy()
     acts = np.empty(n, np.int64)
     done = np.zeros(n, np.bool_)
+    rank = ranking(model, pos0, head0, slot, slab, unreachable)     # its tables, not heads
     score = 0.0
     for t in range(horizon):
         status, _ = step_actions(model, nbrs, pos, head, slot, slab, unreachable, order, rng,
@@ -274,11 +158,10 @@ def rollout(model, nbrs, pos0, head0, slot, slab, unreachable, order, rng, follo
             first[t] = acts
         pos, head = apply(model, nbrs, pos, head, acts)
         for i in range(n):
-            if not done[i] and slot[i] >= 0 and _dist(slab, slot[i], pos[i], unreachable) == 0.0:
+            if not done[i] and slot[i] >= 0 and dist(rank, i, pos[i]) == 0.0:
                 done[i] = True
                 score += horizon - t
     for i in range(n):
         if slot[i] >= 0 and not done[i]:
-            score += _dist(slab, slot[i], pos0[i], unreachable) - \
-                _dist(slab, slot[i], pos[i], unreachable)
+            score += dist(rank, i, pos0[i]) - dist(rank, i, pos[i])
     return score

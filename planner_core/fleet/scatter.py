@@ -27,6 +27,12 @@ SHRINK = 0.9
 
 
 @njit(cache=True, nogil=True)
+def none():
+    """A scatter map without paths: every robot follows its distance table alone."""
+    return np.full(2, -1, np.int64), np.full(2, -1, np.int32)
+
+
+@njit(cache=True, nogil=True)
 def next_vertex(smap, key):
     """The vertex after ``key = robot * V + v`` on the robot's scatter path, or -1."""
     return ht.get(smap[0], smap[1], key)
