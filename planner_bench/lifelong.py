@@ -22,7 +22,7 @@ from PIL import Image, ImageDraw
 
 from planner_core import Grid
 from planner_core.fleet.errands import assign_nearest
-from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner
+from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner, operation_depth
 from .lorr import InstanceError, Instance, Simulation, load_instance, per_250
 from .report import machine
 
@@ -31,8 +31,9 @@ PLANNER_SHARE = 0.8
 #: steps a rollout looks ahead (:class:`LifelongPlanner`; longer ones did no better:
 #: docs/BENCHMARKS.md)
 HORIZON = 5
-#: actions per operation (deeper did better up to 6 on random-32-32-20: docs/BENCHMARKS.md)
-DEPTH = 6
+#: actions per operation: the planner's rule (6, or 3 on dense fleets, where 6 did worse:
+#: :func:`planner_core.fleet.lifelong.operation_depth`, docs/BENCHMARKS.md)
+DEPTH = "auto"
 #: the operations planner's LNS over paths: actions ahead, where the fleet is sparse
 #: (0: none; 15, 20 and 25 finished alike on MR23-I-04: docs/BENCHMARKS.md)
 PATH_HORIZON = 20
@@ -64,7 +65,8 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              progress: bool = False, horizon: int = HORIZON,
              assigner: str = "instance", window: int = 1,
              replan: bool = False, rollouts: int = 0,
-             planner_kind: str = "operations", guidance: str = "auto", depth: int = DEPTH,
+             planner_kind: str = "operations", guidance: str = "auto",
+             depth: int | str = DEPTH,
              lns: bool = True, throttle: float = 0.0,
              path_horizon: int = PATH_HORIZON) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
@@ -121,7 +123,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              "step_ms_median": float(np.median(a)), "step_ms_p99": float(np.percentile(a, 99)),
              "step_ms_max": float(a.max()), "planner_timed_out_steps": int(timed_out),
              "planner": planner_kind, "guidance": planner.guidance if ops else None,
-             "depth": depth if ops else None, "lns": lns if ops else None,
+             "depth": planner.depth if ops else None, "lns": lns if ops else None,
              "throttle": throttle if ops else None,
              "path_horizon": planner.ops.horizon if ops else None,
              "rollouts_per_step_median": float(np.median(tried)),
@@ -200,19 +202,20 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                  service: str | None = None, replicas: int = 0, kill_every: int = 0,
                  replan: bool = False, vda: bool = False, rollouts: int = 0,
                  session: bool = False, planner_kind: str = "operations",
-                 guidance: str = "auto", depth: int = DEPTH, lns: bool = True,
+                 guidance: str = "auto", depth: int | str = DEPTH, lns: bool = True,
                  throttle: float = 0.0, path_horizon: int = PATH_HORIZON) -> int:
     """Run one instance (see the module); returns the exit code (0: every run valid and,
     with the referee, confirmed)."""
-    if planner_kind == "operations" and window > depth:
-        print(f"planner bench lifelong: a window of {window} is longer than the "
-              f"operations' depth ({depth})", file=sys.stderr)
-        return 2
     path = Path(instance)
     try:
         inst = load_instance(path)
     except InstanceError as e:
         print(f"planner bench lifelong: {e}", file=sys.stderr)
+        return 2
+    deep = operation_depth(depth, len(inst.starts), int((~inst.blocked).sum()))
+    if planner_kind == "operations" and window > deep:
+        print(f"planner bench lifelong: a window of {window} is longer than the "
+              f"operations' depth ({deep})", file=sys.stderr)
         return 2
     steps = steps or simulation_time(path) or 5000
     if (assigner == "nearest" or service or replicas or session) and referee_bin:

@@ -26,6 +26,16 @@ def _floats(text: str) -> tuple[float, ...]:
                                          f"{text!r}") from None
 
 
+def _depth(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected auto or a whole number, got "
+                                         f"{text!r}") from None
+
+
 def _json_object(text: str) -> dict:
     try:
         v = json.loads(text)
@@ -229,8 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lifelong, operations: the move costs of the distance tables (rows: "
                         "alternating one-way rows and columns; default auto: none where the "
                         "LNS over paths runs, else rows)")
-    b.add_argument("--depth", type=int, default=6,
-                   help="lifelong, operations: actions per operation (default 6)")
+    b.add_argument("--depth", type=_depth, default="auto",
+                   help="lifelong, operations: actions per operation, or auto: 6 where "
+                        "robots are at most 60%% of the free cells, else 3 (default auto)")
     b.add_argument("--horizon", type=int, default=20,
                    help="lifelong, operations: where robots are at most 30%% of the free "
                         "cells, LNS over their paths across this many actions (default 20; "

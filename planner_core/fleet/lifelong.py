@@ -62,10 +62,23 @@ OPERATIONS_SHARE = 0.9
 #: per cell, and fewer at 37% and 49%, where the operations' own LNS did better
 #: (docs/BENCHMARKS.md)
 SPARSE = 0.3
+#: the most robots per free cell for which ``depth`` ``auto`` plans operations of 6
+#: actions; denser fleets plan 3 (EPIBT's 17 operations, whose pass leaves the LNS more of
+#: the budget): on random-32-32-20 depth 6 finished 1.06x as many errands at 49% robots
+#: per cell, and depth 3 1.23x and 2.2x as many at 73% and 98% (docs/BENCHMARKS.md)
+DEEP = 0.6
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
 #: the pusher's cell) and would wait at its mouth for good; the leaving one goes first
 LEAVING = 1e9
+
+
+def operation_depth(depth: int | str, robots: int, vertices: int) -> int:
+    """Actions per operation: ``depth``, or for ``auto`` 6 where ``robots`` stand on at
+    most :data:`DEEP` of the ``vertices``, else 3."""
+    if depth == "auto":
+        return 6 if robots <= DEEP * vertices else 3
+    return int(depth)
 
 
 @dataclass
@@ -109,7 +122,8 @@ class LifelongPlanner:
     first actions (at most ``depth``), then improves them by LNS on ``threads`` cores for the
     rest of its budget (:mod:`.epibt_step`; ``rollouts`` > 0: exactly that many LNS runs,
     the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
-    operation; ``throttle``: the share of robots farthest from their goals held back).
+    operation, ``auto`` 6 for at most :data:`DEEP` robots per free cell, else 3;
+    ``throttle``: the share of robots farthest from their goals held back).
     With ``horizon`` > 0 and at most :data:`SPARSE` robots per free cell, the budget after
     the pass goes to LNS over the robots' paths across that many actions instead
     (:mod:`.horizon_lns`, the paths carried from step to step while they are followed);
@@ -126,17 +140,19 @@ class LifelongPlanner:
                  horizon: int = 0, rollout_share: float = 0.5, rollouts: int = 0,
                  window: int = 1, replan: bool = False, operations: bool = False,
                  guidance: str | np.ndarray = "none", threads: int | None = None, lns: bool = True,
-                 depth: int = 3, throttle: float = 0.0, goals: int | None = None):
+                 depth: int | str = 3, throttle: float = 0.0, goals: int | None = None):
         compiled.ensure("fleet")
+        self.fg = grid if isinstance(grid, FleetGrid) else fleet_grid(grid)
+        self.n = int(robots)
+        #: actions per operation
+        self.depth = depth = operation_depth(depth, self.n, self.fg.size)
         most = depth if operations else max(1, horizon)
         if not 1 <= window <= most:
             raise ValueError(f"window must be from 1 to the {'depth' if operations else 'horizon'}"
                              f" ({most}), not {window}")
         if operations and model_id(model) != ROTATION:
             raise ValueError("operations plan the rotation model")
-        self.fg = grid if isinstance(grid, FleetGrid) else fleet_grid(grid)
         self.model = model_id(model)
-        self.n = int(robots)
         self.follow = bool(follow)
         self.horizon, self.rollout_share = int(horizon), float(rollout_share)
         self.rollouts = int(rollouts)

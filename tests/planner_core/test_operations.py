@@ -338,3 +338,18 @@ def test_throttled_robots_give_way_to_those_near_their_goals():
             sim.step(actions)
         moves[throttle] = near
     assert moves[0.3] > 1.02 * moves[0.0], moves
+
+
+def test_auto_depth_plans_shorter_operations_where_the_fleet_is_dense():
+    """6 actions per operation up to ``DEEP`` robots per free cell, 3 beyond (where the
+    benchmark's dense instances finished more with 3); a given depth is kept."""
+    from planner_core.fleet.lifelong import DEEP, operation_depth
+    blocked, _, _ = dense_instance()
+    free = int((~blocked).sum())
+    most = int(DEEP * free)
+    for n, want in ((most, 6), (most + 1, 3)):
+        planner = LifelongPlanner(Grid(blocked), n, "rotation", operations=True, depth="auto")
+        assert planner.depth == want == operation_depth("auto", n, free)
+        assert planner.ops.operations.shape[1] == want      # its operations' actions
+    assert LifelongPlanner(Grid(blocked), most + 1, "rotation", operations=True,
+                           depth=6).depth == 6
