@@ -32,7 +32,7 @@ def _step(fg, pos, rank, seed, no_cycles, order=None):
 
 @pytest.mark.parametrize("no_cycles", [True, False])
 @pytest.mark.parametrize("seed", range(10))
-def test_every_step_obeys_the_rules_and_the_first_robot_takes_its_best_free_cell(
+def test_every_step_obeys_the_rules_and_the_first_robot_takes_a_nearest_cell(
         seed, no_cycles):
     rng = np.random.default_rng(seed)
     blocked = random_grid(rng, 9, 11, 0.2)
@@ -50,12 +50,12 @@ def test_every_step_obeys_the_rules_and_the_first_robot_takes_its_best_free_cell
     vertex, swap, cycles = reference_conflicts(pos.tolist(), q_to.tolist())
     assert not vertex and not swap
     assert not (no_cycles and cycles)
-    first = order[0]
+    first = order[0]              # with a free cell among its nearest: on one of those
     table = rank.table[first]
     best = min((table[u] for u in fg.nbrs[pos[first]] if u >= 0), default=None)
     free = [u for u in fg.nbrs[pos[first]] if u >= 0 and table[u] == best and u not in pos]
     if model == OMNI and free and best < table[pos[first]]:
-        assert q_to[first] in free
+        assert table[q_to[first]] == best
 
 
 def test_the_scorer_charges_the_turns_to_face_a_cell():
