@@ -63,9 +63,9 @@ OPERATIONS_SHARE = 0.9
 #: (docs/BENCHMARKS.md)
 SPARSE = 0.3
 #: the most robots per free cell for which ``depth`` ``auto`` plans operations of 6
-#: actions; denser fleets plan 3 (EPIBT's 17 operations, whose pass leaves the LNS more of
-#: the budget): on random-32-32-20 depth 6 finished 1.06x as many errands at 49% robots
-#: per cell, and depth 3 1.23x and 2.2x as many at 73% and 98% (docs/BENCHMARKS.md)
+#: actions; denser fleets plan 3 (EPIBT's 17 operations): on random-32-32-20 depth 6
+#: finished 1.06x as many errands at 49% robots per cell, and depth 3 1.23x and 2.2x as
+#: many at 73% and 98% (docs/BENCHMARKS.md)
 DEEP = 0.6
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
