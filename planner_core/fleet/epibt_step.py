@@ -98,29 +98,19 @@ class OperationSteps:
             self._paths = np.concatenate([act[:, 1:], np.full((n, 1), W, np.int64)], 1)
             return act[:, :window].T.copy()
         tries = TRIES_PER_ROBOT * n
-        base = (desires, used_pos, used_edge, score)
 
-        def run(run_seed: int):
+        def run(base, run_seed, _):
             d, up, ue, sc = (a.copy() for a in base)
             full = lns(run_seed, tries, d, cells, edges, up, ue, sd, cand, m, power, prio,
                        sc, deadline, rules) == tries
-            return d, up, ue, sc, full
+            return (d, up, ue, sc), full
 
-        done = 0
-        while self.lns and clock() < deadline and (done < runs or not runs):
-            batch = [seed * 1000003 + done + j for j in
-                     range(min(RUNS_PER_ROUND, runs - done) if runs else RUNS_PER_ROUND)]
-            results = list(self._pool.map(run, batch)) if self._pool else \
-                [run(s) for s in batch]
-            for result in results:                   # in seed order: deterministic
-                if result[4] or not runs:            # a counted run cut short: dropped
-                    done += 1
-                    if result[3][0] > base[3][0]:
-                        base = result[:4]            # the next round goes on from it
-        self.lns_runs = done
-        best = base[0]
-        self._carried = self.next[best]
-        return self.operations[best, :window].T.copy()
+        best = (desires, used_pos, used_edge, score)
+        if self.lns:
+            best = self._rounds(run, best, lambda a, b: a[3][0] > b[3][0], deadline, seed,
+                                runs)
+        self._carried = self.next[best[0]]
+        return self.operations[best[0], :window].T.copy()
 
     def _horizon(self, pos, head, goal, slot, best, fixed, rules, here, deadline, seed,
                  runs) -> np.ndarray:
@@ -143,30 +133,38 @@ class OperationSteps:
         late = cost - here.astype(np.int64)
         used_pos, used_edge = occupancy(cell, edge, len(self.nbrs))
         occ_now, _, follow = rules
-        base = (act, cell, edge, cost, used_pos, used_edge)
         iterations = HORIZON_ITERATIONS_PER_ROBOT * n
 
-        def run(job):
-            run_seed, space = job
+        def run(base, run_seed, j):
             a, c, e, k, up, ue = (x.copy() for x in base)
             made = improve(run_seed, iterations, self.nbrs, costs, pos, head, goal, slot,
                            slab, far, a, c, e, k, up, ue, occ_now, follow, fixed, late,
-                           space, deadline)
+                           self._spaces[j], deadline)
             return (a, c, e, k, up, ue), made == iterations
 
+        best = self._rounds(run, (act, cell, edge, cost, used_pos, used_edge),
+                            lambda a, b: a[3].sum() < b[3].sum(), deadline, seed, runs)
+        return best[0]
+
+    def _rounds(self, run, best, better, deadline: float, seed: int, runs: int):
+        """LNS rounds until ``deadline`` (or exactly ``runs`` runs): each round makes
+        :data:`RUNS_PER_ROUND` runs at once, ``run(best, run_seed, j) -> (result, full)``
+        for its ``j``-th, all from the best so far, and keeps a result that is
+        ``better(result, best)``, in seed order (so a count of runs answers alike
+        whatever the cores). A counted run cut short by the deadline is dropped."""
         done = 0
         while clock() < deadline and (done < runs or not runs):
             count = min(RUNS_PER_ROUND, runs - done) if runs else RUNS_PER_ROUND
-            jobs = [(seed * 1000003 + done + j, self._spaces[j]) for j in range(count)]
-            results = list(self._pool.map(run, jobs)) if self._pool and count > 1 else \
-                [run(j) for j in jobs]
-            for result, full in results:               # in seed order: deterministic
-                if full or not runs:                   # a counted run cut short: dropped
+            jobs = [(best, seed * 1000003 + done + j, j) for j in range(count)]
+            results = list(self._pool.map(run, *zip(*jobs))) if self._pool and count > 1 \
+                else [run(*job) for job in jobs]
+            for result, full in results:
+                if full or not runs:
                     done += 1
-                    if result[3].sum() < base[3].sum():
-                        base = result
+                    if better(result, best):
+                        best = result
         self.lns_runs = done
-        return base[0]
+        return best
 
     def _on_carried(self, pos, head) -> bool:
         """Whether the robots stand where the last step's first actions led."""
