@@ -240,8 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "alternating one-way rows and columns; default auto: none where the "
                         "LNS over paths runs, else rows)")
     b.add_argument("--depth", type=_depth, default="auto",
-                   help="lifelong, operations: actions per operation, or auto: 6 where "
-                        "robots are at most 60%% of the free cells, else 3 (default auto)")
+                   help="lifelong, operations: actions per operation, or auto: by robots per "
+                        "free cell, 6 up to 42%%, 5 up to 60%%, 4 up to 80%%, else 3 "
+                        "(default auto)")
     b.add_argument("--horizon", type=int, default=20,
                    help="lifelong, operations: where robots are at most 30%% of the free "
                         "cells, LNS over their paths across this many actions (default 20; "

@@ -62,11 +62,15 @@ OPERATIONS_SHARE = 0.9
 #: per cell, and fewer at 37% and 49%, where the operations' own LNS did better
 #: (docs/BENCHMARKS.md)
 SPARSE = 0.3
-#: the most robots per free cell for which ``depth`` ``auto`` plans operations of 6
-#: actions; denser fleets plan 3 (EPIBT's 17 operations): on random-32-32-20 depth 6
-#: finished 1.06x as many errands at 49% robots per cell, and depth 3 1.23x and 2.2x as
-#: many at 73% and 98% (docs/BENCHMARKS.md)
-DEEP = 0.6
+#: ``depth`` ``auto``: (the most robots per free cell, the actions per operation), densest
+#: last; denser fleets plan :data:`SHALLOW`. On random-32-32-20 (15 instances from 39% to
+#: 98% robots per cell, public and generated) the best depth fell with density: 6 at 39%,
+#: 5 from 44% to 59%, 4 from 63% to 76% (level with 3 at 73%), 3 at 85% and 98%
+#: (docs/BENCHMARKS.md)
+DEPTHS = ((0.42, 6), (0.6, 5), (0.8, 4))
+#: the actions per operation of ``depth`` ``auto`` past the densest of :data:`DEPTHS`
+#: (EPIBT's 17 operations)
+SHALLOW = 3
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
 #: the pusher's cell) and would wait at its mouth for good; the leaving one goes first
@@ -74,11 +78,11 @@ LEAVING = 1e9
 
 
 def operation_depth(depth: int | str, robots: int, vertices: int) -> int:
-    """Actions per operation: ``depth``, or for ``auto`` 6 where ``robots`` stand on at
-    most :data:`DEEP` of the ``vertices``, else 3."""
-    if depth == "auto":
-        return 6 if robots <= DEEP * vertices else 3
-    return int(depth)
+    """Actions per operation: ``depth``, or for ``auto`` the first of :data:`DEPTHS` whose
+    share of the ``vertices`` the ``robots`` do not pass, else :data:`SHALLOW`."""
+    if depth != "auto":
+        return int(depth)
+    return next((d for most, d in DEPTHS if robots <= most * vertices), SHALLOW)
 
 
 @dataclass
@@ -122,7 +126,7 @@ class LifelongPlanner:
     first actions (at most ``depth``), then improves them by LNS on ``threads`` cores for the
     rest of its budget (:mod:`.epibt_step`; ``rollouts`` > 0: exactly that many LNS runs,
     the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
-    operation, ``auto`` 6 for at most :data:`DEEP` robots per free cell, else 3;
+    operation, ``auto`` fewer the denser the fleet, :data:`DEPTHS`;
     ``throttle``: the share of robots farthest from their goals held back).
     With ``horizon`` > 0 and at most :data:`SPARSE` robots per free cell, the budget after
     the pass goes to LNS over the robots' paths across that many actions instead

@@ -340,16 +340,21 @@ def test_throttled_robots_give_way_to_those_near_their_goals():
     assert moves[0.3] > 1.02 * moves[0.0], moves
 
 
-def test_auto_depth_plans_shorter_operations_where_the_fleet_is_dense():
-    """6 actions per operation up to ``DEEP`` robots per free cell, 3 beyond (where the
-    benchmark's dense instances finished more with 3); a given depth is kept."""
-    from planner_core.fleet.lifelong import DEEP, operation_depth
+def test_auto_depth_plans_shorter_operations_the_denser_the_fleet():
+    """Each band of ``DEPTHS`` up to its share of the free cells, then the next, and
+    ``SHALLOW`` past the last (the benchmark's denser instances finished more with shorter
+    operations); a given depth is kept."""
+    from planner_core.fleet.lifelong import DEPTHS, SHALLOW, operation_depth
     blocked, _, _ = dense_instance()
     free = int((~blocked).sum())
-    most = int(DEEP * free)
-    for n, want in ((most, 6), (most + 1, 3)):
-        planner = LifelongPlanner(Grid(blocked), n, "rotation", operations=True, depth="auto")
-        assert planner.depth == want == operation_depth("auto", n, free)
-        assert planner.ops.operations.shape[1] == want      # its operations' actions
-    assert LifelongPlanner(Grid(blocked), most + 1, "rotation", operations=True,
+    wants = [6, 5, 4, 3]
+    assert [d for _, d in DEPTHS] + [SHALLOW] == wants
+    for (share, want), after in zip(DEPTHS, wants[1:]):
+        most = int(share * free)
+        for n, d in ((most, want), (most + 1, after)):
+            planner = LifelongPlanner(Grid(blocked), n, "rotation", operations=True,
+                                      depth="auto")
+            assert planner.depth == d == operation_depth("auto", n, free), (n, d)
+            assert planner.ops.operations.shape[1] == d     # its operations' actions
+    assert LifelongPlanner(Grid(blocked), free - 1, "rotation", operations=True,
                            depth=6).depth == 6
