@@ -63,7 +63,7 @@ OPERATIONS_SHARE = 0.9
 #: (docs/BENCHMARKS.md)
 SPARSE = 0.3
 #: ``depth`` ``auto``: (the most robots per free cell, the actions per operation), densest
-#: last; denser fleets plan :data:`SHALLOW`. On random-32-32-20 (15 instances from 39% to
+#: last; denser fleets plan :data:`SHALLOW`. On random-32-32-20 (11 instances from 39% to
 #: 98% robots per cell, public and generated) the best depth fell with density: 6 at 39%,
 #: 5 from 44% to 59%, 4 from 63% to 76% (level with 3 at 73%), 3 at 85% and 98%
 #: (docs/BENCHMARKS.md)
