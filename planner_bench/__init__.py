@@ -33,7 +33,8 @@ def run_bench(args) -> int:
                        replan=args.replan, vda=args.vda5050, rollouts=args.rollouts,
                        session=args.session, planner_kind=args.planner,
                        guidance=args.guidance, depth=args.depth, lns=not args.no_lns,
-                       throttle=args.throttle, path_horizon=args.horizon)
+                       throttle=args.throttle, path_horizon=args.horizon,
+                       table_bytes=int(args.table_gib * 2 ** 30))
         if args.instances:
             return run_folder(args.instances, args.steps, args.step_ms, args.referee, out,
                               **options)

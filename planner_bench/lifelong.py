@@ -22,6 +22,7 @@ from PIL import Image, ImageDraw
 
 from planner_core import Grid
 from planner_core.fleet.errands import assign_nearest
+from planner_core.fleet.goal_tables import DEFAULT_BYTES
 from planner_core.fleet.lifelong import TIMED_OUT, LifelongPlanner, operation_depth
 from .lorr import InstanceError, Instance, Simulation, load_instance, per_250
 from .report import machine
@@ -68,7 +69,8 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              planner_kind: str = "operations", guidance: str = "auto",
              depth: int | str = DEPTH,
              lns: bool = True, throttle: float = 0.0,
-             path_horizon: int = PATH_HORIZON) -> tuple[Simulation, dict]:
+             path_horizon: int = PATH_HORIZON,
+             table_bytes: int = DEFAULT_BYTES) -> tuple[Simulation, dict]:
     """Run ``steps`` steps; returns the simulation and the step figures. ``assigner``:
     ``instance`` (the instance's 2023 strategy) or ``nearest`` (ours,
     :func:`planner_core.fleet.errands.assign_nearest`, on the planner's tables).
@@ -78,13 +80,14 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
     the step's number (a session's rules); ``rollouts`` > 0: exactly that many a step.
     ``planner_kind``: ``operations`` (EPIBT and LNS with ``guidance``, ``depth`` actions
     per operation, ``lns``, ``throttle``, ``path_horizon``: LNS over paths across that
-    many actions, 0 none) or ``cells`` (PIBT over the cells, rollouts)."""
+    many actions, 0 none) or ``cells`` (PIBT over the cells, rollouts); ``table_bytes``:
+    the bound of its distance tables."""
     ops = planner_kind == "operations"
     planner = LifelongPlanner(Grid(inst.blocked), len(inst.starts), "rotation", seed=seed,
                               horizon=path_horizon if ops else max(horizon, window), window=window,
                               follow=window == 1, replan=replan, rollouts=rollouts,
                               operations=ops, guidance=guidance, depth=depth, lns=lns,
-                              throttle=throttle)
+                              throttle=throttle, table_bytes=table_bytes)
     vertex = planner.fg.vertex
 
     made = []                 # the simulation (it gives its first errands as it is made)
@@ -130,6 +133,7 @@ def simulate(inst: Instance, steps: int, step_ms: float, seed: int = 0,
              "moves_cancelled_by_final_check": int(cancelled),
              "distance_tables_built": planner.tables.built,
              "distance_table_bytes": planner.tables.bytes,
+             "distance_table_bound_bytes": table_bytes,
              "state_bytes_per_robot": (planner.tables.bytes + 8 * 4 * len(inst.starts))
              / len(inst.starts)}
     return sim, stats
@@ -203,7 +207,8 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
                  replan: bool = False, vda: bool = False, rollouts: int = 0,
                  session: bool = False, planner_kind: str = "operations",
                  guidance: str = "auto", depth: int | str = DEPTH, lns: bool = True,
-                 throttle: float = 0.0, path_horizon: int = PATH_HORIZON) -> int:
+                 throttle: float = 0.0, path_horizon: int = PATH_HORIZON,
+                 table_bytes: int = DEFAULT_BYTES) -> int:
     """Run one instance (see the module); returns the exit code (0: every run valid and,
     with the referee, confirmed)."""
     path = Path(instance)
@@ -241,7 +246,8 @@ def run_instance(instance: str, steps: int | None, step_ms: float, referee_bin: 
     sim, stats = simulate(inst, steps, step_ms, progress=True, assigner=assigner,
                           window=window, replan=replan, rollouts=rollouts,
                           planner_kind=planner_kind, guidance=guidance, depth=depth, lns=lns,
-                          throttle=throttle, path_horizon=path_horizon)
+                          throttle=throttle, path_horizon=path_horizon,
+                          table_bytes=table_bytes)
     name = inst.name if assigner == "instance" else f"{inst.name}-{assigner}"
     if planner_kind == "operations":
         if (guidance, depth, lns, throttle, path_horizon) != \

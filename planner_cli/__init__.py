@@ -252,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--throttle", type=float, default=0.0,
                    help="lifelong, operations: the share of robots farthest from their goals "
                         "held back each step (default 0)")
+    b.add_argument("--table-gib", type=float, default=1.0,
+                   help="lifelong, in process: the bound of the planner's distance tables, "
+                        "GiB (default 1; a table per robot must fit)")
     b.set_defaults(func=cmd_bench)
 
     lo = sub_parser("lorr", help="the League of Robot Runners 2026 start-kit")

@@ -41,7 +41,7 @@ import numpy as np
 
 from .fleet.errands import assign_nearest
 from .fleet.execution import DependencyExecutor
-from .fleet.goal_tables import bytes_needed
+from .fleet.goal_tables import bytes_needed, path_moves
 from .fleet.graph import fleet_grid
 from .fleet.guidance import build as build_guidance
 from .fleet.lifelong import LifelongPlanner
@@ -87,9 +87,10 @@ class Site:
         # the tables of twice the robots (the scheduler's tasks too) for operations, else
         # over the cells (the kit's machine is the planner's alone); where even those do
         # not fit, as many robots have tasks at once as tables fit
-        self.operations = bytes_needed(self.fg.size, 2 * self.n, costs) <= TABLE_BYTES
+        moves = path_moves(self.fg.nbrs)
+        self.operations = bytes_needed(self.fg.size, 2 * self.n, costs, moves) <= TABLE_BYTES
         #: the most robots with tasks at once
-        self.active = min(self.n, TABLE_BYTES // bytes_needed(self.fg.size, 1))
+        self.active = min(self.n, TABLE_BYTES // bytes_needed(self.fg.size, 1, moves=moves))
         window = min(self.window, DEPTH)
         # robots plan not to follow one another in a step: the executor lets a robot into
         # a cell only once the one before has left it, so following runs no faster, and a

@@ -6,7 +6,6 @@ to LNS over paths across the horizon instead (:mod:`.horizon_lns`), started from
 better of the pass's operations (then waits) and the last step's paths, shifted."""
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -14,7 +13,7 @@ import numpy as np
 from ..clock import clock
 from .epibt import DEPTH, candidates, lns, operation_paths, operation_worth, operations, \
     pibt, start
-from .goal_tables import GoalTables
+from .goal_tables import GoalTables, cores
 from .horizon_lns import improve, occupancy, trace, workspace
 from .models import W
 
@@ -52,7 +51,7 @@ class OperationSteps:
         self.lns, self.throttle = bool(lns), float(throttle)
         self.follow, self.carry = bool(follow), bool(carry)
         self.operations, self.next = operations(depth)
-        self.threads = max(1, threads or min(2, os.cpu_count() or 1))
+        self.threads = cores(threads)
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         self._carried = np.zeros(self.n, np.int64)       # operations from the last step
         self._expected: tuple[np.ndarray, np.ndarray] | None = None

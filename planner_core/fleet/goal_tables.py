@@ -5,15 +5,19 @@ search from the goal; moves cost one, turns are counted by the planner that read
 move costs (a guidance, :mod:`.guidance`) it holds instead, for each state ``(vertex,
 heading)`` at entry ``vertex * 4 + heading``, the cost of the cheapest way to the goal in
 the rotation model (moves at their guidance cost, quarter turns at ``guidance.TURN``): a
-reverse Dijkstra search from the goal over the real actions. The tables live in one slab,
-``uint16 [slot, entry]`` (``int32`` when the costs could reach 65,535); a goal's slot is
-made on first use and the least recently used slot is given to the next goal once the slab
-is full. A planner asks for the slots of all its robots' goals
-at once (:meth:`GoalTables.slots`), so a slot in use this step is never given away.
+reverse Dijkstra search from the goal over the real actions, on Dial's buckets. The tables
+live in one slab, ``uint16 [slot, entry]`` (``int32`` when an entry could reach 65,535: a
+bound on a shortest path's moves, :func:`path_moves`, times the dearest move); a goal's
+slot is made on first use and the least recently used slot is given to the next goal once
+the slab is full. A planner asks for the slots of all its robots' goals at once
+(:meth:`GoalTables.slots`), so a slot in use this step is never given away; the tables
+one call builds are shared out among threads.
 """
 from __future__ import annotations
 
+import os
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
@@ -23,6 +27,12 @@ from .guidance import TURN
 
 #: the default bound of a slab, bytes
 DEFAULT_BYTES = 1 << 30
+
+
+def cores(threads: int | None = None) -> int:
+    """``threads``, or by default the machine's cores up to two (the 2 threads the
+    League of Robot Runners' machines and the bench give a planner)."""
+    return max(1, threads or min(2, os.cpu_count() or 1))
 
 
 @njit(cache=True, nogil=True)
@@ -61,112 +71,137 @@ def _fill_headings(nbrs, costs, goals, slots, slab, unreachable, deadline):
     """Per goal, the cost from every state ``(v, h)`` (entry ``v * 4 + h``) to stand on
     the goal, into row ``slots[k]`` of ``slab``: Dijkstra backwards from the goal's four
     headings, over F (``costs[v, h]``) and the two quarter turns (:data:`TURN`); returns
-    the count done, as :func:`_fill`."""
+    the count done, as :func:`_fill`. The queue is Dial's buckets (the costs are small
+    integers): bucket ``c % span`` holds the states queued at cost ``c``, each a linked
+    list in ``item``/``link``; a state is queued at most once per action after it."""
     nv = nbrs.shape[0]
     ns = 4 * nv
-    heap = np.empty(8 * ns + 8, np.int64)    # (cost << 32 | state), a binary min-heap
+    span = max(int(costs.max()), TURN) + 1      # every queued cost is within [c, c + span)
+    first = np.empty(span, np.int64)
+    item = np.empty(3 * ns + 4, np.int64)
+    link = np.empty(3 * ns + 4, np.int64)
     for k in range(goals.shape[0]):
         if deadline > 0.0 and now() > deadline:
             return k
         row = slab[slots[k]]
         row[:] = unreachable
-        size = 0
+        first[:] = -1
+        used = 0
         for h in range(4):
             s = goals[k] * 4 + h
             row[s] = 0
-            heap[size] = s
-            size += 1                        # cost 0: already a heap
-        pops = 0
-        while size > 0:
-            top = heap[0]
-            size -= 1
-            last = heap[size]
-            i = 0                            # sift the last item down from the root
-            while True:
-                c = 2 * i + 1
-                if c >= size:
-                    break
-                if c + 1 < size and heap[c + 1] < heap[c]:
-                    c += 1
-                if heap[c] >= last:
-                    break
-                heap[i] = heap[c]
-                i = c
-            if size > 0:
-                heap[i] = last
-            cost, s = top >> 32, top & 0xFFFFFFFF
-            if cost > row[s]:
+            item[used], link[used], first[0] = s, first[0], used
+            used += 1
+        queued, cost, pops = 4, 0, 0
+        while queued > 0:
+            b = cost % span
+            top = first[b]
+            if top < 0:
+                cost += 1
+                continue
+            first[b] = link[top]
+            queued -= 1
+            s = item[top]
+            if row[s] != cost:                  # queued again since, cheaper
                 continue
             pops += 1
             if deadline > 0.0 and (pops & 65535) == 65535 and now() > deadline:
                 return k
             v, h = s // 4, s % 4
-            for p in range(3):               # the states one action before s
-                if p == 0:                   # F from the cell behind, same heading
+            for p in range(3):                  # the states one action before s
+                if p == 0:                      # F from the cell behind, same heading
                     u = nbrs[v, (h + 2) % 4]
                     if u < 0:
                         continue
                     q, c2 = u * 4 + h, cost + costs[u, h]
-                elif p == 1:                 # R from heading h - 1
+                elif p == 1:                    # R from heading h - 1
                     q, c2 = v * 4 + (h + 3) % 4, cost + TURN
-                else:                        # C from heading h + 1
+                else:                           # C from heading h + 1
                     q, c2 = v * 4 + (h + 1) % 4, cost + TURN
                 if c2 < row[q]:
                     row[q] = c2
-                    j = size                 # sift up
-                    item = (c2 << 32) | q
-                    size += 1
-                    while j > 0 and heap[(j - 1) // 2] > item:
-                        heap[j] = heap[(j - 1) // 2]
-                        j = (j - 1) // 2
-                    heap[j] = item
+                    b2 = c2 % span
+                    item[used], link[used], first[b2] = q, first[b2], used
+                    used += 1
+                    queued += 1
     return goals.shape[0]
 
 
-def entry_dtype(vertices: int, most: int = 1) -> type:
-    """The dtype of a table's entries on a graph of ``vertices`` whose distances reach at
-    most ``most`` per vertex: uint16 while ``vertices * most`` < 65,535, else int32."""
-    return np.uint16 if vertices * most < 65535 else np.int32
+@njit(cache=True, nogil=True)
+def path_moves(nbrs) -> int:
+    """At most the moves of a shortest path between two vertices of the graph ``nbrs``:
+    twice the deepest breadth-first search from the first vertex of each connected part
+    (two vertices of a part are no farther apart than their distances from any third)."""
+    nv = nbrs.shape[0]
+    depth = np.full(nv, -1, np.int64)
+    queue = np.empty(nv, np.int64)
+    deepest = 0
+    for root in range(nv):
+        if depth[root] >= 0:
+            continue
+        depth[root] = 0
+        queue[0] = root
+        head, tail = 0, 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            deepest = max(deepest, depth[u])
+            for d in range(4):
+                v = nbrs[u, d]
+                if v >= 0 and depth[v] < 0:
+                    depth[v] = depth[u] + 1
+                    queue[tail] = v
+                    tail += 1
+    return 2 * deepest
 
 
-def bytes_needed(vertices: int, robots: int, costs: np.ndarray | None = None) -> int:
+def bytes_needed(vertices: int, robots: int, costs: np.ndarray | None = None,
+                 moves: int | None = None) -> int:
     """Bytes of one table per robot on a graph of ``vertices`` (with ``costs``: of the
-    heading-aware tables)."""
-    per, most = _shape(vertices, costs)
-    return robots * per * np.dtype(entry_dtype(vertices, most)).itemsize
+    heading-aware tables); ``moves``: at most the moves of a shortest path
+    (:func:`path_moves`; default ``vertices - 1``), which bounds the entries and so their
+    dtype (:func:`entry_dtype`)."""
+    entries = vertices if costs is None else 4 * vertices
+    return robots * entries * np.dtype(entry_dtype(vertices, costs, moves)).itemsize
 
 
-def _shape(vertices: int, costs: np.ndarray | None) -> tuple[int, int]:
-    """Entries per table, and the most a table's distance can grow per vertex."""
-    if costs is None:
-        return vertices, 1
-    return 4 * vertices, 4 * (int(costs.max(initial=1)) + 2 * TURN)
+def entry_dtype(vertices: int, costs: np.ndarray | None = None,
+                moves: int | None = None) -> type:
+    """uint16 while the largest entry a table can hold stays below 65,535, else int32: a
+    shortest path's ``moves`` (default ``vertices - 1``) times the dearest move (with
+    ``costs``: its cost and two quarter turns before it, else one step)."""
+    per_move = 1 if costs is None else int(costs.max(initial=1)) + 2 * TURN
+    most = (max(vertices - 1, 0) if moves is None else moves) * per_move
+    return np.uint16 if most < 65535 else np.int32
 
 
 class GoalTables:
     """Distance tables by goal vertex in a slab of at most ``max_bytes`` (at least one table
     per robot must fit: ValueError says how many bytes that needs). With ``costs`` (a
-    guidance's ``(V, 4)`` move costs) the tables are heading-aware."""
+    guidance's ``(V, 4)`` move costs) the tables are heading-aware. ``threads``: the
+    tables one call builds are shared out among that many (the kernels release the GIL)."""
 
     def __init__(self, nbrs: np.ndarray, robots: int, max_bytes: int = DEFAULT_BYTES,
-                 costs: np.ndarray | None = None):
+                 costs: np.ndarray | None = None, threads: int = 1):
         self.nbrs = nbrs
         self.costs = costs
+        self.threads = max(1, int(threads))
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         nv = nbrs.shape[0]
-        entries, most = _shape(nv, costs)
-        self.dtype = entry_dtype(nv, most)
+        moves = path_moves(nbrs)
+        self.dtype = entry_dtype(nv, costs, moves)
         self.unreachable = int(np.iinfo(self.dtype).max)
-        row = bytes_needed(nv, 1, costs)
+        row = bytes_needed(nv, 1, costs, moves)
         capacity = max(1, max_bytes // max(row, 1))
         if capacity < robots:
-            raise ValueError(f"{robots} robots need {bytes_needed(nv, robots, costs)} "
+            raise ValueError(f"{robots} robots need {bytes_needed(nv, robots, costs, moves)} "
                              f"bytes of distance tables on {nv} vertices, more than the "
                              f"{max_bytes} allowed")
         self.capacity = int(min(capacity, nv))
         # all of it at once, never copied to grow (a copy of a slab of a gigabyte took
         # most of a second): the pages of rows never used are never touched, so they
         # take address space only
-        self.slab = np.empty((self.capacity, entries), self.dtype)
+        self.slab = np.empty((self.capacity, nv if costs is None else 4 * nv), self.dtype)
         self._slot: OrderedDict[int, int] = OrderedDict()     # goal -> slot, oldest first
         self._free: list[int] = list(range(self.capacity - 1, -1, -1))   # 0 first
         self._rows = 0                                        # slots ever used
@@ -176,6 +211,24 @@ class GoalTables:
     def bytes(self) -> int:
         """Bytes of the tables built (the slab's rows ever used)."""
         return self._rows * int(self.slab.shape[1]) * self.slab.itemsize
+
+    def _build(self, goals: np.ndarray, slots: np.ndarray, deadline: float) -> np.ndarray:
+        """Build the tables of ``goals`` into ``slots``, the goals shared out among the
+        threads in turn; per goal, whether it was built before ``deadline``."""
+        parts = min(self.threads, len(goals))
+
+        def fill(part: int) -> int:
+            g, s = goals[part::parts], slots[part::parts]
+            if self.costs is None:
+                return _fill(self.nbrs, g, s, self.slab, self.unreachable, deadline)
+            return _fill_headings(self.nbrs, self.costs, g, s, self.slab, self.unreachable,
+                                  deadline)
+        counts = list(self._pool.map(fill, range(parts))) if self._pool and parts > 1 \
+            else [fill(0)] if parts else []
+        done = np.zeros(len(goals), bool)
+        for part, count in enumerate(counts):
+            done[part::parts][:count] = True
+        return done
 
     def distances(self, slots: np.ndarray, vertices: np.ndarray) -> np.ndarray:
         """``(len(slots), len(vertices))``: the distance of each vertex to each table's goal
@@ -215,18 +268,14 @@ class GoalTables:
                     s = self._slot.pop(old)
                 new_goals.append(g)
                 new_slots.append(s)
-            goals_a = np.array(new_goals, np.int64)
-            slots_a = np.array(new_slots, np.int64)
-            if self.costs is None:
-                done = _fill(self.nbrs, goals_a, slots_a, self.slab, self.unreachable,
-                             deadline)
-            else:
-                done = _fill_headings(self.nbrs, self.costs, goals_a, slots_a, self.slab,
-                                      self.unreachable, deadline)
-            self.built += int(done)
-            for g, s in zip(new_goals[:done], new_slots[:done]):
+            done = self._build(np.array(new_goals, np.int64), np.array(new_slots, np.int64),
+                               deadline)
+            self.built += int(done.sum())
+            for g, s, ok in zip(new_goals, new_slots, done.tolist()):
+                if not ok:
+                    self._free.append(s)
+                    continue
                 self._slot[g] = s
                 for i in missing[g]:
                     out[i] = s
-            self._free.extend(new_slots[done:])
         return out

@@ -138,8 +138,9 @@ def _neighbours(blocked: np.ndarray, cells: np.ndarray, vertex: np.ndarray) -> n
 def distance_tables(fg: FleetGrid, goals: np.ndarray, deadline: float = 0.0,
                     max_bytes: int = MAX_TABLE_BYTES) -> tuple[np.ndarray, int]:
     """``([robot, vertex], unreachable)``: each robot's step distance to its (distinct)
-    goal, and the entry of vertices that cannot reach it; ``uint16`` (``int32`` on maps of
-    65,535 vertices or more), from the shared per-goal tables (:mod:`.goal_tables`).
+    goal, and the entry of vertices that cannot reach it; ``uint16`` (``int32`` where a
+    shortest path could reach 65,535 moves), from the shared per-goal tables
+    (:mod:`.goal_tables`).
     INVALID_REQUEST past ``max_bytes``; TIMEOUT past ``deadline`` (a perf_counter value,
     0: none)."""
     try:

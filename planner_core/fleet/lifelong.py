@@ -44,7 +44,7 @@ from ..errors import InvalidRequest
 from ..grid import Grid
 from . import guidance as guidance_costs
 from .epibt_step import OperationSteps
-from .goal_tables import DEFAULT_BYTES, GoalTables, bytes_needed
+from .goal_tables import DEFAULT_BYTES, GoalTables, bytes_needed, cores
 from .graph import FleetGrid, fleet_grid
 from .lifelong_pibt import DONE, TIMED_OUT, rollout, step_actions, way_out
 from .models import ROTATION, apply, legalise, model_id, wait_action
@@ -123,8 +123,9 @@ class LifelongPlanner:
     With ``operations`` (the rotation model), a step plans multi-action operations on
     heading-aware tables weighted by the ``guidance`` (:mod:`.guidance`: a built-in kind or
     the ``(vertices, 4)`` move costs of :attr:`fg`'s vertices), the window their
-    first actions (at most ``depth``), then improves them by LNS on ``threads`` cores for the
-    rest of its budget (:mod:`.epibt_step`; ``rollouts`` > 0: exactly that many LNS runs,
+    first actions (at most ``depth``), then improves them by LNS on ``threads`` cores
+    (which build its tables too) for the rest of its budget (:mod:`.epibt_step`;
+    ``rollouts`` > 0: exactly that many LNS runs,
     the answer then the same on any machine; ``lns`` False: none; ``depth``: actions per
     operation, ``auto`` fewer the denser the fleet, :data:`DEPTHS`;
     ``throttle``: the share of robots farthest from their goals held back).
@@ -174,7 +175,7 @@ class LifelongPlanner:
             guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
             if isinstance(guidance, str) else guidance_costs.check(guidance, self.fg.size)
         self.tables = GoalTables(self.fg.nbrs, self.n if goals is None else int(goals),
-                                 table_bytes, costs)
+                                 table_bytes, costs, cores(threads) if operations else 1)
         self.ops = OperationSteps(self.fg.nbrs, self.tables, self.n, threads, lns, depth,
                                   throttle, follow, carry=window == 1 and not replan,
                                   horizon=paths) \

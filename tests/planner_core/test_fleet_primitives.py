@@ -9,6 +9,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from planner_core import Grid
 from planner_core.fleet import conflicts, hashtable as ht
+from planner_core.fleet.goal_tables import GoalTables
 from planner_core.fleet.graph import distance_tables, fleet_grid
 
 
@@ -113,17 +114,53 @@ def test_one_steps_conflicts_are_every_vertex_swap_and_rotation(seed):
         assert not state.any()
 
 
-def test_the_distance_tables_are_scipys_shortest_paths(movingai_dir):
-    from planner_core.formats import load_map_file
-    fg = fleet_grid(load_map_file(movingai_dir / "room-64-64-8.map"))
+def _bfs_oracle(fg, goals):
+    """scipy's step distances from ``goals`` on the fleet's graph."""
     rows, cols = np.nonzero(fg.nbrs >= 0)
     graph = csr_matrix((np.ones(len(rows)), (rows, fg.nbrs[rows, cols])),
                        shape=(fg.size, fg.size))
+    return shortest_path(graph, unweighted=True, indices=goals)
+
+
+def test_the_distance_tables_are_scipys_shortest_paths(movingai_dir):
+    from planner_core.formats import load_map_file
+    fg = fleet_grid(load_map_file(movingai_dir / "room-64-64-8.map"))
     goals = np.random.default_rng(1).choice(fg.size, 12, replace=False)
-    want = shortest_path(graph, unweighted=True, indices=goals)
+    want = _bfs_oracle(fg, goals)
     got, unreachable = distance_tables(fg, goals)
     want = np.where(np.isfinite(want), want, unreachable).astype(np.int64)
     assert got.dtype == np.uint16 and (got == want).all()
+
+
+def test_tables_of_more_than_65535_cells_are_uint16_while_their_paths_are_short():
+    fg = fleet_grid(Grid(np.zeros((260, 260), bool)))         # 67,600 cells, paths < 520
+    goals = np.array([0, fg.size // 2, fg.size - 1])
+    got, unreachable = distance_tables(fg, goals)
+    assert fg.size > 65535 and got.dtype == np.uint16
+    assert (got == _bfs_oracle(fg, goals)).all()
+
+
+def test_a_path_of_more_than_65535_moves_makes_the_tables_int32():
+    b = np.zeros((259, 512), bool)          # a corridor winding down 130 rows: 66,688 moves
+    b[1::4, :-1] = True
+    b[3::4, 1:] = True
+    fg = fleet_grid(Grid(b))
+    goals = np.array([fg.vertex_of(0, 0)])
+    got, unreachable = distance_tables(fg, goals)
+    want = _bfs_oracle(fg, goals)
+    assert got.dtype == np.int32 and want.max() > 65535 and (got == want).all()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_tables_not_built_by_the_deadline_give_their_slots_back(threads):
+    fg = fleet_grid(Grid(np.zeros((20, 20), bool)))
+    tables = GoalTables(fg.nbrs, 3, max_bytes=3 * 2 * fg.size, threads=threads)
+    goals = np.array([0, 57, 399])
+    assert tables.capacity == 3
+    assert (tables.slots(goals, deadline=1e-9) == -1).all() and tables.built == 0
+    slots = tables.slots(goals)                   # the three slots again, all built
+    assert sorted(slots) == [0, 1, 2] and tables.built == 3
+    assert (tables.slab[slots] == _bfs_oracle(fg, goals)).all()
 
 
 def test_a_blocked_pocket_is_unreachable_in_the_tables():

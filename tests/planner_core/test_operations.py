@@ -34,13 +34,14 @@ def state_oracle(fg, costs, goal):
     return dijkstra(g, indices=[4 * goal + h for h in range(4)], min_only=True)
 
 
-@pytest.mark.parametrize("kind", guidance.KINDS)
+@pytest.mark.parametrize("kind", guidance.KINDS + ("given",))
 @pytest.mark.parametrize("seed", range(4))
 def test_heading_tables_equal_scipys_dijkstra_over_the_states(kind, seed):
     rng = np.random.default_rng(seed)
     fg = fleet_grid(Grid(random_grid(rng, 13, 17, 0.25)))
-    costs = guidance.build(kind, fg.cells, fg.width)
-    tables = GoalTables(fg.nbrs, 4, costs=costs)
+    costs = guidance.build(kind, fg.cells, fg.width) if kind != "given" else \
+        guidance.check(rng.integers(1, 40, (fg.size, 4)), fg.size)
+    tables = GoalTables(fg.nbrs, 4, costs=costs, threads=1 + seed % 2)
     goals = rng.choice(fg.size, 4, replace=False)
     slots = tables.slots(goals)
     for g, s in zip(goals, slots):
