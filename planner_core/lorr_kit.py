@@ -43,8 +43,7 @@ from .fleet.errands import assign_nearest
 from .fleet.execution import DependencyExecutor
 from .fleet.goal_tables import bytes_needed, path_moves
 from .fleet.graph import fleet_grid
-from .fleet.guidance import build as build_guidance
-from .fleet.lifelong import LifelongPlanner
+from .fleet.lifelong import LifelongPlanner, guidance_costs
 from .fleet.models import F, W
 from .grid import Grid
 
@@ -83,7 +82,7 @@ class Site:
         #: joint actions of a plan the executor stages (the kit's default executor's rule)
         self.window = int(float(env.min_planner_communication_time)
                           // (tick_ms * float(env.max_counter))) + 1
-        costs = build_guidance(guidance, self.fg.cells, self.fg.width)
+        costs = guidance_costs(guidance, self.fg, self.n)
         # the tables of twice the robots (the scheduler's tasks too) for operations, else
         # over the cells (the kit's machine is the planner's alone); where even those do
         # not fit, as many robots have tasks at once as tables fit

@@ -6,6 +6,7 @@ to LNS over paths across the horizon instead (:mod:`.horizon_lns`), started from
 better of the pass's operations (then waits) and the last step's paths, shifted."""
 from __future__ import annotations
 
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -56,6 +57,9 @@ class OperationSteps:
         self._carried = np.zeros(self.n, np.int64)       # operations from the last step
         self._expected: tuple[np.ndarray, np.ndarray] | None = None
         self.lns_runs = 0
+        #: the seconds the last step took before its LNS (the operations, their worth and
+        #: EPIBT's pass), which the next step's tables leave time for (None: no step yet)
+        self.pass_s: float | None = None
         self.horizon = int(horizon) if lns else 0
         self._paths = np.full((self.n, self.horizon), W, np.int64)   # carried, shifted
         self._spaces = [workspace(len(nbrs), self.horizon) for _ in range(RUNS_PER_ROUND)] \
@@ -71,6 +75,7 @@ class OperationSteps:
         many as the deadline allows.
         ``fixed[r]`` >= 0: the first action robot r makes whatever is answered."""
         t, n = self.tables, self.n
+        began = time.perf_counter()
         fixed = np.full(n, -1, np.int64) if fixed is None else fixed
         cells, edges, end = operation_paths(self.nbrs, pos, head, self.operations)
         sd = operation_worth(cells, end, goal, slot, t.slab, t.unreachable)
@@ -91,6 +96,7 @@ class OperationSteps:
         used_pos, used_edge, score = start(desires, cells, edges, sd, power, len(self.nbrs))
         pibt(order, desires, cells, edges, used_pos, used_edge, sd, cand, m, power, prio,
              score, deadline, rules)
+        self.pass_s = time.perf_counter() - began
         if self.horizon:
             act = self._horizon(pos, head, goal, slot, desires, fixed, rules, here,
                                 deadline, seed, runs)

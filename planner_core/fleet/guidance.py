@@ -10,7 +10,7 @@ Built in (:data:`KINDS`):
 - ``none``: every move costs 1, as many as steps (the distances are true step counts);
 - ``rows``: alternating one-way rows and columns (row y flows east when y is even, west
   when odd; column x flows south when x is even, north when odd): a move with the flow
-  costs 1, against it :data:`AGAINST`.
+  costs 1, against it ``against`` (default :data:`AGAINST`).
 
 Or given: any ``(V, 4)`` array of positive integers (:func:`check`).
 """
@@ -20,16 +20,17 @@ import numpy as np
 
 #: the cost of a quarter turn
 TURN = 1
-#: the cost of a move against the flow of ``rows``
+#: the default cost of a move against the flow of ``rows``
 AGAINST = 3
 KINDS = ("none", "rows")
 #: the largest cost a guidance may give one move
 MAX_COST = 1000
 
 
-def build(kind: str, cells: np.ndarray, width: int) -> np.ndarray:
+def build(kind: str, cells: np.ndarray, width: int, against: int = AGAINST) -> np.ndarray:
     """The ``(V, 4)`` move costs of a built-in guidance on vertices at flat ``cells``
-    (``y * width + x``); ValueError names the kinds when ``kind`` is unknown."""
+    (``y * width + x``), ``against``: a move against the flow of ``rows``; ValueError
+    names the kinds when ``kind`` is unknown."""
     if kind not in KINDS:
         raise ValueError(f"unknown guidance {str(kind)[:40]!r}: one of {', '.join(KINDS)}")
     costs = np.ones((len(cells), 4), np.uint16)
@@ -37,11 +38,20 @@ def build(kind: str, cells: np.ndarray, width: int) -> np.ndarray:
         x, y = cells % width, cells // width
         east = y % 2 == 0                        # the row's flow: east, else west
         south = x % 2 == 0                       # the column's flow: south, else north
-        costs[~east, 0] = AGAINST
-        costs[east, 2] = AGAINST
-        costs[~south, 1] = AGAINST
-        costs[south, 3] = AGAINST
+        costs[~east, 0] = against
+        costs[east, 2] = against
+        costs[~south, 1] = against
+        costs[south, 3] = against
     return costs
+
+
+def corridor_share(nbrs: np.ndarray) -> float:
+    """The share of a graph's vertices (``nbrs``: ``(V, 4)``, -1 none) in one-wide
+    corridors: exactly two neighbours, opposite each other (warehouse_large 0.63, the
+    mazes 0.64, random-32-32-20 0.09, open and game maps below 0.01)."""
+    has = nbrs >= 0
+    straight = (has[:, 0] & has[:, 2]) | (has[:, 1] & has[:, 3])
+    return float((straight & (has.sum(axis=1) == 2)).mean()) if len(nbrs) else 0.0
 
 
 def check(costs, vertices: int) -> np.ndarray:

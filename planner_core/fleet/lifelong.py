@@ -42,10 +42,11 @@ from .. import compiled
 from ..clock import clock
 from ..errors import InvalidRequest
 from ..grid import Grid
-from . import guidance as guidance_costs
 from .epibt_step import OperationSteps
 from .goal_tables import DEFAULT_BYTES, GoalTables, bytes_needed, cores
 from .graph import FleetGrid, fleet_grid
+from .guidance import AGAINST, build as build_guidance, check as check_guidance, \
+    corridor_share
 from .lifelong_pibt import DONE, TIMED_OUT, rollout, step_actions, way_out
 from .models import ROTATION, apply, legalise, model_id, wait_action
 from .rng import seed_state
@@ -62,6 +63,12 @@ OPERATIONS_SHARE = 0.9
 #: per cell, and fewer at 37% and 49%, where the operations' own LNS did better
 #: (docs/BENCHMARKS.md)
 SPARSE = 0.3
+#: ``guidance`` ``auto`` plans ``rows`` wherever at least this share of the free cells are
+#: one-wide corridors (:func:`.guidance.corridor_share`), sparse fleet or not: robots that
+#: meet head-on there stop each other. On warehouse_large (0.63) rows finished 1.38x what
+#: none did (MR23-I-10, 1000 steps at 1 s); random-32-32-20 (0.09) did better without
+#: one-way rows where its fleets are sparse (docs/BENCHMARKS.md)
+CORRIDORS = 0.3
 #: ``depth`` ``auto``: (the most robots per free cell, the actions per operation), densest
 #: last; denser fleets plan :data:`SHALLOW`. On random-32-32-20 (11 instances from 39% to
 #: 98% robots per cell, public and generated) the best depth fell with density: 6 at 39%,
@@ -71,10 +78,26 @@ DEPTHS = ((0.42, 6), (0.6, 5), (0.8, 4))
 #: the actions per operation of ``depth`` ``auto`` past the densest of :data:`DEPTHS`
 #: (EPIBT's 17 operations)
 SHALLOW = 3
+#: the most robots per free cell for which ``rows`` costs its default against the flow
+#: (:data:`.guidance.AGAINST`, 3); denser fleets pay :data:`CROWDED_AGAINST`. On
+#: random-32-32-20 at 1 s per step, 5 finished 1.12x on MR23-I-07 (73%) and 1.11x on I-08
+#: (98%), and 0.96-0.98x on I-05 (49%): there the fleet jams less as the run goes on
+#: (docs/BENCHMARKS.md)
+CROWDED = 0.6
+#: the cost of a move against the flow of ``rows`` past :data:`CROWDED`
+CROWDED_AGAINST = 5
 #: the priority of a robot leaving a dead end on its way, over any errand's age: a robot
 #: bound into a pocket cannot push out the one that stands in it (that one's only way is
 #: the pusher's cell) and would wait at its mouth for good; the leaving one goes first
 LEAVING = 1e9
+
+
+def guidance_costs(kind: str, fg: FleetGrid, robots: int) -> np.ndarray:
+    """The ``(vertices, 4)`` move costs of the built-in guidance ``kind`` for ``robots``
+    on ``fg``: against the flow of ``rows`` :data:`CROWDED_AGAINST` past
+    :data:`CROWDED` robots per free cell."""
+    against = CROWDED_AGAINST if robots > CROWDED * fg.size else AGAINST
+    return build_guidance(kind, fg.cells, fg.width, against)
 
 
 def operation_depth(depth: int | str, robots: int, vertices: int) -> int:
@@ -132,7 +155,8 @@ class LifelongPlanner:
     With ``horizon`` > 0 and at most :data:`SPARSE` robots per free cell, the budget after
     the pass goes to LNS over the robots' paths across that many actions instead
     (:mod:`.horizon_lns`, the paths carried from step to step while they are followed);
-    ``guidance`` ``auto``: ``none`` then, else ``rows``. Without ``operations``, PIBT over
+    ``guidance`` ``auto``: ``none`` then (unless :data:`CORRIDORS` of the cells are
+    one-wide corridors), else ``rows``. Without ``operations``, PIBT over
     the cells as above.
 
     ``goals``: the most distinct goals a step plans for (default one per robot; the
@@ -168,12 +192,13 @@ class LifelongPlanner:
         self._cancelled = self._tried = 0     # the last step's legalised moves, rollouts
         paths = horizon if operations and lns and self.n <= SPARSE * self.fg.size else 0
         if isinstance(guidance, str) and guidance == "auto":
-            guidance = "none" if paths else "rows"
+            guidance = "none" if paths and corridor_share(self.fg.nbrs) < CORRIDORS \
+                else "rows"
         #: the guidance's kind (``given``: one's own costs)
         self.guidance = guidance if isinstance(guidance, str) else "given"
         costs = None if not operations else \
-            guidance_costs.build(guidance, self.fg.cells, self.fg.width) \
-            if isinstance(guidance, str) else guidance_costs.check(guidance, self.fg.size)
+            guidance_costs(guidance, self.fg, self.n) \
+            if isinstance(guidance, str) else check_guidance(guidance, self.fg.size)
         self.tables = GoalTables(self.fg.nbrs, self.n if goals is None else int(goals),
                                  table_bytes, costs, cores(threads) if operations else 1)
         self.ops = OperationSteps(self.fg.nbrs, self.tables, self.n, threads, lns, depth,
@@ -296,8 +321,14 @@ class LifelongPlanner:
     def _plan_operations(self, pos, head, goal, fixed, budget_ms, deadline,
                          seed) -> np.ndarray:
         """A new window by operations (:attr:`ops`), each joint action checked legal after
-        the one before: ``(k, robots)`` (cut after a joint action the check changed)."""
-        slot = self.tables.slots(goal, deadline - 0.25 * budget_ms / 1000.0)
+        the one before: ``(k, robots)`` (cut after a joint action the check changed). The
+        tables built first leave the time of the last step's pass, which no deadline cuts
+        short (10,000 robots: about 0.45 s), and at least a quarter of the budget (half at
+        the first step)."""
+        budget_s = budget_ms / 1000.0
+        last = self.ops.pass_s
+        reserve = 0.5 * budget_s if last is None else max(0.25 * budget_s, last)
+        slot = self.tables.slots(goal, max(deadline - reserve, 1e-9))   # 0: no deadline
         window = self.ops.step(pos, head, goal, slot, deadline, seed, self.rollouts,
                                fixed if (fixed >= 0).any() else None, self.window)
         self._tried = self.ops.lns_runs

@@ -359,3 +359,70 @@ def test_auto_depth_plans_shorter_operations_the_denser_the_fleet():
             assert planner.ops.operations.shape[1] == d     # its operations' actions
     assert LifelongPlanner(Grid(blocked), free - 1, "rotation", operations=True,
                            depth=6).depth == 6
+
+
+def test_crowded_fleets_pay_more_against_the_flow_of_the_rows():
+    """Past ``CROWDED`` robots per free cell a move against the flow of ``rows`` costs
+    ``CROWDED_AGAINST`` (the dense instances jammed less over long runs), up to it the
+    default; with the flow 1 either way, and the tables are built on those costs."""
+    from planner_core.fleet.lifelong import CROWDED, CROWDED_AGAINST
+    blocked, _, _ = dense_instance()
+    free = int((~blocked).sum())
+    most = int(CROWDED * free)
+    assert CROWDED_AGAINST > guidance.AGAINST
+    for n, against in ((most, guidance.AGAINST), (most + 1, CROWDED_AGAINST)):
+        planner = LifelongPlanner(Grid(blocked), n, "rotation", operations=True,
+                                  guidance="rows")
+        costs = planner.tables.costs
+        assert sorted(np.unique(costs)) == [1, against], n
+        fg = planner.fg
+        assert (costs == guidance.build("rows", fg.cells, fg.width, against)).all()
+
+
+def shelves(rows=4, cols=6):
+    """A warehouse floor: blocks of shelves 3 wide and 2 deep, one-wide aisles between
+    them, a free border."""
+    b = np.zeros((3 * rows + 1, 4 * cols + 1), bool)
+    for r in range(rows):
+        for c in range(cols):
+            b[3 * r + 1:3 * r + 3, 4 * c + 1:4 * c + 4] = True
+    return b
+
+
+def test_corridors_are_counted_as_cells_with_two_opposite_neighbours():
+    line = fleet_grid(Grid(np.zeros((1, 10), bool)))
+    assert guidance.corridor_share(line.nbrs) == 0.8            # all but the two ends
+    assert guidance.corridor_share(fleet_grid(Grid(np.zeros((5, 5), bool))).nbrs) == 0.0
+    posts = np.zeros((3, 5), bool)
+    posts[1, 1] = posts[1, 3] = True        # 13 free cells; corridors: (1, 0), (3, 0),
+    grid = fleet_grid(Grid(posts))          # (0, 1), (2, 1), (4, 1), (1, 2), (3, 2)
+    assert guidance.corridor_share(grid.nbrs) == 7 / 13
+
+
+def test_auto_guidance_keeps_one_way_rows_on_corridors_where_the_fleet_is_sparse():
+    """Sparse fleets (the LNS over paths) plan without one-way rows on open floors and
+    with them where :data:`CORRIDORS` of the cells are one-wide corridors."""
+    from planner_core.fleet.lifelong import CORRIDORS
+    open_floor, floor = np.zeros((13, 25), bool), shelves()
+    assert guidance.corridor_share(fleet_grid(Grid(floor)).nbrs) >= CORRIDORS
+    for blocked, want in ((open_floor, "none"), (floor, "rows")):
+        planner = LifelongPlanner(Grid(blocked), 10, "rotation", operations=True,
+                                  horizon=20, guidance="auto")
+        assert planner.ops.horizon == 20 and planner.guidance == want
+
+
+def test_the_tables_leave_a_step_the_time_its_last_pass_took():
+    """A step builds its new tables only until the time the last step's pass took is
+    left of its budget: after a pass longer than the budget, none; after a short one,
+    all."""
+    blocked, starts, tasks = dense_instance()
+    planner = LifelongPlanner(Grid(blocked), 60, "rotation", operations=True)
+    width = blocked.shape[1]
+    cells = np.stack([starts % width, starts // width], axis=1)
+    goals = np.stack([tasks[:60] % width, tasks[:60] // width], axis=1)
+    planner.ops.pass_s = 5.0
+    _, report = planner.step(cells, np.zeros(60, np.int64), goals, budget_ms=200)
+    assert report.tables_built == 0
+    planner.ops.pass_s = 0.0
+    _, report = planner.step(cells, np.zeros(60, np.int64), goals, budget_ms=2000)
+    assert report.tables_built == len(set(tasks[:60].tolist()))
