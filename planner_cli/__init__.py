@@ -235,11 +235,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--planner", choices=["operations", "cells"], default="operations",
                    help="lifelong: multi-action operations with LNS (default) or PIBT over "
                         "the cells with rollouts")
-    b.add_argument("--guidance", choices=["auto", "none", "rows"], default="auto",
+    b.add_argument("--guidance", choices=["auto", "none", "rows", "lanes"], default="auto",
                    help="lifelong, operations: the move costs of the distance tables (rows: "
                         "alternating one-way rows and columns, 3 against the flow, 5 past 60%% "
-                        "robots per free cell; default auto: none where the LNS over paths "
-                        "runs on a map with few one-wide corridors, else rows)")
+                        "robots per free cell; lanes: the rows and columns of one-wide "
+                        "corridors alternate among themselves; default auto: lanes where 30%% "
+                        "of the cells are such corridors, else none where the LNS over paths "
+                        "runs, else rows)")
     b.add_argument("--depth", type=_depth, default="auto",
                    help="lifelong, operations: actions per operation, or auto: by robots per "
                         "free cell, 6 up to 42%%, 5 up to 60%%, 4 up to 80%%, else 3 "

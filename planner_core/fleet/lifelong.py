@@ -63,11 +63,12 @@ OPERATIONS_SHARE = 0.9
 #: per cell, and fewer at 37% and 49%, where the operations' own LNS did better
 #: (docs/BENCHMARKS.md)
 SPARSE = 0.3
-#: ``guidance`` ``auto`` plans ``rows`` wherever at least this share of the free cells are
+#: ``guidance`` ``auto`` plans ``lanes`` wherever at least this share of the free cells are
 #: one-wide corridors (:func:`.guidance.corridor_share`), sparse fleet or not: robots that
-#: meet head-on there stop each other. On warehouse_large (0.63) rows finished 1.38x what
-#: none did (MR23-I-10, 1000 steps at 1 s); random-32-32-20 (0.09) did better without
-#: one-way rows where its fleets are sparse (docs/BENCHMARKS.md)
+#: meet head-on there stop each other. On warehouse_large (0.63; MR23-I-10 at 1 s) rows
+#: finished 1.38x what none did in 1000 steps, and lanes 1.98x what rows did in 300;
+#: random-32-32-20 (0.09) did better without one-way rows where its fleets are sparse
+#: (docs/BENCHMARKS.md)
 CORRIDORS = 0.3
 #: ``depth`` ``auto``: (the most robots per free cell, the actions per operation), densest
 #: last; denser fleets plan :data:`SHALLOW`. On random-32-32-20 (11 instances from 39% to
@@ -155,8 +156,8 @@ class LifelongPlanner:
     With ``horizon`` > 0 and at most :data:`SPARSE` robots per free cell, the budget after
     the pass goes to LNS over the robots' paths across that many actions instead
     (:mod:`.horizon_lns`, the paths carried from step to step while they are followed);
-    ``guidance`` ``auto``: ``none`` then (unless :data:`CORRIDORS` of the cells are
-    one-wide corridors), else ``rows``. Without ``operations``, PIBT over
+    ``guidance`` ``auto``: ``lanes`` where :data:`CORRIDORS` of the cells are one-wide
+    corridors, else ``none`` then and ``rows`` otherwise. Without ``operations``, PIBT over
     the cells as above.
 
     ``goals``: the most distinct goals a step plans for (default one per robot; the
@@ -192,8 +193,8 @@ class LifelongPlanner:
         self._cancelled = self._tried = 0     # the last step's legalised moves, rollouts
         paths = horizon if operations and lns and self.n <= SPARSE * self.fg.size else 0
         if isinstance(guidance, str) and guidance == "auto":
-            guidance = "none" if paths and corridor_share(self.fg.nbrs) < CORRIDORS \
-                else "rows"
+            guidance = "lanes" if corridor_share(self.fg.nbrs) >= CORRIDORS else \
+                "none" if paths else "rows"
         #: the guidance's kind (``given``: one's own costs)
         self.guidance = guidance if isinstance(guidance, str) else "given"
         costs = None if not operations else \

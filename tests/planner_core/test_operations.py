@@ -399,16 +399,19 @@ def test_corridors_are_counted_as_cells_with_two_opposite_neighbours():
     assert guidance.corridor_share(grid.nbrs) == 7 / 13
 
 
-def test_auto_guidance_keeps_one_way_rows_on_corridors_where_the_fleet_is_sparse():
-    """Sparse fleets (the LNS over paths) plan without one-way rows on open floors and
-    with them where :data:`CORRIDORS` of the cells are one-wide corridors."""
+def test_auto_guidance_plans_lanes_on_corridors_sparse_fleet_or_not():
+    """Where :data:`CORRIDORS` of the cells are one-wide corridors ``auto`` plans lanes;
+    elsewhere sparse fleets (the LNS over paths) plan without one-way rows and dense ones
+    with them."""
     from planner_core.fleet.lifelong import CORRIDORS
     open_floor, floor = np.zeros((13, 25), bool), shelves()
     assert guidance.corridor_share(fleet_grid(Grid(floor)).nbrs) >= CORRIDORS
-    for blocked, want in ((open_floor, "none"), (floor, "rows")):
-        planner = LifelongPlanner(Grid(blocked), 10, "rotation", operations=True,
+    for blocked, n, want in ((open_floor, 10, "none"), (open_floor, 200, "rows"),
+                             (floor, 10, "lanes"), (floor, 150, "lanes")):
+        planner = LifelongPlanner(Grid(blocked), n, "rotation", operations=True,
                                   horizon=20, guidance="auto")
-        assert planner.ops.horizon == 20 and planner.guidance == want
+        assert planner.guidance == want, (n, want)
+        assert bool(planner.ops.horizon) == (n <= 0.3 * planner.fg.size)
 
 
 def test_the_tables_leave_a_step_the_time_its_last_pass_took():
@@ -426,3 +429,23 @@ def test_the_tables_leave_a_step_the_time_its_last_pass_took():
     planner.ops.pass_s = 0.0
     _, report = planner.step(cells, np.zeros(60, np.int64), goals, budget_ms=2000)
     assert report.tables_built == len(set(tasks[:60].tolist()))
+
+
+def test_lanes_alternate_the_aisles_that_rows_give_one_flow():
+    """On a shelf floor every aisle column is even, so ``rows`` sends them all south;
+    ``lanes`` alternates them in order. The corridor rows alternate under both."""
+    floor = shelves()
+    fg = fleet_grid(Grid(floor))
+    x, y = fg.cells % fg.width, fg.cells // fg.width
+    rows, lanes = (guidance.build(k, fg.cells, fg.width) for k in ("rows", "lanes"))
+
+    def south(costs, col):                 # its moves north are the dear ones
+        return bool((costs[x == col, 3] > 1).all())
+
+    def east(costs, row):
+        return bool((costs[y == row, 2] > 1).all())
+    aisles, corridors = range(0, floor.shape[1], 4), range(0, floor.shape[0], 3)
+    assert [south(rows, c) for c in aisles] == [True] * 7
+    assert [south(lanes, c) for c in aisles] == [True, False] * 3 + [True]
+    assert [east(rows, r) for r in corridors] == [east(lanes, r) for r in corridors] == \
+        [True, False, True, False, True]
