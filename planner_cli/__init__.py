@@ -36,6 +36,17 @@ def _depth(text: str) -> int | str:
                                          f"{text!r}") from None
 
 
+def _gib(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not 0.0 < value < 1024.0:
+        raise argparse.ArgumentTypeError(f"expected GiB above 0 and below 1024, got "
+                                         f"{text!r}")
+    return value
+
+
 def _json_object(text: str) -> dict:
     try:
         v = json.loads(text)
@@ -255,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--throttle", type=float, default=0.0,
                    help="lifelong, operations: the share of robots farthest from their goals "
                         "held back each step (default 0)")
-    b.add_argument("--table-gib", type=float, default=1.0,
+    b.add_argument("--table-gib", type=_gib, default=1.0,
                    help="lifelong, in process: the bound of the planner's distance tables, "
                         "GiB (default 1; a table per robot must fit)")
     b.set_defaults(func=cmd_bench)

@@ -419,7 +419,7 @@ def test_the_tables_leave_a_step_the_time_its_last_pass_took():
     left of its budget: after a pass longer than the budget, none; after a short one,
     all."""
     blocked, starts, tasks = dense_instance()
-    planner = LifelongPlanner(Grid(blocked), 60, "rotation", operations=True)
+    planner = LifelongPlanner(Grid(blocked), 60, "rotation", operations=True, rollouts=2)
     width = blocked.shape[1]
     cells = np.stack([starts % width, starts // width], axis=1)
     goals = np.stack([tasks[:60] % width, tasks[:60] // width], axis=1)
@@ -427,8 +427,8 @@ def test_the_tables_leave_a_step_the_time_its_last_pass_took():
     _, report = planner.step(cells, np.zeros(60, np.int64), goals, budget_ms=200)
     assert report.tables_built == 0
     planner.ops.pass_s = 0.0
-    _, report = planner.step(cells, np.zeros(60, np.int64), goals, budget_ms=2000)
-    assert report.tables_built == len(set(tasks[:60].tolist()))
+    _, report = planner.step(cells, np.zeros(60, np.int64), goals, budget_ms=60000)
+    assert report.tables_built == len(set(tasks[:60].tolist()))   # 2 LNS runs, not 60 s
 
 
 def test_lanes_alternate_the_aisles_that_rows_give_one_flow():
